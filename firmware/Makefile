@@ -1,0 +1,23 @@
+# ringdot firmware build. Each part keeps its rules in its own fragment:
+#   core/core.mk        portable core sources (CORE_SRCS) and generated headers
+#   port/host/host.mk   native build -> build/host/beacon-sim
+#   port/avr/avr.mk     ATmega328P build -> build/avr/beacon.elf, beacon.hex (size + stack report)
+#   sim/sim.mk          simavr harness -> build/sim/beacon-avrsim
+#   tests/tests.mk      C unit tests (host build), fuzz targets
+# Targets: all (everything buildable), test (C unit tests), fuzz (long fuzz runs), fuzz-smoke, clean.
+FW       := $(abspath $(dir $(lastword $(MAKEFILE_LIST))))
+ROOT     := $(abspath $(FW)/..)
+BUILD    := $(FW)/build
+CC       ?= cc
+CFLAGS_HOST := -std=c99 -O2 -g -Wall -Wextra -Werror -pedantic -I$(FW)/core -I$(FW)/core/gen
+
+.PHONY: all test fuzz fuzz-smoke clean
+all:
+test:
+fuzz:
+fuzz-smoke:
+
+-include $(wildcard $(FW)/core/*.mk $(FW)/port/host/*.mk $(FW)/port/avr/*.mk $(FW)/sim/*.mk $(FW)/tests/*.mk)
+
+clean:
+	rm -rf $(BUILD)

@@ -1,0 +1,33 @@
+"""Generators for files derived from a single source (registers.yaml, board.yaml).
+
+Every module here defines ``outputs(root: Path) -> list[tuple[Path, str]]``: the files it generates and their
+exact content. ``python -m ringdot.codegen`` writes them; ``--check`` fails when any is stale.
+"""
+
+from __future__ import annotations
+
+import importlib
+import pkgutil
+from pathlib import Path
+
+
+def repo_root() -> Path:
+    """The repository root (this package is installed in editable mode from host/src)."""
+    root = Path(__file__).resolve().parents[4]
+    if not (root / "protocol").is_dir():
+        raise RuntimeError(f"cannot find the repository root above {__file__}")
+    return root
+
+
+def all_outputs(root: Path | None = None) -> list[tuple[Path, str]]:
+    root = root or repo_root()
+    out: list[tuple[Path, str]] = []
+    for mod in sorted(pkgutil.iter_modules(__path__), key=lambda m: m.name):
+        if not mod.name.startswith("_"):
+            out += importlib.import_module(f"{__name__}.{mod.name}").outputs(root)
+    return out
+
+
+def stale(root: Path | None = None) -> list[Path]:
+    """Generated files whose content on disk differs from what the generators produce now."""
+    return [p for p, text in all_outputs(root) if not p.exists() or p.read_text() != text]
