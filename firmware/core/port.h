@@ -22,6 +22,8 @@ typedef struct rd_port {
     void (*uart_config)(void *ctx, uint32_t baud, uint8_t parity);
     void (*set_osccal)(void *ctx, uint8_t value); /* internal RC trim; no-op on crystal boards */
     void (*reboot)(void *ctx);                    /* watchdog reset; does not return on hardware */
+    /* Timer tick rate (edge ticks per second); 0 means RD_REG_CLOCK_HZ (16 MHz, registers.h). */
+    uint32_t tick_hz;
 } rd_port;
 
 /* One LED edge: at timer tick `tick` the channel's level becomes `level` (0 or 1). */

@@ -1,0 +1,130 @@
+"""Vision benchmarks: ROI detector vs the full-frame pipeline, tracker + identifier cost, whole decode rate.
+
+Frames are drawn directly (ring/dot beacons sampled from their RUPSOOK symbol streams, noise on a black level),
+so the figures measure the vision code, not the renderer. OpenCV runs on one thread ("one core").
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from run import Report, best_time  # noqa: E402
+
+from ringdot.vision.detector import Detector, DetectorConfig, full_frame_blobs  # noqa: E402
+from ringdot.vision.identifier import CodingGroup  # noqa: E402
+from ringdot.vision.pipeline import Pipeline  # noqa: E402
+
+N_BEACONS = 12
+FPS = 120.0
+BITS = 8
+
+
+def _beacon_layout(w: int, h: int, n: int, rng: np.random.Generator) -> np.ndarray:
+    cols = 4
+    rows = (n + cols - 1) // cols
+    pts = []
+    for i in range(n):
+        r, c = divmod(i, cols)
+        pts.append(((c + 0.5) * w / cols, (r + 0.5) * h / rows))
+    return np.array(pts) + rng.uniform(-20, 20, (n, 2))
+
+
+def make_frames(w: int, h: int, n_frames: int, seed: int = 1) -> tuple[list[np.ndarray], list[int]]:
+    """Frames of N_BEACONS RUPSOOK ring/dot beacons (X = ring on, Y = dot on), drifting slowly."""
+    from ringdot.analysis.rupsook import design
+    from ringdot.protocol.rupsook import encode_symbols
+
+    rng = np.random.default_rng(seed)
+    t_b = float(design(FPS, BITS, "long")["symbol_period_s"])
+    ids = [int(i) for i in rng.choice(2**BITS, N_BEACONS, replace=False)]
+    syms = [encode_symbols(i, BITS, "long") for i in ids]
+    phase = rng.uniform(0, 1.0, N_BEACONS)
+    centres = _beacon_layout(w, h, N_BEACONS, rng)
+    vel = rng.uniform(-60, 60, (N_BEACONS, 2))
+    noise = [rng.normal(8, 2, (h, w)).clip(0, 255).astype(np.uint8) for _ in range(4)]
+    frames = []
+    for k in range(n_frames):
+        t = k / FPS
+        img = noise[k % 4].copy()
+        for i in range(N_BEACONS):
+            s = syms[i][int((t + phase[i]) / t_b) % len(syms[i])]
+            c = tuple(int(round(x)) for x in centres[i] + vel[i] * t)
+            if s == "H":
+                cv2.circle(img, c, 12, 210, 4)
+            else:
+                cv2.circle(img, c, 4, 230, -1)
+        frames.append(img)
+    return frames, ids
+
+
+def _bench_detector(report: Report, w: int, h: int) -> None:
+    frames, _ = make_frames(w, h, 8)
+    img = frames[3]
+    cfg = DetectorConfig()
+    det = Detector(cfg)
+    assert len(det.detect(img)) == len(full_frame_blobs(img, cfg)) == N_BEACONS
+    ours = best_time(lambda: det.detect(img))
+    base = best_time(lambda: full_frame_blobs(img, cfg))
+    report.compare(f"detector {w}x{h}, {N_BEACONS} beacons", ours, base, "full-frame", per="frame")
+    report.figure(f"detector {w}x{h} frames/s", 1.0 / ours, "fps")
+
+
+def _pipeline(ids: list[int], detector_full: bool = False) -> Pipeline:
+    group = CodingGroup("rupsook", BITS, "long", "ring_dot", frozenset(ids))
+    pipe = Pipeline(groups=[group])
+    if detector_full:
+        cfg = pipe.detector.config
+        pipe.detector.detect = lambda image: full_frame_blobs(image, cfg)  # type: ignore[method-assign]
+    return pipe
+
+
+def _bench_decode(report: Report) -> None:
+    w, h = 1280, 1024
+    n = 240
+    frames, ids = make_frames(w, h, n)
+
+    def run(detector_full: bool) -> tuple[float, Pipeline]:
+        pipe = _pipeline(ids, detector_full)
+        t0 = time.perf_counter()
+        for k, img in enumerate(frames):
+            pipe.process(k, k / FPS, img)
+        return (time.perf_counter() - t0) / n, pipe
+
+    ours, pipe = min((run(False) for _ in range(2)), key=lambda r: r[0])
+    found = set(pipe.identifier.first_identified)
+    base, _ = run(True)
+    report.compare(f"decode {w}x{h} ({len(found)}/{N_BEACONS} ids found)", ours, base, "full-frame pipeline", per="frame")
+    report.figure(f"decode {w}x{h} frames/s (target >= 120)", 1.0 / ours, "fps")
+
+    # Tracker + identifier alone: the blobs of every frame are precomputed.
+    det = Detector()
+    blob_lists = [det.detect(img) for img in frames]
+    det_time = best_time(lambda: det.detect(frames[5]))
+
+    def track_identify() -> None:
+        pipe = _pipeline(ids)
+        for k, blobs in enumerate(blob_lists):
+            tracks = pipe.tracker.update(k, k / FPS, blobs)
+            pipe.identifier.forget(pipe.tracker.purged)
+            pipe.identifier.update(k, k / FPS, tracks)
+
+    ti = best_time(track_identify, repeat=3, min_time=0.0) / n
+    report.compare(f"tracker + identifier, {N_BEACONS} tracks", ti, det_time, "ROI detector", per="frame")
+
+
+def run(report: Report) -> None:
+    cv2.setNumThreads(1)
+    for w, h in ((1920, 1080), (1280, 1024)):
+        _bench_detector(report, w, h)
+    _bench_decode(report)
+
+
+if __name__ == "__main__":
+    run(Report())

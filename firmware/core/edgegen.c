@@ -1,0 +1,111 @@
+/* edgegen.c - per-channel edge stream, SPEC §4, in split Q16 arithmetic. */
+#include "edgegen.h"
+
+enum { EG_START = 0, EG_IN = 1, EG_CONST = 2 };
+
+/* (*t, *f) += (dt, df): a Q16 time split in whole ticks and a 16-bit fraction. */
+static inline void q16_add(uint32_t *t, uint16_t *f, uint32_t dt, uint16_t df) {
+    uint32_t sum = (uint32_t)*f + df;
+    *f = (uint16_t)sum;
+    *t += dt + (sum >> 16);
+}
+
+/* floor((a + b) / 65536) of two split Q16 times. */
+static inline uint32_t q16_tick(uint32_t at, uint16_t af, uint32_t bt, uint16_t bf) {
+    return at + bt + (((uint32_t)af + bf) >> 16);
+}
+
+static inline uint8_t map_level(const rd_program *p, uint8_t ch, uint8_t logical) {
+    return (uint8_t)((logical & p->mask[ch]) ^ p->inv[ch]);
+}
+
+void rd_eg_start(rd_eg *g, uint32_t tick0) {
+    g->s_tick = tick0;
+    g->s_frac = 0;
+    g->o_tick = 0;
+    g->o_frac = 0;
+    g->end_tick = 0;
+    g->hf_next = 0;
+    g->acc = 0;
+    g->chip = 0;
+    g->sym = 0;
+    g->state = EG_START;
+    g->level = 0;
+    g->logical = 0;
+}
+
+void rd_eg_restart(rd_eg *g) {
+    g->s_frac = 0;
+    g->sym = 0;
+    g->state = EG_START;
+}
+
+/* Sets up symbol g->sym starting at S = (s_tick, s_frac); returns its first logical level. */
+static uint8_t begin_symbol(rd_eg *g, const rd_program *p) {
+    const rd_symkind *d = &p->kind[rd_program_kind_of(p, g->sym)];
+    g->chip = 1;
+    g->o_tick = 0;
+    g->o_frac = 0;
+    g->acc = 0;
+    if (d->type == RD_KIND_HF) {
+        g->end_tick = q16_tick(g->s_tick, g->s_frac, p->p_tick, p->p_frac);
+        g->hf_next = g->s_tick + p->hf_half;
+        return 1;
+    }
+    return d->first;
+}
+
+uint8_t rd_eg_next(rd_eg *g, const rd_program *p, uint8_t ch, rd_edge *e) {
+    if (g->state == EG_START) {
+        g->sym = 0;
+        g->logical = begin_symbol(g, p);
+        g->level = map_level(p, ch, g->logical);
+        g->state = p->mask[ch] ? EG_IN : EG_CONST;
+        e->tick = g->s_tick; /* every packet's first edge is returned, changed or not */
+        e->level = g->level;
+        return RD_EG_EDGE;
+    }
+    if (g->state == EG_CONST) { /* nothing changes inside the packet: jump to its end */
+        q16_add(&g->s_tick, &g->s_frac, p->pk_tick, p->pk_frac);
+        g->sym = 0;
+        g->state = EG_START;
+        return RD_EG_PACKET_END;
+    }
+    for (;;) {
+        const rd_symkind *d = &p->kind[rd_program_kind_of(p, g->sym)];
+        uint32_t t;
+        if (d->type == RD_KIND_CARRIER && g->chip < d->chips) {
+            /* chip i offset floor(i P / c) = previous + q + carry of (i r mod c) */
+            q16_add(&g->o_tick, &g->o_frac, d->q_tick, d->q_frac);
+            g->acc = (uint16_t)(g->acc + d->r);
+            if (g->acc >= d->chips) {
+                g->acc = (uint16_t)(g->acc - d->chips);
+                q16_add(&g->o_tick, &g->o_frac, 0, 1);
+            }
+            t = q16_tick(g->s_tick, g->s_frac, g->o_tick, g->o_frac);
+            g->logical = (uint8_t)(d->first ^ (g->chip & 1u));
+            g->chip++;
+        } else if (d->type == RD_KIND_HF &&
+                   (uint32_t)(g->hf_next - g->s_tick) < (uint32_t)(g->end_tick - g->s_tick)) {
+            t = g->hf_next;
+            g->hf_next += p->hf_half;
+            g->logical ^= 1u;
+        } else { /* symbol complete: S_{k+1} = S_k + P, exactly */
+            q16_add(&g->s_tick, &g->s_frac, p->p_tick, p->p_frac);
+            if (++g->sym == p->nsym) {
+                g->sym = 0;
+                g->state = EG_START;
+                return RD_EG_PACKET_END;
+            }
+            g->logical = begin_symbol(g, p);
+            t = g->s_tick;
+        }
+        uint8_t lvl = map_level(p, ch, g->logical);
+        if (lvl != g->level) {
+            g->level = lvl;
+            e->tick = t;
+            e->level = lvl;
+            return RD_EG_EDGE;
+        }
+    }
+}

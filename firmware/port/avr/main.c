@@ -1,0 +1,272 @@
+/* main.c - ATmega328P port of the ringdot beacon.
+ *
+ * Timer1 runs free at clk/1 (one tick = 62.5 ns at 16 MHz). Its overflow interrupt extends the
+ * 16-bit counter to 32 bits (edge ticks) and 48 bits (microsecond clock). The LED edges are made by
+ * the output-compare hardware (ring = OC1A/PB1, dot = OC1B/PB2): for each edge the compare mode is
+ * set to "set on match" or "clear on match", so the edge lands on its tick with zero jitter
+ * whatever the interrupt latency. See README.md in this directory for the arming rules.
+ *
+ * USART0 receives into a ring buffer of (byte, microsecond timestamp) pairs drained by the main loop
+ * into rd_app_rx(); frames are sent with RS-485 DE asserted before the first start bit and released
+ * by the transmit-complete interrupt after the last stop bit.
+ */
+#include <avr/eeprom.h>
+#include <avr/interrupt.h>
+#include <avr/io.h>
+#include <avr/wdt.h>
+#include <stdint.h>
+
+#include "app.h"
+#include "board.h"
+#include "edge_arm.h"
+#include "port.h"
+#include "simnote.h"
+
+#if RD_BOARD_CLOCK_HZ != 16000000UL
+#error "the microsecond clock below assumes 16 ticks per microsecond"
+#endif
+
+/* ---------------------------------------------------------------- reset cause, watchdog */
+
+/* MCUSR as found at reset (optiboot clears MCUSR before starting the application; then 0). */
+uint8_t rd_avr_reset_cause __attribute__((section(".noinit")));
+
+/* Runs before the C runtime initialises .data/.bss: a watchdog reset leaves the watchdog enabled
+ * with its shortest timeout, so it must be stopped at once or the MCU would reset in a loop. */
+void rd_avr_early_init(void) __attribute__((naked, used, section(".init3")));
+void rd_avr_early_init(void) {
+    rd_avr_reset_cause = MCUSR;
+    MCUSR = 0;
+    wdt_disable();
+}
+
+/* ---------------------------------------------------------------- time base */
+
+static volatile uint32_t ovf_count; /* Timer1 overflows since start: tick bits 16..47 */
+
+ISR(TIMER1_OVF_vect) {
+    ovf_count++;
+}
+
+/* 48-bit tick count split into overflows and counter; interrupts must be disabled. */
+static inline void now_parts(uint32_t *ovf, uint16_t *cnt) {
+    uint16_t c = TCNT1;
+    uint32_t o = ovf_count;
+    if ((TIFR1 & _BV(TOV1)) && c < 0x8000u) /* overflow happened but its ISR has not run yet */
+        o++;
+    *ovf = o;
+    *cnt = c;
+}
+
+uint32_t rd_avr_ticks_locked(void) {
+    uint32_t o;
+    uint16_t c;
+    now_parts(&o, &c);
+    return (o << 16) | c;
+}
+
+/* Microseconds since start, wrapping at 2^32 (the 48-bit tick count divided by 16). */
+static uint32_t now_us_locked(void) {
+    uint32_t o;
+    uint16_t c;
+    now_parts(&o, &c);
+    return (o << 12) | (c >> 4);
+}
+
+static uint32_t now_us(void) {
+    uint8_t sreg = SREG;
+    cli();
+    uint32_t t = now_us_locked();
+    SREG = sreg;
+    return t;
+}
+
+/* ---------------------------------------------------------------- application and LED edges */
+
+static rd_app app;
+
+rd_edge rd_avr_fetch_edge(uint8_t ch) {
+    return rd_app_next_edge(&app, ch);
+}
+
+ISR(TIMER1_COMPA_vect) {
+    rd_edge_compare_isr(RD_CH_RING, rd_avr_ticks_locked());
+}
+
+ISR(TIMER1_COMPB_vect) {
+    rd_edge_compare_isr(RD_CH_DOT, rd_avr_ticks_locked());
+}
+
+/* ---------------------------------------------------------------- UART + RS-485 */
+
+#define RX_RING 64u /* power of two */
+static volatile uint8_t rx_byte[RX_RING];
+static volatile uint32_t rx_time[RX_RING];
+static volatile uint8_t rx_head, rx_tail;
+static volatile uint8_t tx_busy; /* DE asserted, waiting for transmit complete */
+uint16_t rd_avr_rx_overruns;
+
+static inline void de_on(void) {
+#if RD_PIN_RS485_DE_ACTIVE_HIGH
+    RD_PIN_RS485_DE_PORT |= _BV(RD_PIN_RS485_DE_BIT);
+#else
+    RD_PIN_RS485_DE_PORT &= (uint8_t)~_BV(RD_PIN_RS485_DE_BIT);
+#endif
+}
+
+static inline void de_off(void) {
+#if RD_PIN_RS485_DE_ACTIVE_HIGH
+    RD_PIN_RS485_DE_PORT &= (uint8_t)~_BV(RD_PIN_RS485_DE_BIT);
+#else
+    RD_PIN_RS485_DE_PORT |= _BV(RD_PIN_RS485_DE_BIT);
+#endif
+}
+
+ISR(USART_RX_vect) {
+    uint32_t t = now_us_locked();
+    uint8_t b = UDR0;
+    uint8_t next = (uint8_t)((rx_head + 1u) & (RX_RING - 1u));
+    if (next == rx_tail) {
+        rd_avr_rx_overruns++;
+        return;
+    }
+    rx_byte[rx_head] = b;
+    rx_time[rx_head] = t;
+    rx_head = next;
+}
+
+/* Last stop bit has left the shift register: release the bus. */
+ISR(USART_TX_vect) {
+    de_off();
+    UCSR0B &= (uint8_t)~_BV(TXCIE0);
+    tx_busy = 0;
+}
+
+static void wait_tx_idle(void) {
+    while (tx_busy)
+        wdt_reset();
+}
+
+static void port_uart_send(void *ctx, const uint8_t *data, uint16_t len) {
+    (void)ctx;
+    if (len == 0)
+        return;
+    wait_tx_idle();
+    cli();
+    tx_busy = 1;
+    de_on(); /* before the first start bit */
+    UCSR0A |= _BV(TXC0); /* clear a stale transmit-complete flag */
+    sei();
+    for (uint16_t i = 0; i < len; i++) {
+        while (!(UCSR0A & _BV(UDRE0)))
+            wdt_reset();
+        cli();
+        UDR0 = data[i];
+        UCSR0A |= _BV(TXC0); /* TXC must report the end of the *last* byte */
+        sei();
+    }
+    UCSR0B |= _BV(TXCIE0); /* released in USART_TX_vect */
+}
+
+static void port_uart_config(void *ctx, uint32_t baud, uint8_t parity) {
+    (void)ctx;
+    wait_tx_idle();
+    /* Double speed mode: UBRR = round(f / (8 baud)) - 1; error <= 2.1 % at 115200 Bd. */
+    uint16_t ubrr = (uint16_t)((RD_BOARD_CLOCK_HZ + 4u * baud) / (8u * baud) - 1u);
+    uint8_t c = _BV(UCSZ01) | _BV(UCSZ00); /* 8 data bits */
+    if (parity == 1)
+        c |= _BV(UPM01) | _BV(UPM00);
+    else if (parity == 2)
+        c |= _BV(UPM01);
+    else
+        c |= _BV(USBS0); /* no parity: two stop bits (Modbus serial line spec) */
+    UCSR0B = 0;
+    UBRR0 = ubrr;
+    UCSR0A = _BV(U2X0);
+    UCSR0C = c;
+    UCSR0B = _BV(RXEN0) | _BV(TXEN0) | _BV(RXCIE0);
+}
+
+/* ---------------------------------------------------------------- EEPROM, OSCCAL, reboot */
+
+static uint8_t port_eeprom_read(void *ctx, uint16_t addr) {
+    (void)ctx;
+    while (EECR & _BV(EEPE))
+        wdt_reset();
+    return eeprom_read_byte((const uint8_t *)(uintptr_t)addr);
+}
+
+static void port_eeprom_write(void *ctx, uint16_t addr, uint8_t value) {
+    (void)ctx;
+    while (EECR & _BV(EEPE)) /* 3.4 ms per byte; edges keep running from their interrupts */
+        wdt_reset();
+    eeprom_update_byte((uint8_t *)(uintptr_t)addr, value);
+}
+
+static void port_set_osccal(void *ctx, uint8_t value) {
+    (void)ctx;
+    OSCCAL = value; /* the crystal board does not use the RC oscillator; harmless */
+}
+
+static void port_reboot(void *ctx) {
+    (void)ctx;
+    wait_tx_idle();
+    wdt_enable(WDTO_15MS);
+    for (;;) {
+    }
+}
+
+static const rd_port avr_port = {
+    .ctx = 0,
+    .eeprom_size = RD_BOARD_EEPROM_BYTES,
+    .eeprom_read = port_eeprom_read,
+    .eeprom_write = port_eeprom_write,
+    .uart_send = port_uart_send,
+    .uart_config = port_uart_config,
+    .set_osccal = port_set_osccal,
+    .reboot = port_reboot,
+};
+
+/* ---------------------------------------------------------------- main */
+
+int main(void) {
+    RD_PIN_RING_DDR |= _BV(RD_PIN_RING_BIT);
+    RD_PIN_DOT_DDR |= _BV(RD_PIN_DOT_BIT);
+    RD_PIN_STATUS_LED_DDR |= _BV(RD_PIN_STATUS_LED_BIT);
+    de_off();
+    RD_PIN_RS485_DE_DDR |= _BV(RD_PIN_RS485_DE_BIT);
+    RD_PIN_UART_TX_PORT |= _BV(RD_PIN_UART_TX_BIT); /* idle-high TX before the USART takes it */
+
+    TCCR1A = 0;
+    TCCR1B = 0; /* stopped: program tick 0 is the instant the timer starts */
+    TCNT1 = 0;
+    TIFR1 = _BV(TOV1) | _BV(OCF1A) | _BV(OCF1B);
+
+    rd_app_init(&app, &avr_port);
+    rd_avr_sim_note_config(&app);
+    rd_edge_start(); /* initial levels, then the timer starts at tick 0 */
+    TIMSK1 = _BV(OCIE1A) | _BV(OCIE1B) | _BV(TOIE1);
+    sei();
+    wdt_enable(WDTO_30MS);
+
+    uint8_t led_div = 0;
+    for (;;) {
+        wdt_reset();
+        while (rx_tail != rx_head) {
+            uint8_t t = rx_tail;
+            rd_app_rx(&app, rx_byte[t], rx_time[t]);
+            rx_tail = (uint8_t)((t + 1u) & (RX_RING - 1u));
+        }
+        rd_app_poll(&app, now_us());
+        if (rd_avr_sim_note_due())
+            rd_avr_sim_note_config(&app);
+        if (++led_div == 0) /* status LED shows the main loop is alive */
+            RD_PIN_STATUS_LED_PIN = _BV(RD_PIN_STATUS_LED_BIT);
+#ifdef RD_FAULT_INJECTION
+        /* Test build only: the simulator writes this key to GPIOR2 to hang the main loop. */
+        if (GPIOR2 == 0xDEu)
+            for (;;) {
+            }
+#endif
+    }
+}

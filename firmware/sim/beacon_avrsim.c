@@ -1,0 +1,687 @@
+/* beacon_avrsim.c - runs the real ATmega328P beacon ELF (and optionally optiboot) in simavr.
+ *
+ * Command shape shared with beacon-sim (DESIGN.md): --uart-pty, --trace FILE, --eeprom FILE,
+ * --duration S, --realtime; plus --elf FILE, --bootloader HEX and the harness options listed by
+ * --help. See README.md in this directory for the models behind each option.
+ *
+ * Edge trace: the LED outputs are modelled as the ATmega328P does it: while a channel's compare
+ * output mode (COM1x in TCCR1A) is non-zero the pin shows the output-compare latch, otherwise the
+ * PORTB bit. simavr reports compare matches when its cycle timer runs, which can be a few cycles
+ * after the match when a multi-cycle instruction is executing; the harness therefore dates each
+ * compare-made edge from the compare register and the instant Timer1 was started (the counter
+ * is free-running at clk/1 and never written), which is exactly the match cycle. Trace ticks are
+ * CPU cycles since the first start of Timer1 (program tick 0), minus one for compare edges: the
+ * counter value at the match, as the firmware computes it.
+ */
+#define _GNU_SOURCE
+#include <errno.h>
+#include <fcntl.h>
+#include <getopt.h>
+#include <poll.h>
+#include <signal.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <termios.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "avr_eeprom.h"
+#include "avr_ioport.h"
+#include "avr_timer.h"
+#include "avr_uart.h"
+#include "sim_avr.h"
+#include "sim_elf.h"
+#include "sim_hex.h"
+#include "sim_irq.h"
+
+#include "board.h"
+
+/* ATmega328P data-space addresses (datasheet register summary). */
+enum {
+    A_PORTB = 0x25,
+    A_DDRB = 0x24,
+    A_EECR = 0x3F,
+    A_GPIOR2 = 0x4B,
+    A_MCUSR = 0x54,
+    A_TCCR1A = 0x80,
+    A_TCCR1B = 0x81,
+    A_TCCR1C = 0x82,
+    A_OCR1AL = 0x88,
+    A_OCR1AH = 0x89,
+    A_OCR1BL = 0x8A,
+    A_OCR1BH = 0x8B,
+    A_UCSR0A = 0xC0,
+    A_UCSR0C = 0xC2,
+    A_UBRR0L = 0xC4,
+    A_UBRR0H = 0xC5,
+};
+#define EXTRF_BIT 1
+#define HANG_KEY 0xDE /* GPIOR2 value that hangs the main loop of beacon-faults.elf */
+#define CLOCK_HZ RD_BOARD_CLOCK_HZ
+#define SLICE_CYCLES 16000u /* 1 ms of simulated time between host-side services */
+#define EEPROM_BYTES RD_BOARD_EEPROM_BYTES
+
+/* ------------------------------------------------------------------ options */
+
+static struct {
+    const char *elf, *trace, *eeprom, *bootloader, *flash_dump, *bus_log;
+    double duration, hang_at;
+    int realtime, uart_pty, reset_on_open, quiet;
+} opt = {.elf = NULL, .duration = -1, .hang_at = -1};
+
+static volatile sig_atomic_t stop_requested;
+static avr_t *avr;
+
+static void die(const char *msg, const char *arg) {
+    fprintf(stderr, "beacon-avrsim: error: %s%s%s\n", msg, arg ? ": " : "", arg ? arg : "");
+    exit(2);
+}
+
+/* ------------------------------------------------------------------ growable arrays */
+
+typedef struct edge_event {
+    int64_t tick;
+    uint8_t ch, level;
+} edge_event;
+
+static edge_event *events;
+static size_t n_events, cap_events;
+
+static void push_event(int64_t tick, uint8_t ch, uint8_t level) {
+    if (n_events == cap_events) {
+        cap_events = cap_events ? 2 * cap_events : 4096;
+        events = realloc(events, cap_events * sizeof *events);
+        if (!events)
+            die("out of memory", NULL);
+    }
+    events[n_events++] = (edge_event){tick, ch, level};
+}
+
+static FILE *bus_log;
+
+static int64_t ns_of_cycles(uint64_t c) {
+    return (int64_t)((c * 1000000000ull + CLOCK_HZ / 2) / CLOCK_HZ);
+}
+
+/* ------------------------------------------------------------------ LED output model */
+
+static const uint8_t pin_bit[2] = {RD_PIN_RING_BIT, RD_PIN_DOT_BIT};
+static const uint8_t com_shift[2] = {6, 4};
+static uint8_t latch[2], shown[2];
+static int timer_running, program_started;
+static uint64_t timer_start_cycle, program_start_cycle;
+static unsigned resets, timer_starts;
+
+static uint8_t com_mode(uint8_t ch) {
+    return (avr->data[A_TCCR1A] >> com_shift[ch]) & 3u;
+}
+
+static uint8_t output_level(uint8_t ch) {
+    if (com_mode(ch))
+        return latch[ch];
+    uint8_t m = (uint8_t)(1u << pin_bit[ch]);
+    return (avr->data[A_DDRB] & m) && (avr->data[A_PORTB] & m) ? 1 : 0;
+}
+
+/* Re-evaluate a channel's pin; an edge at CPU cycle `cycle` if it changed. */
+static void update_pin(uint8_t ch, uint64_t cycle) {
+    uint8_t lv = output_level(ch);
+    if (lv == shown[ch])
+        return;
+    shown[ch] = lv;
+    if (program_started)
+        push_event((int64_t)(cycle - program_start_cycle), ch, lv);
+}
+
+/* Exact cycle of the compare match that simavr is reporting now (see the file comment). */
+static uint64_t match_cycle(uint8_t ch) {
+    uint16_t ocr = ch == 0 ? (uint16_t)(avr->data[A_OCR1AL] | avr->data[A_OCR1AH] << 8)
+                           : (uint16_t)(avr->data[A_OCR1BL] | avr->data[A_OCR1BH] << 8);
+    uint64_t elapsed = avr->cycle - timer_start_cycle;
+    uint16_t phase = (uint16_t)((elapsed - ((uint32_t)ocr + 1u)) & 0xFFFFu);
+    return avr->cycle - phase - 1u; /* minus one: the counter value at the match */
+}
+
+static void on_compare(struct avr_irq_t *irq, uint32_t value, void *param) {
+    (void)irq;
+    uint8_t ch = (uint8_t)(uintptr_t)param;
+    latch[ch] = value & 1u;
+    update_pin(ch, timer_running ? match_cycle(ch) : avr->cycle);
+}
+
+static void on_portb(struct avr_irq_t *irq, uint32_t value, void *param) {
+    (void)irq, (void)value, (void)param;
+    update_pin(0, avr->cycle);
+    update_pin(1, avr->cycle);
+}
+
+/* ------------------------------------------------------------------ register write hooks */
+
+typedef struct wrapped {
+    avr_io_write_t c;
+    void *param;
+} wrapped;
+
+static wrapped w_tccr1a, w_tccr1b, w_eecr;
+static int eeprom_dirty;
+
+static void call_orig(avr_t *a, avr_io_addr_t addr, uint8_t v, wrapped *w) {
+    if (w->c)
+        w->c(a, addr, v, w->param);
+    else
+        a->data[addr] = v;
+}
+
+static void wrap_write(uint16_t addr, avr_io_write_t mine, wrapped *save) {
+    int io = AVR_DATA_TO_IO(addr);
+    save->c = avr->io[io].w.c;
+    save->param = avr->io[io].w.param;
+    avr->io[io].w.c = mine;
+    avr->io[io].w.param = save;
+}
+
+static void hook_tccr1a(avr_t *a, avr_io_addr_t addr, uint8_t v, void *param) {
+    call_orig(a, addr, v, param);
+    update_pin(0, a->cycle);
+    update_pin(1, a->cycle);
+}
+
+static void hook_tccr1b(avr_t *a, avr_io_addr_t addr, uint8_t v, void *param) {
+    int was = (a->data[A_TCCR1B] & 7u) != 0;
+    call_orig(a, addr, v, param);
+    int now = (a->data[A_TCCR1B] & 7u) != 0;
+    if (!was && now) {
+        timer_running = 1;
+        timer_start_cycle = a->cycle;
+        timer_starts++;
+        if (!program_started) {
+            program_started = 1;
+            program_start_cycle = a->cycle;
+            for (uint8_t ch = 0; ch < 2; ch++)
+                push_event(0, ch, shown[ch]); /* levels at t = 0 */
+        }
+    } else if (was && !now) {
+        timer_running = 0;
+    }
+}
+
+/* FOC1A/FOC1B (force output compare): applies the compare mode to the latch without a match.
+ * simavr 1.6 does not model it; the hardware does. */
+static void hook_tccr1c(avr_t *a, avr_io_addr_t addr, uint8_t v, void *param) {
+    (void)param;
+    a->data[addr] = v & 0x3Fu; /* FOC bits read as zero */
+    for (uint8_t ch = 0; ch < 2; ch++) {
+        if (!(v & (0x80u >> ch)))
+            continue;
+        switch (com_mode(ch)) {
+        case 1:
+            latch[ch] ^= 1u;
+            break;
+        case 2:
+            latch[ch] = 0;
+            break;
+        case 3:
+            latch[ch] = 1;
+            break;
+        default:
+            break;
+        }
+        update_pin(ch, a->cycle);
+    }
+}
+
+static void hook_eecr(avr_t *a, avr_io_addr_t addr, uint8_t v, void *param) {
+    call_orig(a, addr, v, param);
+    if (v & 0x02u) /* EEPE */
+        eeprom_dirty = 1;
+}
+
+/* Configuration notes from the firmware (port/avr/simnote.h). */
+static char note_buf[512], note_last[512];
+static size_t note_len;
+static unsigned notes;
+
+static void hook_gpior2(avr_t *a, avr_io_addr_t addr, uint8_t v, void *param) {
+    (void)param;
+    a->data[addr] = v;
+    if (v == '\n') {
+        note_buf[note_len] = 0;
+        memcpy(note_last, note_buf, note_len + 1);
+        note_len = 0;
+        notes++;
+    } else if (note_len + 1 < sizeof note_buf) {
+        note_buf[note_len++] = (char)v;
+    }
+}
+
+/* ------------------------------------------------------------------ reset */
+
+static void (*core_reset)(avr_t *);
+static int next_reset_external;
+
+static void on_reset(avr_t *a) {
+    if (core_reset)
+        core_reset(a);
+    timer_running = 0;
+    latch[0] = latch[1] = 0;
+    resets++;
+    if (next_reset_external) {
+        a->data[A_MCUSR] |= 1u << EXTRF_BIT;
+        next_reset_external = 0;
+    }
+    /* all pins are inputs now: the gate pull-downs switch the LEDs off */
+    update_pin(0, a->cycle);
+    update_pin(1, a->cycle);
+    if (bus_log)
+        fprintf(bus_log, "%lld reset %u\n", (long long)ns_of_cycles(a->cycle), resets);
+}
+
+/* ------------------------------------------------------------------ UART <-> pty */
+
+static int pty_fd = -1;
+static int pty_hup = 1;
+static uint8_t rxq[65536];
+static size_t rxq_head, rxq_tail; /* bytes from the host, waiting for the wire */
+static uint64_t rx_next_cycle;    /* when the next start bit may begin */
+
+typedef struct txbyte {
+    uint64_t done;
+    uint8_t b;
+} txbyte;
+static txbyte txq[4096];
+static size_t txq_head, txq_tail;
+static uint64_t tx_wire_free;
+
+/* One character on the wire, in CPU cycles, from the USART0 configuration. */
+static uint64_t frame_cycles(void) {
+    uint8_t c = avr->data[A_UCSR0C];
+    unsigned ubrr = (unsigned)(avr->data[A_UBRR0L] | (avr->data[A_UBRR0H] & 0x0Fu) << 8);
+    unsigned bit = (ubrr + 1u) * ((avr->data[A_UCSR0A] & 0x02u) ? 8u : 16u);
+    unsigned data_bits = 5u + ((c >> 1) & 3u);
+    unsigned parity = (c & 0x20u) ? 1u : 0u;
+    unsigned stop = (c & 0x08u) ? 2u : 1u;
+    return (uint64_t)bit * (1u + data_bits + parity + stop);
+}
+
+static void on_uart_out(struct avr_irq_t *irq, uint32_t value, void *param) {
+    (void)irq, (void)param;
+    uint64_t start = avr->cycle > tx_wire_free ? avr->cycle : tx_wire_free;
+    uint64_t done = start + frame_cycles();
+    tx_wire_free = done;
+    if (bus_log)
+        fprintf(bus_log, "%lld tx 0x%02x %lld %lld\n", (long long)ns_of_cycles(avr->cycle),
+                value & 0xFFu, (long long)ns_of_cycles(start), (long long)ns_of_cycles(done));
+    size_t next = (txq_tail + 1) % (sizeof txq / sizeof txq[0]);
+    if (next != txq_head) {
+        txq[txq_tail] = (txbyte){done, (uint8_t)value};
+        txq_tail = next;
+    }
+}
+
+static void on_de(struct avr_irq_t *irq, uint32_t value, void *param) {
+    (void)irq, (void)param;
+    static int last = -1;
+    int v = (int)(value & 1u);
+    if (bus_log && v != last)
+        fprintf(bus_log, "%lld de %d\n", (long long)ns_of_cycles(avr->cycle), v);
+    last = v;
+}
+
+static avr_irq_t *uart_in;
+
+static void inject_rx(void) {
+    if (rxq_head == rxq_tail || avr->cycle < rx_next_cycle)
+        return;
+    uint8_t b = rxq[rxq_head];
+    rxq_head = (rxq_head + 1) % sizeof rxq;
+    if (bus_log)
+        fprintf(bus_log, "%lld rx 0x%02x\n", (long long)ns_of_cycles(avr->cycle), b);
+    avr_raise_irq(uart_in, b);
+    rx_next_cycle = avr->cycle + frame_cycles();
+}
+
+static void open_pty(void) {
+    pty_fd = posix_openpt(O_RDWR | O_NOCTTY);
+    if (pty_fd < 0 || grantpt(pty_fd) || unlockpt(pty_fd))
+        die("cannot create a pty", strerror(errno));
+    const char *name = ptsname(pty_fd);
+    int s = open(name, O_RDWR | O_NOCTTY);
+    if (s >= 0) { /* raw by default, for clients that do not set it themselves */
+        struct termios t;
+        if (tcgetattr(s, &t) == 0) {
+            cfmakeraw(&t);
+            tcsetattr(s, TCSANOW, &t);
+        }
+        close(s);
+    }
+    fcntl(pty_fd, F_SETFL, fcntl(pty_fd, F_GETFL) | O_NONBLOCK);
+    printf("pty: %s\n", name);
+    fflush(stdout);
+}
+
+static void reset_mcu_external(void) {
+    next_reset_external = 1;
+    avr_reset(avr);
+}
+
+static void service_pty(void) {
+    if (pty_fd < 0)
+        return;
+    struct pollfd p = {.fd = pty_fd, .events = POLLIN};
+    int hup = 0;
+    if (poll(&p, 1, 0) > 0 && (p.revents & POLLHUP))
+        hup = 1;
+    if (pty_hup && !hup && opt.reset_on_open) /* host opened the port: DTR auto-reset */
+        reset_mcu_external();
+    pty_hup = hup;
+    if (!hup) {
+        uint8_t buf[512];
+        for (;;) {
+            size_t room = (rxq_head + sizeof rxq - rxq_tail - 1) % sizeof rxq;
+            if (room == 0)
+                break;
+            ssize_t n = read(pty_fd, buf, room < sizeof buf ? room : sizeof buf);
+            if (n <= 0)
+                break;
+            for (ssize_t i = 0; i < n; i++) {
+                rxq[rxq_tail] = buf[i];
+                rxq_tail = (rxq_tail + 1) % sizeof rxq;
+            }
+        }
+    }
+    while (txq_head != txq_tail && txq[txq_head].done <= avr->cycle) {
+        if (!hup) {
+            ssize_t n = write(pty_fd, &txq[txq_head].b, 1);
+            if (n < 0 && errno == EAGAIN)
+                break;
+        }
+        txq_head = (txq_head + 1) % (sizeof txq / sizeof txq[0]);
+    }
+}
+
+/* ------------------------------------------------------------------ files */
+
+static void write_atomic(const char *path, const void *data, size_t len) {
+    char tmp[4096];
+    snprintf(tmp, sizeof tmp, "%s.tmp%d", path, (int)getpid());
+    FILE *f = fopen(tmp, "wb");
+    if (!f || fwrite(data, 1, len, f) != len || fclose(f) != 0) {
+        fprintf(stderr, "beacon-avrsim: error: cannot write %s: %s\n", path, strerror(errno));
+        return;
+    }
+    if (rename(tmp, path) != 0)
+        fprintf(stderr, "beacon-avrsim: error: cannot rename %s: %s\n", tmp, strerror(errno));
+}
+
+static void save_eeprom(void) {
+    if (!opt.eeprom)
+        return;
+    uint8_t buf[EEPROM_BYTES];
+    avr_eeprom_desc_t d = {.ee = buf, .offset = 0, .size = EEPROM_BYTES};
+    avr_ioctl(avr, AVR_IOCTL_EEPROM_GET, &d);
+    write_atomic(opt.eeprom, buf, sizeof buf);
+    eeprom_dirty = 0;
+}
+
+static void load_eeprom(void) {
+    FILE *f = fopen(opt.eeprom, "rb");
+    if (!f) {
+        if (errno == ENOENT)
+            return; /* erased EEPROM; created on exit */
+        die("cannot read the EEPROM file", opt.eeprom);
+    }
+    uint8_t buf[EEPROM_BYTES + 1];
+    size_t n = fread(buf, 1, sizeof buf, f);
+    fclose(f);
+    if (n != EEPROM_BYTES) {
+        char msg[128];
+        snprintf(msg, sizeof msg, "EEPROM file must hold exactly %u bytes, has %zu",
+                 (unsigned)EEPROM_BYTES, n);
+        die(msg, opt.eeprom);
+    }
+    avr_eeprom_desc_t d = {.ee = buf, .offset = 0, .size = EEPROM_BYTES};
+    avr_ioctl(avr, AVR_IOCTL_EEPROM_SET, &d);
+}
+
+static int cmp_event(const void *a, const void *b) {
+    const edge_event *x = a, *y = b;
+    if (x->tick != y->tick)
+        return x->tick < y->tick ? -1 : 1;
+    return 0;
+}
+
+static void write_trace(void) {
+    if (!opt.trace)
+        return;
+    /* events are nearly sorted; a stable merge keeps per-channel order */
+    for (size_t i = 1; i < n_events; i++) {
+        edge_event e = events[i];
+        size_t j = i;
+        while (j > 0 && cmp_event(&events[j - 1], &e) > 0) {
+            events[j] = events[j - 1];
+            j--;
+        }
+        events[j] = e;
+    }
+    size_t cap = 1024 + n_events * 32;
+    char *out = malloc(cap);
+    if (!out)
+        die("out of memory", NULL);
+    size_t len = 0;
+    len += (size_t)snprintf(out + len, cap - len, "# source=beacon-avrsim clock_hz=%lu\n",
+                            (unsigned long)CLOCK_HZ);
+    /* the newest configuration note: key=value pairs, one header line each */
+    char note[sizeof note_last];
+    memcpy(note, note_last, sizeof note);
+    for (char *tok = strtok(note, " "); tok; tok = strtok(NULL, " "))
+        if (strchr(tok, '='))
+            len += (size_t)snprintf(out + len, cap - len, "# %s\n", tok);
+    len += (size_t)snprintf(out + len, cap - len, "# resets=%u timer_starts=%u notes=%u\n",
+                            resets, timer_starts, notes);
+    uint8_t lv[2] = {0, 0};
+    for (size_t i = 0; i < n_events;) {
+        int64_t t = events[i].tick;
+        while (i < n_events && events[i].tick == t) {
+            lv[events[i].ch] = events[i].level;
+            i++;
+        }
+        /* t_ns = floor(tick * 1e9 / clock_hz + 1/2) (SPEC §5) */
+        long long tns = (long long)((t * 2000000000LL + (int64_t)CLOCK_HZ) / (2 * (int64_t)CLOCK_HZ));
+        len += (size_t)snprintf(out + len, cap - len, "%lld %u %u\n", tns, lv[0], lv[1]);
+    }
+    write_atomic(opt.trace, out, len);
+    free(out);
+}
+
+/* ------------------------------------------------------------------ main */
+
+static void on_signal(int sig) {
+    (void)sig;
+    stop_requested = 1;
+}
+
+static void no_sleep(avr_t *a, avr_cycle_count_t how_long) {
+    (void)a, (void)how_long;
+}
+
+static void usage(void) {
+    puts("usage: beacon-avrsim [options]\n"
+         "  --elf FILE          application ELF (default firmware/build/avr/beacon.elf)\n"
+         "  --bootloader HEX    load a bootloader (optiboot) at its address; reset vectors to it\n"
+         "  --uart-pty          bridge USART0 to a new pty; first stdout line 'pty: /dev/pts/N'\n"
+         "  --reset-on-open     external reset when the host opens the pty (the DTR auto-reset\n"
+         "                      of an Arduino-style board; a pty has no DTR line)\n"
+         "  --trace FILE        LED edge trace (DESIGN.md format, SPEC section 5)\n"
+         "  --eeprom FILE       EEPROM image (1024 bytes), loaded at start, saved on every write\n"
+         "  --duration S        simulated seconds, then exit (default: until SIGINT/SIGTERM)\n"
+         "  --realtime          pace the simulation to the wall clock\n"
+         "  --bus-log FILE      RS-485 log: 't_ns de L', 't_ns tx 0xBB start_ns end_ns',\n"
+         "                      't_ns rx 0xBB', 't_ns reset N'\n"
+         "  --hang-at S         write the hang key to GPIOR2 at S seconds (beacon-faults.elf)\n"
+         "  --flash-dump FILE   write the 32 KB flash image on exit\n"
+         "  --quiet             no summary on stderr");
+}
+
+int main(int argc, char **argv) {
+    static const struct option longopts[] = {
+        {"elf", required_argument, 0, 'e'},        {"trace", required_argument, 0, 't'},
+        {"eeprom", required_argument, 0, 'E'},     {"duration", required_argument, 0, 'd'},
+        {"realtime", no_argument, 0, 'r'},         {"uart-pty", no_argument, 0, 'p'},
+        {"bootloader", required_argument, 0, 'b'}, {"reset-on-open", no_argument, 0, 'R'},
+        {"flash-dump", required_argument, 0, 'f'}, {"bus-log", required_argument, 0, 'l'},
+        {"hang-at", required_argument, 0, 'H'},    {"quiet", no_argument, 0, 'q'},
+        {"help", no_argument, 0, 'h'},             {0, 0, 0, 0}};
+    int c;
+    char *end;
+    while ((c = getopt_long(argc, argv, "", longopts, NULL)) != -1) {
+        switch (c) {
+        case 'e': opt.elf = optarg; break;
+        case 't': opt.trace = optarg; break;
+        case 'E': opt.eeprom = optarg; break;
+        case 'd':
+            opt.duration = strtod(optarg, &end);
+            if (*end || !(opt.duration > 0))
+                die("--duration expects a positive number of seconds, got", optarg);
+            break;
+        case 'H':
+            opt.hang_at = strtod(optarg, &end);
+            if (*end || !(opt.hang_at >= 0))
+                die("--hang-at expects a number of seconds, got", optarg);
+            break;
+        case 'r': opt.realtime = 1; break;
+        case 'p': opt.uart_pty = 1; break;
+        case 'b': opt.bootloader = optarg; break;
+        case 'R': opt.reset_on_open = 1; break;
+        case 'f': opt.flash_dump = optarg; break;
+        case 'l': opt.bus_log = optarg; break;
+        case 'q': opt.quiet = 1; break;
+        case 'h': usage(); return 0;
+        default: fprintf(stderr, "beacon-avrsim: error: bad option (see --help)\n"); return 2;
+        }
+    }
+    if (optind < argc)
+        die("unexpected argument", argv[optind]);
+    if (!opt.elf)
+        opt.elf = BEACON_DEFAULT_ELF;
+
+    avr = avr_make_mcu_by_name("atmega328p");
+    if (!avr)
+        die("simavr has no atmega328p core", NULL);
+    avr_init(avr);
+    avr->frequency = CLOCK_HZ;
+    avr->log = LOG_ERROR;
+    avr->sleep = no_sleep;
+
+    if (strcmp(opt.elf, "none") != 0) {
+        if (access(opt.elf, R_OK) != 0)
+            die("cannot read the ELF file", opt.elf);
+        static elf_firmware_t fw;
+        memset(&fw, 0, sizeof fw);
+        if (elf_read_firmware(opt.elf, &fw) != 0)
+            die("not a loadable AVR ELF file", opt.elf);
+        fw.frequency = CLOCK_HZ;
+        avr_load_firmware(avr, &fw);
+    }
+    avr->codeend = avr->flashend;
+    if (opt.bootloader) {
+        uint32_t size = 0, base = 0;
+        uint8_t *boot = read_ihex_file(opt.bootloader, &size, &base);
+        if (!boot)
+            die("cannot read the bootloader hex file", opt.bootloader);
+        if (base + size > avr->flashend + 1u || base < 0x7000u)
+            die("bootloader does not fit the boot section", opt.bootloader);
+        memcpy(avr->flash + base, boot, size);
+        free(boot);
+        avr->reset_pc = base; /* BOOTRST fuse programmed */
+        avr->pc = base;
+    }
+    if (opt.eeprom)
+        load_eeprom();
+    if (opt.bus_log) {
+        bus_log = fopen(opt.bus_log, "w");
+        if (!bus_log)
+            die("cannot write the bus log", opt.bus_log);
+    }
+
+    /* hooks */
+    avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_TIMER_GETIRQ('1'), TIMER_IRQ_OUT_COMP),
+                            on_compare, (void *)(uintptr_t)0);
+    avr_irq_register_notify(
+        avr_io_getirq(avr, AVR_IOCTL_TIMER_GETIRQ('1'), TIMER_IRQ_OUT_COMP + 1), on_compare,
+        (void *)(uintptr_t)1);
+    avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_IOPORT_GETIRQ('B'), IOPORT_IRQ_REG_PORT),
+                            on_portb, NULL);
+    avr_irq_register_notify(
+        avr_io_getirq(avr, AVR_IOCTL_IOPORT_GETIRQ(RD_PIN_RS485_DE_LETTER), RD_PIN_RS485_DE_BIT),
+        on_de, NULL);
+    wrap_write(A_TCCR1A, hook_tccr1a, &w_tccr1a);
+    wrap_write(A_TCCR1B, hook_tccr1b, &w_tccr1b);
+    wrap_write(A_EECR, hook_eecr, &w_eecr);
+    avr_register_io_write(avr, A_TCCR1C, hook_tccr1c, NULL);
+    avr_register_io_write(avr, A_GPIOR2, hook_gpior2, NULL);
+    core_reset = avr->reset;
+    avr->reset = on_reset;
+
+    uint32_t flags = 0; /* no console echo, no polling sleeps */
+    avr_ioctl(avr, AVR_IOCTL_UART_SET_FLAGS('0'), &flags);
+    uart_in = avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_INPUT);
+    avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_OUTPUT),
+                            on_uart_out, NULL);
+    if (opt.uart_pty)
+        open_pty();
+
+    signal(SIGINT, on_signal);
+    signal(SIGTERM, on_signal);
+    signal(SIGPIPE, SIG_IGN);
+
+    uint64_t limit = opt.duration > 0 ? (uint64_t)(opt.duration * CLOCK_HZ) : UINT64_MAX;
+    uint64_t hang_cycle = opt.hang_at >= 0 ? (uint64_t)(opt.hang_at * CLOCK_HZ) : UINT64_MAX;
+    struct timespec wall0;
+    clock_gettime(CLOCK_MONOTONIC, &wall0);
+    int crashed = 0;
+    while (!stop_requested && avr->cycle < limit) {
+        uint64_t slice_end = avr->cycle + SLICE_CYCLES;
+        while (avr->cycle < slice_end) {
+            int st = avr_run(avr);
+            if (st == cpu_Done || st == cpu_Crashed) {
+                crashed = 1;
+                break;
+            }
+            if (rxq_head != rxq_tail)
+                inject_rx();
+        }
+        if (crashed)
+            break;
+        if (avr->cycle >= hang_cycle) {
+            avr->data[A_GPIOR2] = HANG_KEY;
+            hang_cycle = UINT64_MAX;
+            if (bus_log)
+                fprintf(bus_log, "%lld hang\n", (long long)ns_of_cycles(avr->cycle));
+        }
+        service_pty();
+        if (eeprom_dirty)
+            save_eeprom();
+        if (opt.realtime) {
+            struct timespec now;
+            clock_gettime(CLOCK_MONOTONIC, &now);
+            int64_t wall_ns = (now.tv_sec - wall0.tv_sec) * 1000000000LL + (now.tv_nsec - wall0.tv_nsec);
+            int64_t ahead = ns_of_cycles(avr->cycle) - wall_ns;
+            if (ahead > 200000) {
+                struct timespec d = {ahead / 1000000000LL, ahead % 1000000000LL};
+                nanosleep(&d, NULL);
+            }
+        }
+    }
+    write_trace();
+    save_eeprom();
+    if (opt.flash_dump)
+        write_atomic(opt.flash_dump, avr->flash, avr->flashend + 1u);
+    if (bus_log)
+        fclose(bus_log);
+    if (!opt.quiet)
+        fprintf(stderr, "beacon-avrsim: %.6f s simulated, %zu edge events, %u resets%s\n",
+                (double)avr->cycle / CLOCK_HZ, n_events, resets, crashed ? ", CPU crashed" : "");
+    return crashed ? 1 : 0;
+}

@@ -1,0 +1,39 @@
+# ringdot beacon board: the single source for pins, clock, LED geometry and driver timing.
+# `python -m ringdot.codegen` turns it into firmware/port/gen/board.h (checked for staleness by `make check`).
+# Units: Hz, seconds, metres. Pins are "P<port><bit>" names of the ATmega328P.
+board: ringdot-beacon-r1
+mcu:
+  part: atmega328p
+  avrdude_part: m328p
+  clock_hz: 16000000          # external crystal, low-power crystal oscillator fuses
+  clock_source: crystal
+  flash_bytes: 32768
+  bootloader_bytes: 512       # optiboot in the boot section at 0x7E00
+  ram_bytes: 2048
+  eeprom_bytes: 1024
+pins:
+  ring: {pin: PB1, function: OC1A}     # outer LED, Timer1 output compare A
+  dot: {pin: PB2, function: OC1B}      # inner LED, Timer1 output compare B
+  rs485_de: {pin: PD2, active: high}   # driver enable (and /RE tied to it) of the RS-485 transceiver
+  uart_rx: {pin: PD0, function: RXD0}
+  uart_tx: {pin: PD1, function: TXD0}
+  status_led: {pin: PB5, active: high}
+led:
+  # default geometry of one fixture, metres (site.yaml may override per beacon)
+  dot_diameter: 0.020
+  ring_inner_diameter: 0.060
+  ring_outer_diameter: 0.080
+  ring_current_a: 0.35
+  dot_current_a: 0.35
+driver:
+  # low-side N-MOSFET per channel, gate driven from the MCU pin through a gate resistor (see hardware/driver.md)
+  topology: low-side-nmos
+  gate_resistor_ohm: 47
+  turn_on_delay_s: 40.0e-9     # t_d(on): pin edge -> drain current starts
+  rise_time_s: 60.0e-9         # t_r: LED current 10 % -> 90 %
+  turn_off_delay_s: 120.0e-9   # t_d(off)
+  fall_time_s: 90.0e-9         # t_f
+  led_response_s: 100.0e-9     # LED optical rise/fall (phosphor-less die; white phosphor adds ~ 0.5 us, see driver.md)
+uart:
+  default_baud: 19200
+  bauds: [9600, 19200, 38400, 57600, 115200]

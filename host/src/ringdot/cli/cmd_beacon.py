@@ -1,0 +1,262 @@
+"""``ringdot beacon``: talk to beacons over RS-485 Modbus RTU (scan, info, get, set, save, reboot, identify,
+commission). Register names, ranges and enums come from the generated map (``protocol/registers.yaml``)."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+from ringdot import registers as regmap
+from ringdot.device.modbus_client import BeaconClient, scan
+from ringdot.device.register_values import format_value, physical
+from ringdot.device.register_values import register as _reg
+from ringdot.errors import DeviceError, RingdotError
+
+#: a probe during a scan waits this long per address (a pty or a short bus answers in a few ms)
+SCAN_TIMEOUT_S = 0.05
+
+
+def _common(p: argparse.ArgumentParser, suppress: bool) -> None:
+    d = (lambda v: argparse.SUPPRESS) if suppress else (lambda v: v)
+    p.add_argument("--port", default=d(None), help="serial port of the RS-485 adapter (e.g. /dev/ttyUSB0)")
+    p.add_argument("--baud", type=int, default=d(19200), help="bit rate (default 19200)")
+    p.add_argument("--parity", choices=["E", "O", "N"], default=d("E"), help="parity (default E: 8E1)")
+    p.add_argument("--address", type=int, default=d(1), help="Modbus address of the beacon (default 1)")
+    p.add_argument("--timeout", type=float, default=d(None), help="answer timeout per try, seconds")
+    p.add_argument("--json", action="store_true", default=d(False), help="machine-readable output")
+
+
+def register(reg: Any) -> None:
+    reg.group("beacon", "configure beacons over Modbus RTU")
+    group_parser = reg._sub.choices["beacon"]
+    _common(group_parser, suppress=False)
+
+    p = reg.subcommand("beacon", "scan", "find the beacons on the bus (addresses 1-247)", _cmd_scan)
+    _common(p, True)
+    p.add_argument("--first", type=int, default=1, help="first address (default 1)")
+    p.add_argument("--last", type=int, default=247, help="last address (default 247)")
+
+    p = reg.subcommand("beacon", "info", "identification, versions, configuration and counters", _cmd_info)
+    _common(p, True)
+
+    p = reg.subcommand("beacon", "get", "read registers (all when no NAME is given)", _cmd_get)
+    _common(p, True)
+    p.add_argument("names", nargs="*", metavar="NAME")
+
+    p = reg.subcommand("beacon", "set", "write registers: NAME=VALUE (enum names and units accepted)", _cmd_set)
+    _common(p, True)
+    p.add_argument("assignments", nargs="+", metavar="NAME=VALUE")
+    p.add_argument("--apply", action="store_true", help="make the staged values live")
+    p.add_argument("--save", action="store_true", help="apply and persist to EEPROM")
+
+    p = reg.subcommand("beacon", "save", "persist the staged configuration to EEPROM", _cmd_save)
+    _common(p, True)
+    p = reg.subcommand("beacon", "apply", "make the staged configuration live", _cmd_apply)
+    _common(p, True)
+    p = reg.subcommand("beacon", "reboot", "restart the beacon (boots its saved configuration)", _cmd_reboot)
+    _common(p, True)
+    p = reg.subcommand("beacon", "identify", "blink the identify pattern", _cmd_identify)
+    _common(p, True)
+    p.add_argument("--seconds", type=int, default=10, help="duration (default 10 s)")
+
+    p = reg.subcommand(
+        "beacon", "commission", "assign IDs/codings from a site file and an address map, apply, save, verify",
+        _cmd_commission,
+    )
+    _common(p, True)
+    p.add_argument("--site", required=True, help="site.yaml")
+    p.add_argument("--map", required=True, dest="address_map", help="CSV address,id[,coding]")
+
+
+def _client(args: argparse.Namespace, timeout: float | None = None) -> BeaconClient:
+    if not args.port:
+        raise RingdotError("--port: expected the serial port of the RS-485 adapter (e.g. --port /dev/ttyUSB0)")
+    kw: dict[str, Any] = {}
+    t = args.timeout if args.timeout is not None else timeout
+    if t is not None:
+        kw["timeout"] = t
+    return BeaconClient(args.port, baud=args.baud, parity=args.parity, address=args.address, **kw).open()
+
+
+def _emit(args: argparse.Namespace, obj: Any, lines: list[str]) -> None:
+    if args.json:
+        from ringdot.cli.main import print_json
+
+        print_json(obj)
+    else:
+        for line in lines:
+            print(line)
+
+
+def _cmd_scan(args: argparse.Namespace) -> int:
+    if not 1 <= args.first <= args.last <= 247:
+        raise RingdotError(f"--first/--last: expected 1 <= first <= last <= 247, got {args.first}..{args.last}")
+    timeout = args.timeout if args.timeout is not None else SCAN_TIMEOUT_S
+    if not args.port:
+        raise RingdotError("--port: expected the serial port of the RS-485 adapter (e.g. --port /dev/ttyUSB0)")
+    # one try per address: an empty address costs one short timeout only
+    with BeaconClient(args.port, baud=args.baud, parity=args.parity, timeout=timeout, retries=0) as c:
+        found = scan(c, range(args.first, args.last + 1))
+    beacons = []
+    with _client(args) as c:
+        for a in found:
+            c.address = a
+            entry: dict[str, Any] = {"address": a}
+            try:
+                raw = c.read_many_raw(["beacon_id", "coding", "fw_version"])
+                entry.update(
+                    beacon_id=raw["beacon_id"],
+                    coding=format_value(_reg("coding"), raw["coding"]),
+                    fw_version=f"{raw['fw_version'] >> 8}.{raw['fw_version'] & 0xFF}",
+                )
+            except DeviceError as exc:
+                entry["error"] = str(exc)
+            beacons.append(entry)
+    lines = [f"{len(found)} beacon(s) on {args.port} at {args.baud} Bd"]
+    for b in beacons:
+        if "error" in b:
+            lines.append(f"  {b['address']:3d}  {b['error']}")
+        else:
+            lines.append(f"  {b['address']:3d}  id {b['beacon_id']}  {b['coding']}  fw {b['fw_version']}")
+    _emit(args, {"port": args.port, "found": found, "beacons": beacons}, lines)
+    return 0
+
+
+def _value_text(name: str, raw: int) -> str:
+    reg = _reg(name)
+    v = format_value(reg, raw)
+    phys = physical(reg, raw)
+    text = str(v)
+    if reg.unit not in ("-", "") and reg.enum is None:
+        text += f" [{reg.unit}]"
+    if phys is not None and reg.unit not in ("s",):
+        text += f" = {phys:.9g} {'s' if reg.unit.endswith('tick') else 'fps'}"
+    return text
+
+
+def _cmd_info(args: argparse.Namespace) -> int:
+    with _client(args) as c:
+        info = c.device_info()
+        raw = c.read_many_raw([n for n, r in regmap.REGISTERS.items() if r.access != "w"])
+    config = {n: format_value(_reg(n), raw[n]) for n, r in regmap.HOLDING.items() if n in raw}
+    inputs = {n: raw[n] for n in regmap.INPUT if n in raw}
+    status_bits = [k for k, bit in regmap.ENUMS["status"].items() if inputs.get("status", 0) & bit]
+    doc = {**info.as_dict(), "config": config, "inputs": inputs, "status_flags": status_bits}
+    lines = [
+        f"beacon {args.address} on {args.port}: {info.vendor} {info.product} revision {info.revision}",
+        f"  firmware {info.fw_version_text}, config layout {info.config_layout_version}"
+        f" (host expects {regmap.LAYOUT_VERSION})",
+        f"  status: {', '.join(status_bits) or '-'}",
+        "  config:",
+        *[f"    {n:18s} {_value_text(n, raw[n])}" for n in regmap.HOLDING if n in raw],
+        "  counters and state:",
+        *[f"    {n:26s} {inputs[n]}" for n in inputs],
+    ]
+    _emit(args, doc, lines)
+    return 0
+
+
+def _cmd_get(args: argparse.Namespace) -> int:
+    names = args.names or [n for n, r in regmap.REGISTERS.items() if r.access != "w"]
+    for n in names:
+        _reg(n)  # unknown names fail before the port is opened
+    with _client(args) as c:
+        raw = c.read_many_raw(names)
+    doc = {n: format_value(_reg(n), raw[n]) for n in names}
+    _emit(args, doc, [f"{n} = {_value_text(n, raw[n])}" for n in names])
+    return 0
+
+
+def _parse_assignments(items: list[str]) -> list[tuple[str, int]]:
+    from ringdot.device.register_values import parse_value
+
+    out = []
+    for item in items:
+        if "=" not in item:
+            raise RingdotError(f"{item!r}: expected NAME=VALUE")
+        name, value = (s.strip() for s in item.split("=", 1))
+        out.append((name, parse_value(_reg(name), value)))
+    return out
+
+
+def _cmd_set(args: argparse.Namespace) -> int:
+    pairs = _parse_assignments(args.assignments)  # everything is checked before the first write
+    with _client(args) as c:
+        for name, raw in pairs:
+            c.write_raw(name, raw, verify=True)
+        if args.apply or args.save:
+            c.apply()
+        if args.save:
+            c.save()
+    doc = {
+        "address": args.address,
+        "written": {n: format_value(_reg(n), v) for n, v in pairs},
+        "applied": bool(args.apply or args.save),
+        "saved": bool(args.save),
+    }
+    lines = [f"{n} = {_value_text(n, v)} (verified)" for n, v in pairs]
+    if doc["applied"]:
+        lines.append("applied")
+    if doc["saved"]:
+        lines.append("saved")
+    _emit(args, doc, lines)
+    return 0
+
+
+def _simple(args: argparse.Namespace, action: str) -> int:
+    with _client(args) as c:
+        if action == "apply":
+            c.apply()
+        elif action == "save":
+            c.save()
+        elif action == "reboot":
+            c.reboot()
+        elif action == "identify":
+            if args.seconds < 1:
+                raise RingdotError(f"--seconds: expected a positive number, got {args.seconds}")
+            c.identify(args.seconds)
+    _emit(args, {"address": args.address, "done": action}, [f"beacon {args.address}: {action} done"])
+    return 0
+
+
+def _cmd_save(args: argparse.Namespace) -> int:
+    return _simple(args, "save")
+
+
+def _cmd_apply(args: argparse.Namespace) -> int:
+    return _simple(args, "apply")
+
+
+def _cmd_reboot(args: argparse.Namespace) -> int:
+    return _simple(args, "reboot")
+
+
+def _cmd_identify(args: argparse.Namespace) -> int:
+    return _simple(args, "identify")
+
+
+def _cmd_commission(args: argparse.Namespace) -> int:
+    from ringdot.device.commission import build_targets, commission, load_address_map
+    from ringdot.site import load_site
+
+    site = load_site(args.site)
+    entries = load_address_map(args.address_map)
+    targets = build_targets(site, entries, args.address_map)
+    with _client(args) as c:
+        reports = commission(c, targets)
+    failed = [r for r in reports if not r.ok]
+    lines = []
+    for r in reports:
+        if r.ok:
+            changed = ", ".join(f"{k} {a}->{b}" for k, (a, b) in r.changed.items()) or "already configured"
+            lines.append(f"  {r.address:3d}  id {r.beacon_id}: ok, saved ({changed})")
+        else:
+            lines.append(f"  {r.address:3d}  id {r.beacon_id}: FAILED at {r.stage}: {r.error}")
+    lines.insert(0, f"commissioned {len(reports) - len(failed)} of {len(reports)} beacon(s)")
+    _emit(args, {"beacons": [r.as_dict() for r in reports], "ok": not failed}, lines)
+    if failed:
+        raise DeviceError(
+            f"{len(failed)} of {len(reports)} beacon(s) not commissioned (first: address {failed[0].address}, "
+            f"{failed[0].error}); their saved configuration is unchanged"
+        )
+    return 0

@@ -1,0 +1,223 @@
+"""Generator for ``firmware/port/gen/board.h`` from ``hardware/board.yaml``.
+
+The board file is the only place where pins, clock, memory sizes, LED geometry and driver timing
+are written down; the AVR port, the simavr harness and host tools read them from here (C through
+the generated header, Python through :func:`load_board`).
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from ringdot.errors import FormatError
+
+SOURCE = "hardware/board.yaml"
+TARGET = "firmware/port/gen/board.h"
+BANNER = "generated from hardware/board.yaml by ringdot.codegen.board; do not edit"
+
+PIN_RE = re.compile(r"^P([B-D])([0-7])$")
+PIN_ROLES = ("ring", "dot", "rs485_de", "uart_rx", "uart_tx", "status_led")
+# Functions the ATmega328P offers on the pins the firmware depends on (datasheet pin table).
+REQUIRED_FUNCTION = {"ring": ("PB1", "OC1A"), "dot": ("PB2", "OC1B")}
+LED_FIELDS = ("dot_diameter", "ring_inner_diameter", "ring_outer_diameter")
+DRIVER_TIMES = ("turn_on_delay_s", "rise_time_s", "turn_off_delay_s", "fall_time_s", "led_response_s")
+
+
+@dataclass(frozen=True)
+class Pin:
+    """One MCU pin: port letter and bit number."""
+
+    port: str
+    bit: int
+
+    @property
+    def name(self) -> str:
+        return f"P{self.port}{self.bit}"
+
+
+@dataclass(frozen=True)
+class Board:
+    """The validated content of board.yaml."""
+
+    name: str
+    part: str
+    avrdude_part: str
+    clock_hz: int
+    flash_bytes: int
+    bootloader_bytes: int
+    ram_bytes: int
+    eeprom_bytes: int
+    pins: dict[str, Pin]
+    de_active_high: bool
+    led: dict[str, float]
+    driver: dict[str, float]
+    default_baud: int
+    bauds: tuple[int, ...]
+
+    @property
+    def app_flash_limit(self) -> int:
+        """Bytes available to the application below the bootloader."""
+        return self.flash_bytes - self.bootloader_bytes
+
+    def edge_delay_s(self) -> tuple[float, float]:
+        """(turn-on, turn-off) delay from a pin edge to the LED's 50 % optical level."""
+        d = self.driver
+        on = d["turn_on_delay_s"] + d["rise_time_s"] / 2 + d["led_response_s"] / 2
+        off = d["turn_off_delay_s"] + d["fall_time_s"] / 2 + d["led_response_s"] / 2
+        return on, off
+
+    def unsafe_width_s(self) -> float:
+        """Extra width of the unsafe region around a symbol boundary caused by the driver.
+
+        The whole transition (delay + 10–90 % edge + LED response) of the slower edge is a time in
+        which the light is neither H nor L; it adds to λ of dissertation §5 (eq. 5.12 ff.).
+        """
+        d = self.driver
+        on = d["turn_on_delay_s"] + d["rise_time_s"] + d["led_response_s"]
+        off = d["turn_off_delay_s"] + d["fall_time_s"] + d["led_response_s"]
+        return max(on, off)
+
+
+def _need(obj: Any, key: str, kind: type | tuple[type, ...], where: str) -> Any:
+    if not isinstance(obj, dict) or key not in obj:
+        raise FormatError(SOURCE, where, f"missing field '{key}'")
+    value = obj[key]
+    if isinstance(value, bool) or not isinstance(value, kind):
+        names = kind.__name__ if isinstance(kind, type) else " or ".join(k.__name__ for k in kind)
+        raise FormatError(SOURCE, f"{where}.{key}", f"expected {names}, got {value!r}")
+    return value
+
+
+def _positive(obj: Any, key: str, where: str) -> float:
+    value = _need(obj, key, (int, float), where)
+    if not value > 0:
+        raise FormatError(SOURCE, f"{where}.{key}", f"expected a positive number, got {value!r}")
+    return float(value)
+
+
+def parse_board(data: Any) -> Board:
+    """Validate a parsed board.yaml document; errors name the field and what was expected."""
+    if not isinstance(data, dict):
+        raise FormatError(SOURCE, None, "expected a mapping at the top level")
+    mcu = _need(data, "mcu", dict, "board")
+    clock = _need(mcu, "clock_hz", int, "mcu")
+    if not 1_000_000 <= clock <= 20_000_000:
+        raise FormatError(SOURCE, "mcu.clock_hz", f"expected 1e6..2e7 Hz, got {clock}")
+    pins_in = _need(data, "pins", dict, "board")
+    pins: dict[str, Pin] = {}
+    for role in PIN_ROLES:
+        entry = _need(pins_in, role, dict, "pins")
+        name = _need(entry, "pin", str, f"pins.{role}")
+        m = PIN_RE.match(name)
+        if not m:
+            raise FormatError(SOURCE, f"pins.{role}.pin", f"expected a pin like PB1, got {name!r}")
+        pins[role] = Pin(m.group(1), int(m.group(2)))
+    for role, (pin, function) in REQUIRED_FUNCTION.items():
+        if pins[role].name != pin or pins_in[role].get("function") != function:
+            raise FormatError(
+                SOURCE, f"pins.{role}", f"expected pin {pin} with function {function} (Timer1)"
+            )
+    used = [p.name for p in pins.values()]
+    if len(set(used)) != len(used):
+        raise FormatError(SOURCE, "pins", f"two roles share a pin: {used}")
+    if pins["uart_rx"].name != "PD0" or pins["uart_tx"].name != "PD1":
+        raise FormatError(SOURCE, "pins.uart_rx/uart_tx", "expected PD0/PD1 (USART0)")
+    de_active = pins_in["rs485_de"].get("active", "high")
+    if de_active not in ("high", "low"):
+        raise FormatError(SOURCE, "pins.rs485_de.active", f"expected high or low, got {de_active!r}")
+    led_in = _need(data, "led", dict, "board")
+    led = {k: _positive(led_in, k, "led") for k in LED_FIELDS}
+    if not led["dot_diameter"] < led["ring_inner_diameter"] < led["ring_outer_diameter"]:
+        raise FormatError(
+            SOURCE, "led", "expected dot_diameter < ring_inner_diameter < ring_outer_diameter"
+        )
+    drv_in = _need(data, "driver", dict, "board")
+    driver = {k: _positive(drv_in, k, "driver") for k in DRIVER_TIMES}
+    uart = _need(data, "uart", dict, "board")
+    bauds = _need(uart, "bauds", list, "uart")
+    if not bauds or not all(isinstance(b, int) and 300 <= b <= 1_000_000 for b in bauds):
+        raise FormatError(SOURCE, "uart.bauds", "expected a list of integer baud rates")
+    flash = _need(mcu, "flash_bytes", int, "mcu")
+    boot = _need(mcu, "bootloader_bytes", int, "mcu")
+    if not 0 <= boot < flash:
+        raise FormatError(SOURCE, "mcu.bootloader_bytes", f"expected 0..{flash - 1}")
+    return Board(
+        name=str(data.get("board", "board")),
+        part=_need(mcu, "part", str, "mcu"),
+        avrdude_part=_need(mcu, "avrdude_part", str, "mcu"),
+        clock_hz=clock,
+        flash_bytes=flash,
+        bootloader_bytes=boot,
+        ram_bytes=_need(mcu, "ram_bytes", int, "mcu"),
+        eeprom_bytes=_need(mcu, "eeprom_bytes", int, "mcu"),
+        pins=pins,
+        de_active_high=de_active == "high",
+        led=led,
+        driver=driver,
+        default_baud=_need(uart, "default_baud", int, "uart"),
+        bauds=tuple(bauds),
+    )
+
+
+def load_board(root: Path) -> Board:
+    """Read and validate ``hardware/board.yaml`` below ``root``."""
+    path = root / SOURCE
+    try:
+        data = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as exc:
+        raise FormatError(SOURCE, None, f"not valid YAML ({exc})") from None
+    return parse_board(data)
+
+
+def render_header(board: Board) -> str:
+    """The C header text for ``board``."""
+    lines = [
+        f"/* {BANNER} */",
+        "#ifndef RD_BOARD_H",
+        "#define RD_BOARD_H",
+        "",
+        f'#define RD_BOARD_NAME "{board.name}"',
+        f"#define RD_BOARD_CLOCK_HZ {board.clock_hz}UL",
+        f"#define RD_BOARD_FLASH_BYTES {board.flash_bytes}UL",
+        f"#define RD_BOARD_BOOTLOADER_BYTES {board.bootloader_bytes}UL",
+        f"#define RD_BOARD_APP_FLASH_LIMIT {board.app_flash_limit}UL",
+        f"#define RD_BOARD_RAM_BYTES {board.ram_bytes}U",
+        f"#define RD_BOARD_EEPROM_BYTES {board.eeprom_bytes}U",
+        "",
+        "/* Pins: <ROLE>_PORT/_DDR/_PIN are avr-libc register names, <ROLE>_BIT the bit number. */",
+    ]
+    for role, pin in board.pins.items():
+        tag = f"RD_PIN_{role.upper()}"
+        lines += [
+            f"#define {tag}_PORT PORT{pin.port}",
+            f"#define {tag}_DDR DDR{pin.port}",
+            f"#define {tag}_PIN PIN{pin.port}",
+            f"#define {tag}_BIT {pin.bit}",
+            f"#define {tag}_LETTER '{pin.port}'",
+        ]
+    lines += [
+        f"#define RD_PIN_RS485_DE_ACTIVE_HIGH {1 if board.de_active_high else 0}",
+        "",
+        "/* LED geometry defaults, micrometres. */",
+    ]
+    for k in LED_FIELDS:
+        lines.append(f"#define RD_LED_{k.upper()}_UM {round(board.led[k] * 1e6)}UL")
+    lines += ["", "/* MOSFET driver timing, nanoseconds. */"]
+    for k in DRIVER_TIMES:
+        lines.append(f"#define RD_DRIVER_{k[:-2].upper()}_NS {round(board.driver[k] * 1e9)}U")
+    lines.append(f"#define RD_DRIVER_UNSAFE_WIDTH_NS {round(board.unsafe_width_s() * 1e9)}U")
+    lines += ["", f"#define RD_BOARD_DEFAULT_BAUD {board.default_baud}UL"]
+    lines.append(f"#define RD_BOARD_BAUD_COUNT {len(board.bauds)}")
+    lines.append(f"#define RD_BOARD_BAUDS {{{', '.join(f'{b}UL' for b in board.bauds)}}}")
+    lines += ["", "#endif", ""]
+    return "\n".join(lines)
+
+
+def outputs(root: Path) -> list[tuple[Path, str]]:
+    """The generated board header (see :mod:`ringdot.codegen`)."""
+    return [(root / TARGET, render_header(load_board(root)))]

@@ -1,0 +1,1 @@
+"""Tools that talk to beacons: Modbus commissioning, flashing, the SPB bench."""

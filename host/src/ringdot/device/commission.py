@@ -1,0 +1,271 @@
+"""Commissioning: give every beacon on a bus its ID, coding and timing from the site file, safely.
+
+Inputs: the site (``site.yaml`` via :func:`ringdot.site.load_site`) and an address map CSV with the columns
+``address,id[,coding]`` (one beacon per line, an optional header line, ``#`` comments). The target configuration
+of each address follows from the site's protocol defaults and the beacon's own entry (coding, led_keys), with the
+timing of :func:`ringdot.protocol.timing.default_timing` unless the site fixes ``symbol_period_s``.
+
+Safety rule (the whole point of this module): per beacon, **nothing is saved until every write was verified by
+read-back and the staged configuration was applied without complaint**. So an interruption at any moment
+(port closed, beacon or simulator killed, a refused value) leaves that beacon's EEPROM config as it was, and the
+beacon keeps transmitting (either its old live config or the applied new one). After an interruption before
+``apply`` the staged registers are put back to their old values (best effort), so a later ``save`` by someone
+else cannot persist a half-written config.
+"""
+
+from __future__ import annotations
+
+import csv
+import os
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+from ringdot import registers as regmap
+from ringdot.device.modbus_client import BeaconClient
+from ringdot.device.register_values import format_value, register
+from ringdot.errors import DeviceError, FormatError, RingdotError
+
+
+@dataclass(frozen=True)
+class MapEntry:
+    """One line of the address map CSV."""
+
+    address: int
+    id: int
+    coding: str | None
+    line: int
+
+
+@dataclass
+class Target:
+    """What one bus address should be configured to: raw register values by name."""
+
+    address: int
+    beacon_id: int
+    values: dict[str, int]
+
+    def readable(self) -> dict[str, Any]:
+        return {k: format_value(register(k), v) for k, v in self.values.items()}
+
+
+@dataclass
+class BeaconReport:
+    """Outcome of commissioning one address."""
+
+    address: int
+    beacon_id: int
+    ok: bool = False
+    stage: str = "pending"  # pending, read, write, apply, verify, save, done
+    changed: dict[str, list[Any]] = field(default_factory=dict)
+    error: str | None = None
+    saved: bool = False
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "address": self.address,
+            "id": self.beacon_id,
+            "ok": self.ok,
+            "stage": self.stage,
+            "saved": self.saved,
+            "changed": self.changed,
+            "error": self.error,
+        }
+
+
+def load_address_map(path: str) -> list[MapEntry]:
+    """Parse ``address,id[,coding]`` lines; errors name the file, the line and what was expected."""
+    codings = regmap.ENUMS["coding"]
+    entries: list[MapEntry] = []
+    seen_addr: dict[int, int] = {}
+    seen_id: dict[int, int] = {}
+    try:
+        with open(path, encoding="utf-8", newline="") as fh:
+            rows = list(csv.reader(fh))
+    except UnicodeDecodeError:
+        raise FormatError(path, None, "a UTF-8 CSV file with address,id[,coding]") from None
+    for lineno, row in enumerate(rows, start=1):
+        cells = [c.strip() for c in row]
+        if not cells or not any(cells) or cells[0].startswith("#"):
+            continue
+        if lineno == 1 and cells[0].lower() == "address":
+            continue
+        if len(cells) not in (2, 3):
+            raise FormatError(path, lineno, f"2 or 3 columns address,id[,coding], got {len(cells)}")
+        try:
+            address = int(cells[0])
+        except ValueError:
+            raise FormatError(path, lineno, f"an integer address 1..247, got {cells[0]!r}") from None
+        if not 1 <= address <= 247:
+            raise FormatError(path, lineno, f"an address 1..247, got {address}")
+        try:
+            bid = int(cells[1])
+        except ValueError:
+            raise FormatError(path, lineno, f"an integer beacon id, got {cells[1]!r}") from None
+        coding = cells[2].lower() if len(cells) == 3 and cells[2] else None
+        if coding is not None and coding not in codings:
+            raise FormatError(path, lineno, f"a coding ({', '.join(codings)}), got {cells[2]!r}")
+        if address in seen_addr:
+            raise FormatError(path, lineno, f"a unique address ({address} is also on line {seen_addr[address]})")
+        if bid in seen_id:
+            raise FormatError(path, lineno, f"a unique id ({bid} is also on line {seen_id[bid]})")
+        seen_addr[address] = lineno
+        seen_id[bid] = lineno
+        entries.append(MapEntry(address=address, id=bid, coding=coding, line=lineno))
+    if not entries:
+        raise FormatError(path, None, "at least one address,id line")
+    return entries
+
+
+def build_targets(site: Any, entries: list[MapEntry], map_path: str = "addresses.csv") -> list[Target]:
+    """Per-address target configuration (raw register values), checked before any beacon is touched."""
+    from ringdot.protocol.timing import default_timing
+
+    proto = site.protocol
+    by_id = site.by_id
+    targets: list[Target] = []
+    for e in entries:
+        beacon = by_id.get(e.id)
+        if beacon is None:
+            raise FormatError(map_path, e.line, f"an id listed in the site file ({e.id} is not)")
+        coding = e.coding or beacon.coding or proto.coding
+        keys = getattr(beacon, "led_keys", None) or getattr(proto, "led_keys", None)
+        if proto.symbol_period_s is not None:
+            from ringdot.protocol.timing import Timing
+
+            timing = Timing.from_seconds(proto.symbol_period_s, clock_hz=regmap.CLOCK_HZ)
+            if coding not in ("rupsook", "spb", "steady", "off"):
+                base = default_timing(coding, proto.fps_nominal, proto.bits, proto.header, clock_hz=regmap.CLOCK_HZ)
+                timing = Timing(
+                    clock_hz=timing.clock_hz,
+                    symbol_period_q16=timing.symbol_period_q16,
+                    carrier_n=base.carrier_n,
+                    hf_half_period=base.hf_half_period,
+                )
+        else:
+            timing = default_timing(coding, proto.fps_nominal, proto.bits, proto.header, clock_hz=regmap.CLOCK_HZ)
+        _check_program(coding, e.id, proto.bits, proto.header, map_path, e.line)
+        values: dict[str, int] = {
+            "beacon_id": e.id,
+            "id_bits": int(proto.bits),
+            "coding": regmap.ENUMS["coding"][coding],
+            "header": regmap.ENUMS["header"][proto.header],
+            "symbol_period": int(timing.symbol_period_q16),
+            "carrier_n": int(timing.carrier_n),
+            "hf_half_period": int(timing.hf_half_period),
+            "fps_nominal": int(round(proto.fps_nominal * 100)),
+        }
+        if keys is not None:
+            values["led_keys"] = regmap.ENUMS["led_keys"][keys]
+        for name, raw in values.items():
+            reg = register(name)
+            if not reg.accepts(raw):
+                from ringdot.device.register_values import describe_range
+
+                raise FormatError(
+                    map_path, e.line, f"{name}={raw} for address {e.address} within {describe_range(reg)}"
+                )
+        targets.append(Target(address=e.address, beacon_id=e.id, values=values))
+    return targets
+
+
+def _check_program(coding: str, beacon_id: int, bits: int, header: str, source: str, line: int) -> None:
+    """Refuse an ID the coding cannot carry (ID ≥ 2^B, short header with LSB 0, Lookup header clash)."""
+    if not 0 <= beacon_id < 1 << bits:
+        raise FormatError(source, line, f"an id below 2^{bits} = {1 << bits}, got {beacon_id}")
+    if coding in ("off", "steady", "spb"):
+        return
+    try:
+        from ringdot.protocol import encode
+    except ImportError:
+        return
+    try:
+        if coding == "rupsook":
+            encode(coding, beacon_id, bits, header=header)
+        else:
+            encode(coding, beacon_id, bits)
+    except RingdotError as exc:
+        raise FormatError(source, line, f"an id that {coding} can carry ({exc})") from None
+    except TypeError:
+        return  # encoder with another signature: the beacon's apply check still guards
+
+
+def commission_one(
+    client: BeaconClient, target: Target, on_stage: Callable[[BeaconReport], None] | None = None
+) -> BeaconReport:
+    """Write, verify, apply, verify, save one beacon. Raises nothing for beacon problems: see the report."""
+    report = BeaconReport(address=target.address, beacon_id=target.beacon_id)
+    client.address = target.address
+    before: dict[str, int] = {}
+    written: list[str] = []
+
+    def stage(name: str) -> None:
+        report.stage = name
+        if on_stage is not None:
+            on_stage(report)
+
+    try:
+        stage("read")
+        before = client.read_many_raw(list(target.values))
+        stage("write")
+        for name, raw in target.values.items():
+            if before.get(name) != raw:
+                client.write_raw(name, raw, verify=True)  # verified by read-back
+                written.append(name)
+                report.changed[name] = [format_value(register(name), before.get(name, -1)), format_value(register(name), raw)]
+        stage("verify")
+        staged = client.read_many_raw(list(target.values))
+        bad = {n: (staged[n], v) for n, v in target.values.items() if staged.get(n) != v}
+        if bad:
+            raise DeviceError(f"beacon {target.address}: staged values differ after writing: {bad}")
+        stage("apply")
+        client.apply()
+        status = client.read_raw("status")
+        if status & regmap.ENUMS["status"]["staged_dirty"]:
+            raise DeviceError(f"beacon {target.address}: apply left the staged config different from the live one")
+        stage("save")
+        client.save()
+        report.saved = True
+        stage("check")
+        after = client.read_many_raw(list(target.values))
+        if any(after.get(n) != v for n, v in target.values.items()):
+            raise DeviceError(f"beacon {target.address}: read-back after save differs from the target")
+        report.ok = True
+        stage("done")
+    except RingdotError as exc:
+        report.error = str(exc)
+        if not report.saved and written and report.stage in ("write", "verify", "apply"):
+            _restore_staged(client, before, written)
+    return report
+
+
+def _restore_staged(client: BeaconClient, before: dict[str, int], written: list[str]) -> None:
+    """Put staged registers back to what they were (best effort; the port may be gone)."""
+    for name in written:
+        try:
+            client.write_raw(name, before[name], verify=False)
+        except RingdotError:
+            return
+
+
+def commission(
+    client: BeaconClient,
+    targets: list[Target],
+    on_stage: Callable[[BeaconReport], None] | None = None,
+) -> list[BeaconReport]:
+    """Commission every target in order; a port failure stops the run (later beacons stay untouched)."""
+    reports: list[BeaconReport] = []
+    for t in targets:
+        r = commission_one(client, t, on_stage)
+        reports.append(r)
+        if r.error and _port_gone(client):
+            for rest in targets[len(reports) :]:
+                reports.append(
+                    BeaconReport(address=rest.address, beacon_id=rest.beacon_id, error="not attempted: port lost")
+                )
+            break
+    return reports
+
+
+def _port_gone(client: BeaconClient) -> bool:
+    return not os.path.exists(client.port)

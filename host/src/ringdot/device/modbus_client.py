@@ -1,0 +1,468 @@
+"""Modbus RTU client for ringdot beacons (pymodbus ≥ 3.10 serial client, ``device_id=`` API).
+
+Every register access goes by name through the generated map :mod:`ringdot.registers`. The client
+
+* fails fast: a short timeout and few retries, so an address without a beacon costs well under 0.5 s;
+* unlocks by itself: before a write to a commissioning register it writes the unlock key, and when a write is
+  refused because the unlock lapsed (the beacon reports ``last_error = locked``) it unlocks and retries once;
+* verifies every write by reading the register back;
+* turns every failure into a one-line :class:`~ringdot.errors.DeviceError`: port missing/busy, no answer,
+  and Modbus exceptions 01–04 with the register name and, where the beacon says more, its ``last_error``.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import time
+from collections.abc import Iterable
+from dataclasses import dataclass
+from typing import Any
+
+from ringdot import registers as regmap
+from ringdot.device.register_values import (
+    Register,
+    contiguous_blocks,
+    format_value,
+    parse_value,
+    register,
+)
+from ringdot.errors import DeviceError, RingdotError
+
+#: Modbus exception codes (Modbus application protocol v1.1b3 §7)
+EXCEPTION_NAMES = {
+    1: "illegal function",
+    2: "illegal data address",
+    3: "illegal data value",
+    4: "server device failure",
+    5: "acknowledge",
+    6: "server device busy",
+}
+#: what a beacon exception usually means for the user, by code
+EXCEPTION_HINTS = {
+    1: "the beacon does not support this request",
+    2: "the register does not exist on this firmware (version mismatch?)",
+    3: "value out of range or wrong register count",
+    4: "the beacon refused the request",
+}
+PARITY = {"N": "N", "E": "E", "O": "O", "none": "N", "even": "E", "odd": "O"}
+DEFAULT_TIMEOUT_S = 0.15
+DEFAULT_RETRIES = 1
+
+
+@dataclass(frozen=True)
+class DeviceInfo:
+    """What ``ringdot beacon info`` shows: identification objects and version registers."""
+
+    address: int
+    vendor: str | None
+    product: str | None
+    revision: str | None
+    objects: dict[int, str]
+    fw_version: int | None
+    config_layout_version: int | None
+
+    @property
+    def fw_version_text(self) -> str | None:
+        if self.fw_version is None:
+            return None
+        return f"{self.fw_version >> 8}.{self.fw_version & 0xFF}"
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "address": self.address,
+            "vendor": self.vendor,
+            "product": self.product,
+            "revision": self.revision,
+            "objects": {str(k): v for k, v in self.objects.items()},
+            "fw_version": self.fw_version_text,
+            "fw_version_raw": self.fw_version,
+            "config_layout_version": self.config_layout_version,
+            "host_layout_version": regmap.LAYOUT_VERSION,
+        }
+
+
+class BeaconClient:
+    """A connection to the beacon(s) on one serial port. ``address`` selects the beacon and may be changed."""
+
+    def __init__(
+        self,
+        port: str,
+        baud: int = 19200,
+        parity: str = "E",
+        address: int = 1,
+        timeout: float = DEFAULT_TIMEOUT_S,
+        retries: int = DEFAULT_RETRIES,
+        unlock_key: int = regmap.UNLOCK_KEY,
+    ) -> None:
+        if parity not in PARITY:
+            raise RingdotError(f"parity: expected N, E or O, got {parity!r}")
+        if not 1 <= address <= 247:
+            raise RingdotError(f"address: expected 1..247, got {address}")
+        self.port = port
+        self.baud = int(baud)
+        self.parity = PARITY[parity]
+        self.address = address
+        self.timeout = float(timeout)
+        self.retries = int(retries)
+        self.unlock_key = unlock_key
+        self._client: Any = None
+        self._unlocked_at: dict[int, float] = {}
+
+    # ------------------------------------------------------------------------------------------ connection
+
+    def open(self) -> BeaconClient:
+        """Open the serial port; a missing, busy or unusable port is a DeviceError."""
+        if self._client is not None:
+            return self
+        if not self.port.startswith(("socket://", "rfc2217://", "loop://")) and not os.path.exists(
+            self.port
+        ):
+            raise DeviceError(f"{self.port}: no such serial port (is the RS-485 adapter plugged in?)")
+        _quiet_pymodbus()
+        from pymodbus.client import ModbusSerialClient
+
+        parity = self.parity
+        if parity != "N" and _is_pty(self.port):
+            # a pseudo-terminal (simulator) carries bytes, not characters: Linux refuses PARENB on it, and
+            # parity has no meaning there, so talk 8N1 framing to it
+            parity = "N"
+        client = ModbusSerialClient(
+            self.port,
+            baudrate=self.baud,
+            parity=parity,
+            stopbits=2 if self.parity == "N" else 1,
+            bytesize=8,
+            timeout=self.timeout,
+            retries=self.retries,
+            reconnect_delay=0,
+        )
+        if not client.connect():
+            raise DeviceError(f"{self.port}: cannot open serial port ({_open_error(self.port, parity)})")
+        self._client = client
+        return self
+
+    def close(self) -> None:
+        if self._client is not None:
+            try:
+                self._client.close()
+            finally:
+                self._client = None
+
+    def __enter__(self) -> BeaconClient:
+        return self.open()
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # ------------------------------------------------------------------------------------------ raw access
+
+    def _call(self, what: str, fn: str, *args: Any, reg: Register | None = None, **kw: Any) -> Any:
+        """Run one pymodbus request; map every failure to a DeviceError that says what was attempted."""
+        from pymodbus.exceptions import ConnectionException, ModbusException
+
+        if self._client is None:
+            self.open()
+        sock = getattr(self._client, "socket", None)
+        try:
+            if sock is not None:
+                sock.reset_input_buffer()  # a late answer to an earlier request must not be taken for this one
+            resp = getattr(self._client, fn)(*args, device_id=self.address, **kw)
+        except ConnectionException as exc:
+            raise DeviceError(f"{self.port}: connection lost while {what} ({exc})") from None
+        except ModbusException as exc:
+            text = str(exc)
+            if "No response" in text or "no response" in text.lower():
+                raise BeaconTimeout(
+                    f"{self.port}: no answer from beacon {self.address} while {what} "
+                    f"({self.retries + 1} tries x {self.timeout:g} s; check address, {self.baud} Bd "
+                    f"8{self.parity}{2 if self.parity == 'N' else 1}, wiring, power)"
+                ) from None
+            raise DeviceError(f"{self.port}: beacon {self.address}: {what}: {text}") from None
+        except OSError as exc:
+            raise DeviceError(f"{self.port}: I/O error while {what}: {exc.strerror or exc}") from None
+        if resp is None:
+            raise BeaconTimeout(f"{self.port}: no answer from beacon {self.address} while {what}")
+        if resp.isError():
+            code = getattr(resp, "exception_code", None)
+            raise ModbusExceptionError(self, what, code, reg)
+        return resp
+
+    def _read_words(self, table: str, address: int, count: int, what: str) -> list[int]:
+        fn = "read_holding_registers" if table == "holding" else "read_input_registers"
+        resp = self._call(what, fn, address, count=count)
+        words = list(resp.registers)
+        if len(words) != count:
+            raise DeviceError(f"beacon {self.address}: {what}: expected {count} registers, got {len(words)}")
+        return words
+
+    def read_raw(self, name: str) -> int:
+        """Raw value of one register (multi-register values combined, high word first)."""
+        reg = register(name)
+        if reg.access == "w":
+            raise RingdotError(f"{name} is write-only")
+        words = self._read_words(reg.table, reg.address, reg.count, f"reading {name}")
+        return reg.from_words(words)
+
+    def read(self, name: str) -> str | int:
+        """Typed value of one register: the enum name for enums, else the number."""
+        reg = register(name)
+        return format_value(reg, self.read_raw(name))
+
+    def read_many_raw(self, names: Iterable[str]) -> dict[str, int]:
+        """Raw values of several registers, with one request per run of consecutive addresses."""
+        regs = [register(n) for n in names]
+        out: dict[str, int] = {}
+        for table in ("holding", "input"):
+            for block in contiguous_blocks([r for r in regs if r.table == table and r.access != "w"]):
+                start = block[0].address
+                count = block[-1].address + block[-1].count - start
+                words = self._read_words(table, start, count, f"reading {block[0].name}..")
+                for r in block:
+                    off = r.address - start
+                    out[r.name] = r.from_words(words[off : off + r.count])
+        return out
+
+    def read_all(self) -> dict[str, str | int]:
+        """Every readable register, typed (enum names), holding then input registers."""
+        names = [n for n, r in regmap.REGISTERS.items() if r.access != "w"]
+        raw = self.read_many_raw(names)
+        return {n: format_value(register(n), raw[n]) for n in names if n in raw}
+
+    def probe(self) -> bool:
+        """True if a beacon answers at the current address (one short read of fw_version)."""
+        try:
+            self.read_raw("fw_version")
+        except BeaconTimeout:
+            return False
+        except ModbusExceptionError:
+            return True  # something answered
+        return True
+
+    # ------------------------------------------------------------------------------------------ writes
+
+    def unlock(self) -> None:
+        """Write the unlock key; the beacon then accepts commissioning writes until the unlock lapses."""
+        reg = register("unlock")
+        self._write_words(reg, [self.unlock_key], f"writing the unlock key to {reg.name}")
+        self._unlocked_at[self.address] = time.monotonic()
+
+    def lock(self) -> None:
+        reg = register("unlock")
+        self._write_words(reg, [0], "locking")
+        self._unlocked_at.pop(self.address, None)
+
+    def _ensure_unlocked(self) -> None:
+        t = self._unlocked_at.get(self.address)
+        if t is None or time.monotonic() - t > 0.5 * regmap.UNLOCK_TIMEOUT_S:
+            self.unlock()
+
+    def _write_words(self, reg: Register, words: list[int], what: str) -> None:
+        if reg.count == 1:
+            self._call(what, "write_register", reg.address, words[0], reg=reg)
+        else:
+            self._call(what, "write_registers", reg.address, words, reg=reg)
+
+    def write_raw(self, name: str, raw: int, verify: bool = True) -> None:
+        """Write a raw count (range-checked first), unlocking as needed, then verify by read-back."""
+        reg = register(name)
+        parse_value(reg, raw)  # range check with a readable message before anything is sent
+        what = f"writing {name}={format_value(reg, raw)}"
+        if reg.unlock:
+            self._ensure_unlocked()
+            self._unlocked_at[self.address] = time.monotonic()
+        try:
+            self._write_words(reg, reg.to_words(raw), what)
+        except ModbusExceptionError as exc:
+            if not (reg.unlock and exc.last_error == regmap.ENUMS["error"]["locked"]):
+                raise
+            self.unlock()  # the unlock lapsed (timeout, save, reboot): unlock again and retry once
+            self._write_words(reg, reg.to_words(raw), what)
+        if verify and reg.access == "rw":
+            back = self.read_raw(name)
+            if back != raw:
+                raise DeviceError(
+                    f"beacon {self.address}: {name} reads back {format_value(reg, back)} after writing "
+                    f"{format_value(reg, raw)}"
+                )
+
+    def write(self, name: str, value: str | int, verify: bool = True) -> int:
+        """Write a user value (number, enum name, or quantity with unit); returns the raw count written."""
+        reg = register(name)
+        raw = parse_value(reg, value)
+        self.write_raw(name, raw, verify=verify)
+        return raw
+
+    def command(self, name: str) -> None:
+        """Write ``command`` = apply | save | reboot | factory_reset | identify."""
+        reg = register("command")
+        assert reg.enum is not None
+        if name not in reg.enum:
+            raise RingdotError(f"command: expected one of {', '.join(reg.enum)}, got {name!r}")
+        needs_unlock = name != "identify"
+        if needs_unlock:
+            self._ensure_unlocked()
+        what = f"command {name}"
+        try:
+            self._write_words(reg, [reg.enum[name]], what)
+        except ModbusExceptionError as exc:
+            if not (needs_unlock and exc.last_error == regmap.ENUMS["error"]["locked"]):
+                raise
+            self.unlock()
+            self._write_words(reg, [reg.enum[name]], what)
+        if name in ("save", "reboot", "factory_reset"):
+            self._unlocked_at.pop(self.address, None)  # the beacon re-locks after these
+
+    def apply(self) -> None:
+        """Make the staged configuration live (takes effect at the next packet boundary)."""
+        self.command("apply")
+
+    def save(self) -> None:
+        """Persist the staged configuration to EEPROM (the beacon re-locks)."""
+        self.command("save")
+
+    def reboot(self) -> None:
+        """Restart the beacon; it boots into its saved configuration."""
+        try:
+            self.command("reboot")
+        except BeaconTimeout:
+            pass  # a beacon may restart before its answer is out
+
+    def identify(self, seconds: int = 10) -> None:
+        """Blink the identify pattern for ``seconds`` (no unlock needed)."""
+        self.write("identify_seconds", int(seconds))
+        self.command("identify")
+
+    # ------------------------------------------------------------------------------------------ info
+
+    def device_info(self) -> DeviceInfo:
+        """FC 43/14 identification objects (basic + regular) and the version input registers."""
+        objects: dict[int, str] = {}
+        for read_code in (1, 2):
+            try:
+                resp = self._call("reading device identification", "read_device_information", read_code=read_code)
+            except ModbusExceptionError:
+                if read_code == 1:
+                    raise
+                break
+            for oid, data in resp.information.items():
+                parts = data if isinstance(data, list) else [data]
+                objects[int(oid)] = b"".join(parts).decode("ascii", "replace")
+        versions = self.read_many_raw(["fw_version", "config_layout_version"])
+        return DeviceInfo(
+            address=self.address,
+            vendor=objects.get(0),
+            product=objects.get(1),
+            revision=objects.get(2),
+            objects=objects,
+            fw_version=versions.get("fw_version"),
+            config_layout_version=versions.get("config_layout_version"),
+        )
+
+    def last_error(self) -> int | None:
+        """The beacon's ``last_error`` input register, or None if it cannot be read."""
+        try:
+            return self.read_raw("last_error")
+        except RingdotError:
+            return None
+
+
+class BeaconTimeout(DeviceError):
+    """No answer from the addressed beacon."""
+
+
+class ModbusExceptionError(DeviceError):
+    """The beacon answered with a Modbus exception; the message names the register and the reason."""
+
+    def __init__(self, client: BeaconClient, what: str, code: int | None, reg: Register | None) -> None:
+        self.code = code
+        self.register = reg
+        self.last_error: int | None = None
+        name = EXCEPTION_NAMES.get(code or 0, "unknown exception")
+        hint = EXCEPTION_HINTS.get(code or 0, "")
+        detail = ""
+        if reg is not None or code in (3, 4):
+            self.last_error = client.last_error() if what != "reading last_error" else None
+            detail = _last_error_text(self.last_error)
+        if code == 3 and reg is not None and reg.min is not None:
+            from ringdot.device.register_values import describe_range
+
+            hint = f"accepted: {describe_range(reg)}"
+        msg = f"beacon {client.address}: {what}: exception {code:02d} {name}" if code is not None else (
+            f"beacon {client.address}: {what}: error response"
+        )
+        if detail:
+            msg += f" ({detail})"
+        elif hint:
+            msg += f" ({hint})"
+        super().__init__(msg)
+
+
+def _last_error_text(value: int | None) -> str:
+    if not value:
+        return ""
+    names = {v: k for k, v in regmap.ENUMS["error"].items()}
+    program = regmap.ENUMS["error"]["program"]
+    if value >= program:
+        return f"last_error {value}: the configuration is not a legal program (check {value - program})"
+    text = {
+        "range": "value out of range",
+        "locked": "commissioning registers are locked; unlock first",
+        "bad_key": "wrong unlock key",
+        "partial_write": "a multi-register value must be written whole",
+        "bad_command": "unknown command",
+        "eeprom": "EEPROM verify failed",
+    }.get(names.get(value, ""), "")
+    return f"last_error {value} {names.get(value, '?')}" + (f": {text}" if text else "")
+
+
+def _is_pty(port: str) -> bool:
+    """True for a Unix98 pseudo-terminal slave (/dev/pts/N, major numbers 136-143)."""
+    try:
+        st = os.stat(port)
+    except OSError:
+        return False
+    return port.startswith("/dev/pts/") or 136 <= os.major(st.st_rdev) <= 143
+
+
+def _open_error(port: str, parity: str = "N") -> str:
+    """Why a port cannot be opened, in a few words (busy, permission, not a tty)."""
+    import serial
+
+    try:
+        s = serial.Serial(port, parity=parity, exclusive=True)
+        s.close()
+    except serial.SerialException as exc:
+        text = str(exc)
+        if "busy" in text.lower() or "lock" in text.lower():
+            return "port busy: another program has it open"
+        if "Permission" in text:
+            return "permission denied: add yourself to the dialout group"
+        return text
+    except OSError as exc:
+        return exc.strerror or str(exc)
+    return "unknown reason"
+
+
+def _quiet_pymodbus() -> None:
+    """pymodbus logs every timeout at ERROR level; our DeviceError already says it once."""
+    logging.getLogger("pymodbus").setLevel(logging.CRITICAL + 1)
+    for name in ("pymodbus.logging", "pymodbus.client", "pymodbus.transaction"):
+        logging.getLogger(name).setLevel(logging.CRITICAL + 1)
+
+
+def scan(client: BeaconClient, addresses: Iterable[int], desc: str = "scan") -> list[int]:
+    """Addresses that answer, probing each once with the client's timeout (restores the client's address)."""
+    from ringdot.progress import progress
+
+    addrs = list(addresses)
+    found: list[int] = []
+    saved = client.address
+    try:
+        for a in progress(addrs, total=len(addrs), desc=desc):
+            client.address = a
+            if client.probe():
+                found.append(a)
+    finally:
+        client.address = saved
+    return found

@@ -1,0 +1,580 @@
+"""Samples-per-bit (SPB) estimation for the RUPSOOK calibration bench (dissertation §5.3.3).
+
+During an SPB measurement the beacon sends the service pattern ``HLHL…`` (no header, SPEC §3.6): a square wave
+of period ``2·T_B``. A camera with frame period ``T_CAM`` samples it; the phase of frame ``k`` inside the pattern
+(in pattern periods) is ``p + k·Δ (mod 1)`` with ``Δ = frac(T_CAM / (2·T_B))``. Because the square wave looks the
+same played backwards, only the folded step ``u = min(Δ, 1 − Δ)`` can be observed, and the pattern SPB is
+``1/u`` samples per ``2·T_B``.
+
+Two estimators are provided:
+
+* :func:`estimate_count` — the counter method of eq. 5.24: ``SPB = N_f/N_b ± 1/N_b`` (frames per full bit).
+* :func:`estimate_phase_fit` — ours: an equivalent-time phase-line fit. Each run of equal binarized samples is
+  one half period of the pattern, so after unwrapping (the half-period index increases by one at every level
+  change) each frame ``k`` of run ``n`` satisfies ``n/2 ≤ p + k·u ≤ (n+1)/2``. These are linear constraints on
+  ``(p, u)``; two tiny linear programs give the exact interval of steps that explain every sample (a digital
+  straight-line recognition). Its width shrinks like ``1/K²`` in the number of frames ``K``, whereas the counter's
+  ``1/N_b`` shrinks like ``1/K``, so it reaches ±0.01 several times sooner. A small slack (``edge_margin``)
+  tolerates samples taken right at an edge that the threshold put on the wrong side.
+
+The protocol SPB that a RUPSOOK packet of ``M`` symbols will see with the same ``T_B`` and camera follows from
+eq. 5.3/5.21: ``T_CAM = T_B (M + c)``, ``SPB = 2/c``. With even ``M`` the packet spans whole pattern periods and
+the pattern is sampled with step ``c·T_B`` (same SPB); with odd ``M`` (long header) the step within the pattern
+is ``(1 + c)·T_B``, which folds to ``(1 − c)·T_B``: ``SPB_pattern = 2/(1 − c)``
+(:func:`protocol_spb_from_pattern`). Both conversions assume ``0 < c < 1`` (a working RUPSOOK link).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from scipy.optimize import linprog
+
+from ringdot.errors import RingdotError
+
+#: default slack, in pattern periods, for samples whose exposure straddled an LED edge
+DEFAULT_EDGE_MARGIN = 0.004
+#: a fit that needs more slack than this is not an alternating pattern (noise flips, wrong ROI)
+MAX_SLACK = 0.12
+
+
+class SpbError(RingdotError):
+    """The samples cannot give an SPB value (too few transitions, not an alternating pattern)."""
+
+
+@dataclass(frozen=True)
+class SpbEstimate:
+    """One SPB estimate on the alternating pattern: ``spb ± uncertainty`` samples per bit."""
+
+    method: str
+    spb: float
+    uncertainty: float
+    frames: int
+    detail: dict[str, Any] = field(default_factory=dict)
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "method": self.method,
+            "spb": self.spb,
+            "uncertainty": self.uncertainty,
+            "frames": self.frames,
+            **self.detail,
+        }
+
+
+# ----------------------------------------------------------------------------------------------- packets
+
+
+def packet_symbols(bits: int, header: str) -> int:
+    """Packet length ``M`` of RUPSOOK in symbols (eq. 5.2; SPEC §3.1): long header 5 + 2B, short 4 + 2B."""
+    if not 1 <= bits <= 16:
+        raise RingdotError(f"bits: expected 1..16, got {bits}")
+    if header not in ("long", "short"):
+        raise RingdotError(f"header: expected long or short, got {header!r}")
+    return (5 if header == "long" else 4) + 2 * bits
+
+
+def protocol_spb_from_pattern(spb_pattern: float, m_symbols: int) -> float:
+    """SPB of a RUPSOOK packet of ``m_symbols`` symbols given the SPB measured on the alternating pattern.
+
+    Even M: the same value. Odd M: the pattern is sampled with step ``(1 − c)·T_B``, so
+    ``c = 1 − 2/SPB_pattern`` and ``SPB = 2/c`` (eq. 5.21).
+    """
+    if spb_pattern < 2.0:
+        raise SpbError(f"pattern SPB {spb_pattern:g} below 2 is impossible (folded step > half period)")
+    if m_symbols % 2 == 0:
+        return float(spb_pattern)
+    c = 1.0 - 2.0 / spb_pattern
+    if c <= 0.0:
+        return math.inf
+    return 2.0 / c
+
+
+def pattern_spb_from_protocol(spb_protocol: float, m_symbols: int) -> float:
+    """Inverse of :func:`protocol_spb_from_pattern` (for targets and tests)."""
+    if spb_protocol <= 2.0:
+        raise SpbError(f"protocol SPB must exceed 2 (0 < c < 1), got {spb_protocol:g}")
+    if m_symbols % 2 == 0:
+        return float(spb_protocol)
+    c = 2.0 / spb_protocol
+    return 2.0 / (1.0 - c)
+
+
+def protocol_uncertainty(spb_pattern: float, uncertainty: float, m_symbols: int) -> float:
+    """Propagate a pattern-SPB half-width to the protocol SPB (exact interval image, not a derivative)."""
+    if m_symbols % 2 == 0:
+        return uncertainty
+    lo = max(spb_pattern - uncertainty, 2.0 + 1e-12)
+    hi = spb_pattern + uncertainty
+    a, b = protocol_spb_from_pattern(lo, m_symbols), protocol_spb_from_pattern(hi, m_symbols)
+    centre = protocol_spb_from_pattern(spb_pattern, m_symbols)
+    return max(abs(a - centre), abs(b - centre))
+
+
+def symbol_period_update(
+    period: float, spb_protocol_measured: float, spb_target: float, m_symbols: int
+) -> float:
+    """The symbol period that puts the protocol SPB on target, from one measurement (eq. 5.3, 5.21).
+
+    The measurement fixes the real camera period: ``T_CAM = T_B (M + c)`` with ``c = 2/SPB``. Keeping
+    ``T_CAM`` and asking for ``c_t = 2/SPB_target`` gives ``T_B' = T_B (M + c)/(M + c_t)``. ``period`` may be in
+    any unit proportional to time (the register's fixed-point value). One step is exact up to the measurement
+    error, so the loop converges in one to three steps.
+    """
+    if spb_target <= 2.0:
+        raise RingdotError(f"target SPB must exceed 2, got {spb_target:g}")
+    c_meas = 2.0 / spb_protocol_measured
+    c_target = 2.0 / spb_target
+    return period * (m_symbols + c_meas) / (m_symbols + c_target)
+
+
+def expected_pattern_spb(frame_period_s: float, symbol_period_s: float) -> float:
+    """The pattern SPB a camera of period ``frame_period_s`` sees on ``HLHL…`` with symbol period ``T_B``."""
+    delta = math.fmod(frame_period_s / (2.0 * symbol_period_s), 1.0)
+    u = min(delta, 1.0 - delta)
+    return math.inf if u <= 0 else 1.0 / u
+
+
+def expected_protocol_spb(frame_period_s: float, symbol_period_s: float, m_symbols: int) -> float:
+    """Protocol SPB ``2/c`` with ``c = T_CAM/T_B − M`` (eq. 5.3, 5.21)."""
+    c = frame_period_s / symbol_period_s - m_symbols
+    return math.inf if c <= 0 else 2.0 / c
+
+
+# ----------------------------------------------------------------------------------------------- samples
+
+
+def binarize(samples: np.ndarray, threshold: float | None = None) -> np.ndarray:
+    """H/L decisions: above the threshold is H. Default threshold: the mid-range of eq. 5.20 over the whole record
+    (the bench has a steady amplitude), taken between the 1st and 99th percentiles so a stray pixel value does
+    not move it."""
+    x = np.asarray(samples, dtype=float).ravel()
+    if x.size == 0:
+        raise SpbError("no samples")
+    if not np.all(np.isfinite(x)):
+        raise SpbError("samples contain NaN or infinite values")
+    if threshold is None:
+        threshold = default_threshold(x)
+    return x > threshold
+
+
+def default_threshold(samples: np.ndarray) -> float:
+    """Mid-range threshold (eq. 5.20 over the whole record) between the 1st and 99th percentiles."""
+    x = np.asarray(samples, dtype=float).ravel()
+    if x.size == 0:
+        raise SpbError("no samples")
+    lo, hi = np.percentile(x, [1.0, 99.0])
+    if hi - lo <= 1e-9 * max(1.0, abs(hi)):
+        raise SpbError("samples are constant: the beacon is not blinking or the ROI misses it")
+    return float(0.5 * (lo + hi))
+
+
+def _runs(levels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Start and end (inclusive) frame index of every run of equal levels."""
+    lv = np.asarray(levels, dtype=bool)
+    change = np.flatnonzero(lv[1:] != lv[:-1]) + 1
+    starts = np.concatenate(([0], change))
+    ends = np.concatenate((change - 1, [lv.size - 1]))
+    return starts, ends
+
+
+def estimate_count(levels: np.ndarray) -> SpbEstimate:
+    """Eq. 5.24: counters of frames ``N_f`` and full bits ``N_b`` from the first level change on.
+
+    A full bit is two level changes (one period of ``HL``). ``N_f`` counts frames from the first change to the
+    change that completes the last full bit; each end of that span is known to one frame, so
+    ``SPB = N_f/N_b ± 1/N_b``.
+    """
+    lv = np.asarray(levels, dtype=bool)
+    change = np.flatnonzero(lv[1:] != lv[:-1]) + 1
+    n_bits = (change.size - 1) // 2
+    if n_bits < 1:
+        raise SpbError(f"need at least 3 level changes for one full bit, got {change.size}")
+    n_frames = int(change[2 * n_bits] - change[0])
+    return SpbEstimate(
+        method="count",
+        spb=n_frames / n_bits,
+        uncertainty=1.0 / n_bits,
+        frames=int(lv.size),
+        detail={"n_frames_counted": n_frames, "n_bits": int(n_bits)},
+    )
+
+
+def _step_range(
+    a: np.ndarray, b: np.ndarray, n: np.ndarray, slack: float | None
+) -> tuple[float, float, float]:
+    """Range of the folded step ``u`` satisfying ``n/2 − s ≤ p + k·u ≤ (n+1)/2 + s`` for the run bounds.
+
+    Only each run's first frame ``a`` can violate the lower bound and its last frame ``b`` the upper bound
+    (``u > 0``), so two constraints per run suffice. ``slack=None`` first finds the smallest slack ``s*`` that makes
+    the runs consistent (a Chebyshev fit) and returns it as the third value.
+    """
+    lo_bound = n / 2.0
+    hi_bound = (n + 1) / 2.0
+    # variables x = (p, u, s); rows:  -(p + a u) - s <= -lo ;  p + b u - s <= hi
+    rows = np.concatenate(
+        (
+            np.column_stack((-np.ones_like(a, float), -a.astype(float), -np.ones_like(a, float))),
+            np.column_stack((np.ones_like(b, float), b.astype(float), -np.ones_like(b, float))),
+        )
+    )
+    rhs = np.concatenate((-lo_bound, hi_bound))
+    bounds_pu = [(-1.0, 1.5), (0.0, 0.5)]
+    if slack is None:
+        res = linprog(
+            c=[0.0, 0.0, 1.0], A_ub=rows, b_ub=rhs, bounds=bounds_pu + [(-0.5, 0.5)], method="highs"
+        )
+        if not res.success:
+            raise SpbError(f"phase fit failed: {res.message}")
+        return float("nan"), float("nan"), float(res.x[2])
+    # fixed slack: move it to the right-hand side
+    rows2 = rows[:, :2]
+    rhs2 = rhs + slack
+    out = []
+    for sign in (1.0, -1.0):
+        res = linprog(c=[0.0, sign], A_ub=rows2, b_ub=rhs2, bounds=bounds_pu, method="highs")
+        if not res.success:
+            raise SpbError(f"phase fit failed: {res.message}")
+        out.append(float(res.x[1]))
+    return out[0], out[1], slack
+
+
+def estimate_phase_fit(levels: np.ndarray, edge_margin: float = DEFAULT_EDGE_MARGIN) -> SpbEstimate:
+    """Equivalent-time phase-line fit (our estimator; see the module docstring).
+
+    Returns the centre of the exact interval of pattern SPB values consistent with every binarized sample,
+    allowing each sample a slack of ``edge_margin`` pattern periods (plus twice the slack the data themselves
+    need, when a threshold decision near an edge was wrong), and its half-width as the uncertainty.
+    """
+    lv = np.asarray(levels, dtype=bool)
+    starts, ends = _runs(lv)
+    if starts.size < 3:
+        raise SpbError(f"need at least 3 runs of equal samples, got {starts.size}")
+    n = np.arange(starts.size)
+    _, _, s_star = _step_range(starts, ends, n, None)
+    if s_star > MAX_SLACK:
+        raise SpbError(
+            f"samples are not an alternating HLHL pattern (phase fit needs slack {s_star:.3f} periods)"
+        )
+    slack = edge_margin + 2.0 * max(s_star, 0.0)
+    u_lo, u_hi, _ = _step_range(starts, ends, n, slack)
+    u_lo = max(u_lo, 1e-12)
+    spb_hi = 1.0 / u_lo
+    spb_lo = 1.0 / u_hi
+    return SpbEstimate(
+        method="phase_fit",
+        spb=0.5 * (spb_lo + spb_hi),
+        uncertainty=0.5 * (spb_hi - spb_lo),
+        frames=int(lv.size),
+        detail={
+            "step_periods": [u_lo, u_hi],
+            "slack_needed": s_star,
+            "slack_used": slack,
+            "runs": int(starts.size),
+        },
+    )
+
+
+def frames_to_reach(
+    levels: np.ndarray, tolerance: float, method: str = "phase_fit", start: int = 8, step: int = 2
+) -> int | None:
+    """Smallest prefix length (frames) whose estimate's uncertainty is ≤ ``tolerance`` (None if never)."""
+    lv = np.asarray(levels, dtype=bool)
+    estimator = estimate_phase_fit if method == "phase_fit" else estimate_count
+    # coarse doubling search, then a linear refinement (uncertainty shrinks almost monotonically)
+    k = start
+    prev = start
+    while k <= lv.size:
+        try:
+            if estimator(lv[:k]).uncertainty <= tolerance:
+                break
+        except SpbError:
+            pass
+        prev, k = k, int(k * 1.5) + 1
+    else:
+        if not _reaches(estimator, lv, tolerance):
+            return None
+        k = lv.size
+    for j in range(prev, min(k, lv.size) + 1, step):
+        if _reaches(estimator, lv[:j], tolerance):
+            return j
+    return min(k, lv.size)
+
+
+def _reaches(estimator: Any, lv: np.ndarray, tolerance: float) -> bool:
+    try:
+        return estimator(lv).uncertainty <= tolerance
+    except SpbError:
+        return False
+
+
+def running_estimates(levels: np.ndarray, points: int = 40) -> dict[str, list[list[float]]]:
+    """Both estimators on growing prefixes, ``{method: [[frames, spb, uncertainty], ...]}`` (for plots)."""
+    lv = np.asarray(levels, dtype=bool)
+    sizes = np.unique(np.geomspace(8, max(lv.size, 9), points).astype(int))
+    out: dict[str, list[list[float]]] = {"count": [], "phase_fit": []}
+    for k in sizes:
+        for name, fn in (("count", estimate_count), ("phase_fit", estimate_phase_fit)):
+            try:
+                e = fn(lv[:k])
+            except SpbError:
+                continue
+            out[name].append([int(k), e.spb, e.uncertainty])
+    return out
+
+
+@dataclass(frozen=True)
+class SpbMeasurement:
+    """Everything ``ringdot spb measure`` reports for one record of samples."""
+
+    count: SpbEstimate
+    fit: SpbEstimate
+    m_symbols: int | None
+    threshold: float
+    fps: float | None
+
+    @property
+    def spb_pattern(self) -> float:
+        """Best pattern SPB: the phase fit (narrower) unless the counter is narrower."""
+        return self.best.spb
+
+    @property
+    def best(self) -> SpbEstimate:
+        return self.fit if self.fit.uncertainty <= self.count.uncertainty else self.count
+
+    def spb_protocol(self, estimate: SpbEstimate | None = None) -> float | None:
+        e = estimate or self.best
+        if self.m_symbols is None:
+            return None
+        return protocol_spb_from_pattern(e.spb, self.m_symbols)
+
+    def protocol_uncertainty(self, estimate: SpbEstimate | None = None) -> float | None:
+        e = estimate or self.best
+        if self.m_symbols is None:
+            return None
+        return protocol_uncertainty(e.spb, e.uncertainty, self.m_symbols)
+
+    def as_dict(self) -> dict[str, Any]:
+        d: dict[str, Any] = {
+            "frames": self.fit.frames,
+            "fps": self.fps,
+            "threshold": self.threshold,
+            "spb_pattern": self.spb_pattern,
+            "uncertainty": self.best.uncertainty,
+            "method": self.best.method,
+            "spb_count": self.count.spb,
+            "spb_count_uncertainty": self.count.uncertainty,
+            "spb_fit": self.fit.spb,
+            "spb_fit_uncertainty": self.fit.uncertainty,
+            "M": self.m_symbols,
+            "spb_protocol": self.spb_protocol(),
+            "spb_protocol_uncertainty": self.protocol_uncertainty(),
+            "spb_protocol_count": self.spb_protocol(self.count),
+            "spb_protocol_count_uncertainty": self.protocol_uncertainty(self.count),
+            "estimators": {"count": self.count.as_dict(), "phase_fit": self.fit.as_dict()},
+        }
+        if self.m_symbols is not None:
+            spb = d["spb_protocol"]
+            d["c"] = 2.0 / spb if spb and math.isfinite(spb) else None
+        return d
+
+
+def measure(
+    samples: np.ndarray,
+    m_symbols: int | None = None,
+    fps: float | None = None,
+    threshold: float | None = None,
+    edge_margin: float = DEFAULT_EDGE_MARGIN,
+) -> SpbMeasurement:
+    """Run both estimators on a record of per-frame samples of the ``HLHL…`` pattern."""
+    x = np.asarray(samples, dtype=float).ravel()
+    if threshold is None:
+        threshold = default_threshold(x)
+    levels = binarize(x, threshold)
+    count = estimate_count(levels)
+    fit = estimate_phase_fit(levels, edge_margin=edge_margin)
+    return SpbMeasurement(
+        count=count, fit=fit, m_symbols=m_symbols, threshold=float(threshold), fps=fps
+    )
+
+
+# ----------------------------------------------------------------------------------------------- bench loop
+
+
+def measure_source(
+    source: Any,
+    m_symbols: int | None,
+    goal: float | None = None,
+    min_frames: int = 40,
+    max_frames: int = 600,
+    chunk: int = 30,
+    fps: float | None = None,
+) -> tuple[SpbMeasurement, np.ndarray]:
+    """Read frames from a :class:`~ringdot.device.spb_sources.SampleSource` until the best estimate's
+    uncertainty (protocol SPB when ``m_symbols`` is known) is at most ``goal``, or ``max_frames`` were read.
+
+    Returns the measurement and the samples it used. ``source.start()`` is called first, so no frame from
+    before the call (an old beacon setting) is used.
+    """
+    source.start()
+    x = np.empty(0)
+    last_error: SpbError | None = None
+    result: SpbMeasurement | None = None
+    while x.size < max_frames:
+        want = min(max(chunk, min_frames - x.size), max_frames - x.size)
+        got = np.asarray(source.read(want), dtype=float)
+        x = np.concatenate((x, got))
+        if x.size >= min_frames:
+            try:
+                result = measure(x, m_symbols=m_symbols, fps=fps or getattr(source, "fps", None))
+                last_error = None
+            except SpbError as exc:
+                last_error = exc
+                result = None
+            if result is not None and goal is not None:
+                u = result.protocol_uncertainty() if m_symbols is not None else result.best.uncertainty
+                if u is not None and u <= goal:
+                    break
+        if got.size < want:
+            break  # finite source exhausted
+    if result is None:
+        if last_error is not None:
+            raise last_error
+        raise SpbError(f"only {x.size} frames available; need at least {min_frames}")
+    return result, x
+
+
+@dataclass
+class CalibrationStep:
+    """One iteration of ``ringdot spb calibrate``."""
+
+    step: int
+    symbol_period: int
+    symbol_period_s: float | None
+    spb_pattern: float
+    spb_protocol: float
+    uncertainty: float
+    frames: int
+    error: float
+    new_symbol_period: int | None = None
+
+    def as_dict(self) -> dict[str, Any]:
+        return dict(self.__dict__)
+
+
+@dataclass
+class CalibrationResult:
+    target: float
+    tolerance: float
+    steps: list[CalibrationStep]
+    converged: bool
+    saved: bool
+    final_symbol_period: int
+    restored_coding: str
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "target": self.target,
+            "tolerance": self.tolerance,
+            "converged": self.converged,
+            "saved": self.saved,
+            "final_symbol_period": self.final_symbol_period,
+            "restored_coding": self.restored_coding,
+            "steps": [s.as_dict() for s in self.steps],
+        }
+
+
+def calibrate(
+    client: Any,
+    source: Any,
+    target: float,
+    tolerance: float = 0.02,
+    max_steps: int = 6,
+    max_frames: int = 900,
+    restore_coding: str | None = None,
+    on_step: Any = None,
+) -> CalibrationResult:
+    """Closed loop of the SPB bench (§5.3.3): spb pattern → measure → correct ``symbol_period`` → repeat,
+    then restore the coding, apply and save.
+
+    ``client`` is a :class:`~ringdot.device.modbus_client.BeaconClient` (or anything with ``read``,
+    ``read_raw``, ``write``, ``write_raw``, ``apply``, ``save``). The loop ends when the measured protocol SPB is
+    within ``tolerance`` of ``target`` including its uncertainty. If it cannot converge, or anything fails, the
+    original coding is restored and applied (best effort) and nothing is saved.
+    """
+    from ringdot.device.register_values import physical, register
+
+    if tolerance <= 0:
+        raise RingdotError(f"--tolerance: expected a positive number, got {tolerance:g}")
+    bits = int(client.read_raw("id_bits"))
+    header = str(client.read("header"))
+    m = packet_symbols(bits, header)
+    pattern_spb_from_protocol(target, m)  # validates the target (> 2)
+    coding = str(client.read("coding"))
+    original = restore_coding or (coding if coding != "spb" else "rupsook")
+    period = int(client.read_raw("symbol_period"))
+    reg = register("symbol_period")
+    steps: list[CalibrationStep] = []
+    converged = False
+    saved = False
+    try:
+        client.write("coding", "spb")
+        client.apply()
+        for i in range(1, max_steps + 1):
+            meas, _ = measure_source(source, m, goal=tolerance / 4.0, max_frames=max_frames)
+            spb_p = meas.spb_protocol()
+            u = meas.protocol_uncertainty()
+            assert spb_p is not None and u is not None
+            step = CalibrationStep(
+                step=i,
+                symbol_period=period,
+                symbol_period_s=physical(reg, period),
+                spb_pattern=meas.spb_pattern,
+                spb_protocol=spb_p,
+                uncertainty=u,
+                frames=meas.fit.frames,
+                error=spb_p - target,
+            )
+            steps.append(step)
+            if abs(spb_p - target) + u <= tolerance:
+                converged = True
+                if on_step:
+                    on_step(step)
+                break
+            new_period = int(round(symbol_period_update(period, spb_p, target, m)))
+            if not reg.accepts(new_period):
+                raise RingdotError(f"symbol_period correction {new_period} is outside the register range")
+            step.new_symbol_period = new_period
+            if on_step:
+                on_step(step)
+            client.write_raw("symbol_period", new_period)
+            client.apply()
+            period = new_period
+    except BaseException:
+        _restore(client, original)
+        raise
+    client.write("coding", original)
+    client.apply()
+    if converged:
+        client.save()
+        saved = True
+    return CalibrationResult(
+        target=target,
+        tolerance=tolerance,
+        steps=steps,
+        converged=converged,
+        saved=saved,
+        final_symbol_period=period,
+        restored_coding=original,
+    )
+
+
+def _restore(client: Any, coding: str) -> None:
+    try:
+        client.write("coding", coding)
+        client.apply()
+    except Exception:  # noqa: BLE001 - best effort on the way out; the original error is what matters
+        pass

@@ -1,0 +1,76 @@
+"""Back-projection: where a beacon (or a passive light) should appear from a given pose.
+
+The identifier uses it to name blobs in a single frame once a pose exists: predict each known
+light's azimuth/elevation (and pixel, through a camera model's ``ray_to_pixel``) and match.
+Conventions as in :mod:`ringdot.position.bearings`: azimuth = world direction - heading.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from .angles import wrap
+
+
+def predict_bearings(
+    points_xyz: Any, x: float, y: float, z: float, heading: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Camera-frame azimuths and elevations (radians) of world points (N, 3) from a level camera."""
+    p = np.asarray(points_xyz, dtype=float).reshape(-1, 3)
+    dx, dy, dz = p[:, 0] - x, p[:, 1] - y, p[:, 2] - z
+    az = wrap(np.arctan2(dy, dx) - heading)
+    el = np.arctan2(dz, np.hypot(dx, dy))
+    return np.asarray(az), el
+
+
+def bearings_to_rays(azimuth: Any, elevation: Any) -> np.ndarray:
+    """Unit rays (N, 3) in the level camera frame from azimuth/elevation."""
+    a = np.asarray(azimuth, dtype=float)
+    e = np.asarray(elevation, dtype=float)
+    ce = np.cos(e)
+    return np.stack([ce * np.cos(a), ce * np.sin(a), np.sin(e)], axis=-1)
+
+
+def predict_rays(
+    points_xyz: Any, x: float, y: float, z: float, heading: float, tilt: np.ndarray | None = None
+) -> np.ndarray:
+    """Unit rays (N, 3) towards world points in the *physical* camera frame.
+
+    ``tilt``: optional 3x3 rotation taking physical-camera coordinates to the level frame (the
+    matrix :func:`ringdot.position.bearings.tilt_matrix` builds from gravity); its transpose is
+    applied here.
+    """
+    az, el = predict_bearings(points_xyz, x, y, z, heading)
+    rays = bearings_to_rays(az, el)
+    if tilt is not None:
+        rays = rays @ np.asarray(tilt, dtype=float)  # R^T v for each row v
+    return rays
+
+
+def predict_pixels(
+    camera: Any, points_xyz: Any, x: float, y: float, z: float, heading: float, tilt: np.ndarray | None = None
+) -> np.ndarray:
+    """Pixel positions (N, 2) of world points through ``camera.ray_to_pixel``."""
+    return np.asarray(camera.ray_to_pixel(predict_rays(points_xyz, x, y, z, heading, tilt)), dtype=float)
+
+
+def match_blobs(
+    predicted_uv: np.ndarray, blob_uv: np.ndarray, gate_px: float
+) -> list[tuple[int, int]]:
+    """Optimal one-to-one assignment of blobs to predictions within ``gate_px`` pixels.
+
+    Returns ``(prediction index, blob index)`` pairs (Hungarian assignment on distances).
+    """
+    from scipy.optimize import linear_sum_assignment
+
+    pu = np.asarray(predicted_uv, dtype=float).reshape(-1, 2)
+    bu = np.asarray(blob_uv, dtype=float).reshape(-1, 2)
+    if len(pu) == 0 or len(bu) == 0:
+        return []
+    d = np.hypot(pu[:, None, 0] - bu[None, :, 0], pu[:, None, 1] - bu[None, :, 1])
+    d = np.where(np.isfinite(d), d, 1e12)
+    cost = np.where(d <= gate_px, d, 1e9)
+    r, c = linear_sum_assignment(cost)
+    return [(int(i), int(j)) for i, j in zip(r, c) if d[i, j] <= gate_px]

@@ -1,0 +1,1 @@
+"""Simulation: PER maps, scene rendering, Monte Carlo studies."""

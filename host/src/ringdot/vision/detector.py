@@ -1,0 +1,350 @@
+"""Image pre-processing and blob detection (dissertation §1.4, Figure 1.8).
+
+The pre-processor of §1.4 is: Gaussian filter -> binarisation at level Q -> dilations -> erosions (either
+morphological step may be bypassed, which turns "dilate, dilate, erode" into a close or an open). Blobs are the
+8-connected components of the binary image (OpenCV ``connectedComponentsWithStats``), each described by its area,
+centroid, bounding box and the mean / peak / summed raw intensity over its pixels.
+
+Two implementations with identical results:
+
+- :func:`full_frame_blobs` runs the steps on the whole frame. It is the reference.
+- :class:`Detector` runs them only in padded regions around bright pixels, so the cost follows the lit area rather
+  than the frame size. Why this is exact: every filter here is local. The blurred value of a pixel is a convex
+  combination of raw pixels at most ``r_g = ksize_g // 2`` away (Chebyshev distance), so a pixel can only pass the
+  threshold ``blur > Q`` if a raw pixel ``> Q`` lies within ``r_g``; each dilation grows the mask by at most
+  ``r_d``, erosions only shrink it. Hence every foreground pixel of the final mask lies within
+  ``G = r_g + n_dilate * r_d`` of a raw pixel ``> Q``, and its value depends only on raw pixels within
+  ``R = r_g + (n_dilate + n_erode) * r_d``. Candidate rectangles of raw pixels ``> Q`` (found with a row scan and
+  a column scan, O(frame) but with vectorised ``max`` only) are grown by ``G`` into "core" boxes; boxes that touch
+  (8-connectivity needs a gap of at least one pixel) are merged until none touch; each core box is processed in a
+  window grown by ``R + 1`` (clamped to the image, whose true border then gets the same border handling as the
+  full frame). Inside the core box and one pixel around it, all values equal the full-frame values, so the
+  components lying inside the core box are exactly the full-frame components.
+
+Centroids: ``u, v`` are the geometric centroid (mean column, mean row of the component's pixels, the value
+``connectedComponentsWithStats`` reports and the one the dissertation uses); ``u_w, v_w`` are the raw-intensity
+weighted centroid over the same pixels (equal to the geometric one when all pixels are equally bright).
+Pixel coordinates: u = column, v = row, pixel centres at integers.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from ringdot.errors import RingdotError
+
+
+@dataclass(frozen=True)
+class DetectorConfig:
+    """Pre-processor settings (Figure 1.8). A kernel size of 0 bypasses that step."""
+
+    threshold: float = 40.0
+    """Q: a blurred pixel is foreground when its value is strictly greater than Q (LSB of the raw image)."""
+    gauss_ksize: int = 5
+    """Gaussian kernel size k_n (odd), 0 = no filter."""
+    gauss_sigma: float = 0.0
+    """Gaussian sigma; 0 lets OpenCV derive it from the kernel size."""
+    morph_ksize: int = 3
+    """Square structuring element of the dilations/erosions (odd), 0 = no morphology."""
+    dilations: int = 2
+    erosions: int = 1
+    min_area: int = 1
+    """Components with fewer pixels are dropped (same rule in both implementations)."""
+
+    def __post_init__(self) -> None:
+        for name in ("gauss_ksize", "morph_ksize"):
+            k = getattr(self, name)
+            if k < 0 or (k > 0 and k % 2 == 0):
+                raise RingdotError(f"detector {name}: expected 0 or an odd positive integer, got {k}")
+        if self.dilations < 0 or self.erosions < 0:
+            raise RingdotError("detector dilations/erosions: expected non-negative counts")
+        if self.min_area < 1:
+            raise RingdotError("detector min_area: expected >= 1")
+
+    @property
+    def grow_radius(self) -> int:
+        """G: how far a final foreground pixel can lie from a raw pixel above Q."""
+        r_d = self.morph_ksize // 2
+        return self.gauss_ksize // 2 + self.dilations * r_d
+
+    @property
+    def dependency_radius(self) -> int:
+        """R: how far away raw pixels influence one final mask pixel."""
+        r_d = self.morph_ksize // 2
+        return self.gauss_ksize // 2 + (self.dilations + self.erosions) * r_d
+
+
+@dataclass
+class Blob:
+    """One connected component of the pre-processed mask."""
+
+    u: float
+    """Geometric centroid, column (px)."""
+    v: float
+    """Geometric centroid, row (px)."""
+    area: int
+    """Number of mask pixels."""
+    intensity_sum: float
+    """Sum of the raw image over the mask pixels (LSB)."""
+    intensity_mean: float
+    intensity_peak: float
+    u_w: float
+    """Raw-intensity weighted centroid, column (px); equals ``u`` when the sum is 0."""
+    v_w: float
+    bbox: tuple[int, int, int, int]
+    """x, y, width, height (px)."""
+
+
+def _sort_key(b: Blob) -> tuple:
+    return (b.bbox[1], b.bbox[0], b.v, b.u)
+
+
+class _Preprocessor:
+    """The filter chain of Figure 1.8, applied to an image (or an image window)."""
+
+    def __init__(self, cfg: DetectorConfig) -> None:
+        self.cfg = cfg
+        self.kernel = (
+            cv2.getStructuringElement(cv2.MORPH_RECT, (cfg.morph_ksize, cfg.morph_ksize))
+            if cfg.morph_ksize > 0
+            else None
+        )
+
+    def mask(self, img: np.ndarray) -> np.ndarray:
+        cfg = self.cfg
+        x = img
+        if cfg.gauss_ksize > 0:
+            x = cv2.GaussianBlur(x, (cfg.gauss_ksize, cfg.gauss_ksize), cfg.gauss_sigma)
+        m = cv2.compare(x, cfg.threshold, cv2.CMP_GT)
+        if self.kernel is not None:
+            if cfg.dilations:
+                m = cv2.dilate(m, self.kernel, iterations=cfg.dilations)
+            if cfg.erosions:
+                m = cv2.erode(m, self.kernel, iterations=cfg.erosions)
+        return m
+
+
+def _check_image(image: np.ndarray) -> np.ndarray:
+    if not isinstance(image, np.ndarray) or image.ndim not in (2, 3):
+        raise RingdotError("detector: expected a 2-D grayscale image array")
+    if image.ndim == 3:
+        if image.shape[2] == 1:
+            image = image[:, :, 0]
+        else:
+            image = cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
+    if image.dtype not in (np.uint8, np.uint16):
+        raise RingdotError(f"detector: expected a uint8 or uint16 image, got {image.dtype}")
+    return image
+
+
+def _components(
+    mask: np.ndarray,
+    raw: np.ndarray,
+    x0: int,
+    y0: int,
+    keep: tuple[int, int, int, int] | None,
+    min_area: int,
+) -> list[Blob]:
+    """Blobs of ``mask`` (a window at offset x0, y0 of the frame). ``keep`` = (x_lo, y_lo, x_hi, y_hi) in window
+    coordinates, inclusive: only components whose bounding box lies inside it are returned."""
+    n, labels, stats, cents = cv2.connectedComponentsWithStats(mask, connectivity=8, ltype=cv2.CV_32S)
+    out: list[Blob] = []
+    for k in range(1, n):
+        bx, by, bw, bh, area = (int(s) for s in stats[k])
+        if area < min_area:
+            continue
+        if keep is not None and (
+            bx < keep[0] or by < keep[1] or bx + bw - 1 > keep[2] or by + bh - 1 > keep[3]
+        ):
+            continue
+        sel = labels[by : by + bh, bx : bx + bw] == k
+        sub = raw[by : by + bh, bx : bx + bw]
+        m = cv2.moments(np.where(sel, sub, 0).astype(sub.dtype, copy=False))
+        total = float(m["m00"])
+        peak = float(cv2.minMaxLoc(sub, mask=sel.view(np.uint8))[1])
+        if total > 0:
+            uw = m["m10"] / total + bx + x0
+            vw = m["m01"] / total + by + y0
+        else:
+            uw, vw = float(cents[k][0]) + x0, float(cents[k][1]) + y0
+        out.append(
+            Blob(
+                u=float(cents[k][0]) + x0,
+                v=float(cents[k][1]) + y0,
+                area=area,
+                intensity_sum=total,
+                intensity_mean=total / area,
+                intensity_peak=peak,
+                u_w=uw,
+                v_w=vw,
+                bbox=(bx + x0, by + y0, bw, bh),
+            )
+        )
+    return out
+
+
+def full_frame_blobs(image: np.ndarray, config: DetectorConfig | None = None) -> list[Blob]:
+    """Reference detector: the whole pre-processing chain and labelling on the full frame."""
+    cfg = config or DetectorConfig()
+    raw = _check_image(image)
+    mask = _Preprocessor(cfg).mask(raw)
+    blobs = _components(mask, raw, 0, 0, None, cfg.min_area)
+    blobs.sort(key=_sort_key)
+    return blobs
+
+
+def _runs(flags: np.ndarray) -> list[tuple[int, int]]:
+    """Inclusive (start, end) index pairs of the runs of True in a 1-D boolean array."""
+    idx = np.flatnonzero(flags)
+    if idx.size == 0:
+        return []
+    breaks = np.flatnonzero(idx[1:] - idx[:-1] > 1)
+    starts = idx[np.concatenate(([0], breaks + 1))]
+    ends = idx[np.concatenate((breaks, [idx.size - 1]))]
+    return list(zip(starts.tolist(), ends.tolist()))
+
+
+def candidate_boxes(raw: np.ndarray, threshold: float) -> list[tuple[int, int, int, int]]:
+    """Rectangles (x_lo, y_lo, x_hi, y_hi inclusive) that together contain every raw pixel above ``threshold``:
+    row bands whose row maximum exceeds it, split by column runs inside each band, then shrunk to the rows that
+    hold such pixels."""
+    boxes = []
+    row_max = raw.max(axis=1)
+    for r0, r1 in _runs(row_max > threshold):
+        band = raw[r0 : r1 + 1]
+        for c0, c1 in _runs(band.max(axis=0) > threshold):
+            if r1 > r0:
+                rows = np.flatnonzero(band[:, c0 : c1 + 1].max(axis=1) > threshold)
+                boxes.append((c0, r0 + int(rows[0]), c1, r0 + int(rows[-1])))
+            else:
+                boxes.append((c0, r0, c1, r1))
+    return boxes
+
+
+def merge_boxes(
+    boxes: list[tuple[int, int, int, int]], grow: int, width: int, height: int
+) -> list[tuple[int, int, int, int]]:
+    """Grow boxes by ``grow`` (clamped to the image) and merge any two that overlap or touch (gap < 1 pixel),
+    repeating until no two touch."""
+    cur = [
+        (max(0, a - grow), max(0, b - grow), min(width - 1, c + grow), min(height - 1, d + grow))
+        for a, b, c, d in boxes
+    ]
+    changed = True
+    while changed and len(cur) > 1:
+        changed = False
+        cur.sort()
+        out: list[tuple[int, int, int, int]] = []
+        for box in cur:
+            for i, o in enumerate(out):
+                # Touching: ranges [a, c] and [o0, o2] closer than one empty pixel (8-connectivity).
+                if box[0] <= o[2] + 1 and o[0] <= box[2] + 1 and box[1] <= o[3] + 1 and o[1] <= box[3] + 1:
+                    out[i] = (min(o[0], box[0]), min(o[1], box[1]), max(o[2], box[2]), max(o[3], box[3]))
+                    changed = True
+                    break
+            else:
+                out.append(box)
+        cur = out
+    return cur
+
+
+class Detector:
+    """Blob detector restricted to regions around bright pixels; results equal :func:`full_frame_blobs`."""
+
+    def __init__(self, config: DetectorConfig | None = None) -> None:
+        self.config = config or DetectorConfig()
+        self._pre = _Preprocessor(self.config)
+        self.last_windows: list[tuple[int, int, int, int]] = []
+        """Windows (x, y, w, h) processed for the last frame (for inspection and annotation)."""
+
+    def detect(self, image: np.ndarray) -> list[Blob]:
+        cfg = self.config
+        raw = _check_image(image)
+        h, w = raw.shape
+        cores = merge_boxes(candidate_boxes(raw, cfg.threshold), cfg.grow_radius, w, h)
+        pad = cfg.dependency_radius + 1
+        blobs: list[Blob] = []
+        self.last_windows = []
+        packed: list[tuple[tuple[int, int, int, int], tuple[int, int, int, int]]] = []
+        for cx0, cy0, cx1, cy1 in cores:
+            wx0, wy0 = max(0, cx0 - pad), max(0, cy0 - pad)
+            wx1, wy1 = min(w - 1, cx1 + pad), min(h - 1, cy1 + pad)
+            self.last_windows.append((wx0, wy0, wx1 - wx0 + 1, wy1 - wy0 + 1))
+            keep = (cx0 - wx0, cy0 - wy0, cx1 - wx0, cy1 - wy0)
+            if wx0 == cx0 - pad and wy0 == cy0 - pad and wx1 == cx1 + pad and wy1 == cy1 + pad:
+                packed.append(((wx0, wy0, wx1, wy1), keep))
+                continue
+            # A window clamped by the image border keeps the image's own border handling: processed alone.
+            window = np.ascontiguousarray(raw[wy0 : wy1 + 1, wx0 : wx1 + 1])
+            blobs.extend(_components(self._pre.mask(window), window, wx0, wy0, keep, cfg.min_area))
+        if packed:
+            blobs.extend(self._packed_blobs(raw, packed))
+        blobs.sort(key=_sort_key)
+        return blobs
+
+    def _packed_blobs(
+        self,
+        raw: np.ndarray,
+        packed: list[tuple[tuple[int, int, int, int], tuple[int, int, int, int]]],
+    ) -> list[Blob]:
+        """Windows away from the image border, placed side by side in one strip and processed with one call
+        per filter. Exact for the same reason as a single window: a core's values depend only on raw pixels of
+        its own window (``R + 1`` margin), whatever lies next to the window in the strip."""
+        widths = [x1 - x0 + 1 for (x0, _, x1, _), _ in packed]
+        heights = [y1 - y0 + 1 for (_, y0, _, y1), _ in packed]
+        offs = np.concatenate(([0], np.cumsum(widths)))
+        strip = np.zeros((max(heights), int(offs[-1])), dtype=raw.dtype)
+        for j, ((x0, y0, x1, y1), _) in enumerate(packed):
+            strip[: heights[j], offs[j] : offs[j + 1]] = raw[y0 : y1 + 1, x0 : x1 + 1]
+        mask = self._pre.mask(strip)
+        n, labels, stats, cents = cv2.connectedComponentsWithStats(mask, connectivity=8, ltype=cv2.CV_32S)
+        if n <= 1:
+            return []
+        sw = strip.shape[1]
+        lab = labels.ravel()
+        idx = np.flatnonzero(lab)
+        lk = lab[idx]
+        vals = strip.ravel()[idx].astype(np.float64)
+        xs = (idx % sw).astype(np.float64)
+        ys = (idx // sw).astype(np.float64)
+        s0 = np.bincount(lk, weights=vals, minlength=n)
+        sx = np.bincount(lk, weights=vals * xs, minlength=n)
+        sy = np.bincount(lk, weights=vals * ys, minlength=n)
+        peak = np.zeros(n)
+        np.maximum.at(peak, lk, vals)
+        # Which window each component starts in, and whether it lies inside that window's core.
+        bx, by, bw, bh, area = (stats[:, i] for i in range(5))
+        win = np.searchsorted(offs, bx, side="right") - 1
+        keeps = np.array([k for _, k in packed])
+        kx0 = keeps[win, 0] + offs[win]
+        kx1 = keeps[win, 2] + offs[win]
+        inside = (bx >= kx0) & (bx + bw - 1 <= kx1) & (by >= keeps[win, 1]) & (by + bh - 1 <= keeps[win, 3])
+        inside &= area >= self.config.min_area
+        inside[0] = False
+        out = []
+        for k in np.flatnonzero(inside).tolist():
+            j = int(win[k])
+            (x0, y0, _, _), _ = packed[j]
+            dx, dy = x0 - int(offs[j]), y0
+            total = float(s0[k])
+            cu, cv = float(cents[k][0]) + dx, float(cents[k][1]) + dy
+            a = int(area[k])
+            out.append(
+                Blob(
+                    u=cu,
+                    v=cv,
+                    area=a,
+                    intensity_sum=total,
+                    intensity_mean=total / a,
+                    intensity_peak=float(peak[k]),
+                    u_w=float(sx[k]) / total + dx if total > 0 else cu,
+                    v_w=float(sy[k]) / total + dy if total > 0 else cv,
+                    bbox=(int(bx[k]) + dx, int(by[k]) + dy, int(bw[k]), int(bh[k])),
+                )
+            )
+        return out
+
+    __call__ = detect

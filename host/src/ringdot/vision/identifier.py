@@ -1,0 +1,322 @@
+"""Beacon identifier (dissertation §1.4 "Beacon identifier", §4.2; Lookup paper §III-B code detection).
+
+Every track runs one protocol decoder per coding used in the site (``ringdot.protocol.make_decoder``), fed with
+one scalar per frame:
+
+- codings whose beacon is always visible (``led_keys: ring_dot``, and TUPSOOK, §4) carry the data in the blob
+  **area** (X = ring on is the larger blob); a frame where such a track is not seen (occlusion) resets its
+  decoders, because the missing sample cannot be guessed;
+- single-LED codings (``led_keys: both`` / ``ring``) carry it in the summed blob **intensity**; a frame where the
+  track is not seen is a dark sample and is fed as 0.
+
+Identification:
+
+- **full packet**: the decoder reports an ID; IDs outside the site's database for that coding are counted and ignored.
+- **prefix**: as soon as the bits received after a header (``decoder.partial_bits()``) are the leading bits of
+  exactly one known ID (and at least ``min_prefix_bits`` long), the track is identified provisionally; the prefix
+  database is a table per prefix length of prefix value -> IDs, built once from the site.
+- **confirmation**: an ID counts as confirmed after ``confirm_packets`` full packets agreeing with it.
+- **conflicts on one track**: every full packet is a vote; the track's ID is the one with most votes (a provisional
+  prefix ID has no vote and yields to the first packet that disagrees). Each change is reported as an event.
+- **two tracks with one ID** (e.g. a mirror reflection, or a split blob): the track with the larger fraction of
+  agreeing packets keeps it, ties broken by the brighter track (a reflection is dimmer than its beacon), then by the
+  earlier identification; the other shows no ID and the clash is reported.
+- **dropped frames** (reported by the frame source): the equivalent-sampling step of RUPSOOK (eq. 5.3–5.4) and the
+  one-sample-per-symbol codings assume one sample per frame period, so every decoder is reset (the IDs already
+  found are kept; the tracker bridges the gap with its prediction). Garbage from a gap therefore never reaches a
+  decoder.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+from ringdot.errors import RingdotError
+from ringdot.vision.tracker import Track
+
+ALWAYS_VISIBLE_CODINGS = frozenset({"tupsook"})
+
+
+class Decoder(Protocol):
+    """What the identifier needs from a ``ringdot.protocol`` decoder."""
+
+    def push(self, x: float) -> list[Any]: ...
+
+    def partial_bits(self) -> list[int] | None: ...
+
+    def reset(self) -> None: ...
+
+
+DecoderFactory = Callable[..., Decoder]
+
+
+@dataclass(frozen=True)
+class CodingGroup:
+    """The beacons of a site that share one coding configuration, and their IDs (the known-ID database)."""
+
+    coding: str
+    bits: int
+    header: str = "long"
+    led_keys: str = "ring_dot"
+    ids: frozenset[int] = frozenset()
+
+    @property
+    def signal(self) -> str:
+        """Per-frame scalar fed to the decoder: ``"area"`` or ``"intensity"``."""
+        if self.coding in ALWAYS_VISIBLE_CODINGS or self.led_keys == "ring_dot":
+            return "area"
+        return "intensity"
+
+    @property
+    def key(self) -> tuple[str, int, str, str]:
+        return (self.coding, self.bits, self.header, self.led_keys)
+
+
+class PrefixDatabase:
+    """Known IDs of one coding group indexed by their leading bits (MSB first, the transmission order)."""
+
+    def __init__(self, ids: Iterable[int], bits: int) -> None:
+        self.bits = bits
+        self.ids = frozenset(int(i) for i in ids)
+        self._table: list[dict[int, list[int]]] = []
+        for length in range(bits + 1):
+            table: dict[int, list[int]] = {}
+            for i in sorted(self.ids):
+                table.setdefault(i >> (bits - length), []).append(i)
+            self._table.append(table)
+
+    def matches(self, prefix: list[int]) -> list[int]:
+        """IDs whose first ``len(prefix)`` bits equal ``prefix`` (empty when longer than the ID)."""
+        if len(prefix) > self.bits:
+            return []
+        value = 0
+        for b in prefix:
+            value = (value << 1) | (1 if b else 0)
+        return self._table[len(prefix)].get(value, [])
+
+    def unique(self, prefix: list[int]) -> int | None:
+        m = self.matches(prefix)
+        return m[0] if len(m) == 1 else None
+
+
+@dataclass(frozen=True)
+class IdentifierConfig:
+    confirm_packets: int = 2
+    """k: full packets agreeing with an ID before it counts as confirmed."""
+    use_prefix: bool = True
+    """Identify from a unique prefix before the full packet (known-ID database)."""
+    min_prefix_bits: int = 2
+    """Shortest prefix accepted for a provisional identification."""
+    decoder_options: dict[str, Any] = field(default_factory=dict)
+    """Extra keyword arguments for ``make_decoder`` (e.g. ``window=10, gamma=1.25``)."""
+
+    def __post_init__(self) -> None:
+        if self.confirm_packets < 1:
+            raise RingdotError("identifier confirm_packets: expected >= 1")
+        if self.min_prefix_bits < 1:
+            raise RingdotError("identifier min_prefix_bits: expected >= 1")
+
+
+@dataclass
+class IdentityEvent:
+    """Something the identifier reports: an identification, a confirmation, a conflict or a duplicate."""
+
+    frame: int
+    track: int
+    kind: str
+    """``"prefix"``, ``"packet"``, ``"confirmed"``, ``"conflict"``, ``"duplicate"``, ``"unknown_id"``."""
+    id: int | None
+    other: int | None = None
+    """Conflict: the previous ID; duplicate: the track that keeps the ID."""
+
+
+@dataclass
+class TrackIdentity:
+    """Identification state of one track."""
+
+    track: int
+    decoders: dict[tuple, Decoder]
+    id: int | None = None
+    source: str | None = None
+    """``"prefix"`` or ``"packet"``."""
+    votes: Counter = field(default_factory=Counter)
+    packets: int = 0
+    first_frame: int | None = None
+    first_t: float | None = None
+    shown: bool = True
+    """False while another track holds the same ID."""
+    brightness: float = 0.0
+    """Running mean of the summed intensity over the frames where the track was seen."""
+    seen_frames: int = 0
+
+    @property
+    def confirmations(self) -> int:
+        return self.votes[self.id] if self.id is not None else 0
+
+    @property
+    def consistency(self) -> float:
+        """Fraction of this track's full packets that agree with its ID (1 when none was decoded yet)."""
+        return self.confirmations / self.packets if self.packets else 1.0
+
+
+def _default_factory() -> DecoderFactory:
+    try:
+        from ringdot.protocol import make_decoder
+    except ImportError as exc:  # pragma: no cover - only before the protocol package exists
+        raise RingdotError(f"identifier: ringdot.protocol.make_decoder is not available ({exc})") from exc
+    return make_decoder
+
+
+def _decoded_id(det: Any) -> int:
+    return int(det.id if hasattr(det, "id") else det[0])
+
+
+class Identifier:
+    """Per-track decoding and ID bookkeeping; call :meth:`update` once per frame after the tracker."""
+
+    def __init__(
+        self,
+        groups: Iterable[CodingGroup],
+        config: IdentifierConfig | None = None,
+        decoder_factory: DecoderFactory | None = None,
+    ) -> None:
+        self.groups = list(groups)
+        if not self.groups:
+            raise RingdotError("identifier: the site defines no beacons to identify")
+        self.config = config or IdentifierConfig()
+        self._factory = decoder_factory or _default_factory()
+        self._prefix = {g.key: PrefixDatabase(g.ids, g.bits) for g in self.groups}
+        self.states: dict[int, TrackIdentity] = {}
+        self.events: list[IdentityEvent] = []
+        self.unknown_ids = 0
+        self.first_identified: dict[int, tuple[int, float]] = {}
+        """ID -> (frame, t) of its first identification on any track."""
+
+    # -- bookkeeping -------------------------------------------------------------------------
+    def _new_state(self, track: int) -> TrackIdentity:
+        decs = {}
+        for g in self.groups:
+            decs[g.key] = self._factory(g.coding, g.bits, header=g.header, **self.config.decoder_options)
+        return TrackIdentity(track=track, decoders=decs)
+
+    def reset_decoders(self) -> None:
+        """Reset every decoder (a dropped frame); the IDs found so far stay."""
+        for st in self.states.values():
+            for d in st.decoders.values():
+                d.reset()
+
+    def forget(self, tracks: Iterable[Track]) -> None:
+        for tr in tracks:
+            self.states.pop(tr.track_id, None)
+
+    def id_of(self, track: int) -> int | None:
+        """The ID shown for a track (None when unidentified or yielding to another track)."""
+        st = self.states.get(track)
+        return st.id if st is not None and st.shown else None
+
+    # -- per frame ---------------------------------------------------------------------------
+    def update(self, frame: int, t: float, tracks: Iterable[Track]) -> None:
+        """Feed this frame's scalar of every live track to its decoders and update the IDs."""
+        live = set()
+        for tr in tracks:
+            live.add(tr.track_id)
+            st = self.states.get(tr.track_id)
+            if st is None:
+                st = self.states[tr.track_id] = self._new_state(tr.track_id)
+            if tr.blob is not None:
+                st.seen_frames += 1
+                st.brightness += (tr.blob.intensity_sum - st.brightness) / st.seen_frames
+            for g in self.groups:
+                self._feed(frame, t, st, g, tr)
+        for gone in [k for k in self.states if k not in live]:
+            del self.states[gone]
+        self._resolve_duplicates(frame)
+
+    def _feed(self, frame: int, t: float, st: TrackIdentity, g: CodingGroup, tr: Track) -> None:
+        dec = st.decoders[g.key]
+        if g.signal == "area":
+            if tr.blob is None:
+                dec.reset()
+                return
+            x = float(tr.blob.area)
+        else:
+            x = tr.blob.intensity_sum if tr.blob is not None else 0.0
+        for det in dec.push(x) or ():
+            did = _decoded_id(det)
+            if did not in self._prefix[g.key].ids:
+                self.unknown_ids += 1
+                self.events.append(IdentityEvent(frame, st.track, "unknown_id", did))
+                continue
+            self._packet(frame, t, st, did)
+        if self.config.use_prefix and st.id is None:
+            bits = dec.partial_bits()
+            if bits is not None and len(bits) >= self.config.min_prefix_bits:
+                pid = self._prefix[g.key].unique(list(bits))
+                if pid is not None:
+                    st.id, st.source = pid, "prefix"
+                    self._identified(frame, t, st, "prefix")
+
+    def _identified(self, frame: int, t: float, st: TrackIdentity, kind: str) -> None:
+        if st.first_frame is None:
+            st.first_frame, st.first_t = frame, t
+        self.events.append(IdentityEvent(frame, st.track, kind, st.id))
+        if st.id is not None and st.id not in self.first_identified:
+            self.first_identified[st.id] = (frame, t)
+
+    def _packet(self, frame: int, t: float, st: TrackIdentity, did: int) -> None:
+        st.packets += 1
+        st.votes[did] += 1
+        if st.id is None:
+            st.id, st.source = did, "packet"
+            self._identified(frame, t, st, "packet")
+        elif did != st.id:
+            leader, n = st.votes.most_common(1)[0]
+            if st.source == "prefix" or (leader != st.id and n > st.votes[st.id]):
+                old = st.id
+                st.id, st.source = (did if st.source == "prefix" else leader), "packet"
+                self.events.append(IdentityEvent(frame, st.track, "conflict", st.id, other=old))
+                if st.id not in self.first_identified:
+                    self.first_identified[st.id] = (frame, t)
+            else:
+                self.events.append(IdentityEvent(frame, st.track, "conflict", st.id, other=did))
+        else:
+            st.source = "packet"
+        if st.id == did and st.votes[did] == self.config.confirm_packets:
+            self.events.append(IdentityEvent(frame, st.track, "confirmed", did))
+
+    def _resolve_duplicates(self, frame: int) -> None:
+        by_id: dict[int, list[TrackIdentity]] = {}
+        for st in self.states.values():
+            if st.id is not None:
+                by_id.setdefault(st.id, []).append(st)
+        for bid, sts in by_id.items():
+            if len(sts) == 1:
+                sts[0].shown = True
+                continue
+            ranked = sorted(
+                sts,
+                key=lambda s: (
+                    -s.consistency,
+                    -s.brightness,
+                    s.first_frame if s.first_frame is not None else 1 << 62,
+                    s.track,
+                ),
+            )
+            keeper = ranked[0]
+            keeper.shown = True
+            for s in ranked[1:]:
+                if s.shown:
+                    self.events.append(IdentityEvent(frame, s.track, "duplicate", bid, other=keeper.track))
+                s.shown = False
+
+    # -- summaries ---------------------------------------------------------------------------
+    def confirmed(self, track: int) -> bool:
+        st = self.states.get(track)
+        return bool(st and st.id is not None and st.confirmations >= self.config.confirm_packets)
+
+    def counts(self) -> dict[str, int]:
+        c = Counter(e.kind for e in self.events)
+        return {k: int(c.get(k, 0)) for k in ("prefix", "packet", "confirmed", "conflict", "duplicate", "unknown_id")}

@@ -1,0 +1,156 @@
+"""Frames -> detections: detector, tracker and identifier in one object (dissertation §1.4, Figure 1.7).
+
+In-process use (the demo, ``ringdot run``)::
+
+    pipe = Pipeline(site)
+    for fd in pipe.run(IteratorSource(renderer.frames(), fps=site.protocol.fps_nominal)):
+        ...                      # fd: FrameDetections {frame, t, tracks: [TrackRecord(track, u, v, area, intensity, id)]}
+    pipe.summary()               # frames, dropped, tracks, identified IDs with their first frame
+
+or frame by frame: ``pipe.process(index, t, image, dropped_before=0)``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Iterator
+from typing import Any
+
+import numpy as np
+
+from ringdot.errors import RingdotError
+from ringdot.vision.detections import FrameDetections, TrackRecord
+from ringdot.vision.detector import Detector, DetectorConfig
+from ringdot.vision.identifier import CodingGroup, DecoderFactory, Identifier, IdentifierConfig
+from ringdot.vision.sources import Frame, FrameSource, GapDetector, IteratorSource
+from ringdot.vision.tracker import Tracker, TrackerConfig
+
+DEFAULT_LED_KEYS = {"rupsook": "ring_dot", "tupsook": "ring_dot", "upsook": "both", "ufsook": "both", "lookup": "both"}
+
+
+def _field(obj: Any, name: str, default: Any = None) -> Any:
+    if obj is None:
+        return default
+    if isinstance(obj, dict):
+        return obj.get(name, default)
+    return getattr(obj, name, default)
+
+
+def groups_from_site(site: Any) -> list[CodingGroup]:
+    """Coding groups (coding, bits, header, led_keys) of a site's beacons with their IDs.
+
+    A beacon's ``coding`` may be absent (the site's ``protocol`` defaults apply), a coding name, or a mapping /
+    object with any of ``coding`` (or ``name``), ``bits``, ``header``, ``led_keys``; a beacon's own ``led_keys``
+    overrides ``protocol.led_keys``. Without either, RUPSOOK and TUPSOOK use ``ring_dot`` (the trackable
+    ring/dot beacon), the other codings ``both``.
+    """
+    proto = _field(site, "protocol")
+    d_coding = str(_field(proto, "coding", "rupsook")).lower()
+    d_bits = _field(proto, "bits")
+    d_header = _field(proto, "header", "long")
+    d_keys = _field(proto, "led_keys")
+    groups: dict[tuple, set[int]] = {}
+    beacons = _field(site, "beacons", []) or []
+    for i, b in enumerate(beacons):
+        c = _field(b, "coding")
+        if c is None or isinstance(c, str):
+            coding = (c or d_coding).lower()
+            bits, header = d_bits, d_header
+            keys = _field(b, "led_keys") or d_keys
+        else:
+            coding = str(_field(c, "coding", _field(c, "name", d_coding))).lower()
+            bits = _field(c, "bits", d_bits)
+            header = _field(c, "header", d_header)
+            keys = _field(c, "led_keys", _field(b, "led_keys") or d_keys)
+        if bits is None:
+            raise RingdotError(f"site beacons[{i}]: no 'bits' for coding {coding} (set protocol.bits)")
+        keys = str(keys if keys is not None else DEFAULT_LED_KEYS.get(coding, "both")).lower()
+        if coding == "tupsook":
+            keys = "ring_dot"
+        key = (coding, int(bits), str(header), keys)
+        groups.setdefault(key, set()).add(int(_field(b, "id")))
+    if not groups:
+        raise RingdotError("site: no beacons to identify")
+    return [CodingGroup(k[0], k[1], k[2], k[3], frozenset(v)) for k, v in sorted(groups.items())]
+
+
+class Pipeline:
+    """Detector + tracker + identifier for one camera."""
+
+    def __init__(
+        self,
+        site: Any = None,
+        camera: Any = None,
+        *,
+        groups: Iterable[CodingGroup] | None = None,
+        detector: DetectorConfig | None = None,
+        tracker: TrackerConfig | None = None,
+        identifier: IdentifierConfig | None = None,
+        decoder_factory: DecoderFactory | None = None,
+        include_hidden: bool = False,
+    ) -> None:
+        self.site = site
+        self.camera = camera
+        self.groups = list(groups) if groups is not None else groups_from_site(site)
+        self.detector = Detector(detector)
+        self.tracker = Tracker(tracker)
+        self.identifier = Identifier(self.groups, identifier, decoder_factory)
+        self.include_hidden = include_hidden
+        self.frames = 0
+        self.dropped = 0
+        self.dropped_events: list[tuple[int, int]] = []
+
+    def process(self, index: int, t: float, image: np.ndarray, dropped_before: int = 0) -> FrameDetections:
+        """Run one frame through the pipeline. ``dropped_before`` = frames missing since the previous call."""
+        if dropped_before:
+            self.dropped += dropped_before
+            self.dropped_events.append((index, dropped_before))
+            self.identifier.reset_decoders()
+        self.frames += 1
+        blobs = self.detector.detect(image)
+        tracks = self.tracker.update(index, t, blobs)
+        self.identifier.forget(self.tracker.purged)
+        self.identifier.update(index, t, tracks)
+        records = []
+        for tr in tracks:
+            bid = self.identifier.id_of(tr.track_id)
+            if tr.blob is not None:
+                b = tr.blob
+                records.append(
+                    TrackRecord(tr.track_id, b.u, b.v, b.area, b.intensity_sum, bid, self.identifier.confirmed(tr.track_id))
+                )
+            elif self.include_hidden:
+                u, v = (float(x) for x in tr.position)
+                records.append(
+                    TrackRecord(tr.track_id, u, v, 0, 0.0, bid, self.identifier.confirmed(tr.track_id), visible=False)
+                )
+        return FrameDetections(index, t, records, dropped_before)
+
+    def run(self, source: FrameSource | Iterable, fps: float | None = None) -> Iterator[FrameDetections]:
+        """Process every frame of a source (a :class:`FrameSource`, or an iterable of ``(index, t, image)``)."""
+        if not isinstance(source, FrameSource):
+            source = IteratorSource(source, fps=fps or _field(_field(self.site, "protocol"), "fps_nominal"))
+        for frame in source:
+            assert isinstance(frame, Frame)
+            yield self.process(frame.index, frame.t, frame.image, frame.dropped_before)
+
+    def summary(self) -> dict[str, Any]:
+        """Frames, dropped frames, tracks and identified IDs with the frame/time of their first identification."""
+        ident = self.identifier
+        return {
+            "frames": self.frames,
+            "dropped": self.dropped,
+            "dropped_events": [list(e) for e in self.dropped_events],
+            "tracks": self.tracker._next_id,
+            "identified": {
+                str(i): {"first_frame": f, "first_t": t} for i, (f, t) in sorted(ident.first_identified.items())
+            },
+            "events": ident.counts(),
+            "conflicts": [
+                {"frame": e.frame, "track": e.track, "id": e.id, "other": e.other}
+                for e in ident.events
+                if e.kind in ("conflict", "duplicate")
+            ],
+        }
+
+
+__all__ = ["Pipeline", "groups_from_site", "GapDetector"]

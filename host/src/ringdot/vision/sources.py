@@ -1,0 +1,230 @@
+"""Frame sources: cameras, video files, GStreamer pipelines, image folders and in-process iterators.
+
+Every source yields :class:`Frame` objects with an index, a timestamp (s) and a grayscale image. Gaps are
+detected, not ignored: a :class:`GapDetector` compares each frame with the previous one and sets
+``Frame.dropped_before`` to the number of frames missing in between — from an index gap when the source numbers
+its frames (renderer, hardware frame counters), otherwise from a timestamp gap larger than 1.5 nominal periods.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Iterable, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from ringdot.errors import FormatError, RingdotError
+
+IMAGE_SUFFIXES = (".png", ".pgm", ".tif", ".tiff", ".bmp", ".jpg", ".jpeg")
+
+
+@dataclass
+class Frame:
+    index: int
+    """Frame number as counted by the camera (or the renderer); gaps mean dropped frames."""
+    t: float
+    """Capture time (s)."""
+    image: np.ndarray
+    """Grayscale image, uint8 or uint16."""
+    dropped_before: int = 0
+    """Frames missing between the previous frame and this one."""
+
+
+class GapDetector:
+    """Counts frames missing between consecutive frames, from index gaps and from timestamp gaps."""
+
+    def __init__(self, fps: float | None, tolerance: float = 0.5) -> None:
+        self.period = 1.0 / fps if fps and fps > 0 else None
+        self.tolerance = tolerance
+        self._last: tuple[int, float] | None = None
+        self.total = 0
+        self.events: list[tuple[int, int]] = []
+        """(index of the frame after the gap, frames missing)."""
+
+    def check(self, index: int, t: float) -> int:
+        missing = 0
+        if self._last is not None:
+            li, lt = self._last
+            missing = max(0, index - li - 1)
+            if missing == 0 and self.period is not None:
+                # Timestamp gap: a period of more than (1 + tolerance) nominal periods hides frames.
+                ratio = (t - lt) / self.period
+                if ratio > 1.0 + self.tolerance:
+                    missing = int(round(ratio)) - 1
+        self._last = (index, t)
+        if missing:
+            self.total += missing
+            self.events.append((index, missing))
+        return missing
+
+
+def _gray(image: np.ndarray, where: str) -> np.ndarray:
+    if image is None:
+        raise RingdotError(f"{where}: could not read an image")
+    if image.ndim == 3:
+        if image.shape[2] == 1:
+            return image[:, :, 0]
+        return cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
+    return image
+
+
+class FrameSource:
+    """Base class: iterate to get frames; ``gaps`` holds the dropped-frame report."""
+
+    fps: float | None = None
+    length: int | None = None
+
+    def __init__(self) -> None:
+        self.gaps = GapDetector(self.fps)
+
+    def _raw(self) -> Iterator[tuple[int, float, np.ndarray]]:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def __iter__(self) -> Iterator[Frame]:
+        self.gaps = GapDetector(self.fps)
+        for index, t, image in self._raw():
+            yield Frame(int(index), float(t), image, self.gaps.check(int(index), float(t)))
+
+    def close(self) -> None:
+        """Release the device or file."""
+
+
+class VideoCaptureSource(FrameSource):
+    """OpenCV VideoCapture: a camera index (V4L2), a video file or a GStreamer pipeline string.
+
+    Timestamps: the container / driver timestamp (``CAP_PROP_POS_MSEC``) when it advances, else index / fps.
+    Indices count the frames read, so gaps show up only in the timestamps (``CAP_PROP_POS_FRAMES`` is used when
+    the backend reports a jump).
+    """
+
+    def __init__(self, spec: int | str, fps: float | None = None) -> None:
+        self.spec = spec
+        if isinstance(spec, int):
+            cap = cv2.VideoCapture(spec)
+        elif isinstance(spec, str) and ("!" in spec):
+            cap = cv2.VideoCapture(spec, cv2.CAP_GSTREAMER)
+        else:
+            if not Path(str(spec)).exists():
+                raise RingdotError(f"{spec}: video file not found")
+            cap = cv2.VideoCapture(str(spec))
+        if not cap.isOpened():
+            raise RingdotError(f"{spec}: cannot open as a camera, video file or GStreamer pipeline")
+        self.cap = cap
+        reported = cap.get(cv2.CAP_PROP_FPS)
+        self.fps = fps or (reported if reported and reported > 0 else None)
+        n = int(cap.get(cv2.CAP_PROP_FRAME_COUNT))
+        self.length = n if n > 0 else None
+        super().__init__()
+
+    def _raw(self) -> Iterator[tuple[int, float, np.ndarray]]:
+        count, last_ms = 0, None
+        while True:
+            ok, img = self.cap.read()
+            if not ok:
+                break
+            ms = self.cap.get(cv2.CAP_PROP_POS_MSEC)
+            pos = int(self.cap.get(cv2.CAP_PROP_POS_FRAMES))
+            index = pos - 1 if pos > 0 else count
+            if ms is not None and ms > 0 and (last_ms is None or ms > last_ms):
+                t = ms / 1000.0
+                last_ms = ms
+            elif self.fps:
+                t = index / self.fps
+            else:
+                t = float(index)
+            count += 1
+            yield index, t, _gray(img, str(self.spec))
+
+    def close(self) -> None:
+        self.cap.release()
+
+
+_NUM = re.compile(r"(\d+)")
+
+
+class ImageFolderSource(FrameSource):
+    """Image files of a folder in natural order. The index is the last number in the file name (so a missing
+    file is a dropped frame), else the position; the time is index / fps, or from ``timestamps.txt`` /
+    ``frames.csv`` lines ``index,t`` when the folder has one."""
+
+    def __init__(self, folder: str | Path, fps: float | None = None) -> None:
+        self.folder = Path(folder)
+        if not self.folder.is_dir():
+            raise RingdotError(f"{folder}: not a folder of images")
+        files = [p for p in self.folder.iterdir() if p.suffix.lower() in IMAGE_SUFFIXES]
+        if not files:
+            raise RingdotError(f"{folder}: no image files ({', '.join(IMAGE_SUFFIXES)}) found")
+        self.files = sorted(files, key=lambda p: [int(s) if s.isdigit() else s for s in _NUM.split(p.name)])
+        self.fps = fps
+        self.length = len(self.files)
+        self.times: dict[int, float] = {}
+        for name in ("timestamps.txt", "frames.csv"):
+            p = self.folder / name
+            if p.exists():
+                self.times = _read_times(p)
+                break
+        super().__init__()
+
+    def _raw(self) -> Iterator[tuple[int, float, np.ndarray]]:
+        for pos, path in enumerate(self.files):
+            nums = _NUM.findall(path.stem)
+            index = int(nums[-1]) if nums else pos
+            if index in self.times:
+                t = self.times[index]
+            elif self.fps:
+                t = index / self.fps
+            else:
+                t = float(index)
+            img = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+            yield index, t, _gray(img, str(path))
+
+
+def _read_times(path: Path) -> dict[int, float]:
+    out: dict[int, float] = {}
+    for n, line in enumerate(path.read_text().splitlines(), 1):
+        s = line.strip()
+        if not s or s.startswith("#") or s.lower().startswith("frame") or s.lower().startswith("index"):
+            continue
+        parts = re.split(r"[,\s]+", s)
+        try:
+            out[int(parts[0])] = float(parts[1])
+        except (ValueError, IndexError):
+            raise FormatError(str(path), n, "expected 'index,t' (frame number, seconds)") from None
+    return out
+
+
+class IteratorSource(FrameSource):
+    """Adapter for in-process frames, e.g. ``Renderer(...).frames()``: items are ``(index, t, image, ...)``
+    tuples (extra items such as ground truth are ignored), :class:`Frame` objects, or objects with ``index``,
+    ``t`` and ``image`` attributes."""
+
+    def __init__(self, frames: Iterable, fps: float | None = None, length: int | None = None) -> None:
+        self.frames = frames
+        self.fps = fps
+        self.length = length
+        super().__init__()
+
+    def _raw(self) -> Iterator[tuple[int, float, np.ndarray]]:
+        for item in self.frames:
+            if isinstance(item, tuple):
+                if len(item) < 3:
+                    raise RingdotError("frame iterator: expected (index, t, image, ...) tuples")
+                index, t, image = item[0], item[1], item[2]
+            else:
+                index, t, image = item.index, item.t, item.image
+            yield int(index), float(t), _gray(np.asarray(image), "frame iterator")
+
+
+def open_source(video: str | None = None, camera: int | None = None, fps: float | None = None) -> FrameSource:
+    """The source named on a command line: ``--video`` (file, image folder or GStreamer string) or ``--camera``."""
+    if (video is None) == (camera is None):
+        raise RingdotError("give exactly one of --video or --camera")
+    if camera is not None:
+        return VideoCaptureSource(int(camera), fps=fps)
+    assert video is not None
+    if "!" not in video and Path(video).is_dir():
+        return ImageFolderSource(video, fps=fps)
+    return VideoCaptureSource(video, fps=fps)

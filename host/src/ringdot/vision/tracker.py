@@ -1,0 +1,153 @@
+"""Multi-blob tracker (dissertation §1.4 "Object tracker", §4.2).
+
+For each frame: every track predicts its position with its own constant-velocity Kalman filter; the detected
+blobs are paired with the tracks by the optimal assignment (``scipy.optimize.linear_sum_assignment``) that
+minimises the sum of Euclidean distances between predicted and measured centroids, subject to every paired
+distance being below ``d_max``. Paired tracks get ``N_INVIS = 0`` and a Kalman update; unpaired tracks get
+``N_INVIS += 1`` and are purged once ``N_INVIS > N_INVIS_MAX``; unpaired blobs start new tracks. Each track keeps a
+history of centroid, area and intensity (the identifier reads the per-frame scalar from it).
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+from ringdot.errors import RingdotError
+from ringdot.vision.detector import Blob
+from ringdot.vision.kalman import ConstantVelocityKalman
+
+_FORBIDDEN = 1.0e9
+
+
+@dataclass(frozen=True)
+class TrackerConfig:
+    d_max: float = 40.0
+    """Gate: largest distance (px) between a track's predicted position and the blob paired with it."""
+    n_invis_max: int = 8
+    """A track not seen for more than this many consecutive frames is purged (§4.2 N_INVIS_MAX). Single-LED
+    codings hide the beacon during L symbols (at most LL, about 4 frames at SPB 3.6), so keep it above that."""
+    process_noise: float = 5.0e4
+    """Kalman white-acceleration spectral density q (px²/s³)."""
+    measurement_noise: float = 0.25
+    """Kalman centroid variance r (px²)."""
+    history: int = 512
+    """Samples kept per track."""
+
+    def __post_init__(self) -> None:
+        if not self.d_max > 0:
+            raise RingdotError("tracker d_max: expected a positive distance in pixels")
+        if self.n_invis_max < 0:
+            raise RingdotError("tracker n_invis_max: expected >= 0")
+
+
+@dataclass
+class TrackSample:
+    """One frame of a track's history; ``blob`` is None when the track was not seen in that frame."""
+
+    frame: int
+    t: float
+    u: float
+    v: float
+    blob: Blob | None
+
+    @property
+    def seen(self) -> bool:
+        return self.blob is not None
+
+    @property
+    def area(self) -> float:
+        return float(self.blob.area) if self.blob is not None else 0.0
+
+    @property
+    def intensity(self) -> float:
+        return self.blob.intensity_sum if self.blob is not None else 0.0
+
+
+@dataclass
+class Track:
+    """A tracked blob: Kalman state, invisibility count and history."""
+
+    track_id: int
+    kf: ConstantVelocityKalman
+    first_frame: int
+    n_invis: int = 0
+    hits: int = 1
+    blob: Blob | None = None
+    """Blob paired with the track in the latest frame (None when unseen)."""
+    history: deque[TrackSample] = field(default_factory=deque)
+
+    @property
+    def position(self) -> np.ndarray:
+        return self.kf.position
+
+    @property
+    def seen(self) -> bool:
+        return self.blob is not None
+
+
+class Tracker:
+    """Hungarian-assignment tracker with per-track constant-velocity Kalman filters."""
+
+    def __init__(self, config: TrackerConfig | None = None) -> None:
+        self.config = config or TrackerConfig()
+        self.tracks: list[Track] = []
+        self.purged: list[Track] = []
+        """Tracks removed in the latest :meth:`update` (so the identifier can forget them)."""
+        self._next_id = 0
+        self._last_t: float | None = None
+
+    def update(self, frame: int, t: float, blobs: list[Blob]) -> list[Track]:
+        """Advance to frame ``frame`` at time ``t`` (s) with this frame's blobs; returns the live tracks."""
+        cfg = self.config
+        dt = 0.0 if self._last_t is None else max(0.0, t - self._last_t)
+        self._last_t = t
+        predicted = np.array([tr.kf.predict(dt) for tr in self.tracks]).reshape(-1, 2)
+        measured = np.array([(b.u, b.v) for b in blobs], dtype=float).reshape(-1, 2)
+
+        pairs: list[tuple[int, int]] = []
+        if len(self.tracks) and len(blobs):
+            dist = np.linalg.norm(predicted[:, None, :] - measured[None, :, :], axis=2)
+            cost = np.where(dist < cfg.d_max, dist, _FORBIDDEN)
+            rows, cols = linear_sum_assignment(cost)
+            pairs = [(int(r), int(c)) for r, c in zip(rows, cols) if dist[r, c] < cfg.d_max]
+
+        paired_tracks = {r for r, _ in pairs}
+        paired_blobs = {c for _, c in pairs}
+        for r, c in pairs:
+            tr, b = self.tracks[r], blobs[c]
+            tr.kf.update(b.u, b.v)
+            tr.n_invis = 0
+            tr.hits += 1
+            tr.blob = b
+        for i, tr in enumerate(self.tracks):
+            if i not in paired_tracks:
+                tr.n_invis += 1
+                tr.blob = None
+
+        self.purged = [tr for tr in self.tracks if tr.n_invis > cfg.n_invis_max]
+        live = [tr for tr in self.tracks if tr.n_invis <= cfg.n_invis_max]
+        for j, b in enumerate(blobs):
+            if j not in paired_blobs:
+                tr = Track(
+                    track_id=self._next_id,
+                    kf=ConstantVelocityKalman(
+                        b.u, b.v, q=cfg.process_noise, r=cfg.measurement_noise
+                    ),
+                    first_frame=frame,
+                    blob=b,
+                    history=deque(maxlen=cfg.history),
+                )
+                self._next_id += 1
+                live.append(tr)
+        for tr in live:
+            if tr.blob is not None:
+                u, v = tr.blob.u, tr.blob.v
+            else:
+                u, v = (float(x) for x in tr.kf.position)
+            tr.history.append(TrackSample(frame, t, u, v, tr.blob))
+        self.tracks = live
+        return live

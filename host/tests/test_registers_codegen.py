@@ -1,0 +1,140 @@
+"""Register map: the generated files are current, complete and consistent with registers.yaml."""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+from fractions import Fraction
+from pathlib import Path
+
+import pytest
+
+from ringdot import registers
+from ringdot.codegen import registers as gen
+from ringdot.codegen import repo_root
+from ringdot.errors import FormatError
+
+ROOT = repo_root()
+REQUIRED_HOLDING = [
+    "beacon_id",
+    "id_bits",
+    "coding",
+    "header",
+    "led_keys",
+    "symbol_period",
+    "carrier_n",
+    "fps_nominal",
+    "osccal",
+    "modbus_address",
+    "baud",
+    "unlock",
+    "command",
+    "identify_seconds",
+    "hf_half_period",
+    "parity",
+]
+REQUIRED_INPUT = ["fw_version", "config_layout_version", "last_error", "status"]
+
+
+def test_generated_files_are_current() -> None:
+    for path, text in gen.outputs(ROOT):
+        assert path.read_text() == text, f"{path} is stale: run python -m ringdot.codegen"
+
+
+def test_required_registers_exist() -> None:
+    for name in REQUIRED_HOLDING:
+        assert registers.HOLDING[name].table == "holding"
+    for name in REQUIRED_INPUT:
+        assert registers.INPUT[name].access == "r"
+    assert registers.COMMANDS == {
+        "apply": 1,
+        "save": 2,
+        "reboot": 3,
+        "factory_reset": 4,
+        "identify": 5,
+    }
+
+
+def test_default_symbol_period_matches_design_formula() -> None:
+    # T_B = T_CAM / (M + c), M = 5 + 2*9 (long header, 9 bits), c = 2/SPB, SPB 3.6 (eq. 5.3, 5.21)
+    c = 2 / Fraction(36, 10)
+    t_b = Fraction(1, 30) / (5 + 2 * 9 + c)
+    expected = round(t_b * registers.CLOCK_HZ * 65536)
+    assert registers.HOLDING["symbol_period"].default == expected
+    assert registers.HOLDING["symbol_period"].count == 3
+
+
+def test_every_default_is_accepted_and_fits() -> None:
+    for r in registers.HOLDING.values():
+        if r.persisted:
+            assert r.accepts(r.default), r.name
+            assert r.from_words(r.to_words(r.default)) == r.default
+    assert not registers.HOLDING["baud"].accepts(193)
+    assert registers.HOLDING["osccal"].accepts(0xFFFF)
+    assert not registers.HOLDING["osccal"].accepts(256)
+
+
+def test_config_block_is_contiguous_from_zero() -> None:
+    words = sorted(
+        a
+        for r in registers.HOLDING.values()
+        if r.persisted
+        for a in range(r.address, r.address + r.count)
+    )
+    assert words == list(range(registers.CONFIG_WORDS))
+
+
+def test_header_compiles_and_defaults_round_trip(tmp_path: Path) -> None:
+    """Compile a probe against the generated header: defaults, word access, range checks."""
+    cc = shutil.which("cc") or shutil.which("gcc")
+    if cc is None:
+        pytest.fail("no C compiler")
+    words = []
+    for r in registers.HOLDING.values():
+        if r.persisted:
+            words += r.to_words(r.default)
+    probe = tmp_path / "probe.c"
+    probe.write_text(
+        '#include <stdio.h>\n#include "registers.h"\n'
+        "int main(void) { rd_config c; rd_config_defaults(&c);\n"
+        '  for (unsigned a = 0; a < RD_CONFIG_WORDS; a++) printf("%u ", rd_config_word(&c, a));\n'
+        '  printf("%u %u %u\\n", rd_config_fields_ok(&c), rd_hr_value_ok(RD_HR_BAUD, 193),\n'
+        "         rd_hr_value_ok(RD_HR_ID_BITS, 17));\n"
+        "  return 0; }\n"
+    )
+    exe = tmp_path / "probe"
+    subprocess.run(
+        [cc, "-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic"]
+        + [
+            f"-I{ROOT / 'firmware/core/gen'}",
+            str(probe),
+            str(ROOT / "firmware/core/gen/registers.c"),
+        ]
+        + ["-o", str(exe)],
+        check=True,
+    )
+    out = subprocess.run([str(exe)], check=True, capture_output=True, text=True).stdout.split()
+    assert [int(x) for x in out[:-3]] == words
+    assert out[-3:] == ["1", "0", "0"]
+
+
+def test_header_is_clang_format_clean() -> None:
+    exe = shutil.which("clang-format")
+    if exe is None:
+        pytest.fail("clang-format is not installed")
+    files = [str(ROOT / "firmware/core/gen" / n) for n in ("registers.h", "registers.c")]
+    r = subprocess.run(
+        [exe, "--dry-run", "--Werror", *files], cwd=ROOT, capture_output=True, text=True
+    )
+    assert r.returncode == 0, r.stderr[:2000]
+
+
+def test_bad_yaml_names_the_field(tmp_path: Path) -> None:
+    src = (ROOT / gen.SOURCE).read_text()
+    bad = tmp_path / "registers.yaml"
+    bad.write_text(src.replace("    max: 16\n", "    max: sixteen\n", 1))
+    with pytest.raises(FormatError, match="holding.id_bits.max"):
+        gen.load(bad)
+    bad.write_text(src.replace("address: 8\n", "address: 7\n", 1))
+    with pytest.raises(FormatError, match="carrier_n.address"):
+        gen.load(bad)

@@ -1,0 +1,130 @@
+"""The ROI detector equals the full-frame reference pipeline (same blobs, centroids to 1e-6 px)."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+import pytest
+
+from ringdot.errors import RingdotError
+from ringdot.vision.detector import (
+    Detector,
+    DetectorConfig,
+    candidate_boxes,
+    full_frame_blobs,
+    merge_boxes,
+)
+
+
+def _scene(rng: np.random.Generator, h: int, w: int, n: int, dtype=np.uint8) -> np.ndarray:
+    top = 255 if dtype == np.uint8 else 4095
+    img = rng.normal(0.04 * top, 0.02 * top, (h, w)).clip(0, top).astype(dtype)
+    for _ in range(n):
+        c = (int(rng.integers(-5, w + 5)), int(rng.integers(-5, h + 5)))
+        cv2.circle(img, c, int(rng.integers(1, 15)), int(rng.integers(top // 5, top)), -1)
+        if rng.random() < 0.5:  # a ring around a dot, sometimes touching neighbours
+            cv2.circle(img, c, int(rng.integers(16, 26)), int(rng.integers(top // 5, top)), 3)
+    return img
+
+
+def assert_same_blobs(a, b) -> None:
+    assert len(a) == len(b)
+    for x, y in zip(a, b):
+        assert x.area == y.area
+        assert x.bbox == y.bbox
+        assert abs(x.u - y.u) < 1e-6 and abs(x.v - y.v) < 1e-6
+        assert abs(x.u_w - y.u_w) < 1e-6 and abs(x.v_w - y.v_w) < 1e-6
+        assert x.intensity_sum == y.intensity_sum
+        assert x.intensity_peak == y.intensity_peak
+
+
+CONFIGS = [
+    DetectorConfig(),
+    DetectorConfig(threshold=20, gauss_ksize=7, morph_ksize=5, dilations=2, erosions=1),
+    DetectorConfig(threshold=80, gauss_ksize=0, morph_ksize=0),
+    DetectorConfig(threshold=50, gauss_ksize=3, morph_ksize=3, dilations=1, erosions=2),  # open-ish
+    DetectorConfig(threshold=30, gauss_ksize=5, gauss_sigma=2.0, morph_ksize=3, dilations=0, erosions=1),
+]
+
+
+@pytest.mark.parametrize("cfg", CONFIGS)
+def test_roi_detector_equals_full_frame_on_random_scenes(cfg: DetectorConfig) -> None:
+    rng = np.random.default_rng(7)
+    det = Detector(cfg)
+    for _ in range(12):
+        img = _scene(rng, 240, 320, int(rng.integers(0, 25)))
+        ref = full_frame_blobs(img, cfg)
+        assert_same_blobs(ref, det.detect(img))
+
+
+def test_uint16_frames_and_edges() -> None:
+    rng = np.random.default_rng(3)
+    cfg = DetectorConfig(threshold=600)
+    img = _scene(rng, 200, 260, 20, dtype=np.uint16)
+    img[0, :] = 4000  # a lit border row touching everything at the top
+    img[:, -1] = 4000
+    assert_same_blobs(full_frame_blobs(img, cfg), Detector(cfg).detect(img))
+
+
+def test_blob_properties_of_a_known_disc() -> None:
+    img = np.zeros((100, 120), np.uint8)
+    cv2.circle(img, (40, 30), 6, 200, -1)
+    cfg = DetectorConfig(threshold=100, gauss_ksize=0, morph_ksize=0)
+    (b,) = Detector(cfg).detect(img)
+    ys, xs = np.nonzero(img)
+    assert b.area == len(xs)
+    assert b.u == pytest.approx(xs.mean(), abs=1e-9) and b.v == pytest.approx(ys.mean(), abs=1e-9)
+    assert b.intensity_sum == 200 * len(xs) and b.intensity_peak == 200 and b.intensity_mean == 200
+    assert b.bbox == (xs.min(), ys.min(), xs.max() - xs.min() + 1, ys.max() - ys.min() + 1)
+
+
+def test_weighted_centroid_follows_brightness() -> None:
+    img = np.zeros((50, 50), np.uint8)
+    img[20, 20] = 100
+    img[20, 21] = 200
+    cfg = DetectorConfig(threshold=50, gauss_ksize=0, morph_ksize=0)
+    (b,) = Detector(cfg).detect(img)
+    assert b.u == pytest.approx(20.5)
+    assert b.u_w == pytest.approx((20 * 100 + 21 * 200) / 300)
+
+
+def test_cost_is_confined_to_lit_regions() -> None:
+    img = np.zeros((1024, 1280), np.uint8)
+    for i in range(12):
+        cv2.circle(img, (80 + 100 * i, 100 + 70 * i), 8, 220, -1)
+    det = Detector()
+    blobs = det.detect(img)
+    assert len(blobs) == 12
+    processed = sum(w * h for _, _, w, h in det.last_windows)
+    assert processed < 0.02 * img.size
+
+
+def test_dark_frame_has_no_blobs_and_no_windows() -> None:
+    det = Detector()
+    assert det.detect(np.zeros((64, 64), np.uint8)) == []
+    assert det.last_windows == []
+
+
+def test_candidate_boxes_cover_every_bright_pixel() -> None:
+    rng = np.random.default_rng(11)
+    img = _scene(rng, 150, 200, 15)
+    boxes = candidate_boxes(img, 60)
+    covered = np.zeros(img.shape, bool)
+    for x0, y0, x1, y1 in boxes:
+        covered[y0 : y1 + 1, x0 : x1 + 1] = True
+    assert not np.any((img > 60) & ~covered)
+
+
+def test_merged_boxes_do_not_touch() -> None:
+    boxes = [(0, 0, 2, 2), (5, 5, 6, 6), (9, 0, 9, 0), (20, 20, 21, 21)]
+    merged = merge_boxes(boxes, 1, 100, 100)
+    for i, a in enumerate(merged):
+        for b in merged[i + 1 :]:
+            assert a[0] > b[2] + 1 or b[0] > a[2] + 1 or a[1] > b[3] + 1 or b[1] > a[3] + 1
+
+
+def test_bad_config_and_image_are_user_errors() -> None:
+    with pytest.raises(RingdotError):
+        DetectorConfig(gauss_ksize=4)
+    with pytest.raises(RingdotError):
+        Detector().detect(np.zeros((10, 10), np.float32))

@@ -1,0 +1,259 @@
+"""Identifier: prefix database, confirmation, conflicts, duplicate IDs, dropped frames, occlusion handling.
+
+A scripted decoder stands in for ``ringdot.protocol`` here (the real decoders are exercised by the system tests
+in tests/test_decode_*.py): it reads the per-frame scalar as a symbol: 500 = header, 10 / 11 = bit 0 / 1,
+anything else is ignored. After ``bits`` bits it reports the ID.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from types import SimpleNamespace
+
+import pytest
+
+from ringdot.vision.detector import Blob
+from ringdot.vision.identifier import CodingGroup, Identifier, IdentifierConfig, PrefixDatabase
+from ringdot.vision.pipeline import groups_from_site
+
+
+@dataclass
+class Det:
+    id: int
+    sample: int
+
+
+class ScriptedDecoder:
+    def __init__(self, coding: str, bits: int, *, header: str = "long", **kw) -> None:
+        self.bits = bits
+        self.partial: list[int] | None = None
+        self.n = 0
+        self.resets = 0
+        self.pushed: list[float] = []
+
+    def push(self, x: float) -> list[Det]:
+        self.n += 1
+        self.pushed.append(x)
+        if x == 500:
+            self.partial = []
+        elif x in (10, 11) and self.partial is not None:
+            self.partial.append(int(x == 11))
+            if len(self.partial) == self.bits:
+                value = int("".join(map(str, self.partial)), 2)
+                self.partial = None
+                return [Det(value, self.n)]
+        return []
+
+    def partial_bits(self) -> list[int] | None:
+        return None if self.partial is None else list(self.partial)
+
+    def reset(self) -> None:
+        self.partial = None
+        self.resets += 1
+
+
+def blob_of(x: float, brightness: float | None = None) -> Blob:
+    # "intensity" groups read intensity_sum; "area" groups read area.
+    return Blob(10.0, 10.0, int(x), float(x), 1.0, 1.0, 10.0, 10.0, (0, 0, 1, 1)) if brightness is None else Blob(
+        10.0, 10.0, int(x), float(x), brightness, 1.0, 10.0, 10.0, (0, 0, 1, 1)
+    )
+
+
+def track(tid: int, x: float | None) -> SimpleNamespace:
+    return SimpleNamespace(track_id=tid, blob=None if x is None else blob_of(x))
+
+
+def symbols(value: int, bits: int) -> list[int]:
+    return [500] + [11 if (value >> (bits - 1 - i)) & 1 else 10 for i in range(bits)]
+
+
+def make(ids, bits=4, led_keys="ring", **cfg) -> Identifier:
+    g = CodingGroup("rupsook", bits, "long", led_keys, frozenset(ids))
+    return Identifier([g], IdentifierConfig(**cfg), decoder_factory=ScriptedDecoder)
+
+
+def feed(ident: Identifier, seq, tid: int = 0, start: int = 0) -> int:
+    f = start
+    for x in seq:
+        ident.update(f, f / 30, [track(tid, x)])
+        f += 1
+    return f
+
+
+def test_prefix_database_matches_leading_bits() -> None:
+    db = PrefixDatabase([0b1010, 0b0110, 0b0111], 4)
+    assert db.matches([]) == [0b0110, 0b0111, 0b1010]
+    assert db.unique([1]) == 0b1010
+    assert db.unique([0, 1]) is None and db.matches([0, 1, 1]) == [0b0110, 0b0111]
+    assert db.unique([0, 1, 1, 1]) == 0b0111
+    assert db.matches([0, 0]) == [] and db.matches([1, 0, 1, 0, 1]) == []
+
+
+def test_unique_prefix_identifies_before_the_full_packet() -> None:
+    ident = make([0b1010, 0b0110, 0b0111], min_prefix_bits=2)
+    feed(ident, symbols(0b1010, 4)[:3])  # header + "10"
+    assert ident.id_of(0) == 0b1010
+    assert ident.states[0].source == "prefix" and ident.first_identified[0b1010][0] == 2
+    assert not ident.confirmed(0)
+
+
+def test_ambiguous_prefix_waits_for_the_distinguishing_bit() -> None:
+    ident = make([0b1010, 0b0110, 0b0111], min_prefix_bits=1)
+    feed(ident, symbols(0b0111, 4)[:4])  # header + "011": still two candidates
+    assert ident.id_of(0) is None
+    feed(ident, [11], start=4)
+    assert ident.id_of(0) == 0b0111
+
+
+def test_without_prefix_the_full_packet_is_needed_and_k_packets_confirm() -> None:
+    ident = make([0b1010, 0b0110], use_prefix=False, confirm_packets=2)
+    n = feed(ident, symbols(0b1010, 4)[:-1])
+    assert ident.id_of(0) is None
+    n = feed(ident, [10], start=n)
+    assert ident.id_of(0) == 0b1010 and not ident.confirmed(0)
+    feed(ident, symbols(0b1010, 4), start=n)
+    assert ident.confirmed(0)
+    assert ident.counts()["confirmed"] == 1
+
+
+def test_packet_overrides_a_wrong_prefix_and_reports_the_conflict() -> None:
+    ident = make([0b1000, 0b0110], min_prefix_bits=1)
+    # A corrupted first bit makes the prefix point at 0b1000; the next full packet says 0b0110.
+    n = feed(ident, [500, 11])
+    assert ident.id_of(0) == 0b1000
+    feed(ident, symbols(0b0110, 4), start=n)
+    assert ident.id_of(0) == 0b0110
+    (c,) = [e for e in ident.events if e.kind == "conflict"]
+    assert c.id == 0b0110 and c.other == 0b1000
+
+
+def test_majority_of_packets_decides_conflicting_ids() -> None:
+    ident = make([0b1010, 0b0110], use_prefix=False)
+    n = feed(ident, symbols(0b1010, 4) * 2)
+    n = feed(ident, symbols(0b0110, 4), start=n)
+    assert ident.id_of(0) == 0b1010  # 2 votes against 1
+    n = feed(ident, symbols(0b0110, 4) * 2, start=n)
+    assert ident.id_of(0) == 0b0110  # 3 against 2
+    assert sum(e.kind == "conflict" for e in ident.events) == 3
+
+
+def test_unknown_ids_are_not_assigned() -> None:
+    ident = make([0b1010], use_prefix=False)
+    feed(ident, symbols(0b0001, 4))
+    assert ident.id_of(0) is None and ident.unknown_ids == 1
+
+
+def test_two_tracks_with_one_id_the_brighter_consistent_one_keeps_it() -> None:
+    ident = make([0b1010, 0b0110], use_prefix=False)
+    seq = symbols(0b1010, 4) * 2
+    for f, x in enumerate(seq):
+        real = SimpleNamespace(track_id=1, blob=Blob(0, 0, 5, x, 1, 1, 0, 0, (0, 0, 1, 1)))
+        # The reflection sends the same symbols 0.4x as bright: scale back for the scripted decoder is not
+        # possible, so it is fed the same code through the area/intensity value with lower brightness history.
+        refl = SimpleNamespace(track_id=2, blob=Blob(0, 0, 5, x, 1, 1, 0, 0, (0, 0, 1, 1)))
+        ident.update(f, f / 30, [refl, real])
+        ident.states[1].brightness, ident.states[2].brightness = 1000.0, 400.0
+    assert ident.id_of(1) == 0b1010 and ident.id_of(2) is None
+    dup = [e for e in ident.events if e.kind == "duplicate"]
+    assert dup and dup[0].track == 2 and dup[0].other == 1
+    # When the keeper leaves, the other track shows the ID again.
+    ident.update(len(seq), 1.0, [SimpleNamespace(track_id=2, blob=None)])
+    assert ident.id_of(2) == 0b1010
+
+
+def test_inconsistent_track_loses_a_shared_id() -> None:
+    ident = make([0b1010, 0b0110], use_prefix=False)
+    a = symbols(0b1010, 4) * 3
+    b = symbols(0b1010, 4) * 2 + symbols(0b0110, 4)
+    for f, (xa, xb) in enumerate(zip(a, b)):
+        ident.update(f, f / 30, [track(1, xb), track(2, xa)])
+    # Track 1 still holds 0b1010 by majority but with 2/3 agreement; track 2 agrees 3/3.
+    assert ident.id_of(2) == 0b1010 and ident.id_of(1) is None
+
+
+def test_dropped_frame_resets_decoders_but_keeps_ids() -> None:
+    import numpy as np
+
+    from ringdot.vision.pipeline import Pipeline
+
+    g = CodingGroup("rupsook", 4, "long", "ring", frozenset([0b1010, 0b0110]))
+    from ringdot.vision.detector import DetectorConfig
+
+    pipe = Pipeline(
+        groups=[g],
+        decoder_factory=ScriptedDecoder,
+        identifier=IdentifierConfig(use_prefix=False),
+        detector=DetectorConfig(threshold=0, gauss_ksize=0, morph_ksize=0),
+    )
+
+    def frame(value: int) -> np.ndarray:
+        img = np.zeros((60, 60), np.uint8)
+        if value:
+            # intensity_sum == value needs one pixel of that value: values > 255 as several pixels
+            for k in range(value // 250):
+                img[30, 10 + k] = 250
+            img[30, 10 + value // 250] = value % 250
+        return img
+
+    # Use a decoder reading the summed intensity: 500 = two pixels of 250, bits 10/11 single pixels.
+    seq = symbols(0b1010, 4)
+    fi = 0
+    for x in seq:
+        pipe.process(fi, fi / 30, frame(x))
+        fi += 1
+    tid = pipe.tracker.tracks[0].track_id
+    assert pipe.identifier.id_of(tid) == 0b1010
+    # Half a packet of 0b0110, a gap, and the rest: must not decode as anything.
+    part = symbols(0b0110, 4)
+    for x in part[:3]:
+        pipe.process(fi, fi / 30, frame(x))
+        fi += 1
+    fi += 1  # one frame lost
+    for j, x in enumerate(part[3:]):
+        pipe.process(fi, fi / 30, frame(x), dropped_before=1 if j == 0 else 0)
+        fi += 1
+    dec = pipe.identifier.states[tid].decoders[g.key]
+    assert dec.resets == 1
+    assert pipe.identifier.states[tid].votes == {0b1010: 1}
+    assert pipe.identifier.id_of(tid) == 0b1010
+    assert pipe.summary()["dropped"] == 1
+
+
+def test_area_coded_track_resets_on_occlusion_and_single_led_feeds_zero() -> None:
+    area = make([0b1010], led_keys="ring_dot", use_prefix=False)
+    feed(area, [500, 11, None, 10, 11, 10])
+    dec = area.states[0].decoders[area.groups[0].key]
+    assert dec.resets == 1 and area.id_of(0) is None
+    dark = make([0b1010], led_keys="ring", use_prefix=False)
+    feed(dark, [500, 11, None, 10, 11, 10])
+    dec = dark.states[0].decoders[dark.groups[0].key]
+    assert dec.pushed[2] == 0.0 and dark.id_of(0) == 0b1010
+
+
+def test_groups_from_site_uses_protocol_defaults_and_per_beacon_codings() -> None:
+    site = SimpleNamespace(
+        protocol=SimpleNamespace(coding="rupsook", bits=8, header="long", fps_nominal=30.0),
+        beacons=[
+            SimpleNamespace(id=1, coding=None),
+            SimpleNamespace(id=2, coding="tupsook"),
+            SimpleNamespace(id=3, coding={"coding": "rupsook", "led_keys": "ring"}),
+            SimpleNamespace(id=4, coding=None),
+        ],
+    )
+    groups = {g.key: g.ids for g in groups_from_site(site)}
+    assert groups == {
+        ("rupsook", 8, "long", "ring_dot"): {1, 4},
+        ("rupsook", 8, "long", "ring"): {3},
+        ("tupsook", 8, "long", "ring_dot"): {2},
+    }
+    sig = {g.key[0] + g.key[3]: g.signal for g in groups_from_site(site)}
+    assert sig == {"rupsookring_dot": "area", "rupsookring": "intensity", "tupsookring_dot": "area"}
+
+
+def test_config_errors() -> None:
+    from ringdot.errors import RingdotError
+
+    with pytest.raises(RingdotError):
+        IdentifierConfig(confirm_packets=0)
+    with pytest.raises(RingdotError):
+        Identifier([], decoder_factory=ScriptedDecoder)
