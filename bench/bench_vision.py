@@ -36,7 +36,9 @@ def _beacon_layout(w: int, h: int, n: int, rng: np.random.Generator) -> np.ndarr
     return np.array(pts) + rng.uniform(-20, 20, (n, 2))
 
 
-def make_frames(w: int, h: int, n_frames: int, seed: int = 1) -> tuple[list[np.ndarray], list[int]]:
+def make_frames(
+    w: int, h: int, n_frames: int, seed: int = 1
+) -> tuple[list[np.ndarray], list[int]]:
     """Frames of N_BEACONS RUPSOOK ring/dot beacons (X = ring on, Y = dot on), drifting slowly."""
     from ringdot.analysis.rupsook import design
     from ringdot.protocol.rupsook import encode_symbols
@@ -72,7 +74,9 @@ def _bench_detector(report: Report, w: int, h: int) -> None:
     assert len(det.detect(img)) == len(full_frame_blobs(img, cfg)) == N_BEACONS
     ours = best_time(lambda: det.detect(img))
     base = best_time(lambda: full_frame_blobs(img, cfg))
-    report.compare(f"detector {w}x{h}, {N_BEACONS} beacons", ours, base, "full-frame", per="frame")
+    report.compare(
+        f"detector {w}x{h}, {N_BEACONS} beacons", ours, base, "full-frame", per="frame"
+    )
     report.figure(f"detector {w}x{h} frames/s", 1.0 / ours, "fps")
 
 
@@ -100,7 +104,13 @@ def _bench_decode(report: Report) -> None:
     ours, pipe = min((run(False) for _ in range(2)), key=lambda r: r[0])
     found = set(pipe.identifier.first_identified)
     base, _ = run(True)
-    report.compare(f"decode {w}x{h} ({len(found)}/{N_BEACONS} ids found)", ours, base, "full-frame pipeline", per="frame")
+    report.compare(
+        f"decode {w}x{h} ({len(found)}/{N_BEACONS} ids found)",
+        ours,
+        base,
+        "full-frame pipeline",
+        per="frame",
+    )
     report.figure(f"decode {w}x{h} frames/s (target >= 120)", 1.0 / ours, "fps")
 
     # Tracker + identifier alone: the blobs of every frame are precomputed.
@@ -116,7 +126,13 @@ def _bench_decode(report: Report) -> None:
             pipe.identifier.update(k, k / FPS, tracks)
 
     ti = best_time(track_identify, repeat=3, min_time=0.0) / n
-    report.compare(f"tracker + identifier, {N_BEACONS} tracks", ti, det_time, "ROI detector", per="frame")
+    report.compare(
+        f"tracker + identifier, {N_BEACONS} tracks",
+        ti,
+        det_time,
+        "ROI detector",
+        per="frame",
+    )
 
 
 def run(report: Report) -> None:

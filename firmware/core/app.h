@@ -64,11 +64,11 @@ typedef struct rd_app {
     volatile uint8_t lead_pkt;  /* highest packet number a channel has started */
     volatile uint8_t busy_mask; /* slots the channels use or will use */
     /* main loop only */
-    uint8_t cfg_slot;     /* slot holding the live config's program */
-    uint8_t identify_slot;/* slot of the last identify program (valid while identifying) */
-    uint8_t want;         /* deferred work: 1 apply, 2 identify */
-    uint8_t program_error;/* RD_PERR_* of the live config (0: ok) */
-    uint16_t status;      /* last value given to rd_comm_set_status() */
+    uint8_t cfg_slot;      /* slot holding the live config's program */
+    uint8_t identify_slot; /* slot of the last identify program (valid while identifying) */
+    uint8_t want;          /* deferred work: 1 apply, 2 identify */
+    uint8_t program_error; /* RD_PERR_* of the live config (0: ok) */
+    uint16_t status;       /* last value given to rd_comm_set_status() */
 } rd_app;
 
 /* Loads the configuration (rd_comm_init), builds its program; program tick 0 = timer tick 0. */

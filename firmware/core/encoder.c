@@ -1,8 +1,6 @@
 /* encoder.c - packet symbol strings per coding (SPEC §3). */
 #include "encoder.h"
 
-#include <string.h>
-
 /* Copies a header and returns the write position after it. */
 static char *put(char *w, const char *s) {
     while (*s)
@@ -38,7 +36,7 @@ int rd_encode(const rd_config *cfg, char *out) {
     out[0] = '\0';
     switch (cfg->coding) {
     case RD_CODING_OFF:
-        w = put(w, "_");
+        w = put(w, "O");
         break;
     case RD_CODING_STEADY:
         w = put(w, "H");

@@ -9,7 +9,7 @@
  *   lookup   1/0      header 1110, then the B ID bits (Lookup paper §III-B)
  *   spb      HL       SPB measurement pattern, no header (eq. 5.24)
  *   steady   H        constant logical 1
- *   off      _        both LEDs dark
+ *   off      O        both LEDs dark
  * Bits are sent most significant first. The functions here check only what the symbol string
  * depends on; timing is checked by rd_program_check() (program.h).
  */

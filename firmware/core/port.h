@@ -18,7 +18,8 @@ typedef struct rd_port {
     /* Send one whole frame; the port asserts RS-485 DE before the first bit and releases it
      * after the last stop bit has left the shift register. */
     void (*uart_send)(void *ctx, const uint8_t *data, uint16_t len);
-    /* parity: 0 none (2 stop bits), 1 odd, 2 even (1 stop bit), as the Modbus serial line spec asks. */
+    /* parity: 0 none (2 stop bits), 1 odd, 2 even (1 stop bit), as the Modbus serial line spec
+     * asks. */
     void (*uart_config)(void *ctx, uint32_t baud, uint8_t parity);
     void (*set_osccal)(void *ctx, uint8_t value); /* internal RC trim; no-op on crystal boards */
     void (*reboot)(void *ctx);                    /* watchdog reset; does not return on hardware */

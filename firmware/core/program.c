@@ -18,7 +18,7 @@ static uint8_t kinds_of(const rd_config *cfg, kind_def k[4]) {
     uint16_t n = cfg->carrier_n;
     switch (cfg->coding) {
     case RD_CODING_OFF:
-        k[0] = (kind_def){'_', RD_KIND_LEVEL, 0, 1};
+        k[0] = (kind_def){'O', RD_KIND_LEVEL, 0, 1};
         return 1;
     case RD_CODING_STEADY:
     case RD_CODING_RUPSOOK:
@@ -58,27 +58,13 @@ static int uses_hf(uint8_t coding) {
     return coding == RD_CODING_UPSOOK || coding == RD_CODING_UFSOOK || coding == RD_CODING_LOOKUP;
 }
 
-/* Symbol period the program runs with: the configured P, or the fixed service period. */
-static uint64_t period_of(const rd_config *cfg) {
-    if (cfg->coding == RD_CODING_OFF || cfg->coding == RD_CODING_STEADY)
-        return RD_SERVICE_PERIOD_Q16;
-    return cfg->symbol_period;
-}
-
-/* led_keys the coding runs with (TUPSOOK forces ring/dot), or 0xFF if not allowed. */
+/* led_keys the coding runs with (TUPSOOK forces ring/dot, §3.2), or 0xFF for an unknown value.
+ * Every other coding maps its logical levels through the §2 table, ring_dot included (the shared
+ * vectors have ring_dot UPSOOK, UFSOOK and Lookup programs). */
 static uint8_t effective_keys(const rd_config *cfg) {
     if (cfg->led_keys > RD_KEYS_RING_DOT)
         return 0xFF;
-    switch (cfg->coding) {
-    case RD_CODING_TUPSOOK:
-        return RD_KEYS_RING_DOT;
-    case RD_CODING_UPSOOK:
-    case RD_CODING_UFSOOK:
-    case RD_CODING_LOOKUP: /* §3.3-3.5: both or ring */
-        return cfg->led_keys == RD_KEYS_RING_DOT ? 0xFF : cfg->led_keys;
-    default:
-        return cfg->led_keys;
-    }
+    return cfg->coding == RD_CODING_TUPSOOK ? RD_KEYS_RING_DOT : cfg->led_keys;
 }
 
 int rd_program_check(const rd_config *cfg) {
@@ -89,7 +75,7 @@ int rd_program_check(const rd_config *cfg) {
         return RD_PERR_KEYS;
     if (uses_carrier(cfg->coding) && cfg->carrier_n == 0)
         return RD_PERR_CARRIER;
-    uint64_t P = period_of(cfg);
+    uint64_t P = cfg->symbol_period;
     const uint64_t min_edge = (uint64_t)RD_MIN_EDGE_TICKS << 16;
     if (P < min_edge)
         return RD_PERR_PERIOD_SMALL;
@@ -119,7 +105,7 @@ static void fill(rd_program *p, const rd_config *cfg) {
     p->nsym = (uint8_t)n;
     p->nkinds = kinds_of(cfg, k);
     p->hf_half = cfg->hf_half_period;
-    uint64_t P = period_of(cfg);
+    uint64_t P = cfg->symbol_period;
     p->p_tick = (uint32_t)(P >> 16);
     p->p_frac = (uint16_t)P;
     uint64_t pk = P * (uint64_t)n;

@@ -23,9 +23,6 @@
 #define RD_MIN_EDGE_TICKS 160u
 /* Longest allowed packet (M * P), in timer ticks: keeps every tick difference a positive int32. */
 #define RD_MAX_PACKET_TICKS 0x7FFFFFFFul
-/* Symbol period used by steady and off (their single-symbol packet): 65536 ticks, 4.1 ms at 16 MHz.
- * A new program waits at most this long for its packet boundary. */
-#define RD_SERVICE_PERIOD_Q16 ((uint64_t)1 << 32)
 
 /* How a symbol kind drives the logical level (SPEC §2). */
 enum {

@@ -19,6 +19,7 @@
 #include <getopt.h>
 #include <poll.h>
 #include <signal.h>
+#include <stdarg.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -33,7 +34,6 @@
 #include "avr_uart.h"
 #include "sim_avr.h"
 #include "sim_elf.h"
-#include "sim_hex.h"
 #include "sim_irq.h"
 
 #include "board.h"
@@ -135,20 +135,33 @@ static void update_pin(uint8_t ch, uint64_t cycle) {
         push_event((int64_t)(cycle - program_start_cycle), ch, lv);
 }
 
-/* Exact cycle of the compare match that simavr is reporting now (see the file comment). */
-static uint64_t match_cycle(uint8_t ch) {
+/* Cycles since the compare match of channel `ch` that simavr reports now (see the file comment):
+ * the match happened when the counter passed OCR1x, i.e. (cycle - start) = OCR1x + 1 mod 2^16. */
+static uint16_t match_phase(uint8_t ch) {
     uint16_t ocr = ch == 0 ? (uint16_t)(avr->data[A_OCR1AL] | avr->data[A_OCR1AH] << 8)
                            : (uint16_t)(avr->data[A_OCR1BL] | avr->data[A_OCR1BH] << 8);
     uint64_t elapsed = avr->cycle - timer_start_cycle;
-    uint16_t phase = (uint16_t)((elapsed - ((uint32_t)ocr + 1u)) & 0xFFFFu);
-    return avr->cycle - phase - 1u; /* minus one: the counter value at the match */
+    return (uint16_t)((elapsed - ((uint32_t)ocr + 1u)) & 0xFFFFu);
 }
+
+/* simavr 1.6 also raises the compare output at every overflow and on every OCR write, with the
+ * inverse of the compare action (a PWM rule it applies in normal mode too, where the ATmega328P
+ * leaves the pin alone). Only a raise within a few cycles after a true match is a compare. */
+#define MATCH_SLACK 64u
+unsigned long spurious_compares;
 
 static void on_compare(struct avr_irq_t *irq, uint32_t value, void *param) {
     (void)irq;
     uint8_t ch = (uint8_t)(uintptr_t)param;
+    if (!timer_running)
+        return;
+    uint16_t phase = match_phase(ch);
+    if (phase > MATCH_SLACK) {
+        spurious_compares++;
+        return;
+    }
     latch[ch] = value & 1u;
-    update_pin(ch, timer_running ? match_cycle(ch) : avr->cycle);
+    update_pin(ch, avr->cycle - phase - 1u); /* minus one: the counter value at the match */
 }
 
 static void on_portb(struct avr_irq_t *irq, uint32_t value, void *param) {
@@ -282,6 +295,8 @@ static void on_reset(avr_t *a) {
 
 static int pty_fd = -1;
 static int pty_hup = 1;
+static char pty_name[256];
+static struct termios pty_fresh;
 static uint8_t rxq[65536];
 static size_t rxq_head, rxq_tail; /* bytes from the host, waiting for the wire */
 static uint64_t rx_next_cycle;    /* when the next start bit may begin */
@@ -347,18 +362,28 @@ static void open_pty(void) {
     if (pty_fd < 0 || grantpt(pty_fd) || unlockpt(pty_fd))
         die("cannot create a pty", strerror(errno));
     const char *name = ptsname(pty_fd);
+    snprintf(pty_name, sizeof pty_name, "%s", name);
     int s = open(name, O_RDWR | O_NOCTTY);
-    if (s >= 0) { /* raw by default, for clients that do not set it themselves */
-        struct termios t;
-        if (tcgetattr(s, &t) == 0) {
-            cfmakeraw(&t);
-            tcsetattr(s, TCSANOW, &t);
-        }
-        close(s);
-    }
+    if (s < 0 || tcgetattr(s, &pty_fresh) != 0)
+        die("cannot open the pty slave", name);
+    close(s);
     fcntl(pty_fd, F_SETFL, fcntl(pty_fd, F_GETFL) | O_NONBLOCK);
     printf("pty: %s\n", name);
     fflush(stdout);
+}
+
+/* While no client has the port open, keeps the slave's line settings at those of a new pty. This
+ * kernel's pty refuses a tcsetattr() whose only change is a bit it does not implement (PARENB:
+ * 8E1, the Modbus default), so a client reopening with its previous settings would fail; from the
+ * fresh settings its tcsetattr() changes the line discipline flags too and succeeds. Termios
+ * requests on the master act on the slave, so this does not open the slave. */
+static void restore_pty_settings(void) {
+    struct termios t;
+    if (tcgetattr(pty_fd, &t) != 0)
+        return;
+    if (t.c_iflag != pty_fresh.c_iflag || t.c_oflag != pty_fresh.c_oflag ||
+        t.c_cflag != pty_fresh.c_cflag || t.c_lflag != pty_fresh.c_lflag)
+        tcsetattr(pty_fd, TCSANOW, &pty_fresh);
 }
 
 static void reset_mcu_external(void) {
@@ -375,6 +400,8 @@ static void service_pty(void) {
         hup = 1;
     if (pty_hup && !hup && opt.reset_on_open) /* host opened the port: DTR auto-reset */
         reset_mcu_external();
+    if (hup)
+        restore_pty_settings();
     pty_hup = hup;
     if (!hup) {
         uint8_t buf[512];
@@ -495,11 +522,102 @@ static void write_trace(void) {
     free(out);
 }
 
+/* ------------------------------------------------------------------ Intel HEX */
+
+static int hexval(const char *p, int n, unsigned *out) {
+    unsigned v = 0;
+    for (int i = 0; i < n; i++) {
+        char c = p[i];
+        v <<= 4;
+        if (c >= '0' && c <= '9')
+            v |= (unsigned)(c - '0');
+        else if (c >= 'A' && c <= 'F')
+            v |= (unsigned)(c - 'A' + 10);
+        else if (c >= 'a' && c <= 'f')
+            v |= (unsigned)(c - 'a' + 10);
+        else
+            return -1;
+    }
+    *out = v;
+    return 0;
+}
+
+/* Loads an Intel HEX file into flash; returns the lowest address written. Record types 00-05
+ * (simavr 1.6's reader stops at type 03, which optiboot's hex contains). */
+static uint32_t load_hex_into_flash(const char *path) {
+    FILE *f = fopen(path, "r");
+    if (!f)
+        die("cannot read the hex file", path);
+    char line[600];
+    uint32_t base = 0, lowest = UINT32_MAX;
+    unsigned lineno = 0;
+    int eof = 0;
+    while (!eof && fgets(line, sizeof line, f)) {
+        lineno++;
+        size_t n = strcspn(line, "\r\n");
+        line[n] = 0;
+        if (n == 0)
+            continue;
+        unsigned count, addr, type, sum = 0, v;
+        if (line[0] != ':' || n < 11 || hexval(line + 1, 2, &count) || hexval(line + 3, 4, &addr) ||
+            hexval(line + 7, 2, &type) || n != 11 + 2 * count) {
+            fclose(f);
+            die("malformed Intel HEX record", path);
+        }
+        for (size_t i = 1; i + 1 < n; i += 2) {
+            if (hexval(line + i, 2, &v)) {
+                fclose(f);
+                die("malformed Intel HEX record", path);
+            }
+            sum += v;
+        }
+        if ((sum & 0xFFu) != 0) {
+            fclose(f);
+            die("Intel HEX checksum error", path);
+        }
+        if (type == 0) {
+            for (unsigned i = 0; i < count; i++) {
+                uint32_t a = base + addr + i;
+                hexval(line + 9 + 2 * i, 2, &v);
+                if (a > avr->flashend) {
+                    fclose(f);
+                    fprintf(stderr,
+                            "beacon-avrsim: error: %s:%u: data at 0x%05x lies past the end of the "
+                            "32 KB flash (this bootloader does not fit the boot section)\n",
+                            path, lineno, (unsigned)a);
+                    exit(2);
+                }
+                avr->flash[a] = (uint8_t)v;
+                if (a < lowest)
+                    lowest = a;
+            }
+        } else if (type == 1) {
+            eof = 1;
+        } else if (type == 2 || type == 4) {
+            hexval(line + 9, 4, &v);
+            base = type == 2 ? v << 4 : v << 16;
+        }
+    }
+    fclose(f);
+    if (lowest == UINT32_MAX)
+        die("hex file holds no data", path);
+    return lowest;
+}
+
 /* ------------------------------------------------------------------ main */
 
 static void on_signal(int sig) {
     (void)sig;
     stop_requested = 1;
+}
+
+/* simavr's messages go to stderr (stdout carries only the "pty:" line), errors and warnings only. */
+static void sim_logger(avr_t *a, const int level, const char *format, va_list ap) {
+    (void)a;
+    if (level == LOG_ERROR || level == LOG_WARNING) {
+        fputs("beacon-avrsim: simavr: ", stderr);
+        vfprintf(stderr, format, ap);
+    }
 }
 
 static void no_sleep(avr_t *a, avr_cycle_count_t how_long) {
@@ -566,6 +684,7 @@ int main(int argc, char **argv) {
     if (!opt.elf)
         opt.elf = BEACON_DEFAULT_ELF;
 
+    avr_global_logger_set(sim_logger);
     avr = avr_make_mcu_by_name("atmega328p");
     if (!avr)
         die("simavr has no atmega328p core", NULL);
@@ -586,14 +705,9 @@ int main(int argc, char **argv) {
     }
     avr->codeend = avr->flashend;
     if (opt.bootloader) {
-        uint32_t size = 0, base = 0;
-        uint8_t *boot = read_ihex_file(opt.bootloader, &size, &base);
-        if (!boot)
-            die("cannot read the bootloader hex file", opt.bootloader);
-        if (base + size > avr->flashend + 1u || base < 0x7000u)
-            die("bootloader does not fit the boot section", opt.bootloader);
-        memcpy(avr->flash + base, boot, size);
-        free(boot);
+        uint32_t base = load_hex_into_flash(opt.bootloader);
+        if (base < 0x7000u)
+            die("bootloader does not start in the boot section (>= 0x7000)", opt.bootloader);
         avr->reset_pc = base; /* BOOTRST fuse programmed */
         avr->pc = base;
     }

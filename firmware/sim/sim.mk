@@ -10,3 +10,23 @@ all: $(SIM_OUT)/beacon-avrsim
 $(SIM_OUT)/beacon-avrsim: $(SIM_DIR)/beacon_avrsim.c $(FW)/port/gen/board.h
 	@mkdir -p $(dir $@)
 	$(CC) $(SIM_CFLAGS) -o $@ $< $(SIM_LIBS)
+
+# optiboot for the simulated flashing path, built from the source Debian's arduino-core-avr
+# installs. Debian's prebuilt optiboot_atmega328.hex is 532 bytes (avr-gcc 5.4): its last 20 bytes
+# lie past the end of the 32 KB flash, so it cannot work in the 512-byte boot section. Without the
+# start-up LED flashes the same source is 496 bytes and fits. (Same UART, baud rate and protocol.)
+OPTIBOOT_SRC := /usr/share/arduino/hardware/arduino/avr/bootloaders/optiboot
+all: $(SIM_OUT)/optiboot_atmega328.hex
+
+$(SIM_OUT)/optiboot_atmega328.elf: $(OPTIBOOT_SRC)/optiboot.c
+	@mkdir -p $(dir $@)
+	avr-gcc -g -Os -fno-inline-small-functions -fno-split-wide-types -mrelax -mmcu=atmega328p \
+	    -DF_CPU=16000000L -DBAUD_RATE=115200 -DLED_START_FLASHES=0 -I$(OPTIBOOT_SRC) \
+	    -Wl,--section-start=.text=0x7e00 -Wl,--section-start=.version=0x7ffe -Wl,--relax \
+	    -nostartfiles -nostdlib -o $@ $< 2>/dev/null || \
+	  (echo "sim: cannot build optiboot from $(OPTIBOOT_SRC) (Debian package arduino-core-avr)" >&2; exit 1)
+
+$(SIM_OUT)/optiboot_atmega328.hex: $(SIM_OUT)/optiboot_atmega328.elf
+	avr-objcopy -O ihex -j .text -j .version $< $@.tmp && mv $@.tmp $@
+	@size=$$(avr-size -A $< | awk '$$1==".text"{print $$2}'); \
+	  if [ "$$size" -gt 510 ]; then echo "sim: optiboot is $$size bytes, > 510" >&2; rm -f $@; exit 1; fi

@@ -45,9 +45,9 @@ static rd_config random_config(uint8_t coding) {
 }
 
 static void test_against_reference(void) {
-    static const uint8_t codings[] = {RD_CODING_OFF,    RD_CODING_STEADY, RD_CODING_RUPSOOK,
+    static const uint8_t codings[] = {RD_CODING_OFF,     RD_CODING_STEADY, RD_CODING_RUPSOOK,
                                       RD_CODING_TUPSOOK, RD_CODING_UPSOOK, RD_CODING_UFSOOK,
-                                      RD_CODING_LOOKUP, RD_CODING_SPB};
+                                      RD_CODING_LOOKUP,  RD_CODING_SPB};
     for (size_t ci = 0; ci < sizeof codings; ci++) {
         for (int trial = 0; trial < 40; trial++) {
             rd_config c = random_config(codings[ci]);

@@ -85,7 +85,8 @@ static inline uint64_t run_channel(const rd_program *p, uint8_t ch, uint64_t pac
 
 /* Merges the channels' events into rows: a row at tick 0 and at every tick where a level
  * changes, keeping rows with tick < end. */
-static inline void merge_rows(const rd_chev *ring, const rd_chev *dot, uint64_t end, rd_rows *rows) {
+static inline void merge_rows(const rd_chev *ring, const rd_chev *dot, uint64_t end,
+                              rd_rows *rows) {
     size_t i = 0, j = 0;
     uint8_t r = 0, d = 0;
     int have = 0;

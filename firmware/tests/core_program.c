@@ -12,7 +12,7 @@ static rd_config base(uint8_t coding, uint16_t id, uint8_t bits) {
     c.beacon_id = id;
     c.id_bits = bits;
     c.led_keys = coding == RD_CODING_RUPSOOK || coding == RD_CODING_TUPSOOK ? RD_KEYS_RING_DOT
-                                                                             : RD_KEYS_BOTH;
+                                                                            : RD_KEYS_BOTH;
     c.carrier_n = 4;
     c.hf_half_period = 400;
     c.symbol_period = ((uint64_t)16000000 << 16) / 30; /* one frame at 30 fps */
@@ -35,20 +35,27 @@ static void expect_symbols(rd_config c, const char *want) {
 
 static void test_symbols(void) {
     /* RUPSOOK, eq. 5.1/5.2: 37 = 0b100101 */
-    expect_symbols(base(RD_CODING_RUPSOOK, 37, 6), "LHHHL" "HLLHLHHLLHHL");
+    expect_symbols(base(RD_CODING_RUPSOOK, 37, 6), "LHHHL"
+                                                   "HLLHLHHLLHHL");
     rd_config c = base(RD_CODING_RUPSOOK, 37, 6);
     c.header = RD_HEADER_SHORT;
-    expect_symbols(c, "HHHL" "HLLHLHHLLHHL");
+    expect_symbols(c, "HHHL"
+                      "HLLHLHHLLHHL");
     expect_symbols(base(RD_CODING_RUPSOOK, 0, 1), "LHHHLLH");
-    expect_symbols(base(RD_CODING_TUPSOOK, 5, 3), "YXXXY" "XYYXXY");
-    expect_symbols(base(RD_CODING_UPSOOK, 5, 3), "FM" "MSM");
-    expect_symbols(base(RD_CODING_UFSOOK, 6, 3), "FM" "MMS");
-    expect_symbols(base(RD_CODING_LOOKUP, 0x45, 7), "1110" "1000101");
+    expect_symbols(base(RD_CODING_TUPSOOK, 5, 3), "YXXXY"
+                                                  "XYYXXY");
+    expect_symbols(base(RD_CODING_UPSOOK, 5, 3), "FM"
+                                                 "MSM");
+    expect_symbols(base(RD_CODING_UFSOOK, 6, 3), "FM"
+                                                 "MMS");
+    expect_symbols(base(RD_CODING_LOOKUP, 0x45, 7), "1110"
+                                                    "1000101");
     expect_symbols(base(RD_CODING_SPB, 0, 1), "HL");
     expect_symbols(base(RD_CODING_STEADY, 0, 1), "H");
-    expect_symbols(base(RD_CODING_OFF, 0, 1), "_");
+    expect_symbols(base(RD_CODING_OFF, 0, 1), "O");
     /* 16 bits, MSB first */
-    expect_symbols(base(RD_CODING_UPSOOK, 0x8001, 16), "FM" "MSSSSSSSSSSSSSSM");
+    expect_symbols(base(RD_CODING_UPSOOK, 0x8001, 16), "FM"
+                                                       "MSSSSSSSSSSSSSSM");
     c = base(RD_CODING_RUPSOOK, 0xFFFF, 16);
     char s[RD_MAX_SYMBOLS + 1];
     CHECK(rd_encode(&c, s) == RD_MAX_SYMBOLS);
@@ -121,12 +128,12 @@ static void test_validator(void) {
     rd_program p;
     rd_program_build(&p, &c);
     CHECK(p.keys == RD_KEYS_RING_DOT);
-    /* UPSOOK / UFSOOK / Lookup: ring_dot keys not allowed; HF limits */
+    /* UPSOOK / UFSOOK / Lookup: every key mapping (ring_dot as in the shared vectors); HF limits */
     static const uint8_t hf[] = {RD_CODING_UPSOOK, RD_CODING_UFSOOK, RD_CODING_LOOKUP};
     for (size_t i = 0; i < sizeof hf; i++) {
         c = base(hf[i], 1, 5);
         c.led_keys = RD_KEYS_RING_DOT;
-        expect_check(c, RD_PERR_KEYS, "ring_dot keys");
+        expect_check(c, RD_PERR_OK, "ring_dot keys");
         c.led_keys = RD_KEYS_RING;
         expect_check(c, RD_PERR_OK, "ring keys");
         c.hf_half_period = RD_MIN_EDGE_TICKS - 1;
@@ -167,17 +174,19 @@ static void test_validator(void) {
     }
     CHECK(agree);
     CHECK(valid > 0 && valid < 128);
-    /* service codings: coding out of range, steady/off ignore the period */
+    /* service codings: coding out of range; steady, off and spb run on the configured period
+     * (one packet = one symbol, or HL), so it must be valid too; they ignore ID and bits */
     c = base(RD_CODING_RUPSOOK, 1, 5);
     c.coding = 8;
     expect_check(c, RD_PERR_CODING, "coding 8");
-    c.coding = RD_CODING_STEADY;
-    c.symbol_period = 0;
-    expect_check(c, RD_PERR_OK, "steady period 0");
-    c.coding = RD_CODING_OFF;
-    expect_check(c, RD_PERR_OK, "off period 0");
-    c.coding = RD_CODING_SPB;
-    expect_check(c, RD_PERR_PERIOD_SMALL, "spb period 0");
+    static const uint8_t service[] = {RD_CODING_STEADY, RD_CODING_OFF, RD_CODING_SPB};
+    for (size_t i = 0; i < sizeof service; i++) {
+        c = base(service[i], 1000, 3);
+        c.id_bits = 0;
+        expect_check(c, RD_PERR_OK, "service coding ignores id and bits");
+        c.symbol_period = 0;
+        expect_check(c, RD_PERR_PERIOD_SMALL, "service coding period 0");
+    }
 }
 
 static void test_program_layout(void) {

@@ -118,8 +118,8 @@ static int check_file(const char *path) {
         rd_rows have = {0};
         uint64_t got_end = generate_rows(&p, packets, &have);
         if (got_end != end) {
-            fprintf(stderr, "%s: end tick C %llu, vector %llu\n", path,
-                    (unsigned long long)got_end, end);
+            fprintf(stderr, "%s: end tick C %llu, vector %llu\n", path, (unsigned long long)got_end,
+                    end);
             bad++;
         }
         size_t m = have.n < want.n ? have.n : want.n;

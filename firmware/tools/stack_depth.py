@@ -82,7 +82,7 @@ def pointer_targets(elf: Path, addrs: dict[int, str]) -> set[str]:
     found = set()
     for i in range(len(data) - 1):
         word = data[i] | (data[i + 1] << 8)
-        if word in addrs and word > 0x34:  # beyond the vector table
+        if word in addrs and not addrs[word].startswith("__"):  # not vectors or runtime
             found.add(addrs[word])
     return found
 

@@ -1,7 +1,9 @@
 """A small in-process Modbus RTU beacon on a pty, for client unit tests that need no firmware build.
 
-It follows the register map of ``ringdot.registers``: holding registers staged/live/saved, the unlock key and
-its re-lock after ``save``, FC 03/04/06/16/43-14, exceptions 02 (address) / 03 (range) / 04 (locked, with
+It follows the register map of ``ringdot.registers``: holding registers staged/live/saved, the
+unlock key and
+its re-lock after ``save``, FC 03/04/06/16/43-14, exceptions 02 (address) / 03 (range) / 04
+(locked, with
 ``last_error``). It is a test double, not a reference: the system tests run the real simulators.
 """
 
@@ -59,7 +61,8 @@ class FakeBeacon:
         os.close(self.master)
         os.close(self._slave)
 
-    # -------------------------------------------------------------------------------- frame handling
+    # -------------------------------------------------------------------------------- frame
+    # handling
 
     def _run(self) -> None:
         buf = b""
@@ -117,7 +120,10 @@ class FakeBeacon:
             return None
         if fc in (3, 4):
             start, count = struct.unpack(">HH", pdu[2:6])
-            words = [self._read_word(a, "holding" if fc == 3 else "input", start + i) for i in range(count)]
+            words = [
+                self._read_word(a, "holding" if fc == 3 else "input", start + i)
+                for i in range(count)
+            ]
             if any(w is None for w in words):
                 return self._exc(a, fc, 2)
             return bytes([a, fc, 2 * count]) + b"".join(struct.pack(">H", w) for w in words)
@@ -138,7 +144,11 @@ class FakeBeacon:
             self.writes += 1
             return pdu[:6]
         if fc == 0x2B:
-            objs = [b"ringdot", b"beacon", f"{regmap.FW_VERSION_MAJOR}.{regmap.FW_VERSION_MINOR}".encode()]
+            objs = [
+                b"ringdot",
+                b"beacon",
+                f"{regmap.FW_VERSION_MAJOR}.{regmap.FW_VERSION_MINOR}".encode(),
+            ]
             body = bytes([a, 0x2B, 0x0E, pdu[3], 0x01, 0x00, 0x00, len(objs)])
             for i, o in enumerate(objs):
                 body += bytes([i, len(o)]) + o

@@ -1,7 +1,9 @@
 """BeaconClient, commissioning and ``ringdot beacon`` against an in-process fake beacon on a pty.
 
-The fake (beacon_fake.py) is only a double for fast, deterministic checks of the host logic; the system tests in
-tests/test_beacon_cli_*.py and tests/test_commission_*.py run the same flows against the firmware simulators.
+The fake (beacon_fake.py) is only a double for fast, deterministic checks of the host logic; the
+system tests in
+tests/test_beacon_cli_*.py and tests/test_commission_*.py run the same flows against the firmware
+simulators.
 """
 
 from __future__ import annotations
@@ -61,7 +63,8 @@ def test_relocks_after_save_and_unlocks_again(fake):
         fake.unlocked[1] = False
         c.write("beacon_id", 6)  # must unlock again by itself
         assert fake.staged[1]["beacon_id"] == 6
-        # an unlock that lapsed behind the client's back: the write is refused (locked), then retried
+        # an unlock that lapsed behind the client's back: the write is refused (locked), then
+        # retried
         fake.unlocked[1] = False
         c.write("beacon_id", 7)
         assert fake.staged[1]["beacon_id"] == 7
@@ -81,7 +84,9 @@ def test_exception_names_register_and_last_error(fake):
     with BeaconClient(fake.port) as c:
         c._ensure_unlocked()
         # bypass the local range check to see the beacon's own answer
-        with pytest.raises(ModbusExceptionError, match=r"exception 03 illegal data value.*range") as ei:
+        with pytest.raises(
+            ModbusExceptionError, match=r"exception 03 illegal data value.*range"
+        ) as ei:
             c._write_words(regmap.REGISTERS["id_bits"], [0], "writing id_bits=0")
         assert ei.value.code == 3
 
@@ -112,10 +117,42 @@ def test_cli_scan_get_set(fake, capsys):
     assert main(["beacon", "scan", "--port", fake.port, "--last", "6", "--json"]) == 0
     doc = json.loads(capsys.readouterr().out)
     assert doc["found"] == [1, 2, 3]
-    assert main(["beacon", "--port", fake.port, "--address", "3", "set", "coding=spb", "beacon_id=9", "--save"]) == 0
+    assert (
+        main(
+            [
+                "beacon",
+                "--port",
+                fake.port,
+                "--address",
+                "3",
+                "set",
+                "coding=spb",
+                "beacon_id=9",
+                "--save",
+            ]
+        )
+        == 0
+    )
     capsys.readouterr()
-    assert fake.saved[3]["coding"] == regmap.ENUMS["coding"]["spb"] and fake.saved[3]["beacon_id"] == 9
-    assert main(["beacon", "--port", fake.port, "--address", "3", "--json", "get", "coding", "beacon_id"]) == 0
+    assert (
+        fake.saved[3]["coding"] == regmap.ENUMS["coding"]["spb"] and fake.saved[3]["beacon_id"] == 9
+    )
+    assert (
+        main(
+            [
+                "beacon",
+                "--port",
+                fake.port,
+                "--address",
+                "3",
+                "--json",
+                "get",
+                "coding",
+                "beacon_id",
+            ]
+        )
+        == 0
+    )
     assert json.loads(capsys.readouterr().out) == {"coding": "spb", "beacon_id": 9}
     assert main(["beacon", "--port", fake.port, "set", "nosuch=1"]) == 2
     assert "unknown register" in capsys.readouterr().err
@@ -140,7 +177,10 @@ def _site(tmp_path: Path, csv_text: str) -> tuple[str, str]:
 
 def test_commission_saves_all_and_reports(fake, tmp_path, capsys):
     site, amap = _site(tmp_path, "address,id,coding\n1,11\n2,12\n3,13,lookup\n")
-    assert main(["beacon", "--port", fake.port, "--json", "commission", "--site", site, "--map", amap]) == 0
+    assert (
+        main(["beacon", "--port", fake.port, "--json", "commission", "--site", site, "--map", amap])
+        == 0
+    )
     doc = json.loads(capsys.readouterr().out)
     assert doc["ok"] and [b["address"] for b in doc["beacons"]] == [1, 2, 3]
     assert fake.saved[1]["beacon_id"] == 11 and fake.saved[2]["beacon_id"] == 12
@@ -148,8 +188,14 @@ def test_commission_saves_all_and_reports(fake, tmp_path, capsys):
     assert fake.saved[3]["coding"] == regmap.ENUMS["coding"]["lookup"]
     from ringdot.protocol.timing import default_timing
 
-    assert fake.saved[1]["symbol_period"] == default_timing("rupsook", 30.0, 9, "long").symbol_period_q16
-    assert fake.saved[2]["symbol_period"] == default_timing("tupsook", 30.0, 9, "long").symbol_period_q16
+    assert (
+        fake.saved[1]["symbol_period"]
+        == default_timing("rupsook", 30.0, 9, "long").symbol_period_q16
+    )
+    assert (
+        fake.saved[2]["symbol_period"]
+        == default_timing("tupsook", 30.0, 9, "long").symbol_period_q16
+    )
 
 
 def test_commission_interrupted_leaves_saved_config(fake, tmp_path):
@@ -157,7 +203,7 @@ def test_commission_interrupted_leaves_saved_config(fake, tmp_path):
     saved_before = dict(fake.saved[1])
     # the beacon stops answering after the 3rd accepted write (unlock + two registers): mid-sequence
     fake.fail_after_writes = fake.writes + 3
-    targets = com.build_targets(com.load_site(site) if hasattr(com, "load_site") else _load(site), com.load_address_map(amap))
+    targets = com.build_targets(_load(site), com.load_address_map(amap))
     with BeaconClient(fake.port) as c:
         reports = com.commission(c, targets)
     assert not reports[0].ok and not reports[0].saved
@@ -189,3 +235,14 @@ def test_port_error_is_device_error(tmp_path):
     f.write_text("")
     with pytest.raises(DeviceError):
         BeaconClient(str(f)).open().read("coding")
+
+
+def test_busy_port_is_named(fake):
+    import serial
+
+    holder = serial.Serial(fake.port, exclusive=True)
+    try:
+        with pytest.raises(DeviceError, match="port busy"):
+            BeaconClient(fake.port).open()
+    finally:
+        holder.close()

@@ -1,4 +1,4 @@
-"""Kannala-Brandt model, the 185 degree equidistant lens, cv2.fisheye import, camera.yaml variants."""
+"""Kannala-Brandt model, the 185 degree equidistant lens, cv2.fisheye import, camera.yaml."""
 
 from __future__ import annotations
 
@@ -19,7 +19,9 @@ from ringdot.errors import FormatError
 
 def rays_at(theta_deg, phi_deg):
     th, ph = np.radians(theta_deg), np.radians(phi_deg)
-    return np.stack([np.sin(th) * np.cos(ph), np.sin(th) * np.sin(ph), np.cos(th)], axis=-1).reshape(-1, 3)
+    return np.stack(
+        [np.sin(th) * np.cos(ph), np.sin(th) * np.sin(ph), np.cos(th)], axis=-1
+    ).reshape(-1, 3)
 
 
 @pytest.fixture
@@ -35,7 +37,9 @@ def test_round_trip_including_beyond_ninety_degrees(kb):
     uv = kb.ray_to_pixel(rays)
     assert np.isfinite(uv).all()
     np.testing.assert_allclose(kb.pixel_to_ray(uv), rays, atol=1e-10)
-    px = np.stack(np.meshgrid(np.arange(0, 1280, 16.0), np.arange(0, 1024, 16.0)), -1).reshape(-1, 2)
+    px = np.stack(np.meshgrid(np.arange(0, 1280, 16.0), np.arange(0, 1024, 16.0)), -1).reshape(
+        -1, 2
+    )
     r = kb.pixel_to_ray(px)
     ok = np.isfinite(r).all(axis=1)
     assert np.max(np.degrees(np.arccos(np.clip(r[ok, 2], -1, 1)))) > 90
@@ -111,7 +115,9 @@ def test_camera_yaml_models(tmp_path):
     )
     cam = load(tmp_path / "kb.yaml")
     assert (cam.fps, cam.exposure_s, cam.k1) == (120.0, 0.0002, 0.01)
-    (tmp_path / "eq.yaml").write_text("model: equidistant\nwidth: 1280\nheight: 1024\nfov_deg: 185\n")
+    (tmp_path / "eq.yaml").write_text(
+        "model: equidistant\nwidth: 1280\nheight: 1024\nfov_deg: 185\n"
+    )
     eq = load(tmp_path / "eq.yaml")
     assert eq.field_of_view_deg == pytest.approx(185.0)
     save_camera(eq, tmp_path / "again.yaml")

@@ -43,7 +43,8 @@ def test_cam2world_by_hand(real):
     # Pixel 100 columns right of the centre: (row, col) offset (0, 100).
     #   det = c - d e = 1.000124 - (-0.000228)(-0.000155) = 1.00012396466
     #   x' = (0 - d*100)/det = 0.0227971740,  y' = (c*100)/det = 100.0000035
-    #   r = 100.0000061;  z' = -189.0172 + 2.56408e-3 r^2 - 5.912461e-6 r^3 + 2.369445e-8 r^4 = -166.91941
+    #   r = 100.0000061
+    #   z' = -189.0172 + 2.56408e-3 r^2 - 5.912461e-6 r^3 + 2.369445e-8 r^4 = -166.91941
     #   ours = (y', x', -z') / |.| = (0.5139226, 0.00011716, 0.8578366)
     ray = real.pixel_to_ray([[420.450876, 199.772421]])[0]
     np.testing.assert_allclose(ray, [0.5139226, 0.00011716, 0.8578366], atol=2e-7)
@@ -133,7 +134,9 @@ def test_camera_yaml_referencing_calib_results(tmp_path):
     )
     cam = load(tmp_path / "camera.yaml")
     assert cam.fps == 60 and cam.exposure_s == 0.0005 and cam.width == 640
-    (tmp_path / "bad.yaml").write_text("model: ocam\ncalib_results: calib_results.txt\nwidth: 641\n")
+    (tmp_path / "bad.yaml").write_text(
+        "model: ocam\ncalib_results: calib_results.txt\nwidth: 641\n"
+    )
     with pytest.raises(FormatError, match="width"):
         load(tmp_path / "bad.yaml")
 

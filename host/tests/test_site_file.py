@@ -63,7 +63,10 @@ def test_site_wide_geometry_default_applies_to_every_beacon():
     site = site_from_dict(
         {
             "geometry": {"ring_outer": 0.12},
-            "beacons": [{"id": 1, "position": [0, 0, 3]}, {"id": 2, "position": [1, 0, 3], "geometry": {"dot_diameter": 0.01}}],
+            "beacons": [
+                {"id": 1, "position": [0, 0, 3]},
+                {"id": 2, "position": [1, 0, 3], "geometry": {"dot_diameter": 0.01}},
+            ],
         }
     )
     assert site.by_id[1].geometry.ring_outer == 0.12
@@ -92,23 +95,56 @@ BAD = [
     ("beacons:\n  - {position: [0, 0, 1]}\n", "beacons[0].id", "required"),
     ("beacons:\n  - {id: -1, position: [0, 0, 1]}\n", "beacons[0].id", "integer"),
     ("beacons:\n  - {id: true, position: [0, 0, 1]}\n", "beacons[0].id", "integer"),
-    ("beacons:\n  - {id: 1, position: [0, 0, 1]}\n  - {id: 1, position: [1, 0, 1]}\n", "beacons[1].id", "unique"),
+    (
+        "beacons:\n  - {id: 1, position: [0, 0, 1]}\n  - {id: 1, position: [1, 0, 1]}\n",
+        "beacons[1].id",
+        "unique",
+    ),
     ("beacons:\n  - {id: 1, position: [0, 0]}\n", "beacons[0].position", "3 numbers"),
     ("beacons:\n  - {id: 1, position: [0, x, 1]}\n", "beacons[0].position[1]", "finite number"),
     ("beacons:\n  - {id: 1, position: [0, .nan, 1]}\n", "beacons[0].position[1]", "finite number"),
     ("beacons:\n  - {id: 1, position: [0, 0, 1], coding: morse}\n", "beacons[0].coding", "rupsook"),
-    ("beacons:\n  - {id: 1, position: [0, 0, 1], geometry: {ring_outer: -1}}\n", "beacons[0].geometry.ring_outer", "positive"),
-    ("beacons:\n  - {id: 1, position: [0, 0, 1], geometry: {ring_inner: 0.09}}\n", "beacons[0].geometry.ring_outer", "greater"),
-    ("beacons:\n  - {id: 1, position: [0, 0, 1], geometry: {dot_diameter: 0.07}}\n", "beacons[0].geometry.ring_inner", "at least"),
-    ("beacons:\n  - {id: 1, position: [0, 0, 1], geometry: {normal: [0, 0, 0]}}\n", "beacons[0].geometry.normal", "non-zero"),
-    ("beacons:\n  - {id: 1, position: [0, 0, 1], geometry: {radius: 1}}\n", "beacons[0].geometry.radius", "one of the keys"),
+    (
+        "beacons:\n  - {id: 1, position: [0, 0, 1], geometry: {ring_outer: -1}}\n",
+        "beacons[0].geometry.ring_outer",
+        "positive",
+    ),
+    (
+        "beacons:\n  - {id: 1, position: [0, 0, 1], geometry: {ring_inner: 0.09}}\n",
+        "beacons[0].geometry.ring_outer",
+        "greater",
+    ),
+    (
+        "beacons:\n  - {id: 1, position: [0, 0, 1], geometry: {dot_diameter: 0.07}}\n",
+        "beacons[0].geometry.ring_inner",
+        "at least",
+    ),
+    (
+        "beacons:\n  - {id: 1, position: [0, 0, 1], geometry: {normal: [0, 0, 0]}}\n",
+        "beacons[0].geometry.normal",
+        "non-zero",
+    ),
+    (
+        "beacons:\n  - {id: 1, position: [0, 0, 1], geometry: {radius: 1}}\n",
+        "beacons[0].geometry.radius",
+        "one of the keys",
+    ),
     ("beacons:\n  - {id: 1, position: [0, 0, 1], address: 300}\n", "beacons[0].address", "1..247"),
     ("protocol: {bits: 17}\nbeacons: []\n", "protocol.bits", "1..16"),
     ("protocol: {header: medium}\nbeacons: []\n", "protocol.header", "long"),
     ("protocol: {fps_nominal: 0}\nbeacons: []\n", "protocol.fps_nominal", "positive"),
     ("protocol: {symbol_period_s: -1}\nbeacons: []\n", "protocol.symbol_period_s", "positive"),
-    ("protocol: {bits: 3}\nbeacons:\n  - {id: 8, position: [0, 0, 1]}\n", "beacons[0].id", r"below 2\\^bits"),
-    ("beacons: []\npassive:\n  - {name: a, position: [0, 0, 1]}\n  - {name: a, position: [0, 0, 2]}\n", "passive[1].name", "unique"),
+    (
+        "protocol: {bits: 3}\nbeacons:\n  - {id: 8, position: [0, 0, 1]}\n",
+        "beacons[0].id",
+        r"below 2\^bits",
+    ),
+    (
+        "beacons: []\npassive:\n  - {name: a, position: [0, 0, 1]}\n"
+        "  - {name: a, position: [0, 0, 2]}\n",
+        "passive[1].name",
+        "unique",
+    ),
     ("beacons: []\npassive:\n  - {position: [0, 0, 1]}\n", "passive[0].name", "required"),
     ("beacons: [\n", 2, "valid YAML"),
 ]

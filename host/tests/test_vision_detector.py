@@ -43,7 +43,9 @@ CONFIGS = [
     DetectorConfig(threshold=20, gauss_ksize=7, morph_ksize=5, dilations=2, erosions=1),
     DetectorConfig(threshold=80, gauss_ksize=0, morph_ksize=0),
     DetectorConfig(threshold=50, gauss_ksize=3, morph_ksize=3, dilations=1, erosions=2),  # open-ish
-    DetectorConfig(threshold=30, gauss_ksize=5, gauss_sigma=2.0, morph_ksize=3, dilations=0, erosions=1),
+    DetectorConfig(
+        threshold=30, gauss_ksize=5, gauss_sigma=2.0, morph_ksize=3, dilations=0, erosions=1
+    ),
 ]
 
 
@@ -128,3 +130,53 @@ def test_bad_config_and_image_are_user_errors() -> None:
         DetectorConfig(gauss_ksize=4)
     with pytest.raises(RingdotError):
         Detector().detect(np.zeros((10, 10), np.float32))
+
+
+def test_roi_detector_equals_full_frame_on_rendered_fisheye_frames() -> None:
+    """Frames from the scene renderer (ring/dot beacons through a 185° fisheye, noise, blur, a mirror)."""
+    from ringdot.camera import equidistant
+    from ringdot.protocol import default_timing, encode
+    from ringdot.protocol.trace import EdgeTrace
+    from ringdot.sim.render import Renderer
+    from ringdot.sim.scene import Mirror
+    from ringdot.sim.trajectory import Trajectory
+    from ringdot.site import site_from_dict
+
+    ids = [1, 2, 5, 9, 12, 17, 20, 33, 40, 47, 51, 60]
+    site = site_from_dict(
+        {
+            "protocol": {"coding": "rupsook", "bits": 6, "fps_nominal": 60.0},
+            "geometry": {"dot_diameter": 0.08, "ring_inner": 0.14, "ring_outer": 0.26},
+            "beacons": [
+                {"id": i, "position": [(k % 4) * 1.5 - 2.2, (k // 4) * 1.5 - 1.5, 3.0]}
+                for k, i in enumerate(ids)
+            ],
+        }
+    )
+    camera = equidistant(480, 360, 185.0, fps=60.0, exposure_s=3e-4)
+    timing = default_timing("rupsook", 60.0, 6, "long")
+    sources = {
+        i: EdgeTrace.from_packet(encode("rupsook", i, 6, led_keys="ring_dot"), timing) for i in ids
+    }
+    renderer = Renderer(
+        site,
+        camera,
+        Trajectory.static(0.2, -0.1, 0.5, 0.4, duration=0.2),
+        sources,
+        mirrors=[Mirror([2.8, 0.0, 0.0], [-1.0, 0.0, 0.0], reflectance=0.8)],
+        gain=300.0,
+        read_noise=4.0,
+        black_level=10.0,
+        blur_sigma=0.7,
+        duration=0.1,
+    )
+    frames = [img for _, _, img in renderer.frames()]
+    assert len(frames) >= 5
+    for cfg in (DetectorConfig(), DetectorConfig(threshold=25, gauss_ksize=3, morph_ksize=5)):
+        det = Detector(cfg)
+        total = 0
+        for img in frames:
+            ref = full_frame_blobs(img, cfg)
+            assert_same_blobs(ref, det.detect(img))
+            total += len(ref)
+        assert total >= 12 * len(frames)

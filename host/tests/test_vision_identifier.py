@@ -1,8 +1,9 @@
-"""Identifier: prefix database, confirmation, conflicts, duplicate IDs, dropped frames, occlusion handling.
+"""Identifier: prefix database, confirmation, conflicts, duplicate IDs, dropped frames, occlusion
+handling.
 
-A scripted decoder stands in for ``ringdot.protocol`` here (the real decoders are exercised by the system tests
-in tests/test_decode_*.py): it reads the per-frame scalar as a symbol: 500 = header, 10 / 11 = bit 0 / 1,
-anything else is ignored. After ``bits`` bits it reports the ID.
+A scripted decoder stands in for ``ringdot.protocol`` here (the real decoders are exercised by the
+system tests in tests/test_decode_*.py): it reads the per-frame scalar as a symbol: 500 = header, 10
+/ 11 = bit 0 / 1, anything else is ignored. After ``bits`` bits it reports the ID.
 """
 
 from __future__ import annotations
@@ -54,8 +55,10 @@ class ScriptedDecoder:
 
 def blob_of(x: float, brightness: float | None = None) -> Blob:
     # "intensity" groups read intensity_sum; "area" groups read area.
-    return Blob(10.0, 10.0, int(x), float(x), 1.0, 1.0, 10.0, 10.0, (0, 0, 1, 1)) if brightness is None else Blob(
-        10.0, 10.0, int(x), float(x), brightness, 1.0, 10.0, 10.0, (0, 0, 1, 1)
+    return (
+        Blob(10.0, 10.0, int(x), float(x), 1.0, 1.0, 10.0, 10.0, (0, 0, 1, 1))
+        if brightness is None
+        else Blob(10.0, 10.0, int(x), float(x), brightness, 1.0, 10.0, 10.0, (0, 0, 1, 1))
     )
 
 
@@ -68,6 +71,7 @@ def symbols(value: int, bits: int) -> list[int]:
 
 
 def make(ids, bits=4, led_keys="ring", **cfg) -> Identifier:
+    cfg.setdefault("warmup_samples", 0)
     g = CodingGroup("rupsook", bits, "long", led_keys, frozenset(ids))
     return Identifier([g], IdentifierConfig(**cfg), decoder_factory=ScriptedDecoder)
 
@@ -95,6 +99,14 @@ def test_unique_prefix_identifies_before_the_full_packet() -> None:
     assert ident.id_of(0) == 0b1010
     assert ident.states[0].source == "prefix" and ident.first_identified[0b1010][0] == 2
     assert not ident.confirmed(0)
+
+
+def test_no_prefix_from_a_packet_that_began_during_warm_up() -> None:
+    ident = make([0b1010, 0b0110, 0b0111], min_prefix_bits=2, warmup_samples=5)
+    n = feed(ident, [0, 0] + symbols(0b1010, 4)[:3])  # header at sample 3: too early
+    assert ident.id_of(0) is None
+    n = feed(ident, [0, 0, 0] + symbols(0b1010, 4)[:3], start=n)  # header at sample 11
+    assert ident.id_of(0) == 0b1010 and ident.states[0].source == "prefix"
 
 
 def test_ambiguous_prefix_waits_for_the_distinguishing_bit() -> None:
@@ -148,8 +160,10 @@ def test_two_tracks_with_one_id_the_brighter_consistent_one_keeps_it() -> None:
     seq = symbols(0b1010, 4) * 2
     for f, x in enumerate(seq):
         real = SimpleNamespace(track_id=1, blob=Blob(0, 0, 5, x, 1, 1, 0, 0, (0, 0, 1, 1)))
-        # The reflection sends the same symbols 0.4x as bright: scale back for the scripted decoder is not
-        # possible, so it is fed the same code through the area/intensity value with lower brightness history.
+        # The reflection sends the same symbols 0.4x as bright: scale back for the
+        # scripted decoder is not
+        # possible, so it is fed the same code through the area/intensity value with lower
+        # brightness history.
         refl = SimpleNamespace(track_id=2, blob=Blob(0, 0, 5, x, 1, 1, 0, 0, (0, 0, 1, 1)))
         ident.update(f, f / 30, [refl, real])
         ident.states[1].brightness, ident.states[2].brightness = 1000.0, 400.0
@@ -212,7 +226,7 @@ def test_dropped_frame_resets_decoders_but_keeps_ids() -> None:
     for j, x in enumerate(part[3:]):
         pipe.process(fi, fi / 30, frame(x), dropped_before=1 if j == 0 else 0)
         fi += 1
-    dec = pipe.identifier.states[tid].decoders[g.key]
+    dec = pipe.identifier.states[tid].decoders[g.key].decoder
     assert dec.resets == 1
     assert pipe.identifier.states[tid].votes == {0b1010: 1}
     assert pipe.identifier.id_of(tid) == 0b1010
@@ -222,11 +236,11 @@ def test_dropped_frame_resets_decoders_but_keeps_ids() -> None:
 def test_area_coded_track_resets_on_occlusion_and_single_led_feeds_zero() -> None:
     area = make([0b1010], led_keys="ring_dot", use_prefix=False)
     feed(area, [500, 11, None, 10, 11, 10])
-    dec = area.states[0].decoders[area.groups[0].key]
+    dec = area.states[0].decoders[area.groups[0].key].decoder
     assert dec.resets == 1 and area.id_of(0) is None
     dark = make([0b1010], led_keys="ring", use_prefix=False)
     feed(dark, [500, 11, None, 10, 11, 10])
-    dec = dark.states[0].decoders[dark.groups[0].key]
+    dec = dark.states[0].decoders[dark.groups[0].key].decoder
     assert dec.pushed[2] == 0.0 and dark.id_of(0) == 0b1010
 
 
@@ -246,8 +260,12 @@ def test_groups_from_site_uses_protocol_defaults_and_per_beacon_codings() -> Non
         ("rupsook", 8, "long", "ring"): {3},
         ("tupsook", 8, "long", "ring_dot"): {2},
     }
-    sig = {g.key[0] + g.key[3]: g.signal for g in groups_from_site(site)}
-    assert sig == {"rupsookring_dot": "area", "rupsookring": "intensity", "tupsookring_dot": "area"}
+    sig = {g.key[0] + g.key[3]: (g.signal, g.always_visible) for g in groups_from_site(site)}
+    assert sig == {
+        "rupsookring_dot": ("intensity", True),
+        "rupsookring": ("intensity", False),
+        "tupsookring_dot": ("area", True),
+    }
 
 
 def test_config_errors() -> None:

@@ -30,7 +30,9 @@ def test_gap_detector_counts_index_and_timestamp_gaps() -> None:
     assert [g.check(i, i / 30) for i in range(3)] == [0, 0, 0]
     assert g.check(5, 5 / 30) == 2  # index gap
     assert g.check(6, 6 / 30 + 1e-4) == 0  # jitter is not a gap
-    assert g.check(7, 9 / 30) == 2  # timestamp gap with consecutive indices (camera without counter)
+    assert (
+        g.check(7, 9 / 30) == 2
+    )  # timestamp gap with consecutive indices (camera without counter)
     assert g.total == 4 and g.events == [(5, 2), (7, 2)]
 
 
@@ -95,7 +97,10 @@ def test_detections_jsonl_round_trip_and_contract(tmp_path) -> None:
         FrameDetections(
             2,
             0.0667,
-            [TrackRecord(0, 11.0, 21.0, 30, 3900.0, 7, True), TrackRecord(3, 1.0, 2.0, 0, 0.0, None, visible=False)],
+            [
+                TrackRecord(0, 11.0, 21.0, 30, 3900.0, 7, True),
+                TrackRecord(3, 1.0, 2.0, 0, 0.0, None, visible=False),
+            ],
             dropped_before=1,
         ),
     ]
@@ -103,7 +108,11 @@ def test_detections_jsonl_round_trip_and_contract(tmp_path) -> None:
     write_detections(path, frames)
     lines = path.read_text().splitlines()
     first = json.loads(lines[0])
-    assert first == {"frame": 0, "t": 0, "tracks": [{"track": 0, "u": 10.25, "v": 20.5, "area": 31, "intensity": 4000, "id": None}]}
+    assert first == {
+        "frame": 0,
+        "t": 0,
+        "tracks": [{"track": 0, "u": 10.25, "v": 20.5, "area": 31, "intensity": 4000, "id": None}],
+    }
     back = read_detections(path)
     assert back[1].tracks[0].id == 7 and back[1].tracks[0].confirmed
     assert back[1].tracks[1].visible is False and back[1].dropped_before == 1
@@ -127,8 +136,14 @@ def test_detections_writer_is_atomic(tmp_path) -> None:
         ("not json", "d.jsonl:1"),
         ('{"frame": 0, "t": 0}', "missing field 'tracks'"),
         ('{"frame": "a", "t": 0, "tracks": []}', "'frame'"),
-        ('{"frame": 0, "t": 0, "tracks": [{"track": 0, "u": 1, "v": 2, "area": 3, "intensity": 4}]}', "tracks[0]"),
-        ('{"frame": 0, "t": 0, "tracks": [{"track": 0, "u": 1, "v": 2, "area": 3, "intensity": 4, "id": "x"}]}', "'id'"),
+        (
+            '{"frame": 0, "t": 0, "tracks": [{"track": 0, "u": 1, "v": 2, "area": 3, "intensity": 4}]}',
+            "tracks[0]",
+        ),
+        (
+            '{"frame": 0, "t": 0, "tracks": [{"track": 0, "u": 1, "v": 2, "area": 3, "intensity": 4, "id": "x"}]}',
+            "'id'",
+        ),
     ],
 )
 def test_detections_reader_names_the_bad_field(tmp_path, line: str, where: str) -> None:

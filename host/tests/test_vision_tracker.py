@@ -23,6 +23,37 @@ def test_kalman_learns_constant_velocity() -> None:
     assert kf.predict(0.05) == pytest.approx([3.0 * 29 + 15.0, -29.0 - 5.0], abs=0.5)
 
 
+def test_kalman_equals_the_textbook_matrix_filter() -> None:
+    """The shared-covariance float filter gives the same state and covariance as the 4x4 matrix
+    equations.
+    """
+    q, r = 3.0e4, 0.4
+    kf = ConstantVelocityKalman(10.0, 20.0, q=q, r=r, v0_sigma=300.0)
+    x = np.array([10.0, 20.0, 0.0, 0.0])
+    P = np.diag([r, r, 300.0**2, 300.0**2])
+    H = np.array([[1.0, 0, 0, 0], [0, 1.0, 0, 0]])
+    rng = np.random.default_rng(2)
+    for k in range(40):
+        dt = (
+            1 / 60 + rng.uniform(-1e-4, 1e-4) + (1 / 60 if k == 20 else 0.0)
+        )  # jitter and a dropped frame
+        F = np.eye(4)
+        F[0, 2] = F[1, 3] = dt
+        qb = q * np.array([[dt**3 / 3, dt**2 / 2], [dt**2 / 2, dt]])
+        Q = np.zeros((4, 4))
+        Q[np.ix_([0, 2], [0, 2])] = qb
+        Q[np.ix_([1, 3], [1, 3])] = qb
+        x, P = F @ x, F @ P @ F.T + Q
+        assert kf.predict(dt) == pytest.approx(x[:2], rel=1e-12, abs=1e-9)
+        z = np.array([10.0 + 200.0 * k / 60, 20.0 - 50.0 * k / 60]) + rng.normal(0, 0.5, 2)
+        S = H @ P @ H.T + r * np.eye(2)
+        K = P @ H.T @ np.linalg.inv(S)
+        x, P = x + K @ (z - H @ x), (np.eye(4) - K @ H) @ P
+        kf.update(*z)
+        assert kf.x == pytest.approx(x, rel=1e-9, abs=1e-9)
+        assert kf.P == pytest.approx(P, rel=1e-9, abs=1e-9)
+
+
 def test_tracks_keep_identity_when_blobs_swap_order() -> None:
     tr = Tracker()
     a, b = (100.0, 100.0), (200.0, 100.0)
@@ -37,8 +68,10 @@ def test_tracks_keep_identity_when_blobs_swap_order() -> None:
 
 
 def test_optimal_assignment_beats_greedy() -> None:
-    # Greedy nearest-first would pair track A (at 0) with the blob at 9 and leave B's blob (at 19) beyond the
-    # gate; the optimal assignment pairs A-1 and B-9... distances: A->-1: 1, B->9: 1 (sum 2) vs A->9 (9) + B->-1.
+    # Greedy nearest-first would pair track A (at 0) with the blob at 9 and leave B's blob (at
+    # 19) beyond the
+    # gate; the optimal assignment pairs A-1 and B-9... distances: A->-1: 1, B->9: 1 (sum 2)
+    # vs A->9 (9) + B->-1.
     tr = Tracker(TrackerConfig(d_max=12.0))
     tracks = tr.update(0, 0.0, [blob(0.0, 0.0), blob(10.0, 0.0)])
     ida, idb = tracks[0].track_id, tracks[1].track_id

@@ -25,7 +25,7 @@ AVR_LDFLAGS:= -mmcu=$(AVR_MCU) -Wl,--gc-sections
 AVR_FLASH_LIMIT = $(shell sed -n 's/^\#define RD_BOARD_APP_FLASH_LIMIT \([0-9]*\)UL/\1/p' $(FW)/port/gen/board.h)
 AVR_RAM_BYTES   = $(shell sed -n 's/^\#define RD_BOARD_RAM_BYTES \([0-9]*\)U/\1/p' $(FW)/port/gen/board.h)
 
-avr_objs = $(patsubst $(FW)/%.c,$(AVR_OUT)/$(1)/%.o,$(AVR_SRCS))
+avr_objs = $(patsubst $(FW)/%.c,$(AVR_OUT)/$(1)/%.o,$(AVR_SRCS)) $(AVR_OUT)/$(1)/early_init.o
 AVR_OBJS        := $(call avr_objs,app)
 AVR_FAULT_OBJS  := $(call avr_objs,faults)
 
@@ -43,6 +43,10 @@ $(AVR_OUT)/app/%.o: $(FW)/%.c $(FW)/port/gen/board.h $(wildcard $(FW)/core/*.h $
 $(AVR_OUT)/faults/%.o: $(FW)/%.c $(FW)/port/gen/board.h $(wildcard $(FW)/core/*.h $(FW)/core/gen/*.h $(AVR_DIR)/*.h)
 	@mkdir -p $(dir $@)
 	$(AVR_CC) $(AVR_CFLAGS) -DRD_FAULT_INJECTION -c $< -o $@
+
+$(AVR_OUT)/%/early_init.o: $(AVR_DIR)/early_init.S
+	@mkdir -p $(dir $@)
+	$(AVR_CC) -mmcu=$(AVR_MCU) -c $< -o $@
 
 $(AVR_OUT)/beacon.elf: $(AVR_OBJS)
 	$(AVR_CC) $(AVR_LDFLAGS) -o $@ $^

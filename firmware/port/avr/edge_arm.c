@@ -42,14 +42,15 @@ static inline void set_mode(uint8_t ch, uint8_t level) {
     TCCR1A = (uint8_t)((TCCR1A & (uint8_t)~com_mask[ch]) | (level ? com_set[ch] : com_clear[ch]));
 }
 
+/* The 16-bit write goes through TEMP, so no intermediate value can match. A flag left by a
+ * match of the previous value is harmless: the interrupt then finds its edge not yet due and
+ * re-evaluates. (TIFR1 is not written here: simavr 1.6 clears every Timer1 flag on any TIFR1
+ * write, which would lose the other channel's pending match and overflows.) */
 static inline void set_compare(uint8_t ch, uint16_t value) {
-    if (ch == RD_CH_RING) {
+    if (ch == RD_CH_RING)
         OCR1A = value;
-        TIFR1 = _BV(OCF1A);
-    } else {
+    else
         OCR1B = value;
-        TIFR1 = _BV(OCF1B);
-    }
 }
 
 /* Force the output to `level` now: compare mode to the level, then a forced compare match. */

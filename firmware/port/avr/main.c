@@ -31,14 +31,8 @@
 /* MCUSR as found at reset (optiboot clears MCUSR before starting the application; then 0). */
 uint8_t rd_avr_reset_cause __attribute__((section(".noinit")));
 
-/* Runs before the C runtime initialises .data/.bss: a watchdog reset leaves the watchdog enabled
- * with its shortest timeout, so it must be stopped at once or the MCU would reset in a loop. */
-void rd_avr_early_init(void) __attribute__((naked, used, section(".init3")));
-void rd_avr_early_init(void) {
-    rd_avr_reset_cause = MCUSR;
-    MCUSR = 0;
-    wdt_disable();
-}
+/* Set by early_init.S in .init3: MCUSR is cleared and the watchdog stopped before anything else
+ * runs, so a watchdog reset cannot turn into a reset loop. */
 
 /* ---------------------------------------------------------------- time base */
 
@@ -180,10 +174,11 @@ static void port_uart_config(void *ctx, uint32_t baud, uint8_t parity) {
         c |= _BV(UPM01);
     else
         c |= _BV(USBS0); /* no parity: two stop bits (Modbus serial line spec) */
-    UCSR0B = 0;
-    UBRR0 = ubrr;
+    /* TXEN stays on while reconfiguring (simavr 1.6 loses UDRE when TXEN is switched off), and
+     * UBRR0 is written last (simavr derives its character time when UBRR0 is written). */
     UCSR0A = _BV(U2X0);
     UCSR0C = c;
+    UBRR0 = ubrr;
     UCSR0B = _BV(RXEN0) | _BV(TXEN0) | _BV(RXCIE0);
 }
 
@@ -258,7 +253,7 @@ int main(void) {
             rx_tail = (uint8_t)((t + 1u) & (RX_RING - 1u));
         }
         rd_app_poll(&app, now_us());
-        if (rd_avr_sim_note_due())
+        if (rd_avr_sim_note_due(&app))
             rd_avr_sim_note_config(&app);
         if (++led_div == 0) /* status LED shows the main loop is alive */
             RD_PIN_STATUS_LED_PIN = _BV(RD_PIN_STATUS_LED_BIT);

@@ -13,6 +13,6 @@
 
 void rd_avr_sim_note_config(rd_app *app);
 /* 1 when the program changed since the last note. */
-uint8_t rd_avr_sim_note_due(void);
+uint8_t rd_avr_sim_note_due(const rd_app *app);
 
 #endif

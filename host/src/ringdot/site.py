@@ -1,11 +1,11 @@
-"""The site file (``site.yaml``, DESIGN.md): where the beacons are, what they look like, how they code.
+"""The site file (``site.yaml``, DESIGN.md): where the beacons are, how they look and code.
 
 ::
 
     protocol: {coding: rupsook, bits: 9, header: long, fps_nominal: 30, symbol_period_s: null}
-    geometry: {dot_diameter: 0.02, ring_inner: 0.06, ring_outer: 0.08, normal: [0, 0, -1]}  # optional site default
+    geometry: {dot_diameter: 0.02, ring_inner: 0.06, ring_outer: 0.08, normal: [0, 0, -1]}
     beacons:
-      - {id: 5, position: [1.0, 2.0, 3.04]}                       # coding/geometry from the defaults
+      - {id: 5, position: [1.0, 2.0, 3.04]}          # coding/geometry from the defaults
       - {id: 6, position: [4.0, 2.0, 3.04], coding: tupsook, geometry: {ring_outer: 0.1}}
     passive:
       - {name: hall-lamp, position: [2.5, 5.0, 3.1]}
@@ -23,6 +23,7 @@ import os
 import tempfile
 from collections.abc import Iterable
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -43,7 +44,7 @@ DEFAULT_NORMAL = (0.0, 0.0, -1.0)
 
 @dataclass(frozen=True)
 class Geometry:
-    """A fixture's LED layout: dot disc and ring annulus (diameters, metres), facing ``normal`` (unit)."""
+    """A fixture's LEDs: dot disc and ring annulus (diameters, metres), facing unit ``normal``."""
 
     dot_diameter: float = DEFAULT_DOT_DIAMETER
     ring_inner: float = DEFAULT_RING_INNER
@@ -127,9 +128,9 @@ class Site:
     geometry: Geometry = field(default_factory=Geometry)
     source: str = ""
 
-    @property
+    @cached_property
     def by_id(self) -> dict[int, Beacon]:
-        """Beacons keyed by ID."""
+        """Beacons keyed by ID (built once; the site is not meant to be changed in place)."""
         return {b.id: b for b in self.beacons}
 
     @property

@@ -83,7 +83,9 @@ def design(
 
     With ``spb`` the symbol period follows from it (c = 2/spb); otherwise from c_opt. a_λ = λ/T_B depends on
     T_B, which depends on c; the fixed point is found by iteration. ``response_time_s`` is the worst-case time
-    to the first decoded packet: almost two packets, 2·ceil(M/c) frames (§5.3.4).
+    to the first decoded packet as §5.3.4 counts it: almost two packets, 2·ceil(M/c) frames.
+    ``response_time_decoder_s`` adds what a real single-packet decoder also waits for when the recording starts
+    inside a header run (the ≥ 5 H samples of HHH cannot be recognized from a partial run): ceil(3/c) frames.
     """
     from ringdot.protocol.packet import check_bits
 
@@ -124,6 +126,7 @@ def design(
         "symbol_period_s": t_b,
         "samples_per_packet": samples_per_packet,
         "response_time_s": 2.0 * math.ceil(samples_per_packet - 1e-9) * t_cam,
+        "response_time_decoder_s": (2.0 * math.ceil(samples_per_packet - 1e-9) + math.ceil(3.0 / c)) * t_cam,
     }
     if cam_freq_error_hz is not None:
         r = spb_real(2.0 / c, fps, bits, header, cam_freq_error_hz)

@@ -1,4 +1,4 @@
-"""Kannala-Brandt fisheye model (the model behind OpenCV's ``cv2.fisheye``), valid beyond 90 degrees.
+"""Kannala-Brandt fisheye model (OpenCV's ``cv2.fisheye`` model), valid beyond 90 degrees.
 
 For a ray (x, y, z) the off-axis angle is theta = atan2(|(x, y)|, z), so rays behind the image plane
 (theta > pi/2) are handled; OpenCV's own projection uses atan(r) of the pinhole point and cannot.
@@ -26,7 +26,7 @@ _NEWTON_STEPS = 6
 @dataclass(frozen=True)
 class KannalaBrandtModel(CameraModel):
     """Kannala-Brandt model; ``fov_deg`` (optional) limits the field of view below what the
-    polynomial allows (the model is otherwise valid while theta_d grows with theta, up to 180 deg)."""
+    polynomial allows (otherwise valid while theta_d grows with theta, up to 180 deg)."""
 
     fx: float = 1.0
     fy: float = 1.0
@@ -130,8 +130,8 @@ def equidistant(
 ) -> KannalaBrandtModel:
     """An ideal equidistant fisheye (r = f theta) for simulations, e.g. the 185 degree lens.
 
-    The image circle (diameter ``image_circle_px``, default the sensor's shorter side) spans the full
-    field of view; the centre is the sensor centre.
+    The image circle (diameter ``image_circle_px``, default the sensor's shorter side) spans
+    the full field of view; the centre is the sensor centre.
     """
     circle = float(min(width, height) if image_circle_px is None else image_circle_px)
     f = (circle / 2.0) / np.radians(fov_deg / 2.0)

@@ -1,9 +1,9 @@
-"""``ringdot.camera.load``: a camera model from ``camera.yaml``, ``calib_results.txt`` or a cv2.fisheye file.
+"""``ringdot.camera.load``: a model from ``camera.yaml``, ``calib_results.txt`` or cv2.fisheye YAML.
 
 camera.yaml (DESIGN.md)::
 
-    model: ocam                      # calib_results: path (relative to this file), or inline:
-    calib_results: calib_results.txt #   pol: [...], invpol: [...], center: [row, col], affine: [c, d, e]
+    model: ocam                      # calib_results: path (relative to this file), or inline
+    calib_results: calib_results.txt # pol: [..], invpol: [..], center: [row, col], affine: [c,d,e]
     width: 1280                      # optional for ocam (taken from the calibration; must agree)
     height: 1024
     fps: 60                          # defaults 30 fps, 1 ms when absent
@@ -94,7 +94,7 @@ def _numbers(path: str, doc: dict, key: str, count: int | None = None) -> list[f
 
 
 def camera_from_dict(doc: dict[str, Any], path: str = "camera.yaml") -> CameraModel:
-    """Build a model from a parsed ``camera.yaml`` mapping; relative file names resolve next to ``path``."""
+    """A model from a parsed ``camera.yaml`` mapping; relative file names are next to ``path``."""
     model = doc.get("model")
     if model not in MODELS:
         raise FormatError(path, "model", f"one of {', '.join(MODELS)}, got {model!r}")

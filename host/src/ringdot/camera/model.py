@@ -38,7 +38,7 @@ def normalize_rays(rays: np.ndarray) -> np.ndarray:
 
 
 def off_axis_angle(rays: np.ndarray) -> np.ndarray:
-    """Angle between each ray and the optical axis +z, in [0, pi] (atan2: valid beyond 90 degrees)."""
+    """Angle between each ray and the optical axis +z, in [0, pi] (atan2: valid beyond 90 deg)."""
     return np.arctan2(np.hypot(rays[:, 0], rays[:, 1]), rays[:, 2])
 
 
@@ -47,7 +47,7 @@ class CameraModel(ABC):
     """A calibrated camera: geometry (subclass) plus sensor size and timing.
 
     ``max_angle`` is the largest off-axis angle (radians) the model maps; rays beyond it project to
-    NaN. Pixel coordinates of rays inside it may still fall outside the sensor (see :meth:`contains`).
+    NaN. Pixels of rays inside it may still fall outside the sensor (see :meth:`contains`).
     """
 
     width: int
@@ -69,7 +69,7 @@ class CameraModel(ABC):
 
     @abstractmethod
     def ray_to_pixel(self, rays: np.ndarray) -> np.ndarray:
-        """(N, 3) rays (any length > 0) -> (N, 2) pixels; NaN rows for rays outside the field of view."""
+        """(N, 3) rays (any length > 0) -> (N, 2) pixels; NaN rows outside the field of view."""
 
     @abstractmethod
     def to_dict(self) -> dict:

@@ -101,7 +101,7 @@ class OcamModel(CameraModel):
 
     @property
     def valid_radius(self) -> float:
-        """Largest un-skewed image radius (pixels) the model maps (monotonic, inside the sensor corners)."""
+        """Largest un-skewed image radius (pixels) the model maps (monotonic, to the corners)."""
         return float(self._table[0][-1])
 
     @property
@@ -143,7 +143,7 @@ class OcamModel(CameraModel):
         return self._finish(rays, xo, yo, norm, self._radius_for_angle(psi))
 
     def _radius_for_angle(self, psi: np.ndarray) -> np.ndarray:
-        """Root r of pol(r) sin(psi) + r cos(psi) = 0 (the ray at off-axis angle psi), vectorised Newton."""
+        """Root r of pol(r) sin(psi) + r cos(psi) = 0 (ray at off-axis angle psi), by Newton."""
         r_tab, psi_tab = self._table
         r = np.interp(psi, psi_tab, r_tab)
         s, c = np.sin(psi), np.cos(psi)
@@ -184,9 +184,10 @@ class OcamModel(CameraModel):
 def read_calib_results(path: str, **timing: float) -> OcamModel:
     """Parse an OCamCalib ``calib_results.txt``.
 
-    Data (lines starting with ``#`` and blank lines ignored), in order: direct polynomial (count then
-    ascending coefficients), inverse polynomial (count then coefficients; the whole section may be
-    missing or have count 0), centre ``row col`` (0-based), affine ``c d e``, image ``height width``.
+    Data (lines starting with ``#`` and blank lines ignored), in order: direct polynomial (count
+    then ascending coefficients), inverse polynomial (count then coefficients; the whole section
+    may be missing or have count 0), centre ``row col`` (0-based), affine ``c d e``, image
+    ``height width``.
     """
     tokens: list[tuple[str, int]] = []
     try:

@@ -1,7 +1,7 @@
 """Import of OpenCV ``cv2.fisheye`` calibrations (FileStorage YAML/XML with K and D).
 
 OpenCV's fisheye distortion is the Kannala-Brandt polynomial, so the calibration maps directly onto
-:class:`KannalaBrandtModel`; only our projection (atan2, valid past 90 degrees) differs from OpenCV's.
+:class:`KannalaBrandtModel`; only our projection (atan2, valid past 90 degrees) differs.
 """
 
 from __future__ import annotations

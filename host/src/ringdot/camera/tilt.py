@@ -1,8 +1,10 @@
 """Tilt (inclination) compensation from a measured gravity vector, Lookup paper §III-C2, eq. 3-4.
 
-``gravity`` is the direction of gravitational acceleration expressed in the camera frame: for a level,
-upward-looking camera it is (0, 0, -1). (An accelerometer at rest reports the opposite vector, the
-specific force; negate its reading first.) The "up" vector n = -gravity / |gravity| has azimuth
+``gravity`` is the direction of gravitational acceleration expressed in the camera frame: for a
+level, upward-looking camera it is (0, 0, -1). An accelerometer at rest reports the opposite vector
+(the specific force); since ringdot's camera looks up (tilt below 90 degrees), the "up" vector n is
+taken as whichever of +-gravity / |gravity| points into the camera's upper hemisphere, so either
+reading works (the same rule as ``ringdot.position.bearings``). n has azimuth
 alpha = atan2(n_y, n_x) and off-axis angle beta = atan2(|(n_x, n_y)|, n_z); eq. 3 composes
 
     T_inc = Rz(alpha) @ Ry(-beta) @ Rz(-alpha)
@@ -27,6 +29,8 @@ def tilt_rotation(gravity: np.ndarray) -> np.ndarray:
     if norm == 0:
         raise ValueError("gravity: the zero vector has no direction")
     nx, ny, nz = -g / norm
+    if nz < 0:  # an accelerometer's specific force (pointing up) was given: same up vector
+        nx, ny, nz = -nx, -ny, -nz
     alpha = np.arctan2(ny, nx)
     beta = np.arctan2(np.hypot(nx, ny), nz)
     ca, sa, cb, sb = np.cos(alpha), np.sin(alpha), np.cos(beta), np.sin(beta)

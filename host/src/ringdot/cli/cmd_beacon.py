@@ -1,5 +1,7 @@
-"""``ringdot beacon``: talk to beacons over RS-485 Modbus RTU (scan, info, get, set, save, reboot, identify,
-commission). Register names, ranges and enums come from the generated map (``protocol/registers.yaml``)."""
+"""``ringdot beacon``: talk to beacons over RS-485 Modbus RTU (scan, info, get, set, save, reboot,
+identify,
+commission). Register names, ranges and enums come from the generated map
+(``protocol/registers.yaml``)."""
 
 from __future__ import annotations
 
@@ -18,10 +20,16 @@ SCAN_TIMEOUT_S = 0.05
 
 def _common(p: argparse.ArgumentParser, suppress: bool) -> None:
     d = (lambda v: argparse.SUPPRESS) if suppress else (lambda v: v)
-    p.add_argument("--port", default=d(None), help="serial port of the RS-485 adapter (e.g. /dev/ttyUSB0)")
+    p.add_argument(
+        "--port", default=d(None), help="serial port of the RS-485 adapter (e.g. /dev/ttyUSB0)"
+    )
     p.add_argument("--baud", type=int, default=d(19200), help="bit rate (default 19200)")
-    p.add_argument("--parity", choices=["E", "O", "N"], default=d("E"), help="parity (default E: 8E1)")
-    p.add_argument("--address", type=int, default=d(1), help="Modbus address of the beacon (default 1)")
+    p.add_argument(
+        "--parity", choices=["E", "O", "N"], default=d("E"), help="parity (default E: 8E1)"
+    )
+    p.add_argument(
+        "--address", type=int, default=d(1), help="Modbus address of the beacon (default 1)"
+    )
     p.add_argument("--timeout", type=float, default=d(None), help="answer timeout per try, seconds")
     p.add_argument("--json", action="store_true", default=d(False), help="machine-readable output")
 
@@ -36,14 +44,18 @@ def register(reg: Any) -> None:
     p.add_argument("--first", type=int, default=1, help="first address (default 1)")
     p.add_argument("--last", type=int, default=247, help="last address (default 247)")
 
-    p = reg.subcommand("beacon", "info", "identification, versions, configuration and counters", _cmd_info)
+    p = reg.subcommand(
+        "beacon", "info", "identification, versions, configuration and counters", _cmd_info
+    )
     _common(p, True)
 
     p = reg.subcommand("beacon", "get", "read registers (all when no NAME is given)", _cmd_get)
     _common(p, True)
     p.add_argument("names", nargs="*", metavar="NAME")
 
-    p = reg.subcommand("beacon", "set", "write registers: NAME=VALUE (enum names and units accepted)", _cmd_set)
+    p = reg.subcommand(
+        "beacon", "set", "write registers: NAME=VALUE (enum names and units accepted)", _cmd_set
+    )
     _common(p, True)
     p.add_argument("assignments", nargs="+", metavar="NAME=VALUE")
     p.add_argument("--apply", action="store_true", help="make the staged values live")
@@ -53,14 +65,18 @@ def register(reg: Any) -> None:
     _common(p, True)
     p = reg.subcommand("beacon", "apply", "make the staged configuration live", _cmd_apply)
     _common(p, True)
-    p = reg.subcommand("beacon", "reboot", "restart the beacon (boots its saved configuration)", _cmd_reboot)
+    p = reg.subcommand(
+        "beacon", "reboot", "restart the beacon (boots its saved configuration)", _cmd_reboot
+    )
     _common(p, True)
     p = reg.subcommand("beacon", "identify", "blink the identify pattern", _cmd_identify)
     _common(p, True)
     p.add_argument("--seconds", type=int, default=10, help="duration (default 10 s)")
 
     p = reg.subcommand(
-        "beacon", "commission", "assign IDs/codings from a site file and an address map, apply, save, verify",
+        "beacon",
+        "commission",
+        "assign IDs/codings from a site file and an address map, apply, save, verify",
         _cmd_commission,
     )
     _common(p, True)
@@ -70,12 +86,16 @@ def register(reg: Any) -> None:
 
 def _client(args: argparse.Namespace, timeout: float | None = None) -> BeaconClient:
     if not args.port:
-        raise RingdotError("--port: expected the serial port of the RS-485 adapter (e.g. --port /dev/ttyUSB0)")
+        raise RingdotError(
+            "--port: expected the serial port of the RS-485 adapter (e.g. --port /dev/ttyUSB0)"
+        )
     kw: dict[str, Any] = {}
     t = args.timeout if args.timeout is not None else timeout
     if t is not None:
         kw["timeout"] = t
-    return BeaconClient(args.port, baud=args.baud, parity=args.parity, address=args.address, **kw).open()
+    return BeaconClient(
+        args.port, baud=args.baud, parity=args.parity, address=args.address, **kw
+    ).open()
 
 
 def _emit(args: argparse.Namespace, obj: Any, lines: list[str]) -> None:
@@ -90,12 +110,18 @@ def _emit(args: argparse.Namespace, obj: Any, lines: list[str]) -> None:
 
 def _cmd_scan(args: argparse.Namespace) -> int:
     if not 1 <= args.first <= args.last <= 247:
-        raise RingdotError(f"--first/--last: expected 1 <= first <= last <= 247, got {args.first}..{args.last}")
+        raise RingdotError(
+            f"--first/--last: expected 1 <= first <= last <= 247, got {args.first}..{args.last}"
+        )
     timeout = args.timeout if args.timeout is not None else SCAN_TIMEOUT_S
     if not args.port:
-        raise RingdotError("--port: expected the serial port of the RS-485 adapter (e.g. --port /dev/ttyUSB0)")
+        raise RingdotError(
+            "--port: expected the serial port of the RS-485 adapter (e.g. --port /dev/ttyUSB0)"
+        )
     # one try per address: an empty address costs one short timeout only
-    with BeaconClient(args.port, baud=args.baud, parity=args.parity, timeout=timeout, retries=0) as c:
+    with BeaconClient(
+        args.port, baud=args.baud, parity=args.parity, timeout=timeout, retries=0
+    ) as c:
         found = scan(c, range(args.first, args.last + 1))
     beacons = []
     with _client(args) as c:
@@ -117,7 +143,9 @@ def _cmd_scan(args: argparse.Namespace) -> int:
         if "error" in b:
             lines.append(f"  {b['address']:3d}  {b['error']}")
         else:
-            lines.append(f"  {b['address']:3d}  id {b['beacon_id']}  {b['coding']}  fw {b['fw_version']}")
+            lines.append(
+                f"  {b['address']:3d}  id {b['beacon_id']}  {b['coding']}  fw {b['fw_version']}"
+            )
     _emit(args, {"port": args.port, "found": found, "beacons": beacons}, lines)
     return 0
 
@@ -143,7 +171,8 @@ def _cmd_info(args: argparse.Namespace) -> int:
     status_bits = [k for k, bit in regmap.ENUMS["status"].items() if inputs.get("status", 0) & bit]
     doc = {**info.as_dict(), "config": config, "inputs": inputs, "status_flags": status_bits}
     lines = [
-        f"beacon {args.address} on {args.port}: {info.vendor} {info.product} revision {info.revision}",
+        f"beacon {args.address} on {args.port}: {info.vendor} {info.product} revision "
+        f"{info.revision}",
         f"  firmware {info.fw_version_text}, config layout {info.config_layout_version}"
         f" (host expects {regmap.LAYOUT_VERSION})",
         f"  status: {', '.join(status_bits) or '-'}",
@@ -215,7 +244,9 @@ def _simple(args: argparse.Namespace, action: str) -> int:
             if args.seconds < 1:
                 raise RingdotError(f"--seconds: expected a positive number, got {args.seconds}")
             c.identify(args.seconds)
-    _emit(args, {"address": args.address, "done": action}, [f"beacon {args.address}: {action} done"])
+    _emit(
+        args, {"address": args.address, "done": action}, [f"beacon {args.address}: {action} done"]
+    )
     return 0
 
 
@@ -248,7 +279,10 @@ def _cmd_commission(args: argparse.Namespace) -> int:
     lines = []
     for r in reports:
         if r.ok:
-            changed = ", ".join(f"{k} {a}->{b}" for k, (a, b) in r.changed.items()) or "already configured"
+            changed = (
+                ", ".join(f"{k} {a}->{b}" for k, (a, b) in r.changed.items())
+                or "already configured"
+            )
             lines.append(f"  {r.address:3d}  id {r.beacon_id}: ok, saved ({changed})")
         else:
             lines.append(f"  {r.address:3d}  id {r.beacon_id}: FAILED at {r.stage}: {r.error}")
@@ -256,7 +290,8 @@ def _cmd_commission(args: argparse.Namespace) -> int:
     _emit(args, {"beacons": [r.as_dict() for r in reports], "ok": not failed}, lines)
     if failed:
         raise DeviceError(
-            f"{len(failed)} of {len(reports)} beacon(s) not commissioned (first: address {failed[0].address}, "
+            f"{len(failed)} of {len(reports)} beacon(s) not commissioned (first: address "
+            f"{failed[0].address}, "
             f"{failed[0].error}); their saved configuration is unchanged"
         )
     return 0

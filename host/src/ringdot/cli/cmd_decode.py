@@ -10,13 +10,19 @@ from ringdot.errors import RingdotError
 
 
 def register(reg: Any) -> None:
-    p = reg.command("decode", "decode beacon IDs from a video or camera into detections JSONL", _run)
+    p = reg.command(
+        "decode", "decode beacon IDs from a video or camera into detections JSONL", _run
+    )
     src = p.add_mutually_exclusive_group(required=True)
-    src.add_argument("--video", metavar="V", help="video file, folder of images or GStreamer pipeline string")
+    src.add_argument(
+        "--video", metavar="V", help="video file, folder of images or GStreamer pipeline string"
+    )
     src.add_argument("--camera", metavar="INDEX", type=int, help="camera index (V4L2 / OpenCV)")
     p.add_argument("--camera-model", metavar="C", help="camera.yaml or OCamCalib calib_results.txt")
     p.add_argument("--site", metavar="S", required=True, help="site.yaml (beacon IDs and codings)")
-    p.add_argument("--out", metavar="detections.jsonl", required=True, help="output detections JSONL")
+    p.add_argument(
+        "--out", metavar="detections.jsonl", required=True, help="output detections JSONL"
+    )
     p.add_argument("--annotate", metavar="out.mkv", help="also write an annotated video")
     p.add_argument("--fps", type=float, help="frame rate when the source does not report one")
     p.add_argument("--threshold", type=float, help="binarisation level Q (LSB), default 40")
@@ -97,7 +103,9 @@ def _run(args: argparse.Namespace) -> int:
     if video is not None:
         video.close()
     if pipe.frames == 0:
-        raise RingdotError(f"{args.video if args.video is not None else args.camera}: no frames could be read")
+        raise RingdotError(
+            f"{args.video if args.video is not None else args.camera}: no frames could be read"
+        )
 
     summary = pipe.summary()
     summary["out"] = str(args.out)
@@ -105,7 +113,9 @@ def _run(args: argparse.Namespace) -> int:
         print_json(summary)
         return 0
     out = sys.stdout
-    out.write(f"frames {summary['frames']}, dropped {summary['dropped']}, tracks {summary['tracks']}\n")
+    out.write(
+        f"frames {summary['frames']}, dropped {summary['dropped']}, tracks {summary['tracks']}\n"
+    )
     ids = summary["identified"]
     if ids:
         out.write("identified IDs (first frame, time):\n")

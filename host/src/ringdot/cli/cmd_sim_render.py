@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 
 import numpy as np
 
@@ -110,7 +111,12 @@ def run(args: argparse.Namespace) -> int:
     from ringdot.sim.frame_writer import render_to
     from ringdot.sim.render import Renderer, SteadySource
     from ringdot.sim.scene import Hidden, Mirror, Occluder, RenderSettings
-    from ringdot.sim.sources import encoder_sources, load_trace_sources
+    from ringdot.sim.sources import (
+        encoder_sources,
+        load_trace_sources,
+        short_traces,
+        trace_end_s,
+    )
     from ringdot.sim.trajectory import load_trajectory
     from ringdot.site import load_site
 
@@ -180,6 +186,20 @@ def run(args: argparse.Namespace) -> int:
             raise
         raise RingdotError(f"sim render: {exc}") from None
 
+    if args.traces and len(renderer):
+        last = float(renderer.frame_time[-1]) + renderer.exposure_s
+        ends = {b: renderer.clock_phase[b] + last * renderer.clock_rate[b] for b in sources}
+        short = [
+            b
+            for b in short_traces(sources, min(ends.values()))
+            if trace_end_s(sources[b]) < ends[b]
+        ]
+        if short:
+            sys.stderr.write(
+                "ringdot: warning: the traces of beacon(s) "
+                f"{', '.join(map(str, short))} end before the last exposure; "
+                "their last LED levels are held\n"
+            )
     out = render_to(renderer, args.out, args.truth)
     summary = {
         "out": str(out),

@@ -17,50 +17,76 @@ def register(reg: Any) -> None:
     p = reg.subcommand(
         "spb",
         "measure",
-        "measure samples per bit on the alternating HLHL pattern (counter of eq. 5.24 and phase fit)",
+        "measure samples per bit on the alternating HLHL pattern (counter of eq. 5.24 and phase "
+        "fit)",
         _cmd_measure,
     )
     src = p.add_mutually_exclusive_group(required=True)
     src.add_argument("--video", help="video file (or OpenCV/GStreamer source string)")
     src.add_argument("--camera", type=int, help="camera index (OpenCV VideoCapture)")
     src.add_argument("--samples", help="samples file: one value per line, optional '# fps=F'")
-    p.add_argument("--roi", help="x,y,w,h pixel box around the beacon (default: the brightest blob)")
+    p.add_argument(
+        "--roi", help="x,y,w,h pixel box around the beacon (default: the brightest blob)"
+    )
     p.add_argument("--bits", type=int, help="ID bits B of the RUPSOOK program (for spb_protocol)")
-    p.add_argument("--header", choices=["long", "short"], default="long", help="RUPSOOK header (default long)")
-    p.add_argument("--fps", type=float, help="camera frame rate (informative; default from the source)")
-    p.add_argument("--frames", type=int, default=900, help="frames to read from a camera (default 900)")
-    p.add_argument("--threshold", type=float, help="H/L threshold (default: mid-range of the record)")
+    p.add_argument(
+        "--header", choices=["long", "short"], default="long", help="RUPSOOK header (default long)"
+    )
+    p.add_argument(
+        "--fps", type=float, help="camera frame rate (informative; default from the source)"
+    )
+    p.add_argument(
+        "--frames", type=int, default=900, help="frames to read from a camera (default 900)"
+    )
+    p.add_argument(
+        "--threshold", type=float, help="H/L threshold (default: mid-range of the record)"
+    )
     p.add_argument("--json", action="store_true", help="machine-readable output")
-    p.add_argument("--plot", help="write a PNG: samples, equivalent-time view, both estimators vs frames")
+    p.add_argument(
+        "--plot", help="write a PNG: samples, equivalent-time view, both estimators vs frames"
+    )
 
     p = reg.subcommand(
         "spb",
         "calibrate",
-        "closed loop: spb pattern, measure, correct symbol_period until on target, restore coding, save",
+        "closed loop: spb pattern, measure, correct symbol_period until on target, restore "
+        "coding, save",
         _cmd_calibrate,
     )
     p.add_argument("--port", required=True, help="serial port of the RS-485 adapter")
     p.add_argument("--baud", type=int, default=19200)
     p.add_argument("--parity", choices=["E", "O", "N"], default="E")
-    p.add_argument("--address", type=int, default=1, help="Modbus address of the beacon (default 1)")
+    p.add_argument(
+        "--address", type=int, default=1, help="Modbus address of the beacon (default 1)"
+    )
     cam = p.add_mutually_exclusive_group(required=True)
     cam.add_argument("--camera", type=int, help="camera index (OpenCV VideoCapture)")
-    cam.add_argument("--video-cmd", help="recording command with {out} (video file) and {frames} placeholders")
+    cam.add_argument(
+        "--video-cmd", help="recording command with {out} (video file) and {frames} placeholders"
+    )
     cam.add_argument(
         "--sim-camera",
         help="simulated camera: fps=29.97,exposure=1e-4,noise=1,low=40,high=160[,trace=FILE] "
-        "(trace: the file a real-time simulator writes; without it the program read back over Modbus)",
+        "(trace: the file a real-time simulator writes; without it the program read back over "
+        "Modbus)",
     )
     p.add_argument("--roi", help="x,y,w,h pixel box around the beacon (camera / video)")
     p.add_argument("--target", type=float, required=True, help="wanted protocol SPB (e.g. 3.6)")
-    p.add_argument("--tolerance", type=float, default=0.02, help="accepted |SPB - target| (default 0.02)")
+    p.add_argument(
+        "--tolerance", type=float, default=0.02, help="accepted |SPB - target| (default 0.02)"
+    )
     p.add_argument("--max-steps", type=int, default=6, help="correction steps at most (default 6)")
-    p.add_argument("--max-frames", type=int, default=900, help="frames per measurement at most (default 900)")
-    p.add_argument("--restore-coding", help="coding to set afterwards (default: the beacon's coding before)")
+    p.add_argument(
+        "--max-frames", type=int, default=900, help="frames per measurement at most (default 900)"
+    )
+    p.add_argument(
+        "--restore-coding", help="coding to set afterwards (default: the beacon's coding before)"
+    )
     p.add_argument("--json", action="store_true", help="machine-readable output")
 
 
-# -------------------------------------------------------------------------------------------- measure
+# --------------------------------------------------------------------------------------------
+# measure
 
 
 def _measure_source(args: argparse.Namespace) -> Any:
@@ -102,18 +128,28 @@ def _cmd_measure(args: argparse.Namespace) -> int:
         return 0
     c, f = result.count, result.fit
     print(f"frames: {x.size}" + (f" at {fps:g} fps ({x.size / fps:.1f} s)" if fps else ""))
-    print(f"spb_count   {c.spb:.4f} ± {c.uncertainty:.4f}  (eq. 5.24: {c.detail['n_frames_counted']} frames / "
-          f"{c.detail['n_bits']} bits)")
-    print(f"spb_fit     {f.spb:.5f} ± {f.uncertainty:.5f}  (phase-line fit over {f.detail['runs']} runs)")
+    print(
+        f"spb_count   {c.spb:.4f} ± {c.uncertainty:.4f}  (eq. 5.24: "
+        f"{c.detail['n_frames_counted']} frames / "
+        f"{c.detail['n_bits']} bits)"
+    )
+    print(
+        f"spb_fit     {f.spb:.5f} ± {f.uncertainty:.5f}  (phase-line fit over {f.detail['runs']} "
+        "runs)"
+    )
     print(f"spb_pattern {result.spb_pattern:.5f} ± {result.best.uncertainty:.5f}")
     if m is not None:
         print(
             f"spb_protocol {doc['spb_protocol']:.5f} ± {doc['spb_protocol_uncertainty']:.5f} "
-            f"(M = {m}, {'odd: step (1 - c) T_B converted' if m % 2 else 'even: same as the pattern'}; "
+            f"(M = {m}, "
+            f"{'odd: step (1 - c) T_B converted' if m % 2 else 'even: same as the pattern'}; "
             f"c = {doc['c']:.5f})"
         )
     reach = doc["frames_to_0.01"]
-    print(f"frames to ±0.01: count {reach['count'] or '> ' + str(x.size)}, phase fit {reach['phase_fit'] or '> ' + str(x.size)}")
+    print(
+        f"frames to ±0.01: count {reach['count'] or '> ' + str(x.size)}, phase fit "
+        f"{reach['phase_fit'] or '> ' + str(x.size)}"
+    )
     if args.plot:
         print(f"plot: {args.plot}")
     return 0
@@ -153,7 +189,9 @@ def _plot(path: str, x: np.ndarray, result: spb.SpbMeasurement) -> None:
         a = np.asarray(run[name])
         ax.plot(a[:, 0], a[:, 1], color=color, label=name)
         ax.fill_between(a[:, 0], a[:, 1] - a[:, 2], a[:, 1] + a[:, 2], color=color, alpha=0.2)
-    ax.axhspan(result.spb_pattern - 0.01, result.spb_pattern + 0.01, color="g", alpha=0.15, label="±0.01")
+    ax.axhspan(
+        result.spb_pattern - 0.01, result.spb_pattern + 0.01, color="g", alpha=0.15, label="±0.01"
+    )
     ax.set_xscale("log")
     ax.set_xlabel("frames used")
     ax.set_ylabel("pattern SPB")
@@ -174,7 +212,8 @@ def _plot(path: str, x: np.ndarray, result: spb.SpbMeasurement) -> None:
             os.unlink(tmp)
 
 
-# -------------------------------------------------------------------------------------------- calibrate
+# --------------------------------------------------------------------------------------------
+# calibrate
 
 
 def _calibrate_source(args: argparse.Namespace, client: Any) -> Any:
@@ -201,8 +240,10 @@ def _cmd_calibrate(args: argparse.Namespace) -> int:
 
     def show(step: spb.CalibrationStep) -> None:
         text = (
-            f"step {step.step}: symbol_period {step.symbol_period} ({(step.symbol_period_s or 0) * 1e3:.6f} ms)  "
-            f"SPB {step.spb_protocol:.4f} ± {step.uncertainty:.4f} (pattern {step.spb_pattern:.4f}, "
+            f"step {step.step}: symbol_period {step.symbol_period} "
+            f"({(step.symbol_period_s or 0) * 1e3:.6f} ms)  "
+            f"SPB {step.spb_protocol:.4f} ± {step.uncertainty:.4f} (pattern "
+            f"{step.spb_pattern:.4f}, "
             f"{step.frames} frames)  error {step.error:+.4f}"
         )
         if step.new_symbol_period is not None:
@@ -214,7 +255,9 @@ def _cmd_calibrate(args: argparse.Namespace) -> int:
         else:
             print(text, flush=True)
 
-    with BeaconClient(args.port, baud=args.baud, parity=args.parity, address=args.address) as client:
+    with BeaconClient(
+        args.port, baud=args.baud, parity=args.parity, address=args.address
+    ) as client:
         source = _calibrate_source(args, client)
         try:
             result = spb.calibrate(
@@ -238,7 +281,8 @@ def _cmd_calibrate(args: argparse.Namespace) -> int:
         print(f"coding {result.restored_coding} restored, applied, {state}")
     if not result.converged:
         raise DeviceError(
-            f"SPB not within ±{args.tolerance:g} of {args.target:g} after {args.max_steps} step(s); "
+            f"SPB not within ±{args.tolerance:g} of {args.target:g} after {args.max_steps} "
+            "step(s); "
             "the beacon's coding was restored and nothing was saved"
         )
     return 0

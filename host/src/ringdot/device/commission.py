@@ -1,15 +1,23 @@
 """Commissioning: give every beacon on a bus its ID, coding and timing from the site file, safely.
 
-Inputs: the site (``site.yaml`` via :func:`ringdot.site.load_site`) and an address map CSV with the columns
-``address,id[,coding]`` (one beacon per line, an optional header line, ``#`` comments). The target configuration
-of each address follows from the site's protocol defaults and the beacon's own entry (coding, led_keys), with the
+Inputs: the site (``site.yaml`` via :func:`ringdot.site.load_site`) and an address map CSV with the
+columns
+``address,id[,coding]`` (one beacon per line, an optional header line, ``#`` comments). The target
+configuration
+of each address follows from the site's protocol defaults and the beacon's own entry (coding,
+led_keys), with the
 timing of :func:`ringdot.protocol.timing.default_timing` unless the site fixes ``symbol_period_s``.
 
-Safety rule (the whole point of this module): per beacon, **nothing is saved until every write was verified by
-read-back and the staged configuration was applied without complaint**. So an interruption at any moment
-(port closed, beacon or simulator killed, a refused value) leaves that beacon's EEPROM config as it was, and the
-beacon keeps transmitting (either its old live config or the applied new one). After an interruption before
-``apply`` the staged registers are put back to their old values (best effort), so a later ``save`` by someone
+Safety rule (the whole point of this module): per beacon, **nothing is saved until every write was
+verified by
+read-back and the staged configuration was applied without complaint**. So an interruption at any
+moment
+(port closed, beacon or simulator killed, a refused value) leaves that beacon's EEPROM config as it
+was, and the
+beacon keeps transmitting (either its old live config or the applied new one). After an
+interruption before
+``apply`` the staged registers are put back to their old values (best effort), so a later ``save``
+by someone
 else cannot persist a half-written config.
 """
 
@@ -95,7 +103,9 @@ def load_address_map(path: str) -> list[MapEntry]:
         try:
             address = int(cells[0])
         except ValueError:
-            raise FormatError(path, lineno, f"an integer address 1..247, got {cells[0]!r}") from None
+            raise FormatError(
+                path, lineno, f"an integer address 1..247, got {cells[0]!r}"
+            ) from None
         if not 1 <= address <= 247:
             raise FormatError(path, lineno, f"an address 1..247, got {address}")
         try:
@@ -106,7 +116,9 @@ def load_address_map(path: str) -> list[MapEntry]:
         if coding is not None and coding not in codings:
             raise FormatError(path, lineno, f"a coding ({', '.join(codings)}), got {cells[2]!r}")
         if address in seen_addr:
-            raise FormatError(path, lineno, f"a unique address ({address} is also on line {seen_addr[address]})")
+            raise FormatError(
+                path, lineno, f"a unique address ({address} is also on line {seen_addr[address]})"
+            )
         if bid in seen_id:
             raise FormatError(path, lineno, f"a unique id ({bid} is also on line {seen_id[bid]})")
         seen_addr[address] = lineno
@@ -117,8 +129,11 @@ def load_address_map(path: str) -> list[MapEntry]:
     return entries
 
 
-def build_targets(site: Any, entries: list[MapEntry], map_path: str = "addresses.csv") -> list[Target]:
-    """Per-address target configuration (raw register values), checked before any beacon is touched."""
+def build_targets(
+    site: Any, entries: list[MapEntry], map_path: str = "addresses.csv"
+) -> list[Target]:
+    """Per-address target configuration (raw register values), checked before any beacon is
+    touched."""
     from ringdot.protocol.timing import default_timing
 
     proto = site.protocol
@@ -135,7 +150,9 @@ def build_targets(site: Any, entries: list[MapEntry], map_path: str = "addresses
 
             timing = Timing.from_seconds(proto.symbol_period_s, clock_hz=regmap.CLOCK_HZ)
             if coding not in ("rupsook", "spb", "steady", "off"):
-                base = default_timing(coding, proto.fps_nominal, proto.bits, proto.header, clock_hz=regmap.CLOCK_HZ)
+                base = default_timing(
+                    coding, proto.fps_nominal, proto.bits, proto.header, clock_hz=regmap.CLOCK_HZ
+                )
                 timing = Timing(
                     clock_hz=timing.clock_hz,
                     symbol_period_q16=timing.symbol_period_q16,
@@ -143,7 +160,9 @@ def build_targets(site: Any, entries: list[MapEntry], map_path: str = "addresses
                     hf_half_period=base.hf_half_period,
                 )
         else:
-            timing = default_timing(coding, proto.fps_nominal, proto.bits, proto.header, clock_hz=regmap.CLOCK_HZ)
+            timing = default_timing(
+                coding, proto.fps_nominal, proto.bits, proto.header, clock_hz=regmap.CLOCK_HZ
+            )
         _check_program(coding, e.id, proto.bits, proto.header, map_path, e.line)
         values: dict[str, int] = {
             "beacon_id": e.id,
@@ -163,14 +182,19 @@ def build_targets(site: Any, entries: list[MapEntry], map_path: str = "addresses
                 from ringdot.device.register_values import describe_range
 
                 raise FormatError(
-                    map_path, e.line, f"{name}={raw} for address {e.address} within {describe_range(reg)}"
+                    map_path,
+                    e.line,
+                    f"{name}={raw} for address {e.address} within {describe_range(reg)}",
                 )
         targets.append(Target(address=e.address, beacon_id=e.id, values=values))
     return targets
 
 
-def _check_program(coding: str, beacon_id: int, bits: int, header: str, source: str, line: int) -> None:
-    """Refuse an ID the coding cannot carry (ID ≥ 2^B, short header with LSB 0, Lookup header clash)."""
+def _check_program(
+    coding: str, beacon_id: int, bits: int, header: str, source: str, line: int
+) -> None:
+    """Refuse an ID the coding cannot carry (ID ≥ 2^B, short header with LSB 0, Lookup header
+    clash)."""
     if not 0 <= beacon_id < 1 << bits:
         raise FormatError(source, line, f"an id below 2^{bits} = {1 << bits}, got {beacon_id}")
     if coding in ("off", "steady", "spb"):
@@ -193,7 +217,8 @@ def _check_program(coding: str, beacon_id: int, bits: int, header: str, source: 
 def commission_one(
     client: BeaconClient, target: Target, on_stage: Callable[[BeaconReport], None] | None = None
 ) -> BeaconReport:
-    """Write, verify, apply, verify, save one beacon. Raises nothing for beacon problems: see the report."""
+    """Write, verify, apply, verify, save one beacon. Raises nothing for beacon problems: see the
+    report."""
     report = BeaconReport(address=target.address, beacon_id=target.beacon_id)
     client.address = target.address
     before: dict[str, int] = {}
@@ -212,7 +237,10 @@ def commission_one(
             if before.get(name) != raw:
                 client.write_raw(name, raw, verify=True)  # verified by read-back
                 written.append(name)
-                report.changed[name] = [format_value(register(name), before.get(name, -1)), format_value(register(name), raw)]
+                report.changed[name] = [
+                    format_value(register(name), before.get(name, -1)),
+                    format_value(register(name), raw),
+                ]
         stage("verify")
         staged = client.read_many_raw(list(target.values))
         bad = {n: (staged[n], v) for n, v in target.values.items() if staged.get(n) != v}
@@ -222,14 +250,18 @@ def commission_one(
         client.apply()
         status = client.read_raw("status")
         if status & regmap.ENUMS["status"]["staged_dirty"]:
-            raise DeviceError(f"beacon {target.address}: apply left the staged config different from the live one")
+            raise DeviceError(
+                f"beacon {target.address}: apply left the staged config different from the live one"
+            )
         stage("save")
         client.save()
         report.saved = True
         stage("check")
         after = client.read_many_raw(list(target.values))
         if any(after.get(n) != v for n, v in target.values.items()):
-            raise DeviceError(f"beacon {target.address}: read-back after save differs from the target")
+            raise DeviceError(
+                f"beacon {target.address}: read-back after save differs from the target"
+            )
         report.ok = True
         stage("done")
     except RingdotError as exc:
@@ -253,7 +285,8 @@ def commission(
     targets: list[Target],
     on_stage: Callable[[BeaconReport], None] | None = None,
 ) -> list[BeaconReport]:
-    """Commission every target in order; a port failure stops the run (later beacons stay untouched)."""
+    """Commission every target in order; a port failure stops the run (later beacons stay
+    untouched)."""
     reports: list[BeaconReport] = []
     for t in targets:
         r = commission_one(client, t, on_stage)
@@ -261,7 +294,11 @@ def commission(
         if r.error and _port_gone(client):
             for rest in targets[len(reports) :]:
                 reports.append(
-                    BeaconReport(address=rest.address, beacon_id=rest.beacon_id, error="not attempted: port lost")
+                    BeaconReport(
+                        address=rest.address,
+                        beacon_id=rest.beacon_id,
+                        error="not attempted: port lost",
+                    )
                 )
             break
     return reports

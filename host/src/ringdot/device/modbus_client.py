@@ -2,22 +2,30 @@
 
 Every register access goes by name through the generated map :mod:`ringdot.registers`. The client
 
-* fails fast: a short timeout and few retries, so an address without a beacon costs well under 0.5 s;
-* unlocks by itself: before a write to a commissioning register it writes the unlock key, and when a write is
-  refused because the unlock lapsed (the beacon reports ``last_error = locked``) it unlocks and retries once;
+* fails fast: a short timeout and few retries, so an address without a beacon costs well under 0.5
+s;
+* unlocks by itself: before a write to a commissioning register it writes the unlock key, and when
+a write is
+  refused because the unlock lapsed (the beacon reports ``last_error = locked``) it unlocks and
+  retries once;
 * verifies every write by reading the register back;
-* turns every failure into a one-line :class:`~ringdot.errors.DeviceError`: port missing/busy, no answer,
-  and Modbus exceptions 01–04 with the register name and, where the beacon says more, its ``last_error``.
+* turns every failure into a one-line :class:`~ringdot.errors.DeviceError`: port missing/busy, no
+answer,
+  and Modbus exceptions 01–04 with the register name and, where the beacon says more, its
+  ``last_error``.
 """
 
 from __future__ import annotations
 
 import logging
 import os
+import termios
 import time
 from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Any
+
+import serial
 
 from ringdot import registers as regmap
 from ringdot.device.register_values import (
@@ -83,7 +91,8 @@ class DeviceInfo:
 
 
 class BeaconClient:
-    """A connection to the beacon(s) on one serial port. ``address`` selects the beacon and may be changed."""
+    """A connection to the beacon(s) on one serial port. ``address`` selects the beacon and may be
+    changed."""
 
     def __init__(
         self,
@@ -109,7 +118,8 @@ class BeaconClient:
         self._client: Any = None
         self._unlocked_at: dict[int, float] = {}
 
-    # ------------------------------------------------------------------------------------------ connection
+    # ------------------------------------------------------------------------------------------
+    # connection
 
     def open(self) -> BeaconClient:
         """Open the serial port; a missing, busy or unusable port is a DeviceError."""
@@ -118,13 +128,16 @@ class BeaconClient:
         if not self.port.startswith(("socket://", "rfc2217://", "loop://")) and not os.path.exists(
             self.port
         ):
-            raise DeviceError(f"{self.port}: no such serial port (is the RS-485 adapter plugged in?)")
+            raise DeviceError(
+                f"{self.port}: no such serial port (is the RS-485 adapter plugged in?)"
+            )
         _quiet_pymodbus()
         from pymodbus.client import ModbusSerialClient
 
         parity = self.parity
         if parity != "N" and _is_pty(self.port):
-            # a pseudo-terminal (simulator) carries bytes, not characters: Linux refuses PARENB on it, and
+            # a pseudo-terminal (simulator) carries bytes, not characters: Linux refuses PARENB on
+            # it, and
             # parity has no meaning there, so talk 8N1 framing to it
             parity = "N"
         client = ModbusSerialClient(
@@ -138,7 +151,9 @@ class BeaconClient:
             reconnect_delay=0,
         )
         if not client.connect():
-            raise DeviceError(f"{self.port}: cannot open serial port ({_open_error(self.port, parity)})")
+            raise DeviceError(
+                f"{self.port}: cannot open serial port ({_open_error(self.port, parity)})"
+            )
         self._client = client
         return self
 
@@ -155,10 +170,12 @@ class BeaconClient:
     def __exit__(self, *exc: object) -> None:
         self.close()
 
-    # ------------------------------------------------------------------------------------------ raw access
+    # ------------------------------------------------------------------------------------------
+    # raw access
 
     def _call(self, what: str, fn: str, *args: Any, reg: Register | None = None, **kw: Any) -> Any:
-        """Run one pymodbus request; map every failure to a DeviceError that says what was attempted."""
+        """Run one pymodbus request; map every failure to a DeviceError that says what was
+        attempted."""
         from pymodbus.exceptions import ConnectionException, ModbusException
 
         if self._client is None:
@@ -166,7 +183,8 @@ class BeaconClient:
         sock = getattr(self._client, "socket", None)
         try:
             if sock is not None:
-                sock.reset_input_buffer()  # a late answer to an earlier request must not be taken for this one
+                # a late answer to an earlier request must not be taken for this one
+                sock.reset_input_buffer()
             resp = getattr(self._client, fn)(*args, device_id=self.address, **kw)
         except ConnectionException as exc:
             raise DeviceError(f"{self.port}: connection lost while {what} ({exc})") from None
@@ -175,12 +193,14 @@ class BeaconClient:
             if "No response" in text or "no response" in text.lower():
                 raise BeaconTimeout(
                     f"{self.port}: no answer from beacon {self.address} while {what} "
-                    f"({self.retries + 1} tries x {self.timeout:g} s; check address, {self.baud} Bd "
-                    f"8{self.parity}{2 if self.parity == 'N' else 1}, wiring, power)"
+                    f"({self.retries + 1} tries x {self.timeout:g} s; check address, "
+                    f"{self.baud} Bd 8{self.parity}{2 if self.parity == 'N' else 1}, wiring, power)"
                 ) from None
             raise DeviceError(f"{self.port}: beacon {self.address}: {what}: {text}") from None
-        except OSError as exc:
-            raise DeviceError(f"{self.port}: I/O error while {what}: {exc.strerror or exc}") from None
+        except (OSError, termios.error, serial.SerialException) as exc:
+            # the adapter was unplugged or the simulator died: the pty's other side is gone
+            text = getattr(exc, "strerror", None) or (exc.args[-1] if exc.args else exc)
+            raise DeviceError(f"{self.port}: I/O error while {what}: {text} (port gone?)") from None
         if resp is None:
             raise BeaconTimeout(f"{self.port}: no answer from beacon {self.address} while {what}")
         if resp.isError():
@@ -193,7 +213,9 @@ class BeaconClient:
         resp = self._call(what, fn, address, count=count)
         words = list(resp.registers)
         if len(words) != count:
-            raise DeviceError(f"beacon {self.address}: {what}: expected {count} registers, got {len(words)}")
+            raise DeviceError(
+                f"beacon {self.address}: {what}: expected {count} registers, got {len(words)}"
+            )
         return words
 
     def read_raw(self, name: str) -> int:
@@ -214,7 +236,9 @@ class BeaconClient:
         regs = [register(n) for n in names]
         out: dict[str, int] = {}
         for table in ("holding", "input"):
-            for block in contiguous_blocks([r for r in regs if r.table == table and r.access != "w"]):
+            for block in contiguous_blocks(
+                [r for r in regs if r.table == table and r.access != "w"]
+            ):
                 start = block[0].address
                 count = block[-1].address + block[-1].count - start
                 words = self._read_words(table, start, count, f"reading {block[0].name}..")
@@ -239,10 +263,12 @@ class BeaconClient:
             return True  # something answered
         return True
 
-    # ------------------------------------------------------------------------------------------ writes
+    # ------------------------------------------------------------------------------------------
+    # writes
 
     def unlock(self) -> None:
-        """Write the unlock key; the beacon then accepts commissioning writes until the unlock lapses."""
+        """Write the unlock key; the beacon then accepts commissioning writes until the unlock
+        lapses."""
         reg = register("unlock")
         self._write_words(reg, [self.unlock_key], f"writing the unlock key to {reg.name}")
         self._unlocked_at[self.address] = time.monotonic()
@@ -264,7 +290,8 @@ class BeaconClient:
             self._call(what, "write_registers", reg.address, words, reg=reg)
 
     def write_raw(self, name: str, raw: int, verify: bool = True) -> None:
-        """Write a raw count (range-checked first), unlocking as needed, then verify by read-back."""
+        """Write a raw count (range-checked first), unlocking as needed, then verify by
+        read-back."""
         reg = register(name)
         parse_value(reg, raw)  # range check with a readable message before anything is sent
         what = f"writing {name}={format_value(reg, raw)}"
@@ -282,12 +309,14 @@ class BeaconClient:
             back = self.read_raw(name)
             if back != raw:
                 raise DeviceError(
-                    f"beacon {self.address}: {name} reads back {format_value(reg, back)} after writing "
+                    f"beacon {self.address}: {name} reads back {format_value(reg, back)} after "
+                    "writing "
                     f"{format_value(reg, raw)}"
                 )
 
     def write(self, name: str, value: str | int, verify: bool = True) -> int:
-        """Write a user value (number, enum name, or quantity with unit); returns the raw count written."""
+        """Write a user value (number, enum name, or quantity with unit); returns the raw count
+        written."""
         reg = register(name)
         raw = parse_value(reg, value)
         self.write_raw(name, raw, verify=verify)
@@ -333,14 +362,17 @@ class BeaconClient:
         self.write("identify_seconds", int(seconds))
         self.command("identify")
 
-    # ------------------------------------------------------------------------------------------ info
+    # ------------------------------------------------------------------------------------------
+    # info
 
     def device_info(self) -> DeviceInfo:
         """FC 43/14 identification objects (basic + regular) and the version input registers."""
         objects: dict[int, str] = {}
         for read_code in (1, 2):
             try:
-                resp = self._call("reading device identification", "read_device_information", read_code=read_code)
+                resp = self._call(
+                    "reading device identification", "read_device_information", read_code=read_code
+                )
             except ModbusExceptionError:
                 if read_code == 1:
                     raise
@@ -372,9 +404,12 @@ class BeaconTimeout(DeviceError):
 
 
 class ModbusExceptionError(DeviceError):
-    """The beacon answered with a Modbus exception; the message names the register and the reason."""
+    """The beacon answered with a Modbus exception; the message names the register and the
+    reason."""
 
-    def __init__(self, client: BeaconClient, what: str, code: int | None, reg: Register | None) -> None:
+    def __init__(
+        self, client: BeaconClient, what: str, code: int | None, reg: Register | None
+    ) -> None:
         self.code = code
         self.register = reg
         self.last_error: int | None = None
@@ -388,8 +423,10 @@ class ModbusExceptionError(DeviceError):
             from ringdot.device.register_values import describe_range
 
             hint = f"accepted: {describe_range(reg)}"
-        msg = f"beacon {client.address}: {what}: exception {code:02d} {name}" if code is not None else (
-            f"beacon {client.address}: {what}: error response"
+        msg = (
+            f"beacon {client.address}: {what}: exception {code:02d} {name}"
+            if code is not None
+            else (f"beacon {client.address}: {what}: error response")
         )
         if detail:
             msg += f" ({detail})"
@@ -404,7 +441,7 @@ def _last_error_text(value: int | None) -> str:
     names = {v: k for k, v in regmap.ENUMS["error"].items()}
     program = regmap.ENUMS["error"]["program"]
     if value >= program:
-        return f"last_error {value}: the configuration is not a legal program (check {value - program})"
+        return f"last_error {value}: not a legal program (program check {value - program})"
     text = {
         "range": "value out of range",
         "locked": "commissioning registers are locked; unlock first",
@@ -452,7 +489,8 @@ def _quiet_pymodbus() -> None:
 
 
 def scan(client: BeaconClient, addresses: Iterable[int], desc: str = "scan") -> list[int]:
-    """Addresses that answer, probing each once with the client's timeout (restores the client's address)."""
+    """Addresses that answer, probing each once with the client's timeout (restores the client's
+    address)."""
     from ringdot.progress import progress
 
     addrs = list(addresses)

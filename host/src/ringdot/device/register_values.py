@@ -1,13 +1,16 @@
 """Conversion between user-facing register values and raw register counts.
 
 The register map (names, addresses, widths, ranges, enums, units) is the generated module
-:mod:`ringdot.registers` (from ``protocol/registers.yaml``); nothing here repeats an address or a range.
+:mod:`ringdot.registers` (from ``protocol/registers.yaml``); nothing here repeats an address or a
+range.
 A user may write a value as
 
 * a raw count: ``beacon_id=42``, ``symbol_period=92233720`` (hex ``0x...`` too);
-* an enum name: ``coding=rupsook``, ``header=short``, ``baud=b19200`` (or ``baud=19200``: the bit rate itself);
+* an enum name: ``coding=rupsook``, ``header=short``, ``baud=b19200`` (or ``baud=19200``: the bit
+rate itself);
 * a physical quantity with a unit, where the register's unit allows a conversion:
-  ``symbol_period=1.4155ms`` (unit ``2^-16 tick``), ``hf_half_period=25us`` (``tick``), ``fps_nominal=29.97fps``
+  ``symbol_period=1.4155ms`` (unit ``2^-16 tick``), ``hf_half_period=25us`` (``tick``),
+  ``fps_nominal=29.97fps``
   (``0.01 fps``), ``identify_seconds=30s``.
 """
 
@@ -26,7 +29,8 @@ _NUMBER = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"
 
 
 def register(name: str) -> Register:
-    """The register called ``name`` (holding or input), or a RingdotError listing the known names."""
+    """The register called ``name`` (holding or input), or a RingdotError listing the known
+    names."""
     try:
         return regmap.REGISTERS[name]
     except KeyError:
@@ -47,7 +51,8 @@ def seconds_per_count(reg: Register) -> float | None:
 
 
 def parse_value(reg: Register, text: str | int) -> int:
-    """Raw count for a user-written value (see the module docstring); range-checked like the beacon does."""
+    """Raw count for a user-written value (see the module docstring); range-checked like the beacon
+    does."""
     if isinstance(text, bool):
         raise RingdotError(f"{reg.name}: expected a number or name, got {text!r}")
     if isinstance(text, int):
@@ -59,7 +64,8 @@ def parse_value(reg: Register, text: str | int) -> int:
 
 
 def check_value(reg: Register, raw: int) -> None:
-    """Raise a RingdotError naming the accepted range or names when the beacon would refuse ``raw``."""
+    """Raise a RingdotError naming the accepted range or names when the beacon would refuse
+    ``raw``."""
     if reg.access == "r":
         raise RingdotError(f"{reg.name} is read-only")
     if not reg.accepts(raw):
@@ -104,7 +110,9 @@ def _convert_unit(reg: Register, number: float, unit: str, text: str) -> int:
         return _round_count(reg, number / 100.0, text)
     if reg.unit not in ("-", "") and unit == reg.unit:
         return _round_count(reg, number, text)
-    raise RingdotError(f"{reg.name}={text!r}: unit {unit!r} does not apply (register unit: {reg.unit})")
+    raise RingdotError(
+        f"{reg.name}={text!r}: unit {unit!r} does not apply (register unit: {reg.unit})"
+    )
 
 
 def _round_count(reg: Register, value: float, text: str) -> int:
@@ -114,7 +122,8 @@ def _round_count(reg: Register, value: float, text: str) -> int:
 
 
 def format_value(reg: Register, raw: int) -> str | int:
-    """The readable form of a raw value: enum name (or the raw number if unknown), else the number."""
+    """The readable form of a raw value: enum name (or the raw number if unknown), else the
+    number."""
     if reg.enum is not None and reg.type == "enum":
         for k, v in reg.enum.items():
             if v == raw:

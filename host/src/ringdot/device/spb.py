@@ -1,25 +1,39 @@
 """Samples-per-bit (SPB) estimation for the RUPSOOK calibration bench (dissertation §5.3.3).
 
-During an SPB measurement the beacon sends the service pattern ``HLHL…`` (no header, SPEC §3.6): a square wave
-of period ``2·T_B``. A camera with frame period ``T_CAM`` samples it; the phase of frame ``k`` inside the pattern
-(in pattern periods) is ``p + k·Δ (mod 1)`` with ``Δ = frac(T_CAM / (2·T_B))``. Because the square wave looks the
-same played backwards, only the folded step ``u = min(Δ, 1 − Δ)`` can be observed, and the pattern SPB is
+During an SPB measurement the beacon sends the service pattern ``HLHL…`` (no header, SPEC §3.6): a
+square wave
+of period ``2·T_B``. A camera with frame period ``T_CAM`` samples it; the phase of frame ``k``
+inside the pattern
+(in pattern periods) is ``p + k·Δ (mod 1)`` with ``Δ = frac(T_CAM / (2·T_B))``. Because the square
+wave looks the
+same played backwards, only the folded step ``u = min(Δ, 1 − Δ)`` can be observed, and the pattern
+SPB is
 ``1/u`` samples per ``2·T_B``.
 
 Two estimators are provided:
 
-* :func:`estimate_count` — the counter method of eq. 5.24: ``SPB = N_f/N_b ± 1/N_b`` (frames per full bit).
-* :func:`estimate_phase_fit` — ours: an equivalent-time phase-line fit. Each run of equal binarized samples is
-  one half period of the pattern, so after unwrapping (the half-period index increases by one at every level
-  change) each frame ``k`` of run ``n`` satisfies ``n/2 ≤ p + k·u ≤ (n+1)/2``. These are linear constraints on
-  ``(p, u)``; two tiny linear programs give the exact interval of steps that explain every sample (a digital
-  straight-line recognition). Its width shrinks like ``1/K²`` in the number of frames ``K``, whereas the counter's
-  ``1/N_b`` shrinks like ``1/K``, so it reaches ±0.01 several times sooner. A small slack (``edge_margin``)
+* :func:`estimate_count` — the counter method of eq. 5.24: ``SPB = N_f/N_b ± 1/N_b`` (frames per
+full bit).
+* :func:`estimate_phase_fit` — ours: an equivalent-time phase-line fit. Each run of equal binarized
+samples is
+  one half period of the pattern, so after unwrapping (the half-period index increases by one at
+  every level
+  change) each frame ``k`` of run ``n`` satisfies ``n/2 ≤ p + k·u ≤ (n+1)/2``. These are linear
+  constraints on
+  ``(p, u)``; two tiny linear programs give the exact interval of steps that explain every sample
+  (a digital
+  straight-line recognition). Its width shrinks like ``1/K²`` in the number of frames ``K``,
+  whereas the counter's
+  ``1/N_b`` shrinks like ``1/K``, so it reaches ±0.01 several times sooner. A small slack
+  (``edge_margin``)
   tolerates samples taken right at an edge that the threshold put on the wrong side.
 
-The protocol SPB that a RUPSOOK packet of ``M`` symbols will see with the same ``T_B`` and camera follows from
-eq. 5.3/5.21: ``T_CAM = T_B (M + c)``, ``SPB = 2/c``. With even ``M`` the packet spans whole pattern periods and
-the pattern is sampled with step ``c·T_B`` (same SPB); with odd ``M`` (long header) the step within the pattern
+The protocol SPB that a RUPSOOK packet of ``M`` symbols will see with the same ``T_B`` and camera
+follows from
+eq. 5.3/5.21: ``T_CAM = T_B (M + c)``, ``SPB = 2/c``. With even ``M`` the packet spans whole
+pattern periods and
+the pattern is sampled with step ``c·T_B`` (same SPB); with odd ``M`` (long header) the step within
+the pattern
 is ``(1 + c)·T_B``, which folds to ``(1 − c)·T_B``: ``SPB_pattern = 2/(1 − c)``
 (:func:`protocol_spb_from_pattern`). Both conversions assume ``0 < c < 1`` (a working RUPSOOK link).
 """
@@ -65,11 +79,13 @@ class SpbEstimate:
         }
 
 
-# ----------------------------------------------------------------------------------------------- packets
+# -----------------------------------------------------------------------------------------------
+# packets
 
 
 def packet_symbols(bits: int, header: str) -> int:
-    """Packet length ``M`` of RUPSOOK in symbols (eq. 5.2; SPEC §3.1): long header 5 + 2B, short 4 + 2B."""
+    """Packet length ``M`` of RUPSOOK in symbols (eq. 5.2; SPEC §3.1): long header 5 + 2B, short 4
+    + 2B."""
     if not 1 <= bits <= 16:
         raise RingdotError(f"bits: expected 1..16, got {bits}")
     if header not in ("long", "short"):
@@ -78,13 +94,16 @@ def packet_symbols(bits: int, header: str) -> int:
 
 
 def protocol_spb_from_pattern(spb_pattern: float, m_symbols: int) -> float:
-    """SPB of a RUPSOOK packet of ``m_symbols`` symbols given the SPB measured on the alternating pattern.
+    """SPB of a RUPSOOK packet of ``m_symbols`` symbols given the SPB measured on the alternating
+    pattern.
 
     Even M: the same value. Odd M: the pattern is sampled with step ``(1 − c)·T_B``, so
     ``c = 1 − 2/SPB_pattern`` and ``SPB = 2/c`` (eq. 5.21).
     """
     if spb_pattern < 2.0:
-        raise SpbError(f"pattern SPB {spb_pattern:g} below 2 is impossible (folded step > half period)")
+        raise SpbError(
+            f"pattern SPB {spb_pattern:g} below 2 is impossible (folded step > half period)"
+        )
     if m_symbols % 2 == 0:
         return float(spb_pattern)
     c = 1.0 - 2.0 / spb_pattern
@@ -104,7 +123,8 @@ def pattern_spb_from_protocol(spb_protocol: float, m_symbols: int) -> float:
 
 
 def protocol_uncertainty(spb_pattern: float, uncertainty: float, m_symbols: int) -> float:
-    """Propagate a pattern-SPB half-width to the protocol SPB (exact interval image, not a derivative)."""
+    """Propagate a pattern-SPB half-width to the protocol SPB (exact interval image, not a
+    derivative)."""
     if m_symbols % 2 == 0:
         return uncertainty
     lo = max(spb_pattern - uncertainty, 2.0 + 1e-12)
@@ -119,9 +139,12 @@ def symbol_period_update(
 ) -> float:
     """The symbol period that puts the protocol SPB on target, from one measurement (eq. 5.3, 5.21).
 
-    The measurement fixes the real camera period: ``T_CAM = T_B (M + c)`` with ``c = 2/SPB``. Keeping
-    ``T_CAM`` and asking for ``c_t = 2/SPB_target`` gives ``T_B' = T_B (M + c)/(M + c_t)``. ``period`` may be in
-    any unit proportional to time (the register's fixed-point value). One step is exact up to the measurement
+    The measurement fixes the real camera period: ``T_CAM = T_B (M + c)`` with ``c = 2/SPB``.
+    Keeping
+    ``T_CAM`` and asking for ``c_t = 2/SPB_target`` gives ``T_B' = T_B (M + c)/(M + c_t)``.
+    ``period`` may be in
+    any unit proportional to time (the register's fixed-point value). One step is exact up to the
+    measurement
     error, so the loop converges in one to three steps.
     """
     if spb_target <= 2.0:
@@ -131,8 +154,39 @@ def symbol_period_update(
     return period * (m_symbols + c_meas) / (m_symbols + c_target)
 
 
+def unfold_frame_ratio(spb_pattern: float, ratio_nominal: float) -> float:
+    """The frame-to-symbol period ratio ``x = T_CAM/T_B`` from a pattern measurement, unfolded near
+    a guess.
+
+    The pattern only shows ``u = 1/SPB_pattern = fold(frac(x/2))``, so ``x/2`` is ``k + u`` or ``k
+    + 1 − u`` for
+    some integer ``k``. ``ratio_nominal`` (from the nominal frame rate, ``1/(fps_nominal·T_B)``)
+    picks the
+    candidate; it is right whenever the camera's real period is within a quarter symbol of the
+    nominal one
+    (0.5 % at M ≈ 23). Unlike :func:`protocol_spb_from_pattern` this also works when the current
+    setting is
+    so far off that ``c`` is outside (0, 1), e.g. a long-header timing running a short-header
+    packet.
+    """
+    u = 1.0 / spb_pattern
+    half = ratio_nominal / 2.0
+    k0 = math.floor(half)
+    candidates = [2.0 * (k + u) for k in (k0 - 1, k0, k0 + 1)] + [
+        2.0 * (k + 1 - u) for k in (k0 - 1, k0, k0 + 1)
+    ]
+    return min(candidates, key=lambda x: abs(x - ratio_nominal))
+
+
+def protocol_spb_from_ratio(ratio: float, m_symbols: int) -> float:
+    """``SPB = 2/c`` with ``c = T_CAM/T_B − M`` (eq. 5.3, 5.21); infinite when ``c ≤ 0``."""
+    c = ratio - m_symbols
+    return math.inf if c <= 0 else 2.0 / c
+
+
 def expected_pattern_spb(frame_period_s: float, symbol_period_s: float) -> float:
-    """The pattern SPB a camera of period ``frame_period_s`` sees on ``HLHL…`` with symbol period ``T_B``."""
+    """The pattern SPB a camera of period ``frame_period_s`` sees on ``HLHL…`` with symbol period
+    ``T_B``."""
     delta = math.fmod(frame_period_s / (2.0 * symbol_period_s), 1.0)
     u = min(delta, 1.0 - delta)
     return math.inf if u <= 0 else 1.0 / u
@@ -144,12 +198,15 @@ def expected_protocol_spb(frame_period_s: float, symbol_period_s: float, m_symbo
     return math.inf if c <= 0 else 2.0 / c
 
 
-# ----------------------------------------------------------------------------------------------- samples
+# -----------------------------------------------------------------------------------------------
+# samples
 
 
 def binarize(samples: np.ndarray, threshold: float | None = None) -> np.ndarray:
-    """H/L decisions: above the threshold is H. Default threshold: the mid-range of eq. 5.20 over the whole record
-    (the bench has a steady amplitude), taken between the 1st and 99th percentiles so a stray pixel value does
+    """H/L decisions: above the threshold is H. Default threshold: the mid-range of eq. 5.20 over
+    the whole record
+    (the bench has a steady amplitude), taken between the 1st and 99th percentiles so a stray pixel
+    value does
     not move it."""
     x = np.asarray(samples, dtype=float).ravel()
     if x.size == 0:
@@ -184,7 +241,8 @@ def _runs(levels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def estimate_count(levels: np.ndarray) -> SpbEstimate:
     """Eq. 5.24: counters of frames ``N_f`` and full bits ``N_b`` from the first level change on.
 
-    A full bit is two level changes (one period of ``HL``). ``N_f`` counts frames from the first change to the
+    A full bit is two level changes (one period of ``HL``). ``N_f`` counts frames from the first
+    change to the
     change that completes the last full bit; each end of that span is known to one frame, so
     ``SPB = N_f/N_b ± 1/N_b``.
     """
@@ -206,10 +264,13 @@ def estimate_count(levels: np.ndarray) -> SpbEstimate:
 def _step_range(
     a: np.ndarray, b: np.ndarray, n: np.ndarray, slack: float | None
 ) -> tuple[float, float, float]:
-    """Range of the folded step ``u`` satisfying ``n/2 − s ≤ p + k·u ≤ (n+1)/2 + s`` for the run bounds.
+    """Range of the folded step ``u`` satisfying ``n/2 − s ≤ p + k·u ≤ (n+1)/2 + s`` for the run
+    bounds.
 
-    Only each run's first frame ``a`` can violate the lower bound and its last frame ``b`` the upper bound
-    (``u > 0``), so two constraints per run suffice. ``slack=None`` first finds the smallest slack ``s*`` that makes
+    Only each run's first frame ``a`` can violate the lower bound and its last frame ``b`` the
+    upper bound
+    (``u > 0``), so two constraints per run suffice. ``slack=None`` first finds the smallest slack
+    ``s*`` that makes
     the runs consistent (a Chebyshev fit) and returns it as the third value.
     """
     lo_bound = n / 2.0
@@ -225,7 +286,11 @@ def _step_range(
     bounds_pu = [(-1.0, 1.5), (0.0, 0.5)]
     if slack is None:
         res = linprog(
-            c=[0.0, 0.0, 1.0], A_ub=rows, b_ub=rhs, bounds=bounds_pu + [(-0.5, 0.5)], method="highs"
+            c=[0.0, 0.0, 1.0],
+            A_ub=rows,
+            b_ub=rhs,
+            bounds=[(None, None), (0.0, 0.5), (-0.5, None)],
+            method="highs",
         )
         if not res.success:
             raise SpbError(f"phase fit failed: {res.message}")
@@ -245,8 +310,10 @@ def _step_range(
 def estimate_phase_fit(levels: np.ndarray, edge_margin: float = DEFAULT_EDGE_MARGIN) -> SpbEstimate:
     """Equivalent-time phase-line fit (our estimator; see the module docstring).
 
-    Returns the centre of the exact interval of pattern SPB values consistent with every binarized sample,
-    allowing each sample a slack of ``edge_margin`` pattern periods (plus twice the slack the data themselves
+    Returns the centre of the exact interval of pattern SPB values consistent with every binarized
+    sample,
+    allowing each sample a slack of ``edge_margin`` pattern periods (plus twice the slack the data
+    themselves
     need, when a threshold decision near an edge was wrong), and its half-width as the uncertainty.
     """
     lv = np.asarray(levels, dtype=bool)
@@ -257,7 +324,8 @@ def estimate_phase_fit(levels: np.ndarray, edge_margin: float = DEFAULT_EDGE_MAR
     _, _, s_star = _step_range(starts, ends, n, None)
     if s_star > MAX_SLACK:
         raise SpbError(
-            f"samples are not an alternating HLHL pattern (phase fit needs slack {s_star:.3f} periods)"
+            f"samples are not an alternating HLHL pattern (phase fit needs slack {s_star:.3f} "
+            "periods)"
         )
     slack = edge_margin + 2.0 * max(s_star, 0.0)
     u_lo, u_hi, _ = _step_range(starts, ends, n, slack)
@@ -281,7 +349,8 @@ def estimate_phase_fit(levels: np.ndarray, edge_margin: float = DEFAULT_EDGE_MAR
 def frames_to_reach(
     levels: np.ndarray, tolerance: float, method: str = "phase_fit", start: int = 8, step: int = 2
 ) -> int | None:
-    """Smallest prefix length (frames) whose estimate's uncertainty is ≤ ``tolerance`` (None if never)."""
+    """Smallest prefix length (frames) whose estimate's uncertainty is ≤ ``tolerance`` (None if
+    never)."""
     lv = np.asarray(levels, dtype=bool)
     estimator = estimate_phase_fit if method == "phase_fit" else estimate_count
     # coarse doubling search, then a linear refinement (uncertainty shrinks almost monotonically)
@@ -312,7 +381,8 @@ def _reaches(estimator: Any, lv: np.ndarray, tolerance: float) -> bool:
 
 
 def running_estimates(levels: np.ndarray, points: int = 40) -> dict[str, list[list[float]]]:
-    """Both estimators on growing prefixes, ``{method: [[frames, spb, uncertainty], ...]}`` (for plots)."""
+    """Both estimators on growing prefixes, ``{method: [[frames, spb, uncertainty], ...]}`` (for
+    plots)."""
     lv = np.asarray(levels, dtype=bool)
     sizes = np.unique(np.geomspace(8, max(lv.size, 9), points).astype(int))
     out: dict[str, list[list[float]]] = {"count": [], "phase_fit": []}
@@ -401,7 +471,8 @@ def measure(
     )
 
 
-# ----------------------------------------------------------------------------------------------- bench loop
+# -----------------------------------------------------------------------------------------------
+# bench loop
 
 
 def measure_source(
@@ -413,10 +484,13 @@ def measure_source(
     chunk: int = 30,
     fps: float | None = None,
 ) -> tuple[SpbMeasurement, np.ndarray]:
-    """Read frames from a :class:`~ringdot.device.spb_sources.SampleSource` until the best estimate's
-    uncertainty (protocol SPB when ``m_symbols`` is known) is at most ``goal``, or ``max_frames`` were read.
+    """Read frames from a :class:`~ringdot.device.spb_sources.SampleSource` until the best
+    estimate's
+    uncertainty (protocol SPB when ``m_symbols`` is known) is at most ``goal``, or ``max_frames``
+    were read.
 
-    Returns the measurement and the samples it used. ``source.start()`` is called first, so no frame from
+    Returns the measurement and the samples it used. ``source.start()`` is called first, so no
+    frame from
     before the call (an old beacon setting) is used.
     """
     source.start()
@@ -435,7 +509,11 @@ def measure_source(
                 last_error = exc
                 result = None
             if result is not None and goal is not None:
-                u = result.protocol_uncertainty() if m_symbols is not None else result.best.uncertainty
+                u = (
+                    result.protocol_uncertainty()
+                    if m_symbols is not None
+                    else result.best.uncertainty
+                )
                 if u is not None and u <= goal:
                     break
         if got.size < want:
@@ -497,12 +575,15 @@ def calibrate(
     restore_coding: str | None = None,
     on_step: Any = None,
 ) -> CalibrationResult:
-    """Closed loop of the SPB bench (§5.3.3): spb pattern → measure → correct ``symbol_period`` → repeat,
+    """Closed loop of the SPB bench (§5.3.3): spb pattern → measure → correct ``symbol_period`` →
+    repeat,
     then restore the coding, apply and save.
 
     ``client`` is a :class:`~ringdot.device.modbus_client.BeaconClient` (or anything with ``read``,
-    ``read_raw``, ``write``, ``write_raw``, ``apply``, ``save``). The loop ends when the measured protocol SPB is
-    within ``tolerance`` of ``target`` including its uncertainty. If it cannot converge, or anything fails, the
+    ``read_raw``, ``write``, ``write_raw``, ``apply``, ``save``). The loop ends when the measured
+    protocol SPB is
+    within ``tolerance`` of ``target`` including its uncertainty. If it cannot converge, or
+    anything fails, the
     original coding is restored and applied (best effort) and nothing is saved.
     """
     from ringdot.device.register_values import physical, register
@@ -516,6 +597,7 @@ def calibrate(
     coding = str(client.read("coding"))
     original = restore_coding or (coding if coding != "spb" else "rupsook")
     period = int(client.read_raw("symbol_period"))
+    fps_nominal = physical(register("fps_nominal"), int(client.read_raw("fps_nominal"))) or 30.0
     reg = register("symbol_period")
     steps: list[CalibrationStep] = []
     converged = False
@@ -525,9 +607,16 @@ def calibrate(
         client.apply()
         for i in range(1, max_steps + 1):
             meas, _ = measure_source(source, m, goal=tolerance / 4.0, max_frames=max_frames)
-            spb_p = meas.spb_protocol()
-            u = meas.protocol_uncertainty()
-            assert spb_p is not None and u is not None
+            period_s = physical(reg, period) or 1.0
+            ratio_nominal = 1.0 / (fps_nominal * period_s)
+            # T_CAM/T_B unfolded with the nominal frame rate, so a setting with c outside (0, 1) is
+            # still read
+            ratio = unfold_frame_ratio(meas.spb_pattern, ratio_nominal)
+            spb_p = protocol_spb_from_ratio(ratio, m)
+            # half-width: the pattern interval mapped through the same unfolding
+            lo = unfold_frame_ratio(meas.spb_pattern - meas.best.uncertainty, ratio_nominal)
+            hi = unfold_frame_ratio(meas.spb_pattern + meas.best.uncertainty, ratio_nominal)
+            u = max(abs(protocol_spb_from_ratio(r, m) - spb_p) for r in (lo, hi))
             step = CalibrationStep(
                 step=i,
                 symbol_period=period,
@@ -544,9 +633,12 @@ def calibrate(
                 if on_step:
                     on_step(step)
                 break
-            new_period = int(round(symbol_period_update(period, spb_p, target, m)))
+            # eq. 5.3 with the measured T_CAM = x·T_B: T_B' = x·T_B/(M + 2/target)
+            new_period = int(round(period * ratio / (m + 2.0 / target)))
             if not reg.accepts(new_period):
-                raise RingdotError(f"symbol_period correction {new_period} is outside the register range")
+                raise RingdotError(
+                    f"symbol_period correction {new_period} is outside the register range"
+                )
             step.new_symbol_period = new_period
             if on_step:
                 on_step(step)

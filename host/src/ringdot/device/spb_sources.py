@@ -1,16 +1,23 @@
 """Where the SPB bench gets its per-frame samples: files, videos, cameras, or a simulated camera.
 
 :class:`SampleSource` is the one interface the measurement and the closed-loop calibration use:
-``start()`` begins a fresh record (nothing taken before the call is returned), ``read(n)`` returns the next
+``start()`` begins a fresh record (nothing taken before the call is returned), ``read(n)`` returns
+the next
 ``n`` consecutive frames as one scalar each. Implementations:
 
-* :class:`ArraySource` — a samples file (one value per line, optional ``# fps=`` header) or an array;
-* :class:`VideoSource` — an OpenCV capture (video file, camera index, GStreamer string); the scalar of a frame
-  is the sum of the grey levels inside the ROI, or inside the brightest blob's box when no ROI is given
+* :class:`ArraySource` — a samples file (one value per line, optional ``# fps=`` header) or an
+array;
+* :class:`VideoSource` — an OpenCV capture (video file, camera index, GStreamer string); the scalar
+of a frame
+  is the sum of the grey levels inside the ROI, or inside the brightest blob's box when no ROI is
+  given
   (deliberately simple and independent of the vision pipeline);
-* :class:`VideoCommandSource` — runs a recording command (``{out}``, ``{frames}`` placeholders) per record;
-* :class:`SimulatedCamera` — a camera model (``ringdot.sampling.sample``) observing a beacon: either the edge
-  trace a running simulator writes in real time (``trace=FILE``), or the program read back from the beacon
+* :class:`VideoCommandSource` — runs a recording command (``{out}``, ``{frames}`` placeholders) per
+record;
+* :class:`SimulatedCamera` — a camera model (``ringdot.sampling.sample``) observing a beacon:
+either the edge
+  trace a running simulator writes in real time (``trace=FILE``), or the program read back from the
+  beacon
   over Modbus, at a camera rate of its own (e.g. 29.97 fps for a 30 fps design).
 """
 
@@ -38,7 +45,8 @@ class SampleSource(ABC):
     fps: float | None = None
 
     def start(self) -> None:  # noqa: B027 - optional hook
-        """Begin a fresh record: frames returned by later ``read`` calls are taken after this call."""
+        """Begin a fresh record: frames returned by later ``read`` calls are taken after this
+        call."""
 
     @abstractmethod
     def read(self, n_frames: int) -> np.ndarray:
@@ -58,7 +66,8 @@ class SampleSource(ABC):
 
 
 def load_samples(path: str) -> tuple[np.ndarray, float | None]:
-    """Read a samples file (DESIGN.md): one number per line, ``#`` comments, optional ``# fps=F``."""
+    """Read a samples file (DESIGN.md): one number per line, ``#`` comments, optional ``#
+    fps=F``."""
     values: list[float] = []
     fps: float | None = None
     with open(path, encoding="utf-8") as fh:
@@ -72,7 +81,9 @@ def load_samples(path: str) -> tuple[np.ndarray, float | None]:
                         try:
                             fps = float(item[4:])
                         except ValueError:
-                            raise FormatError(path, lineno, f"a number after fps=, got {item[4:]!r}") from None
+                            raise FormatError(
+                                path, lineno, f"a number after fps=, got {item[4:]!r}"
+                            ) from None
                         if not fps > 0:
                             raise FormatError(path, lineno, f"a positive fps, got {item[4:]!r}")
                 continue
@@ -125,13 +136,16 @@ def parse_roi(text: str | None) -> tuple[int, int, int, int] | None:
 
 
 def brightest_blob_roi(frames: list[np.ndarray], margin: float = 0.5) -> tuple[int, int, int, int]:
-    """Box around the connected bright region (≥ half the peak of the max-projection) holding the peak pixel."""
+    """Box around the connected bright region (≥ half the peak of the max-projection) holding the
+    peak pixel."""
     import cv2
 
     peak_img = np.max(np.stack(frames), axis=0)
     peak = float(peak_img.max())
     if peak <= 0:
-        raise RingdotError("video: every frame is black; point the camera at the beacon or give --roi")
+        raise RingdotError(
+            "video: every frame is black; point the camera at the beacon or give --roi"
+        )
     mask = (peak_img >= 0.5 * peak).astype(np.uint8)
     _, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
     py, px = np.unravel_index(int(np.argmax(peak_img)), peak_img.shape)
@@ -143,12 +157,15 @@ def brightest_blob_roi(frames: list[np.ndarray], margin: float = 0.5) -> tuple[i
 
 
 class VideoSource(SampleSource):
-    """Frames from OpenCV (file path, camera index or pipeline string) reduced to the ROI pixel sum."""
+    """Frames from OpenCV (file path, camera index or pipeline string) reduced to the ROI pixel
+    sum."""
 
     #: frames used to locate the brightest blob when no ROI is given
     LOCATE_FRAMES = 30
 
-    def __init__(self, source: str | int, roi: tuple[int, int, int, int] | None = None, live: bool = False) -> None:
+    def __init__(
+        self, source: str | int, roi: tuple[int, int, int, int] | None = None, live: bool = False
+    ) -> None:
         import cv2
 
         self._cv2 = cv2
@@ -176,7 +193,9 @@ class VideoSource(SampleSource):
         assert self.roi is not None
         x, y, w, h = self.roi
         if x >= frame.shape[1] or y >= frame.shape[0]:
-            raise RingdotError(f"--roi {x},{y},{w},{h} lies outside the {frame.shape[1]}x{frame.shape[0]} frame")
+            raise RingdotError(
+                f"--roi {x},{y},{w},{h} lies outside the {frame.shape[1]}x{frame.shape[0]} frame"
+            )
         return float(frame[y : y + h, x : x + w].sum(dtype=np.float64))
 
     def start(self) -> None:
@@ -215,11 +234,16 @@ class VideoSource(SampleSource):
 
 
 class VideoCommandSource(SampleSource):
-    """Runs ``command`` (``{out}`` = video file to write, ``{frames}`` = frame count) and reads the clip."""
+    """Runs ``command`` (``{out}`` = video file to write, ``{frames}`` = frame count) and reads the
+    clip."""
 
-    def __init__(self, command: str, roi: tuple[int, int, int, int] | None = None, fps: float | None = None) -> None:
+    def __init__(
+        self, command: str, roi: tuple[int, int, int, int] | None = None, fps: float | None = None
+    ) -> None:
         if "{out}" not in command:
-            raise RingdotError("--video-cmd: the command must contain {out} (the video file it writes)")
+            raise RingdotError(
+                "--video-cmd: the command must contain {out} (the video file it writes)"
+            )
         self.command = command
         self.roi = roi
         self.fps = fps
@@ -229,7 +253,9 @@ class VideoCommandSource(SampleSource):
     def read(self, n_frames: int) -> np.ndarray:
         self._clip += 1
         out = os.path.join(self._dir, f"clip{self._clip}.avi")
-        cmd = self.command.replace("{out}", shlex.quote(out)).replace("{frames}", str(int(n_frames)))
+        cmd = self.command.replace("{out}", shlex.quote(out)).replace(
+            "{frames}", str(int(n_frames))
+        )
         res = subprocess.run(cmd, shell=True, capture_output=True, text=True)
         if res.returncode != 0 or not os.path.exists(out):
             tail = (res.stderr or "").strip().splitlines()[-1:] or ["no output file"]
@@ -250,12 +276,14 @@ class VideoCommandSource(SampleSource):
         os.rmdir(self._dir)
 
 
-# ------------------------------------------------------------------------------------------- simulation
+# -------------------------------------------------------------------------------------------
+# simulation
 
 
 @dataclass(frozen=True)
 class CameraSettings:
-    """The simulated camera: real frame rate, exposure, amplitudes, noise (eq. 2.3–2.5 via ringdot.sampling)."""
+    """The simulated camera: real frame rate, exposure, amplitudes, noise (eq. 2.3–2.5 via
+    ringdot.sampling)."""
 
     fps: float = 29.97
     exposure_s: float = 100e-6
@@ -263,16 +291,25 @@ class CameraSettings:
     high: float = 160.0
     noise: float = 1.0
     seed: int = 1
-    #: contributions of ring and dot to the scalar (their lit areas: annulus 60-80 mm vs 20 mm disc ≈ 7 : 1),
+    # : contributions of ring and dot to the scalar (their lit areas: annulus 60-80 mm vs 20 mm
+    # disc ≈ 7 : 1),
     #: so that ring_dot keys (X = ring, Y = dot) give different levels
     weights: tuple[float, float] = (7.0, 1.0)
 
     @classmethod
     def parse(cls, text: str) -> tuple[CameraSettings, str | None]:
-        """``fps=29.97,exposure=1e-4,noise=1,low=40,high=160,seed=1[,trace=FILE]`` → (settings, trace)."""
+        """``fps=29.97,exposure=1e-4,noise=1,low=40,high=160,seed=1[,trace=FILE]`` → (settings,
+        trace)."""
         fields: dict[str, Any] = {}
         trace = None
-        names = {"fps": "fps", "exposure": "exposure_s", "low": "low", "high": "high", "noise": "noise", "seed": "seed"}
+        names = {
+            "fps": "fps",
+            "exposure": "exposure_s",
+            "low": "low",
+            "high": "high",
+            "noise": "noise",
+            "seed": "seed",
+        }
         for item in filter(None, (s.strip() for s in text.split(","))):
             key, sep, value = item.partition("=")
             if not sep:
@@ -281,7 +318,9 @@ class CameraSettings:
                 trace = value
                 continue
             if key not in names:
-                raise RingdotError(f"--sim-camera: unknown key {key!r} (known: trace, {', '.join(names)})")
+                raise RingdotError(
+                    f"--sim-camera: unknown key {key!r} (known: trace, {', '.join(names)})"
+                )
             try:
                 fields[names[key]] = int(value) if key == "seed" else float(value)
             except ValueError:
@@ -293,7 +332,8 @@ class CameraSettings:
 
 
 class TraceTail:
-    """Incremental reader of an edge trace file that a simulator is still writing (DESIGN.md format)."""
+    """Incremental reader of an edge trace file that a simulator is still writing (DESIGN.md
+    format)."""
 
     def __init__(self, path: str) -> None:
         self.path = path
@@ -305,8 +345,11 @@ class TraceTail:
 
     def poll(self) -> None:
         """Take whatever complete lines were appended since the last poll."""
+        path = self.path
+        if not os.path.exists(path) and os.path.exists(path + ".part"):
+            path = path + ".part"  # beacon-sim writes FILE.part while running, renames it on exit
         try:
-            with open(self.path, encoding="ascii", errors="replace") as fh:
+            with open(path, encoding="ascii", errors="replace") as fh:
                 fh.seek(self._pos)
                 chunk = fh.read()
                 self._pos = fh.tell()
@@ -345,7 +388,8 @@ class TraceTail:
 
 
 def edges_to_trace(t_ns: np.ndarray, levels: np.ndarray, first_s: float, last_s: float) -> Any:
-    """The part of an edge list around [first_s, last_s] as an :class:`~ringdot.protocol.trace.EdgeTrace`."""
+    """The part of an edge list around [first_s, last_s] as an
+    :class:`~ringdot.protocol.trace.EdgeTrace`."""
     from ringdot.protocol.trace import EdgeTrace
 
     t = np.asarray(t_ns, dtype=np.int64)
@@ -357,9 +401,12 @@ def edges_to_trace(t_ns: np.ndarray, levels: np.ndarray, first_s: float, last_s:
 class SimulatedCamera(SampleSource):
     """A camera model looking at a beacon whose light is known as an edge trace.
 
-    ``trace_now(first_s, last_s)`` returns an :class:`~ringdot.protocol.trace.EdgeTrace` covering (at least) that
-    span when available and the beacon time "now" in seconds (how far the light is known). With a trace file being
-    written by a real-time simulator "now" is its newest edge, so ``read`` waits (wall clock) until the simulator
+    ``trace_now(first_s, last_s)`` returns an :class:`~ringdot.protocol.trace.EdgeTrace` covering
+    (at least) that
+    span when available and the beacon time "now" in seconds (how far the light is known). With a
+    trace file being
+    written by a real-time simulator "now" is its newest edge, so ``read`` waits (wall clock) until
+    the simulator
     has produced the frames' time span; with a program read back from the beacon "now" is infinite.
     """
 
@@ -367,7 +414,7 @@ class SimulatedCamera(SampleSource):
         self,
         cam: CameraSettings,
         trace_now: Callable[[float, float], tuple[Any, float]],
-        settle_s: float = 0.15,
+        settle_s: float = 0.3,
         wait_s: float = 30.0,
         realtime: bool = True,
         on_start: Callable[[], float] | None = None,
@@ -384,7 +431,8 @@ class SimulatedCamera(SampleSource):
         self._records = 0
 
     def start(self) -> None:
-        """A fresh record starting ``settle_s`` after the newest edge seen (a change applies at a packet end)."""
+        """A fresh record starting ``settle_s`` after the newest edge seen (a change applies at a
+        packet end)."""
         self._records += 1
         if self._on_start is not None:
             self._t0 = self._on_start()
@@ -410,8 +458,10 @@ class SimulatedCamera(SampleSource):
                 break
             if not self.realtime or time.monotonic() > deadline:
                 raise DeviceError(
-                    f"simulated camera: the beacon's light is known up to {now:.3f} s, the frames need "
-                    f"{need_end:.3f} s (simulator not running in real time, or the beacon is not transmitting)"
+                    f"simulated camera: the beacon's light is known up to {now:.3f} s, the "
+                    "frames need "
+                    f"{need_end:.3f} s (simulator not running in real time, or the beacon is not "
+                    "transmitting)"
                 )
             time.sleep(min(0.2, max(0.02, need_end - now)))
         rng = np.random.default_rng([self.cam.seed, self._records, self._frame])
@@ -432,7 +482,8 @@ class SimulatedCamera(SampleSource):
 
 
 def trace_file_camera(path: str, cam: CameraSettings, realtime: bool = True) -> SimulatedCamera:
-    """A simulated camera watching the trace file a running simulator writes (``beacon-sim --trace``)."""
+    """A simulated camera watching the trace file a running simulator writes (``beacon-sim
+    --trace``)."""
     tail = TraceTail(path)
 
     def trace_now(first_s: float, last_s: float) -> tuple[Any, float]:
@@ -449,7 +500,8 @@ def trace_file_camera(path: str, cam: CameraSettings, realtime: bool = True) -> 
 
 
 def program_trace(config: dict[str, Any], clock_hz: float) -> Any:
-    """Periodic :class:`~ringdot.protocol.trace.EdgeTrace` of a beacon program given as typed register values."""
+    """Periodic :class:`~ringdot.protocol.trace.EdgeTrace` of a beacon program given as typed
+    register values."""
     from ringdot.protocol.packet import encode
     from ringdot.protocol.timing import Timing
     from ringdot.protocol.trace import EdgeTrace
@@ -457,7 +509,11 @@ def program_trace(config: dict[str, Any], clock_hz: float) -> Any:
     coding = str(config["coding"])
     beacon_id = 0 if coding in ("spb", "steady", "off") else int(config["beacon_id"])
     packet = encode(
-        coding, beacon_id, int(config["id_bits"]), header=str(config["header"]), led_keys=str(config["led_keys"])
+        coding,
+        beacon_id,
+        int(config["id_bits"]),
+        header=str(config["header"]),
+        led_keys=str(config["led_keys"]),
     )
     timing = Timing(
         clock_hz=clock_hz,
@@ -469,15 +525,26 @@ def program_trace(config: dict[str, Any], clock_hz: float) -> Any:
 
 
 def config_camera(client: Any, cam: CameraSettings) -> SimulatedCamera:
-    """A simulated camera observing the program the beacon reports over Modbus (read back at every record).
+    """A simulated camera observing the program the beacon reports over Modbus (read back at every
+    record).
 
-    No waiting: the light is periodic and known for all time. Each record starts at a fresh random phase.
+    No waiting: the light is periodic and known for all time. Each record starts at a fresh random
+    phase.
     """
     from ringdot import registers as regmap
 
     state: dict[str, Any] = {"trace": None}
     rng = np.random.default_rng(cam.seed)
-    names = ["coding", "beacon_id", "id_bits", "header", "led_keys", "symbol_period", "carrier_n", "hf_half_period"]
+    names = [
+        "coding",
+        "beacon_id",
+        "id_bits",
+        "header",
+        "led_keys",
+        "symbol_period",
+        "carrier_n",
+        "hf_half_period",
+    ]
 
     def on_start() -> float:
         config = {n: client.read(n) for n in names}

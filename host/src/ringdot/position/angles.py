@@ -13,8 +13,10 @@ TWO_PI = 2.0 * np.pi
 def wrap(angle: np.ndarray | float) -> np.ndarray | float:
     """Wrap angle(s) to [-pi, pi)."""
     if np.ndim(angle):
-        return (np.asarray(angle, dtype=float) + np.pi) % TWO_PI - np.pi
-    return (float(angle) + np.pi) % TWO_PI - np.pi
+        w = (np.asarray(angle, dtype=float) + np.pi) % TWO_PI - np.pi
+        return np.where(w >= np.pi, w - TWO_PI, w)
+    w = (float(angle) + np.pi) % TWO_PI - np.pi
+    return w - TWO_PI if w >= np.pi else w
 
 
 def circular_mean(angles: np.ndarray, axis: int | None = None, weights: np.ndarray | None = None):

@@ -4,8 +4,9 @@ Every pair of beacons (i, j) seen under the directed angle alpha_ij = alpha_j - 
 arc of a circle through P'_i and P'_j (inscribed angle theorem; centre and radius as in Lookup
 eq. 18-20): the camera's horizontal position C' is on it. Every pair of arcs gives up to two
 intersections. An intersection scores +1 for each arc (not one of its own two) closer than eps1,
-and +1 for each other intersection closer than eps2 (Figure 6.4). The estimate is the mean of the
-top-scoring intersections (weighted by the sine of the arcs' crossing angle); heading is beta_j - alpha_j and height z_j - D_j tan(e_j) over the
+and +1 for each other intersection closer than eps2 (Figure 6.4; ``scoring="sum"``; the default
+``"arcs-first"`` ranks by the arc count and breaks ties by the intersection count). The estimate is the mean of the
+top-scoring intersections (here their weighted median, see below); heading is beta_j - alpha_j and height z_j - D_j tan(e_j) over the
 beacons of the arcs that made them.
 
 Arc convention: the arc [alpha, P_i, P_j] holds the points X with directed angle from (P_i - X) to
@@ -23,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from .angles import circular_mean, wrap
-from .observations import height_from_elevations, prepare
+from .observations import geometry_problem, height_from_elevations, prepare
 from .pose import Pose
 
 METHOD = "hial"
@@ -113,6 +114,13 @@ def distance_to_arcs(arc: dict[str, np.ndarray], xy: np.ndarray, pts: np.ndarray
     return np.where(on_side, to_circle, to_end)
 
 
+def _weighted_median(v: np.ndarray, w: np.ndarray) -> float:
+    order = np.argsort(v)
+    c = np.cumsum(w[order])
+    k = int(np.searchsorted(c, 0.5 * c[-1]))
+    return float(v[order][min(k, len(v) - 1)])
+
+
 def locate_hial(
     beacons_xyz: Any,
     azimuths: Any,
@@ -120,6 +128,7 @@ def locate_hial(
     ids: Any = None,
     eps1: float = 0.02,
     eps2: float = 0.06,
+    scoring: str = "arcs-first",
 ) -> Pose:
     """Camera pose from at least 3 beacon azimuths with HIAL (§6); eps1/eps2 in metres (§6.2 values)."""
     obs, reason = prepare(beacons_xyz, azimuths, elevations, ids, min_count=3)
@@ -140,23 +149,46 @@ def locate_hial(
     k = np.arange(len(pts))
     near_arc[k, src[:, 0]] = False
     near_arc[k, src[:, 1]] = False
-    score = near_arc.sum(1)
+    arc_score = near_arc.sum(1)
     # score 2: closeness to other intersections (eps2)
     from scipy.spatial import cKDTree
 
-    counts = cKDTree(pts).query_ball_point(pts, eps2, return_length=True)
-    score = score + (np.asarray(counts) - 1)
+    counts = np.asarray(cKDTree(pts).query_ball_point(pts, eps2, return_length=True)) - 1
+    if scoring == "sum":  # the thesis: one score, both kinds of closeness count 1
+        score = arc_score + counts
+    elif scoring == "arcs-first":
+        # closeness to arcs ranks first, intersection neighbours break ties: an outlier's
+        # intersections a few cm from the true point are near many true intersections (eps2)
+        # but near few arcs (eps1), so they no longer outscore the true cluster
+        score = arc_score * (len(pts) + 1) + counts
+    else:
+        raise ValueError(f"scoring must be 'arcs-first' or 'sum', got {scoring!r}")
     top = score == score.max()
     if score.max() < 1:
         return Pose.invalid("no two measurements agree (all intersection scores are zero)", METHOD, obs.n_total)
-    # mean of the top-scoring intersections (weighted by crossing angle, so that nearly tangent
-    # arcs, whose intersection is ill-defined, count less)
+    # The thesis averages the top-scoring intersections. An outlier's arc that passes within eps1
+    # of the true point makes intersections there that score as high, so we take the weighted
+    # coordinate-wise median of the top group instead (equal to the mean for a tight group),
+    # weighting by the sine of the arcs' crossing angle (near-tangent arcs give imprecise points).
     w = np.maximum(crossing[top], 1e-6)
-    cx, cy = (pts[top] * w[:, None]).sum(axis=0) / w.sum()
+    cx, cy = _weighted_median(pts[top, 0], w), _weighted_median(pts[top, 1], w)
     used = np.unique(np.concatenate([arc["i"][src[top].ravel()], arc["j"][src[top].ravel()]]))
     beta = np.arctan2(xy[used, 1] - cy, xy[used, 0] - cx)
+    d = wrap(beta - az[used])
+    ref = float(circular_mean(d))
+    ref = float(wrap(ref + np.median(wrap(d - ref))))
+    # keep the beacons whose direction agrees with the robust heading within the angle eps1
+    # subtends at their distance (plus one eps2-sized slack for noisy groups)
+    dist = np.hypot(xy[used, 0] - cx, xy[used, 1] - cy)
+    agree = np.abs(wrap(d - ref)) <= np.arctan2(eps1 + eps2, np.maximum(dist, 1e-9))
+    if agree.sum() >= 2:
+        used = used[agree]
+        beta = beta[agree]
     heading = float(circular_mean(beta - az[used]))
     eps = wrap(az[used] - beta + heading)
+    problem = geometry_problem(xy, used, float(cx), float(cy))
+    if problem:
+        return Pose.invalid(problem, METHOD, obs.n_total)
     return Pose(
         x=float(cx),
         y=float(cy),

@@ -29,7 +29,7 @@ import numpy as np
 
 from .angles import TWO_PI, circular_mean, wrap
 from .mex import default_bounds
-from .observations import height_from_elevations, prepare
+from .observations import geometry_problem, height_from_elevations, prepare
 from .pose import Pose
 from .rbl import refine_lm
 
@@ -186,6 +186,9 @@ def _consensus(
             x, y, heading = float(rx[0]), float(ry[0]), float(rh[0])
             beta = np.arctan2(xy[used, 1] - y, xy[used, 0] - x)
     eps = wrap(az[used] - beta + heading)
+    problem = geometry_problem(xy, used, x, y)
+    if problem:
+        return Pose.invalid(problem, METHOD, obs.n_total)
     return Pose(
         x=x,
         y=y,

@@ -5,7 +5,7 @@ E_ref = mean_i eps_i^2 over *all* beacons (no outlier rejection). The grid minim
 
 A full 2 cm grid over a 22 m x 22 m site is 1.2 million points per estimate; by default the search
 is hierarchical: an exhaustive coarse grid (``coarse_step``) picks the best few cells, and each is
-searched exhaustively again at ``step`` within one coarse cell around it. ``coarse_step=None``
+searched exhaustively again on 5x finer grids within one cell around it, down to ``step``. ``coarse_step=None``
 searches the whole area at ``step``.
 """
 
@@ -59,7 +59,7 @@ def locate_mex(
     bounds: tuple[float, float, float, float] | None = None,
     step: float = 0.02,
     coarse_step: float | None = 0.25,
-    candidates: int = 4,
+    candidates: int = 8,
     chunk: int = 200_000,
 ) -> Pose:
     """Grid-search pose (eq. 7.34) over ``bounds`` = (xmin, xmax, ymin, ymax), metres."""
@@ -68,25 +68,34 @@ def locate_mex(
         return Pose.invalid(reason, METHOD, len(np.asarray(azimuths).reshape(-1)))
     xy, az = obs.xyz[:, :2], obs.azimuth
     b = default_bounds(obs.xyz) if bounds is None else tuple(float(v) for v in bounds)
-    if coarse_step is None or coarse_step <= step:
-        starts = [b]
-        fine = step
-    else:
-        gx, gy = _grid(*b, coarse_step)
-        e, _ = _cost(xy, az, gx, gy)
-        order = np.argsort(e)[: max(1, candidates)]
-        starts = [
-            (gx[k] - coarse_step, gx[k] + coarse_step, gy[k] - coarse_step, gy[k] + coarse_step) for k in order
-        ]
-        fine = step
     best = (math.inf, 0.0, 0.0, 0.0)
-    for box in starts:
-        gx, gy = _grid(*box, fine)
+    if coarse_step is None or coarse_step <= step:
+        gx, gy = _grid(*b, step)
         for s in range(0, gx.size, chunk):
             e, phi = _cost(xy, az, gx[s : s + chunk], gy[s : s + chunk])
             k = int(np.argmin(e))
             if e[k] < best[0]:
                 best = (float(e[k]), float(gx[s + k]), float(gy[s + k]), float(phi[k]))
+    else:
+        # exhaustive coarse grid, then exhaustive finer grids (5x finer per level) within one
+        # cell of the best candidates, down to ``step``
+        levels = [float(coarse_step)]
+        while levels[-1] / 5.0 > step * 1.0001:
+            levels.append(levels[-1] / 5.0)
+        levels.append(float(step))
+        gx, gy = _grid(*b, levels[0])
+        e, phi = _cost(xy, az, gx, gy)
+        keep = np.argsort(e)[: max(1, candidates)]
+        cand = [(float(e[k]), float(gx[k]), float(gy[k]), float(phi[k])) for k in keep]
+        for prev, cur in zip(levels[:-1], levels[1:]):
+            nxt = []
+            for _, cx, cy, _ in cand:
+                fx, fy = _grid(cx - prev, cx + prev, cy - prev, cy + prev, cur)
+                fe, fphi = _cost(xy, az, fx, fy)
+                k = int(np.argmin(fe))
+                nxt.append((float(fe[k]), float(fx[k]), float(fy[k]), float(fphi[k])))
+            cand = sorted(nxt)
+        best = min(cand)
     cost, x, y, h = best
     if not math.isfinite(cost):
         return Pose.invalid("empty search grid", METHOD, obs.n_total)

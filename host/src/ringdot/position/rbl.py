@@ -56,6 +56,7 @@ class RblOptions:
     max_position_std: float = 1.0  # metres of position std for d_alpha_d noise; worse -> invalid
     seed: int | None = 0  # random triplets; fixed by default so results are reproducible
     max_iter: int = 30  # LM iterations
+    adaptive: bool = True  # single frame: stop once N_Q of eq. 7.6 for the inliers seen so far is reached
 
 
 def _options(options: dict[str, Any]) -> RblOptions:
@@ -92,22 +93,38 @@ def _random_triplets(n: int, count: int, rng: np.random.Generator) -> np.ndarray
     return np.column_stack([a, b, c])
 
 
-def choose_triplets(n: int, opts: RblOptions) -> np.ndarray:
-    """Triplets to try for ``n`` beacons: all of them, or N_Q random ones (eq. 7.6)."""
+def choose_triplets(n: int, opts: RblOptions, with_flag: bool = False):
+    """Triplets to try for ``n`` beacons: all of them (in a shuffled order), or N_Q random ones (eq. 7.6).
+
+    With ``with_flag`` also returns whether the caller forced the set (``trials`` or
+    ``exhaustive_up_to``), in which case no early stopping is allowed.
+    """
     total = math.comb(n, 3)
-    if opts.trials is not None:
+    forced = opts.trials is not None
+    if forced:
         count = int(opts.trials)
     else:
         bound = max(3, n // 4) if opts.max_outliers is None else int(opts.max_outliers)
         nq = trial_count(n, n - bound, opts.p_hit, opts.p_star)
-        if total <= opts.exhaustive_up_to or nq >= total:
-            return _all_triplets(n)
-        count = int(math.ceil(nq))
+        if total <= opts.exhaustive_up_to:
+            forced = True
+            count = total
+        else:
+            count = total if nq >= total else int(math.ceil(nq))
     if count >= total:
-        return _all_triplets(n)
-    if opts.seed is None:
-        return _random_triplets(n, max(count, 1), np.random.default_rng())
-    return _seeded_triplets(n, max(count, 1), int(opts.seed))
+        t = _all_triplets_shuffled(n)
+    elif opts.seed is None:
+        t = _random_triplets(n, max(count, 1), np.random.default_rng())
+    else:
+        t = _seeded_triplets(n, max(count, 1), int(opts.seed))
+    return (t, forced) if with_flag else t
+
+
+@lru_cache(maxsize=64)
+def _all_triplets_shuffled(n: int) -> np.ndarray:
+    t = _all_triplets(n)[np.random.default_rng(12345).permutation(math.comb(n, 3))]
+    t.setflags(write=False)
+    return t
 
 
 @lru_cache(maxsize=256)
@@ -125,56 +142,78 @@ def initial_estimates(
     ``xy`` (N, 2) beacon positions (ideally centred and scaled), ``az`` (F, N) azimuths (NaN =
     missing), ``triplets`` (T, 3). Returns ``x0, y0, phi`` (F, T) and ``ok`` (F, T): False where the
     triplet is degenerate (missing angle, all on a line with the camera, or on one circle with it).
+
+    Pair p of a triplet is (p, p+1 mod 3); row m of eq. 7.15/7.16 is eq. 7.13 for
+    (i, j, k) = (m, m+1, m+2), which uses pairs m (i, j), m+1 (j, k) and m+2 (k, i).
     """
-    X = xy[triplets, 0]  # (T, 3)
-    Y = xy[triplets, 1]
-    A = az[:, triplets]  # (F, T, 3)
-    # pairs p = (0,1), (1,2), (2,0): alpha_ij = alpha_j - alpha_i (eq. 7.8)
-    nxt = [1, 2, 0]
-    d = A[..., nxt] - A
-    s, c = np.sin(d), np.cos(d)
-    bad = np.abs(s) < sin_eps  # pair on one line with the camera
-    nbad = bad.sum(-1)
-    cot = np.where(bad, 0.0, c / np.where(bad, 1.0, s))
-    # differences and cross terms per pair (i, j): xi_ij, nu_ij, omega_ij
-    Xi, Xj = X, X[:, nxt]
-    Yi, Yj = Y, Y[:, nxt]
-    xi = Xi - Xj  # (T, 3)
-    nu = Yi - Yj
-    om = Xi * Yj - Xj * Yi
-    # row m of eq. 7.15/7.16 is eq. 7.13 for (i, j, k) = (m, m+1, m+2): it uses pairs m and m+1
-    p0 = np.arange(3)
-    p1 = (p0 + 1) % 3
-    p2 = (p0 + 2) % 3
-    xi_ki = xi[:, p2]  # pair m+2 is (k, i): xi_{k,i}, nu_{k,i}
-    nu_ki = nu[:, p2]
-    cij, cjk = cot[..., p0], cot[..., p1]  # (F, T, 3)
-    ax = -xi_ki + nu[:, p0] * cij - nu[:, p1] * cjk
-    ay = -nu_ki - xi[:, p0] * cij + xi[:, p1] * cjk
-    rb = -X[:, p1] * xi_ki - Y[:, p1] * nu_ki - om[:, p0] * cij + om[:, p1] * cjk
-    # The three rows sum to zero identically (they are differences of eq. 7.11 for the three
-    # pairs), so the least-squares solution of the usable rows equals the solution of any two of
-    # them (eq. 7.17). A row is usable when neither of its pairs is on a line with the camera; a
-    # pair that is contributes its line equation eq. 7.18 (x0 nu_ij - y0 xi_ij = -omega_ij).
-    use = (~bad[..., p0] & ~bad[..., p1]).astype(float)
-    lin = bad.astype(float)
-    m11 = (use * ax * ax).sum(-1) + (lin * nu * nu).sum(-1)
-    m12 = (use * ax * ay).sum(-1) - (lin * nu * xi).sum(-1)
-    m22 = (use * ay * ay).sum(-1) + (lin * xi * xi).sum(-1)
-    v1 = (use * ax * rb).sum(-1) - (lin * nu * om).sum(-1)
-    v2 = (use * ay * rb).sum(-1) + (lin * xi * om).sum(-1)
-    det = m11 * m22 - m12 * m12
-    # Gram determinant relative to its diagonal: sin^2 of the angle between the two equations;
-    # ~0 when the camera is on the circle through the three beacons (det(A') ~ 0)
-    ok = (nbad <= 1) & (det > det_eps * m11 * m22) & np.isfinite(det)
+    X = [xy[triplets[:, m], 0] for m in range(3)]  # (T,) each
+    Y = [xy[triplets[:, m], 1] for m in range(3)]
+    A = [az[:, triplets[:, m]] for m in range(3)]  # (F, T) each
+    # per pair (i, j) = (m, m+1): alpha_ij = alpha_j - alpha_i (eq. 7.8), xi, nu, omega
+    nx = (1, 2, 0)
+    xi = [X[m] - X[nx[m]] for m in range(3)]
+    nu = [Y[m] - Y[nx[m]] for m in range(3)]
+    om = [X[m] * Y[nx[m]] - X[nx[m]] * Y[m] for m in range(3)]
+    s, cot, bad = [], [], []
+    for m in range(3):
+        d = A[nx[m]] - A[m]
+        sm = np.sin(d)
+        b = np.abs(sm) < sin_eps  # pair on one line with the camera (sin alpha_ij = 0)
+        s.append(sm)
+        bad.append(b)
+        cot.append(np.cos(d) / np.where(b, 1.0, sm))
+
+    def row(m: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        p, q, r = m, nx[m], nx[nx[m]]  # pairs (i, j), (j, k), (k, i)
+        ax = -xi[r] + nu[p] * cot[p] - nu[q] * cot[q]
+        ay = -nu[r] - xi[p] * cot[p] + xi[q] * cot[q]
+        rb = -X[q] * xi[r] - Y[q] * nu[r] - om[p] * cot[p] + om[q] * cot[q]
+        return ax, ay, rb
+
+    # common case, no pair on a line with the camera: any two rows (eq. 7.17)
+    a11, a12, b1 = row(0)
+    a21, a22, b2 = row(1)
+    anybad = bad[0] | bad[1] | bad[2]
+    if np.any(anybad):
+        # Rows are differences of eq. 7.11 for the three pairs, so they sum to zero identically
+        # and the least-squares solution of the usable rows equals the solution of any two. A row
+        # is usable when neither of its pairs is on a line with the camera; such a pair gives its
+        # line equation eq. 7.18 (x0 nu_ij - y0 xi_ij = -omega_ij) instead. Solved through the
+        # 2x2 normal equations, which covers every case at once.
+        m11 = m12 = m22 = v1 = v2 = 0.0
+        for m in range(3):
+            ax, ay, rb = row(m)
+            use = ~bad[m] & ~bad[nx[m]]
+            ax, ay, rb = np.where(use, ax, 0.0), np.where(use, ay, 0.0), np.where(use, rb, 0.0)
+            lin = bad[m].astype(float)
+            m11 = m11 + ax * ax + lin * nu[m] * nu[m]
+            m12 = m12 + ax * ay - lin * nu[m] * xi[m]
+            m22 = m22 + ay * ay + lin * xi[m] * xi[m]
+            v1 = v1 + ax * rb - lin * nu[m] * om[m]
+            v2 = v2 + ay * rb + lin * xi[m] * om[m]
+        nbad = bad[0].astype(int) + bad[1] + bad[2]
+        # the normal matrix has the squared determinant: compare like with like
+        a11, a12, b1 = np.where(anybad, m11, a11), np.where(anybad, m12, a12), np.where(anybad, v1, b1)
+        a21, a22, b2 = np.where(anybad, m12, a21), np.where(anybad, m22, a22), np.where(anybad, v2, b2)
+        eps_rel = np.where(anybad, det_eps, math.sqrt(det_eps))
+        okbad = nbad <= 1
+    else:
+        eps_rel = math.sqrt(det_eps)
+        okbad = True
+    det = a11 * a22 - a12 * a21
+    # relative determinant: ~0 when the camera is on the circle through the three beacons
+    ok = okbad & (np.abs(det) > eps_rel * (np.abs(a11 * a22) + np.abs(a12 * a21))) & np.isfinite(det)
     safe = np.where(ok, det, 1.0)
-    x0 = (v1 * m22 - m12 * v2) / safe
-    y0 = (m11 * v2 - m12 * v1) / safe
+    x0 = (b1 * a22 - a12 * b2) / safe  # eq. 7.17 (Cramer's rule)
+    y0 = (a11 * b2 - a21 * b1) / safe
     # heading from the three beacons (eq. 7.19-7.20, averaged as unit vectors)
-    beta = np.arctan2(Y[None] - y0[..., None], X[None] - x0[..., None])
-    dphi = beta - A
-    phi = np.arctan2(np.sin(dphi).sum(-1), np.cos(dphi).sum(-1))
-    ok &= np.isfinite(x0) & np.isfinite(y0)
+    sx = sy = 0.0
+    for m in range(3):
+        dphi = np.arctan2(Y[m] - y0, X[m] - x0) - A[m]
+        sx = sx + np.cos(dphi)
+        sy = sy + np.sin(dphi)
+    phi = np.arctan2(sy, sx)
+    ok = ok & np.isfinite(x0) & np.isfinite(y0)
     return x0, y0, phi, ok
 
 
@@ -323,7 +362,8 @@ def _refine_lm_one(
         ncost, nh, ng = linearise(x + ux, y + uy, phi + up)
         if ncost <= cost:
             x, y, phi = x + ux, y + uy, phi + up
-            done = abs(ux) < 1e-10 and abs(uy) < 1e-10 or cost - ncost <= 1e-15 * cost
+            # quadratic convergence: after a step this small the remaining error is ~ its square
+            done = abs(ux) < 1e-7 and abs(uy) < 1e-7 or cost - ncost <= 1e-15 * cost
             cost, h, g = ncost, nh, ng
             lam *= 0.3
             if done:
@@ -369,21 +409,27 @@ def position_std(xy: np.ndarray, rows: np.ndarray, x: float, y: float, angle_std
     From the Gauss-Newton information matrix of (x, y, phi); infinite when the camera is on the
     circle through the beacons (all angle differences stay constant along it).
     """
-    dx = xy[rows, 0] - x
-    dy = xy[rows, 1] - y
-    d2 = dx * dx + dy * dy
-    if not np.all(d2 > 0):
-        return math.inf
-    jx, jy = -dy / d2, dx / d2
+    sx = sy = a = b = c = 0.0
+    for bx, by in xy[np.asarray(rows, dtype=int)].tolist():
+        dx, dy = bx - x, by - y
+        d2 = dx * dx + dy * dy
+        if not d2 > 0:
+            return math.inf
+        jx, jy = -dy / d2, dx / d2
+        sx += jx
+        sy += jy
+        a += jx * jx
+        b += jx * jy
+        c += jy * jy
     n = float(len(rows))
     # information matrix of (x, y) with phi profiled out: Schur complement of the (phi, phi) entry
-    sx, sy = jx.sum(), jy.sum()
-    a = float(jx @ jx) - sx * sx / n
-    b = float(jx @ jy) - sx * sy / n
-    c = float(jy @ jy) - sy * sy / n
+    a -= sx * sx / n
+    b -= sx * sy / n
+    c -= sy * sy / n
     tr, det = a + c, a * c - b * b
     disc = math.sqrt(max(tr * tr / 4.0 - det, 0.0))
-    lmin, lmax = tr / 2.0 - disc, tr / 2.0 + disc
+    lmax = tr / 2.0 + disc
+    lmin = det / lmax if lmax > 0 else 0.0  # without the cancellation of tr/2 - disc
     if not (lmax > 0 and lmin > 1e-12 * lmax):
         return math.inf
     return float(angle_std / math.sqrt(lmin))
@@ -413,9 +459,12 @@ def _rbl_frames(
     eps, dist = angle_errors(xy, az[:, None, :], x0, y0, phi)
     tol = inlier_tolerance(dist * norm.s, opts.delta_alpha_d, opts.beacon_width)
     sup = np.abs(eps) <= tol  # NaN azimuths compare False
+    # The triplet's own beacons support it by construction (eq. 7.26 note) -- except that the
+    # linear estimate depends on the angle differences only through cot(alpha_ij), which is blind
+    # to one azimuth being off by exactly pi (a beacon seen in the opposite direction). So the
+    # members are tested like every other beacon, and a triplet whose member fails is discarded.
     t_idx = np.arange(triplets.shape[0])
-    sup[:, t_idx[:, None], triplets] = True  # the triplet's own beacons support it
-    sup &= np.isfinite(az)[:, None, :]
+    ok &= sup[:, t_idx[:, None], triplets].all(axis=-1)
     ns = sup.sum(-1)
     e = np.where(sup, eps * eps, 0.0).sum(-1) / np.maximum(ns, 1)  # eq. 7.27
     # steps 4-5: most supporters, then smallest error
@@ -513,6 +562,141 @@ def _finish(
     )
 
 
+def _linear_triplet(
+    xs: list[float], ys: list[float], a: list[float], tri: tuple[int, int, int], sin_eps: float, det_eps: float
+) -> tuple[float, float, float] | None:
+    """Scalar version of :func:`initial_estimates` for one triplet (eq. 7.13-7.20); None if degenerate."""
+    X = (xs[tri[0]], xs[tri[1]], xs[tri[2]])
+    Y = (ys[tri[0]], ys[tri[1]], ys[tri[2]])
+    A = (a[tri[0]], a[tri[1]], a[tri[2]])
+    nx = (1, 2, 0)
+    xi = [X[m] - X[nx[m]] for m in range(3)]
+    nu = [Y[m] - Y[nx[m]] for m in range(3)]
+    om = [X[m] * Y[nx[m]] - X[nx[m]] * Y[m] for m in range(3)]
+    cot, bad = [0.0, 0.0, 0.0], [False, False, False]
+    for m in range(3):
+        d = A[nx[m]] - A[m]
+        sm = math.sin(d)
+        if abs(sm) < sin_eps:
+            bad[m] = True
+        else:
+            cot[m] = math.cos(d) / sm
+    nbad = bad[0] + bad[1] + bad[2]
+    if nbad > 1:
+        return None  # all three on a line with the camera
+    rows = []
+    for m in range(3):
+        p, q, r = m, nx[m], nx[nx[m]]
+        if bad[p] or bad[q]:
+            continue
+        rows.append(
+            (
+                -xi[r] + nu[p] * cot[p] - nu[q] * cot[q],
+                -nu[r] - xi[p] * cot[p] + xi[q] * cot[q],
+                -X[q] * xi[r] - Y[q] * nu[r] - om[p] * cot[p] + om[q] * cot[q],
+            )
+        )
+        if len(rows) == 2:
+            break
+    if nbad == 1:
+        b = bad.index(True)
+        rows = rows[:1] + [(nu[b], -xi[b], -om[b])]  # eq. 7.18
+    (a11, a12, b1), (a21, a22, b2) = rows
+    det = a11 * a22 - a12 * a21
+    if not abs(det) > math.sqrt(det_eps) * (abs(a11 * a22) + abs(a12 * a21)):
+        return None  # camera on the circle through the triplet
+    x0 = (b1 * a22 - a12 * b2) / det
+    y0 = (a11 * b2 - a21 * b1) / det
+    sx = sy = 0.0
+    for m in range(3):
+        dphi = math.atan2(Y[m] - y0, X[m] - x0) - A[m]
+        sx += math.cos(dphi)
+        sy += math.sin(dphi)
+    return x0, y0, math.atan2(sy, sx)
+
+
+def _supporters(
+    xs: list[float], ys: list[float], a: list[float], x0: float, y0: float, phi: float, scale: float, opts: RblOptions
+) -> tuple[list[int], float]:
+    """Beacons passing eq. 7.26 at (x0, y0, phi) and their mean squared error (eq. 7.27)."""
+    atan2, hypot, pi = math.atan2, math.hypot, math.pi
+    dad, half_w = opts.delta_alpha_d, 0.5 * opts.beacon_width
+    sup, e = [], 0.0
+    for m in range(len(xs)):
+        dx, dy = xs[m] - x0, ys[m] - y0
+        eps = (a[m] - atan2(dy, dx) + phi + pi) % TWO_PI - pi
+        if abs(eps) <= 2.0 * (dad + atan2(half_w, hypot(dx, dy) * scale)):
+            sup.append(m)
+            e += eps * eps
+    return sup, (e / len(sup) if sup else math.inf)
+
+
+def _rbl_one(
+    xy_m: np.ndarray, az: np.ndarray, opts: RblOptions, triplets: np.ndarray, adaptive: bool
+) -> dict[str, np.ndarray]:
+    """Steps 1-6 for one frame in plain floats (no per-call numpy overhead); same output as
+    :func:`_rbl_frames` with F = 1. With ``adaptive`` the loop stops once the number of trials reaches
+    N_Q of eq. 7.6 for the best supporter count seen so far (all beacons supporting: at once)."""
+    norm = _Normaliser(xy_m)
+    xy = norm.fwd(xy_m)
+    xs, ys, a = xy[:, 0].tolist(), xy[:, 1].tolist(), az.tolist()
+    n = len(xs)
+    best: tuple[int, float, float, float, float, list[int]] | None = None
+    any_ok = False
+    for t, tri in enumerate(triplets.tolist()):
+        est = _linear_triplet(xs, ys, a, tri, opts.sin_eps, opts.det_eps)
+        if est is None:
+            continue
+        any_ok = True
+        sup, e = _supporters(xs, ys, a, est[0], est[1], est[2], norm.s, opts)
+        if not (tri[0] in sup and tri[1] in sup and tri[2] in sup):
+            continue  # see _rbl_frames: an azimuth off by pi is invisible to the linear estimate
+        if best is None or len(sup) > best[0] or (len(sup) == best[0] and e < best[1]):
+            best = (len(sup), e, est[0], est[1], est[2], sup)
+        if adaptive:
+            if best[0] == n or t + 1 >= trial_count(n, best[0], opts.p_hit, opts.p_star):
+                break
+    out = {"any_triplet": np.array([any_ok]), "valid": np.array([best is not None and best[0] >= 3])}
+    if best is None:
+        out.update(
+            x=np.array([math.nan]), y=np.array([math.nan]), heading=np.array([math.nan]),
+            inliers=np.zeros((1, n), dtype=bool), residual_rms=np.array([math.nan]),
+        )
+        return out
+    _, _, x, y, phi, sup = best
+    if opts.refine == "lm":
+        x, y, phi = _refine_lm_one([xs[i] for i in sup], [ys[i] for i in sup], [a[i] for i in sup], x, y, phi, opts.max_iter)
+        if opts.reclassify:
+            sup2, _ = _supporters(xs, ys, a, x, y, phi, norm.s, opts)
+            if len(sup2) >= 3 and sup2 != sup:
+                sup = sup2
+                x, y, phi = _refine_lm_one([xs[i] for i in sup], [ys[i] for i in sup], [a[i] for i in sup], x, y, phi, opts.max_iter)
+    elif opts.refine == "nelder-mead":
+        rows = np.array(sup)
+        x, y, phi = refine_nelder_mead(xy, az, rows, x, y, phi)
+        if opts.reclassify:
+            sup2, _ = _supporters(xs, ys, a, x, y, phi, norm.s, opts)
+            if len(sup2) >= 3 and sup2 != sup:
+                sup = sup2
+                x, y, phi = refine_nelder_mead(xy, az, np.array(sup), x, y, phi)
+    elif opts.refine != "none":
+        raise ValueError(f"refine must be 'lm', 'nelder-mead' or 'none', got {opts.refine!r}")
+    # eq. 7.29/7.33: heading as the mean over the supporters at the refined position
+    res = [(a[i] - math.atan2(ys[i] - y, xs[i] - x) + phi + math.pi) % TWO_PI - math.pi for i in sup]
+    phi = phi - sum(res) / len(res)
+    res = [(a[i] - math.atan2(ys[i] - y, xs[i] - x) + phi + math.pi) % TWO_PI - math.pi for i in sup]
+    inl = np.zeros((1, n), dtype=bool)
+    inl[0, sup] = True
+    out.update(
+        x=np.array([x * norm.s + norm.c[0]]),
+        y=np.array([y * norm.s + norm.c[1]]),
+        heading=np.array([wrap(phi)]),
+        inliers=inl,
+        residual_rms=np.array([math.sqrt(sum(r * r for r in res) / len(res))]),
+    )
+    return out
+
+
 def locate_rbl(
     beacons_xyz: Any, azimuths: Any, elevations: Any = None, ids: Any = None, **options: Any
 ) -> Pose:
@@ -528,7 +712,11 @@ def locate_rbl(
         n = len(np.asarray(azimuths).reshape(-1))
         return Pose.invalid(reason, METHOD, n)
     m = len(obs.azimuth)
-    res = _rbl_frames(obs.xyz[:, :2], obs.azimuth[None, :], opts, choose_triplets(m, opts))
+    triplets, forced = choose_triplets(m, opts, with_flag=True)
+    if m <= 64:
+        res = _rbl_one(obs.xyz[:, :2], obs.azimuth, opts, triplets, opts.adaptive and not forced)
+    else:
+        res = _rbl_frames(obs.xyz[:, :2], obs.azimuth[None, :], opts, triplets)
     return _finish(res, 0, obs, opts)
 
 

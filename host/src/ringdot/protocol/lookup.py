@@ -6,8 +6,11 @@ Decoder (three-level classification and a run-length state machine): SPEC §9.6.
 
 from __future__ import annotations
 
+import math
+
 from ringdot.errors import RingdotError
-from ringdot.protocol.packet import id_bits
+from ringdot.protocol.decoder import Detection
+from ringdot.protocol.packet import bits_to_id, id_bits
 
 HEADER = "1110"
 
@@ -42,3 +45,150 @@ def encode_symbols(beacon_id: int, bits: int) -> str:
             f"{HEADER} again at position {extra[0]}"
         )
     return code
+
+
+# ---------------------------------------------------------------------------------------------- decoder
+
+#: samples per bit at the default timing: f_CAM · carrier_n / f_LED = 25 / 5.5
+DEFAULT_SAMPLES_PER_BIT = 25 / 5.5
+
+
+class LookupDecoder:
+    """Streaming Lookup decoder (SPEC §9.6): a state machine over oscillating and constant segments.
+
+    Each sample is classified against the range of the last ``window`` samples: within ±``band``·range of the
+    middle → C (constant half brightness, bit 0), above/below → H/L (the blinking of bit 1, which aliases to
+    f_CAM/2 and alternates H, L, H, …). A segment of k bits lasts k·``samples_per_bit`` ± ``tolerance`` samples;
+    anything else (or a non-alternating oscillation) clears the bit history. When the history ends with
+    1110 + ID + 111 and the following constant segment is long enough to be a 0, the packet is complete.
+    """
+
+    def __init__(
+        self,
+        bits: int,
+        *,
+        samples_per_bit: float = DEFAULT_SAMPLES_PER_BIT,
+        threshold: float | None = None,
+        confirm: int | None = None,
+        window: int | None = None,
+        band: float = 0.25,
+        tolerance: float = 1.5,
+        min_swing: float = 0.0,
+    ) -> None:
+        from ringdot.protocol.decoder import Window, default_confirm
+
+        if not samples_per_bit > 2 * tolerance:
+            raise RingdotError(
+                f"samples_per_bit must exceed twice the tolerance ({2 * tolerance}), got {samples_per_bit!r}"
+            )
+        self.bits = bits
+        self.spb = float(samples_per_bit)
+        self.threshold = threshold
+        self.band = float(band)
+        self.tol = float(tolerance)
+        self.min_swing = float(min_swing)
+        m = packet_length(bits)
+        self.confirm = default_confirm(m, bits) if confirm is None else int(confirm)
+        if self.confirm < 1:
+            raise RingdotError(f"confirm must be at least 1, got {confirm!r}")
+        size = window if window is not None else int(math.ceil((bits + 5) * self.spb))
+        self.window = Window(size)
+        self.min_zero = max(1, int(math.ceil(self.spb - self.tol)))
+        self.reset()
+
+    def reset(self) -> None:
+        self.index = 0
+        self.window.clear()
+        self.seg_type = ""  # "O" oscillating, "C" constant, "" none
+        self.seg_len = 0
+        self.seg_last = ""
+        self.history: list[int] = []
+        self.bitpos = 0
+        self.pending: int | None = None
+        self.last: tuple[int, int] | None = None  # (id, bit position)
+        self.streak = 0
+
+    def _invalidate(self) -> None:
+        self.history = []
+        self.pending = None
+        self.last = None
+        self.streak = 0
+
+    def _close(self) -> None:
+        """Turn the finished segment into bits (or invalidate)."""
+        if not self.seg_type:
+            return
+        k = int(round(self.seg_len / self.spb))
+        if k < 1 or abs(self.seg_len - k * self.spb) > self.tol:
+            self._invalidate()
+            return
+        bit = 1 if self.seg_type == "O" else 0
+        self.history.extend([bit] * k)
+        self.bitpos += k
+        keep = 2 * (self.bits + 8)
+        if len(self.history) > keep:
+            del self.history[: len(self.history) - keep]
+
+    def _check_footer(self) -> None:
+        """After a 1-segment closed by a constant sample: does the history end with 1110 + ID + 111?"""
+        b = self.bits
+        h = self.history
+        if len(h) < b + 7 or h[-3:] != [1, 1, 1] or h[-(b + 7) : -(b + 3)] != [1, 1, 1, 0]:
+            return
+        bid = bits_to_id(h[-(b + 3) : -3])
+        if is_valid_id(bid, b):
+            self.pending = bid
+
+    def push(self, x: float) -> list[Detection]:
+        self.index += 1
+        self.window.push(x)
+        lo, hi = self.window.range()
+        r = hi - lo
+        if r <= self.min_swing:
+            cls = "N"
+        else:
+            mid = (hi + lo) / 2 if self.threshold is None else self.threshold
+            if abs(x - mid) < self.band * r:
+                cls = "C"
+            else:
+                cls = "H" if x > mid else "L"
+        typ = "O" if cls in ("H", "L") else cls
+        out: list[Detection] = []
+        if typ == "N":
+            self._close()
+            self._invalidate()
+            self.seg_type, self.seg_len = "", 0
+            return out
+        if typ == self.seg_type:
+            if typ == "O" and cls == self.seg_last:
+                self._invalidate()  # blinking must alternate
+                self.seg_len = 1
+            else:
+                self.seg_len += 1
+        else:
+            was = self.seg_type
+            self._close()
+            self.pending = None
+            if was == "O" and typ == "C":
+                self._check_footer()
+            self.seg_type, self.seg_len = typ, 1
+        self.seg_last = cls
+        if self.pending is not None and typ == "C" and self.seg_len == self.min_zero:
+            bid, pos = self.pending, self.bitpos + 1  # position just after the footer's 0
+            self.pending = None
+            if self.last is not None and self.last[0] == bid and self.last[1] + packet_length(self.bits) == pos:
+                self.streak += 1
+            else:
+                self.streak = 1
+            self.last = (bid, pos)
+            if self.streak >= self.confirm:
+                out.append(Detection(bid, self.index - 1))
+        return out
+
+    def partial_bits(self) -> list[int] | None:
+        h = self.history
+        for start in range(len(h) - 4, -1, -1):
+            if h[start : start + 4] == [1, 1, 1, 0]:
+                data = h[start + 4 :]
+                return data[: self.bits] if len(data) <= self.bits else None
+        return None

@@ -6,7 +6,14 @@ decoder: SPEC §9.5.
 
 from __future__ import annotations
 
-from ringdot.protocol.packet import id_bits
+from collections import deque
+
+import numpy as np
+
+from ringdot.errors import RingdotError
+from ringdot.protocol.decoder import Detection, default_confirm
+from ringdot.protocol.packet import bits_to_id, id_bits
+from ringdot.protocol.upsook import HEADER_SPREAD, periodic_sides
 
 
 def packet_length(bits: int) -> int:
@@ -15,3 +22,88 @@ def packet_length(bits: int) -> int:
 
 def encode_symbols(beacon_id: int, bits: int) -> str:
     return "FM" + "".join("M" if x else "S" for x in id_bits(beacon_id, bits))
+
+
+# ---------------------------------------------------------------------------------------------- decoder
+
+
+class UfsookDecoder:
+    """Streaming UFSOOK decoder (SPEC §9.5): two samples per symbol, packet F M d1…dB (2M samples).
+
+    The last ``confirm``·2M + 2 samples must be whole packets: two header samples at the start of every packet
+    and at the end, checked with :func:`ringdot.protocol.upsook.periodic_sides`; the SFD pair must differ
+    (MARK); a data pair that differs is 1 (MARK), an equal pair 0 (SPACE); all packets must agree.
+    """
+
+    def __init__(
+        self,
+        bits: int,
+        *,
+        threshold: float | None = None,
+        confirm: int | None = None,
+        margin: float | None = None,
+        min_swing: float = 0.0,
+    ) -> None:
+        self.bits = bits
+        self.m = packet_length(bits)
+        self.n = 2 * self.m  # samples per packet
+        self.threshold = threshold
+        self.confirm = default_confirm(self.m, bits) if confirm is None else int(confirm)
+        if self.confirm < 1:
+            raise RingdotError(f"confirm must be at least 1, got {confirm!r}")
+        self.margin = (0.2 if threshold is None else 0.05) if margin is None else float(margin)
+        self.min_swing = float(min_swing)
+        self.size = self.confirm * self.n + 2
+        self.head_mask = np.zeros(self.size, dtype=bool)
+        self.head_mask[:: self.n] = True
+        self.head_mask[1 :: self.n] = True
+        self.reset()
+
+    def reset(self) -> None:
+        self.index = 0
+        self.buf: deque[float] = deque(maxlen=self.size)
+        self.locked_at = -1
+
+    def push(self, x: float) -> list[Detection]:
+        i = self.index
+        self.index += 1
+        self.buf.append(x)
+        if len(self.buf) < self.size:
+            return []
+        buf = self.buf
+        lo, hi = min(buf), max(buf)
+        tol = HEADER_SPREAD * (hi - lo)
+        if abs(x - buf[-2]) > tol or abs(x - buf[-1 - self.n]) > tol:
+            return []
+        w = np.fromiter(buf, dtype=np.float64, count=self.size)
+        sides = periodic_sides(
+            w, self.head_mask, margin=self.margin, strict=self.threshold is None, threshold=self.threshold,
+            min_swing=self.min_swing,
+        )  # fmt: skip
+        if sides is None or sides[1]:
+            return []  # one-sided is impossible: the SFD MARK has one sample on each side
+        sides = sides[0]
+        bid = None
+        for j in range(self.confirm):
+            s = sides[j * self.n + 2 : (j + 1) * self.n].tolist()
+            if s[0] == s[1]:
+                return []  # the SFD must be a MARK
+            v = bits_to_id([1 if s[k] != s[k + 1] else 0 for k in range(2, len(s), 2)])
+            if bid is None:
+                bid = v
+            elif v != bid:
+                return []
+        self.locked_at = i
+        return [Detection(int(bid), i)]
+
+    def partial_bits(self) -> list[int] | None:
+        if self.locked_at < 0:
+            return None
+        k = self.index - 1 - self.locked_at
+        if not 0 <= k < self.n:
+            return None
+        recent = list(self.buf)[len(self.buf) - k :] if k else []
+        hdr = self.buf[-1 - k]
+        ref = hdr if self.threshold is None else self.threshold
+        pairs = [(recent[a] >= ref, recent[a + 1] >= ref) for a in range(2, len(recent) - 1, 2)]
+        return [1 if p != q else 0 for p, q in pairs]

@@ -5,7 +5,13 @@ Encoder: SPEC §3.3. Decoder (three-level header detection, SFD comparison eq. 3
 
 from __future__ import annotations
 
-from ringdot.protocol.packet import id_bits
+from collections import deque
+
+import numpy as np
+
+from ringdot.errors import RingdotError
+from ringdot.protocol.decoder import Detection, default_confirm
+from ringdot.protocol.packet import bits_to_id, id_bits
 
 
 def packet_length(bits: int) -> int:
@@ -14,3 +20,151 @@ def packet_length(bits: int) -> int:
 
 def encode_symbols(beacon_id: int, bits: int) -> str:
     return "FM" + "".join("M" if x else "S" for x in id_bits(beacon_id, bits))
+
+
+# ---------------------------------------------------------------------------------------------- decoder
+
+#: header samples of one window may differ by this fraction of the window's range
+HEADER_SPREAD = 0.1
+#: a cluster (the samples on one side of the header level) may spread over this fraction of the range
+CLUSTER_SPREAD = 0.25
+
+
+def periodic_sides(
+    w: np.ndarray,
+    head_mask: np.ndarray,
+    *,
+    margin: float,
+    strict: bool,
+    threshold: float | None,
+    min_swing: float = 0.0,
+) -> tuple[np.ndarray, bool] | None:
+    """Three-level check of a window that should hold whole packets (SPEC §9.4).
+
+    ``head_mask`` marks the header samples (HF, half intensity). Returns, for every sample, +1 (H) or −1 (L)
+    (header samples 0), or None when the window does not look like packets: header samples not alike, a
+    non-header sample within ``margin``·range of the header level, the header level not centred between the
+    two clusters, or a cluster wider than CLUSTER_SPREAD·range (a one-sided window — an all-ones ID — always
+    gets that check, both sides only when ``strict``). Bits are decided against the header level, or against
+    ``threshold`` when given (eq. 3.6). The flag says whether all non-header samples were on one side.
+    """
+    lo, hi = float(w.min()), float(w.max())
+    r = hi - lo
+    if r <= min_swing or r <= 0.0:
+        return None
+    hv = w[head_mask]
+    if float(hv.max() - hv.min()) > HEADER_SPREAD * r:
+        return None
+    f = float(hv.mean())
+    others = w[~head_mask]
+    d = others - f
+    if np.any(np.abs(d) < margin * r):
+        return None
+    up = others[d > 0]
+    dn = others[d < 0]
+    if up.size and dn.size:
+        mu, md = float(up.mean()), float(dn.mean())
+        if abs(f - 0.5 * (mu + md)) > 0.25 * (mu - md):
+            return None
+        if strict and (
+            float(up.max() - up.min()) > CLUSTER_SPREAD * r or float(dn.max() - dn.min()) > CLUSTER_SPREAD * r
+        ):
+            return None
+        one_sided = False
+    else:
+        side = up if up.size else dn
+        if float(side.max() - side.min()) > CLUSTER_SPREAD * r:
+            return None
+        one_sided = True
+    sides = np.zeros(w.size, dtype=np.int8)
+    ref = f if threshold is None else threshold
+    sides[~head_mask] = np.where(others >= ref, 1, -1)
+    return sides, one_sided
+
+
+class UpsookDecoder:
+    """Streaming UPSOOK decoder (SPEC §9.4): one sample per symbol, packet F M d1…dB.
+
+    The last ``confirm``·M + 1 samples must be ``confirm`` whole packets with header samples every M samples
+    (:func:`periodic_sides`); each bit is 1 when its sample is on the same side as the packet's SFD sample
+    (eq. 3.5); all packets of the window must carry the same ID. A one-sided window (only the all-ones ID
+    gives one: every sample equals the SFD) is ambiguous with two-level noise, so it must repeat for
+    ``2·confirm`` consecutive packets before the ID is reported.
+    """
+
+    def __init__(
+        self,
+        bits: int,
+        *,
+        threshold: float | None = None,
+        confirm: int | None = None,
+        margin: float | None = None,
+        min_swing: float = 0.0,
+    ) -> None:
+        self.bits = bits
+        self.m = packet_length(bits)
+        self.threshold = threshold
+        self.confirm = default_confirm(self.m, bits) if confirm is None else int(confirm)
+        if self.confirm < 1:
+            raise RingdotError(f"confirm must be at least 1, got {confirm!r}")
+        self.margin = (0.2 if threshold is None else 0.05) if margin is None else float(margin)
+        self.min_swing = float(min_swing)
+        self.size = self.confirm * self.m + 1
+        self.head_mask = np.zeros(self.size, dtype=bool)
+        self.head_mask[:: self.m] = True
+        self.reset()
+
+    def reset(self) -> None:
+        self.index = 0
+        self.buf: deque[float] = deque(maxlen=self.size)
+        self.locked_at = -1
+        self.one_sided_run = 0
+
+    def push(self, x: float) -> list[Detection]:
+        i = self.index
+        self.index += 1
+        self.buf.append(x)
+        if len(self.buf) < self.size:
+            return []
+        buf = self.buf
+        lo, hi = min(buf), max(buf)
+        if abs(x - buf[-1 - self.m]) > HEADER_SPREAD * (hi - lo):
+            return []
+        w = np.fromiter(buf, dtype=np.float64, count=self.size)
+        sides = periodic_sides(
+            w, self.head_mask, margin=self.margin, strict=self.threshold is None, threshold=self.threshold,
+            min_swing=self.min_swing,
+        )  # fmt: skip
+        if sides is None:
+            return []
+        sides, one_sided = sides
+        if one_sided:
+            self.one_sided_run = self.one_sided_run + 1 if self.locked_at == i - self.m else 1
+        else:
+            self.one_sided_run = 0
+        self.locked_at = i
+        if one_sided and self.one_sided_run < 2 * self.confirm:
+            return []
+        bid = None
+        for j in range(self.confirm):
+            s = sides[j * self.m + 1 : (j + 1) * self.m]
+            v = bits_to_id([1 if b == s[0] else 0 for b in s[1:].tolist()])
+            if bid is None:
+                bid = v
+            elif v != bid:
+                return []
+        return [Detection(int(bid), i)]
+
+    def partial_bits(self) -> list[int] | None:
+        if self.locked_at < 0:
+            return None
+        k = self.index - 1 - self.locked_at  # samples since the last header
+        if not 0 <= k < self.m:
+            return None
+        recent = list(self.buf)[len(self.buf) - k :] if k else []
+        hdr = self.buf[-1 - k]
+        if k < 2:
+            return []
+        ref = hdr if self.threshold is None else self.threshold
+        sfd = recent[0] >= ref
+        return [1 if (v >= ref) == sfd else 0 for v in recent[1:]]

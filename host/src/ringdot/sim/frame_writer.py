@@ -22,15 +22,16 @@ from ringdot.sim.render import Renderer
 VIDEO_SUFFIXES = (".mkv",)
 
 
-@functools.lru_cache(maxsize=1)
-def ffv1_round_trips() -> bool:
-    """True when the installed OpenCV writes and reads back 8-bit grey FFV1 video bit-exactly."""
+@functools.lru_cache(maxsize=8)
+def ffv1_round_trips(width: int = 64, height: int = 48) -> bool:
+    """True when the installed OpenCV writes and reads back 8-bit grey FFV1 video of this frame
+    size bit-exactly (odd sizes, for one, come back cropped)."""
     rng = np.random.default_rng(7)
-    frames = [rng.integers(0, 256, (48, 64), dtype=np.uint8) for _ in range(3)]
+    frames = [rng.integers(0, 256, (height, width), dtype=np.uint8) for _ in range(2)]
     with tempfile.TemporaryDirectory(prefix="ringdot-ffv1-") as tmp:
         path = os.path.join(tmp, "probe.mkv")
         writer = cv2.VideoWriter(
-            path, cv2.VideoWriter_fourcc(*"FFV1"), 30.0, (64, 48), isColor=False
+            path, cv2.VideoWriter_fourcc(*"FFV1"), 30.0, (width, height), isColor=False
         )
         if not writer.isOpened():
             return False
@@ -38,7 +39,9 @@ def ffv1_round_trips() -> bool:
             writer.write(f)
         writer.release()
         got = read_video(path)
-    return len(got) == len(frames) and all(np.array_equal(a, b) for a, b in zip(got, frames))
+    return len(got) == len(frames) and all(
+        a.shape == b.shape and np.array_equal(a, b) for a, b in zip(got, frames, strict=True)
+    )
 
 
 def read_video(path: str | os.PathLike) -> list[np.ndarray]:
@@ -75,12 +78,14 @@ class FrameSink:
         self.is_video = self.path.suffix.lower() in VIDEO_SUFFIXES
         if self.is_video and bit_depth > 8:
             raise RingdotError(
-                f"{self.path}: FFV1 output holds 8-bit frames; write a PNG folder for bit depth {bit_depth}"
+                f"{self.path}: FFV1 output holds 8-bit frames; "
+                f"write a PNG folder for bit depth {bit_depth}"
             )
-        if self.is_video and not ffv1_round_trips():
+        if self.is_video and not ffv1_round_trips(int(width), int(height)):
             fallback = self.path.with_suffix("")
             sys.stderr.write(
-                f"ringdot: warning: this OpenCV cannot write lossless FFV1; writing PNG frames to {fallback}/\n"
+                f"ringdot: warning: OpenCV cannot write {width}x{height} FFV1 video losslessly "
+                f"here; writing PNG frames to {fallback}/\n"
             )
             self.path, self.is_video = fallback, False
         parent = self.path.parent if str(self.path.parent) else Path(".")
@@ -162,7 +167,8 @@ def render_to(
     progress_bar: bool = True,
 ) -> Path:
     """Render every frame of ``renderer`` into ``out`` (.mkv or PNG folder) and the optional truth
-    JSONL, with a progress bar on a terminal; returns the path written (PNG fallback if FFV1 fails)."""
+    JSONL, with a progress bar on a terminal; returns the path written (PNG folder if FFV1
+    is unavailable)."""
     sink = FrameSink(
         out,
         renderer.camera.width,

@@ -12,13 +12,22 @@ the exposure window, i.e. its exact on-fraction from the source's ``on_time(t0, 
 of the firmware simulator or the Python encoders), times gain; then shot + read noise, rounding,
 saturation and bit depth. Mirrors add dimmer mirrored copies of beacons (outliers), occluders
 (world rectangles) and hidden intervals remove beacons or parts of them.
+
+In-process use (the demo, the vision tests)::
+
+    r = Renderer(site, camera, trajectory, sources, read_noise=2.0, jitter_s=1e-4, seed=1)
+    for index, t, image in r.frames(): ...          # uint8 (or uint16) H x W frames
+    for image, truth in r.frames_with_truth(): ...  # truth.views: projected centres per beacon
+    r.render_to("v.mkv", "truth.jsonl")             # lossless FFV1 (or a PNG folder) + JSONL
 """
 
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field, replace
+from pathlib import Path
 from typing import Protocol
 
 import cv2
@@ -26,7 +35,7 @@ import numpy as np
 
 from ringdot.camera.model import CameraModel
 from ringdot.sim.scene import Hidden, Mirror, Occluder, RenderSettings
-from ringdot.sim.trajectory import Pose, Trajectory, rotation_world_from_camera
+from ringdot.sim.trajectory import Pose, Trajectory
 from ringdot.site import Site
 
 _RIM_POINTS = 24
@@ -75,7 +84,7 @@ class BeaconView:
 
 @dataclass(frozen=True)
 class FrameTruth:
-    """Ground truth of one rendered frame (DESIGN.md ground-truth JSONL plus the projected centres)."""
+    """Ground truth of one frame (DESIGN.md ground-truth JSONL plus the projected centres)."""
 
     frame: int
     t: float
@@ -93,6 +102,7 @@ class FrameTruth:
         }
         if self.pose.tilt is not None:
             d["tilt"] = [float(self.pose.tilt[0]), float(self.pose.tilt[1])]
+            d["gravity"] = [float(g) for g in self.pose.gravity_in_camera]  # camera frame, unit
         d["beacons"] = [v.to_json() for v in self.views]
         return d
 
@@ -223,7 +233,7 @@ class Renderer:
 
     # ------------------------------------------------------------------ noise
     def _build_noise_pool(self, rng: np.random.Generator) -> list[np.ndarray]:
-        """Background frames (black level + read noise, quantised) with a margin for random offsets."""
+        """Background frames (black level + read noise, quantised), with margins for offsets."""
         s = self.settings
         h, w = self.camera.height, self.camera.width
         dtype = np.uint8 if s.bit_depth <= 8 else np.uint16
@@ -337,17 +347,12 @@ class Renderer:
             cam_rays = (world - origin) @ rot  # rows: R^T (p - c)
             uv_all = cam.ray_to_pixel(cam_rays).reshape(len(emitters), _RIM_POINTS + 1, 2)
             margin = 1.5 + 3.0 * s.blur_sigma
-            for e, uv in zip(emitters, uv_all):
-                cu, cv = uv[0]
-                if not np.isfinite(uv[0]).all():
+            for e, uv in zip(emitters, uv_all, strict=True):
+                view = self._centre_view(e, uv[0], origin, occluders)
+                if view is None:
                     continue
-                in_img = bool(cam.contains(uv[:1])[0])
-                occluded = (
-                    e.hidden or self._blocked(e, origin, (e.centre - origin)[None, :], occluders)[0]
-                )
-                views.append(
-                    BeaconView(e.key, float(cu), float(cv), e.kind, in_img, bool(occluded))
-                )
+                views.append(view)
+                cu, cv = view.u, view.v
                 finite = uv[np.isfinite(uv).all(axis=1)]
                 u0 = max(int(math.floor(finite[:, 0].min() - margin)), 0)
                 u1 = min(int(math.ceil(finite[:, 0].max() + margin)), cam.width - 1)
@@ -374,7 +379,7 @@ class Renderer:
             boxes: list[tuple[int, int, int, int]] = []
             rays = cam.pixel_to_ray(np.concatenate(grids)) @ rot.T  # world directions
             start = 0
-            for (e, u0, u1, v0, v1), n in zip(patches, sizes):
+            for (e, u0, u1, v0, v1), n in zip(patches, sizes, strict=True):
                 d = rays[start : start + n]
                 start += n
                 signal = self._patch_signal(e, origin, d, occluders)
@@ -398,7 +403,7 @@ class Renderer:
     def _blocked(
         self, e: _Emitter, origin: np.ndarray, dirs: np.ndarray, occluders: list[Occluder]
     ) -> np.ndarray:
-        """(M,) rays (world, from the camera, length = distance to the emitter plane) blocked by an occluder."""
+        """(M,) rays (world, from the camera, as long as the path to the emitter): blocked?"""
         blocked = np.zeros(len(dirs), dtype=bool)
         if not occluders:
             return blocked
@@ -434,8 +439,8 @@ class Renderer:
         return signal
 
     def _finish_boxes(self, image: np.ndarray, boxes: list[tuple[int, int, int, int]]) -> None:
-        """Turn the accumulated signal inside ``boxes`` into pixel values: black level, shot and read
-        noise, rounding, saturation. Overlapping boxes are merged first so each pixel is drawn once."""
+        """Turn the accumulated signal inside ``boxes`` into pixel values: black level, shot and
+        read noise, rounding, saturation. Overlapping boxes are merged first (each pixel once)."""
         s = self.settings
         for u0, u1, v0, v1 in _merge_boxes(boxes):
             sig = self._canvas[v0 : v1 + 1, u0 : u1 + 1]
@@ -462,37 +467,46 @@ class Renderer:
             yield truth.frame, truth.t, image
 
     def frames_with_truth(self) -> Iterator[tuple[np.ndarray, FrameTruth]]:
+        """(image, ground truth) for every emitted frame."""
         for i in range(len(self)):
             yield self.render(i)
+
+    def render_to(
+        self, out: str | os.PathLike, truth: str | os.PathLike | None = None, progress: bool = True
+    ) -> Path:
+        """Write all frames to ``out`` (.mkv FFV1 or a PNG folder) and optional truth JSONL."""
+        from ringdot.sim.frame_writer import render_to
+
+        return render_to(self, out, truth, progress)
 
     def truth(self, frame_pos: int) -> FrameTruth:
         """Ground truth only (no image) of the ``frame_pos``-th emitted frame."""
         t = float(self.frame_time[frame_pos])
         pose = self.pose_at(t)
         origin = np.asarray(pose.position, dtype=float)
-        rot = pose.rotation
         occluders = [o for o in self.occluders if o.active(t)]
+        emitters = [e for e in self._emitters(frame_pos, t) if self._faces_camera(e, origin)]
         views = []
-        for e in self._emitters(frame_pos, t):
-            if not self._faces_camera(e, origin):
-                continue
-            uv = self.camera.ray_to_pixel(((e.centre - origin) @ rot)[None, :])
-            if not np.isfinite(uv).all():
-                continue
-            occluded = (
-                e.hidden or self._blocked(e, origin, (e.centre - origin)[None, :], occluders)[0]
-            )
-            views.append(
-                BeaconView(
-                    e.key,
-                    float(uv[0, 0]),
-                    float(uv[0, 1]),
-                    e.kind,
-                    bool(self.camera.contains(uv)[0]),
-                    bool(occluded),
-                )
-            )
+        if emitters:
+            centres = np.array([e.centre for e in emitters])
+            uv = self.camera.ray_to_pixel((centres - origin) @ pose.rotation)
+            for e, c in zip(emitters, uv, strict=True):
+                view = self._centre_view(e, c, origin, occluders)
+                if view is not None:
+                    views.append(view)
         return FrameTruth(int(self.frame_index[frame_pos]), t, pose, views)
+
+    def _centre_view(
+        self, e: _Emitter, uv: np.ndarray, origin: np.ndarray, occluders: list[Occluder]
+    ) -> BeaconView | None:
+        """Ground truth of an emitter from its projected centre (None outside the field of view)."""
+        if not np.isfinite(uv).all():
+            return None
+        in_image = bool(self.camera.contains(uv[None, :])[0])
+        occluded = e.hidden or bool(
+            self._blocked(e, origin, (e.centre - origin)[None, :], occluders)[0]
+        )
+        return BeaconView(e.key, float(uv[0]), float(uv[1]), e.kind, in_image, occluded)
 
 
 def _merge_boxes(boxes: list[tuple[int, int, int, int]]) -> list[tuple[int, int, int, int]]:
@@ -516,5 +530,5 @@ def _merge_boxes(boxes: list[tuple[int, int, int, int]]) -> list[tuple[int, int,
 
 def project_point(camera: CameraModel, pose: Pose, point: np.ndarray) -> np.ndarray:
     """Pixel (u, v) of a world point seen from ``pose`` (NaN outside the field of view)."""
-    rot = rotation_world_from_camera(pose.heading, *(pose.tilt or (0.0, 0.0)))
-    return camera.ray_to_pixel(((np.asarray(point, float) - pose.position) @ rot)[None, :])[0]
+    rays = (np.asarray(point, dtype=float).reshape(1, 3) - pose.position) @ pose.rotation
+    return camera.ray_to_pixel(rays)[0]

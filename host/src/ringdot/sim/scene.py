@@ -18,9 +18,10 @@ def _vec3(v: object, name: str) -> np.ndarray:
 
 @dataclass(frozen=True, eq=False)
 class Mirror:
-    """A specular plane (polished floor, glass wall) through ``point`` with unit ``normal`` toward the
-    room. Beacons in front of it appear a second time, mirrored, ``reflectance`` times as bright,
-    while the camera is in front of it too. ``ids`` limits which beacons reflect (None: all)."""
+    """A specular plane (polished floor, glass wall) through ``point`` with unit ``normal``
+    toward the room. Beacons in front of it appear a second time, mirrored, ``reflectance``
+    times as bright, while the camera is in front of it too. ``ids`` limits which beacons reflect
+    (None: all)."""
 
     point: np.ndarray
     normal: np.ndarray
@@ -75,7 +76,7 @@ class Occluder:
         t_start: float = -math.inf,
         t_end: float = math.inf,
     ) -> Occluder:
-        """An axis-aligned horizontal rectangle [x0, x1] x [y0, y1] at height z (a shelf, a beam)."""
+        """Axis-aligned horizontal rectangle [x0, x1] x [y0, y1] at height z (a shelf, a beam)."""
         return Occluder(
             np.array([x0, y0, z]),
             np.array([x1 - x0, 0.0, 0.0]),
@@ -88,7 +89,7 @@ class Occluder:
         return self.t_start <= t < self.t_end
 
     def hit_distance(self, origin: np.ndarray, dirs: np.ndarray) -> np.ndarray:
-        """(M,) ray parameter s > 0 where rays origin + s*dir hit the parallelogram; inf where they miss."""
+        """(M,) ray parameter s > 0 where origin + s*dir hits the parallelogram; inf on a miss."""
         n = np.cross(self.edge_u, self.edge_v)
         denom = dirs @ n
         with np.errstate(divide="ignore", invalid="ignore"):
@@ -106,7 +107,7 @@ class Occluder:
 
 @dataclass(frozen=True)
 class Hidden:
-    """Beacon ``id`` is not seen directly while ``t_start <= t < t_end`` (its reflections still are)."""
+    """Beacon ``id`` is not seen directly while ``t_start <= t < t_end`` (reflections still are)."""
 
     id: int
     t_start: float
@@ -119,10 +120,10 @@ class RenderSettings:
 
     Photometry (eq. 2.3-2.5): a pixel fully covered by an LED that is on for the whole exposure
     reads ``gain * led_gain`` DN above ``black_level``; partial cover and partial on-time scale it
-    linearly. Noise: shot variance ``shot_noise * signal`` (DN^2) plus read noise ``read_noise`` DN rms,
-    then rounding, clipping to [0, saturation] (default 2^bit_depth - 1).
+    linearly. Noise: shot variance ``shot_noise * signal`` (DN^2) plus read noise ``read_noise``
+    DN rms, then rounding, clipping to [0, saturation] (default 2^bit_depth - 1).
     Timing: frame k starts its exposure at k / (fps + fps_error_hz) + jitter (uniform in
-    +-jitter_s); frames listed in ``drop_frames`` or drawn with probability ``drop_prob`` are skipped.
+    +-jitter_s); frames in ``drop_frames`` or drawn with probability ``drop_prob`` are skipped.
     Beacon k's clock reads phase_k + t * (1 + e_k): phase_k uniform in [0, phase_max_s) (default one
     frame period; ``phases`` overrides per id), e_k normal with ``clock_ppm`` ppm rms.
     """

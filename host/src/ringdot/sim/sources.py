@@ -19,7 +19,7 @@ TRACE_PATTERNS = ("*.trace", "*.txt", "*.edges")
 
 
 def default_led_keys(coding: str) -> str:
-    """Keys a coding uses when the site does not say: ring/dot where SPEC §3 allows it, else both."""
+    """Keys a coding uses when the site does not say: ring_dot where SPEC §3 allows, else both."""
     return "ring_dot" if coding in ("rupsook", "tupsook") else "both"
 
 
@@ -32,7 +32,7 @@ def trace_id(trace: EdgeTrace, path: str | os.PathLike) -> int:
 
 
 def load_trace_sources(directory: str | os.PathLike, site: Site) -> dict[int, EdgeTrace]:
-    """Read every edge trace in ``directory`` (``*.trace``, ``*.txt``, ``*.edges``), keyed by header id.
+    """Every edge trace in ``directory`` (``*.trace``, ``*.txt``, ``*.edges``), keyed by header id.
 
     Each id must be a beacon of the site and appear once; beacons without a trace are not drawn.
     """
@@ -58,8 +58,14 @@ def load_trace_sources(directory: str | os.PathLike, site: Site) -> dict[int, Ed
 
 
 def trace_end_s(trace: EdgeTrace) -> float:
-    """Last instant a trace describes (inf for periodic traces)."""
+    """Time of a trace's last edge (inf for periodic traces)."""
     return float("inf") if trace.period is not None else float(trace.t[-1])
+
+
+def short_traces(sources: dict[int, EdgeTrace], end_s: float) -> list[int]:
+    """Ids whose (non-periodic) trace has its last edge before ``end_s``: the renderer then holds
+    the last levels, which is only right for a beacon that really stopped changing."""
+    return sorted(bid for bid, tr in sources.items() if trace_end_s(tr) < end_s)
 
 
 def encoder_sources(site: Site, fps_nominal: float | None = None) -> dict[int, EdgeTrace]:

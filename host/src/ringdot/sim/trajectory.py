@@ -55,13 +55,13 @@ class Pose:
 
     @property
     def gravity_in_camera(self) -> np.ndarray:
-        """Unit gravity direction (world -z) in the camera frame, as an ideal accelerometer would give it."""
+        """Unit gravity direction (world -z) in the camera frame (what level_rays expects)."""
         return self.rotation.T @ np.array([0.0, 0.0, -1.0])
 
 
 @dataclass(frozen=True, eq=False)
 class Trajectory:
-    """Samples of the camera pose; between samples positions, heading (unwrapped) and tilt are linear."""
+    """Pose samples; between samples position, heading (unwrapped) and tilt are linear."""
 
     t: np.ndarray  # (N,) strictly increasing
     xyz: np.ndarray  # (N, 3)
@@ -90,7 +90,7 @@ class Trajectory:
         )
 
     def sample(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
-        """Interpolated (xyz (M,3), heading (M,), tilt (M,2) or None); clamped outside the sampled span."""
+        """Interpolated (xyz (M,3), heading (M,), tilt (M,2) or None); clamped outside the span."""
         times = np.asarray(times, dtype=float)
         if len(self.t) == 1:
             m = len(times)
@@ -114,7 +114,7 @@ class Trajectory:
 
 
 def load_trajectory(path: str | os.PathLike) -> Trajectory:
-    """Read a trajectory CSV: a header naming the columns (t,x,y,z,heading[,tilt_x,tilt_y]), then rows.
+    """Read a trajectory CSV: header t,x,y,z,heading[,tilt_x,tilt_y], then one row per sample.
 
     ``#`` lines and blank lines are ignored.
     """
@@ -185,7 +185,8 @@ def save_trajectory(traj: Trajectory, path: str | os.PathLike) -> None:
 class PathBuilder:
     """Piecewise path for tests and the demo: straights at a speed, arcs or turns in place, stops.
 
-    >>> traj = PathBuilder(0, 0, z=0.5).straight(4.0, speed=1.0).turn(math.pi / 2, radius=1.0).stop(1.0).build()
+    >>> b = PathBuilder(0, 0, z=0.5).straight(4.0, speed=1.0).turn(math.pi / 2, radius=1.0)
+    >>> traj = b.stop(1.0).build()
 
     The camera's heading follows the direction of travel (offset ``heading_offset``).
     """

@@ -1,7 +1,8 @@
 """Annotated video: each frame with its tracks (circle, track number, ID) drawn on it.
 
-Written losslessly (FFV1 in Matroska) when the OpenCV build has it, else MJPG; to a temporary file renamed on
-:meth:`AnnotatedVideoWriter.close`, so an interrupted run leaves no half-written video under the final name.
+Written losslessly (FFV1 in Matroska) when the OpenCV build has it, else MJPG; to a temporary file
+renamed on :meth:`AnnotatedVideoWriter.close`, so an interrupted run leaves no half-written video
+under the final name.
 """
 
 from __future__ import annotations
@@ -36,8 +37,26 @@ def draw_annotations(image: np.ndarray, fd: FrameDetections) -> np.ndarray:
             color = (255, 200, 0)
         cv2.circle(out, c, radius, color, 1 if r.visible else 1, cv2.LINE_AA)
         label = f"t{r.track}" + ("" if r.id is None else f" id{r.id}")
-        cv2.putText(out, label, (c[0] + radius + 2, c[1] - 2), cv2.FONT_HERSHEY_SIMPLEX, 0.4, color, 1, cv2.LINE_AA)
-    cv2.putText(out, f"frame {fd.frame}", (5, 15), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (200, 200, 200), 1, cv2.LINE_AA)
+        cv2.putText(
+            out,
+            label,
+            (c[0] + radius + 2, c[1] - 2),
+            cv2.FONT_HERSHEY_SIMPLEX,
+            0.4,
+            color,
+            1,
+            cv2.LINE_AA,
+        )
+    cv2.putText(
+        out,
+        f"frame {fd.frame}",
+        (5, 15),
+        cv2.FONT_HERSHEY_SIMPLEX,
+        0.45,
+        (200, 200, 200),
+        1,
+        cv2.LINE_AA,
+    )
     return out
 
 
@@ -50,17 +69,23 @@ class AnnotatedVideoWriter:
         self._writer: cv2.VideoWriter | None = None
         directory = self.path.parent if str(self.path.parent) else Path(".")
         directory.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{self.path.stem}.", suffix=self.path.suffix or ".mkv", dir=directory)
+        fd, tmp = tempfile.mkstemp(
+            prefix=f".{self.path.stem}.", suffix=self.path.suffix or ".mkv", dir=directory
+        )
         os.close(fd)
         self._tmp = Path(tmp)
 
     def _open(self, shape: tuple[int, int]) -> cv2.VideoWriter:
         h, w = shape
         for code in ("FFV1", "MJPG"):
-            wr = cv2.VideoWriter(str(self._tmp), cv2.VideoWriter_fourcc(*code), self.fps, (w, h), True)
+            wr = cv2.VideoWriter(
+                str(self._tmp), cv2.VideoWriter_fourcc(*code), self.fps, (w, h), True
+            )
             if wr.isOpened():
                 return wr
-        raise RingdotError(f"{self.path}: OpenCV cannot write a video here (no FFV1 or MJPG encoder)")
+        raise RingdotError(
+            f"{self.path}: OpenCV cannot write a video here (no FFV1 or MJPG encoder)"
+        )
 
     def write(self, image: np.ndarray, fd: FrameDetections) -> None:
         out = draw_annotations(image, fd)

@@ -1,11 +1,12 @@
-"""Detections JSONL (DESIGN.md contract): one object per frame
-``{frame, t, tracks: [{track, u, v, area, intensity, id|null}]}``.
+"""Detections JSONL (DESIGN.md contract): one object per frame ``{frame, t, tracks: [{track, u, v,
+area, intensity, id|null}]}``.
 
-Extensions (readers must ignore unknown keys): per track ``confirmed`` (the ID was confirmed over k packets) and
-``visible: false`` for a track shown at its predicted position while unseen (only when the pipeline is asked to);
-per frame ``dropped_before`` (frames missing before this one) when it is not 0. ``intensity`` is the sum of the raw
-pixel values over the blob (LSB), ``area`` its pixel count, ``u, v`` its centroid (u = column, v = row, px).
-Files are written to a temporary name and renamed when complete, so a reader never sees half a file.
+Extensions (readers must ignore unknown keys): per track ``confirmed`` (the ID was confirmed over k
+packets) and ``visible: false`` for a track shown at its predicted position while unseen (only when
+the pipeline is asked to); per frame ``dropped_before`` (frames missing before this one) when it is
+not 0. ``intensity`` is the sum of the raw pixel values over the blob (LSB), ``area`` its pixel
+count, ``u, v`` its centroid (u = column, v = row, px). Files are written to a temporary name and
+renamed when complete, so a reader never sees half a file.
 """
 
 from __future__ import annotations
@@ -57,7 +58,11 @@ class FrameDetections:
     dropped_before: int = 0
 
     def to_json(self) -> dict[str, Any]:
-        d: dict[str, Any] = {"frame": self.frame, "t": _num(self.t), "tracks": [r.to_json() for r in self.tracks]}
+        d: dict[str, Any] = {
+            "frame": self.frame,
+            "t": _num(self.t),
+            "tracks": [r.to_json() for r in self.tracks],
+        }
         if self.dropped_before:
             d["dropped_before"] = self.dropped_before
         return d
@@ -133,7 +138,9 @@ def iter_detections(path: str | Path) -> Iterator[FrameDetections]:
             try:
                 obj = json.loads(line)
             except json.JSONDecodeError as exc:
-                raise FormatError(src, n, f"expected one JSON object per line ({exc.msg})") from None
+                raise FormatError(
+                    src, n, f"expected one JSON object per line ({exc.msg})"
+                ) from None
             yield _parse_frame(obj, src, n)
 
 
@@ -181,5 +188,8 @@ def _parse_frame(obj: Any, src: str, n: int) -> FrameDetections:
             )
         )
     return FrameDetections(
-        frame=obj["frame"], t=float(obj["t"]), tracks=tracks, dropped_before=int(obj.get("dropped_before", 0))
+        frame=obj["frame"],
+        t=float(obj["t"]),
+        tracks=tracks,
+        dropped_before=int(obj.get("dropped_before", 0)),
     )

@@ -1,30 +1,33 @@
 """Image pre-processing and blob detection (dissertation §1.4, Figure 1.8).
 
-The pre-processor of §1.4 is: Gaussian filter -> binarisation at level Q -> dilations -> erosions (either
-morphological step may be bypassed, which turns "dilate, dilate, erode" into a close or an open). Blobs are the
-8-connected components of the binary image (OpenCV ``connectedComponentsWithStats``), each described by its area,
-centroid, bounding box and the mean / peak / summed raw intensity over its pixels.
+The pre-processor of §1.4 is: Gaussian filter -> binarisation at level Q -> dilations -> erosions
+(either morphological step may be bypassed, which turns "dilate, dilate, erode" into a close or an
+open). Blobs are the 8-connected components of the binary image (OpenCV
+``connectedComponentsWithStats``), each described by its area, centroid, bounding box and the mean /
+peak / summed raw intensity over its pixels.
 
 Two implementations with identical results:
 
 - :func:`full_frame_blobs` runs the steps on the whole frame. It is the reference.
-- :class:`Detector` runs them only in padded regions around bright pixels, so the cost follows the lit area rather
-  than the frame size. Why this is exact: every filter here is local. The blurred value of a pixel is a convex
-  combination of raw pixels at most ``r_g = ksize_g // 2`` away (Chebyshev distance), so a pixel can only pass the
-  threshold ``blur > Q`` if a raw pixel ``> Q`` lies within ``r_g``; each dilation grows the mask by at most
-  ``r_d``, erosions only shrink it. Hence every foreground pixel of the final mask lies within
-  ``G = r_g + n_dilate * r_d`` of a raw pixel ``> Q``, and its value depends only on raw pixels within
-  ``R = r_g + (n_dilate + n_erode) * r_d``. Candidate rectangles of raw pixels ``> Q`` (found with a row scan and
-  a column scan, O(frame) but with vectorised ``max`` only) are grown by ``G`` into "core" boxes; boxes that touch
-  (8-connectivity needs a gap of at least one pixel) are merged until none touch; each core box is processed in a
-  window grown by ``R + 1`` (clamped to the image, whose true border then gets the same border handling as the
-  full frame). Inside the core box and one pixel around it, all values equal the full-frame values, so the
-  components lying inside the core box are exactly the full-frame components.
+- :class:`Detector` runs them only in padded regions around bright pixels, so the cost follows the
+  lit area rather than the frame size. Why this is exact: every filter here is local. The blurred
+  value of a pixel is a convex combination of raw pixels at most ``r_g = ksize_g // 2`` away
+  (Chebyshev distance), so a pixel can only pass the threshold ``blur > Q`` if a raw pixel ``> Q``
+  lies within ``r_g``; each dilation grows the mask by at most ``r_d``, erosions only shrink it.
+  Hence every foreground pixel of the final mask lies within ``G = r_g + n_dilate * r_d`` of a raw
+  pixel ``> Q``, and its value depends only on raw pixels within ``R = r_g + (n_dilate + n_erode) *
+  r_d``. Candidate rectangles of raw pixels ``> Q`` (found with a row scan and a column scan,
+  O(frame) but with vectorised ``max`` only) are grown by ``G`` into "core" boxes; boxes that touch
+  (8-connectivity needs a gap of at least one pixel) are merged until none touch; each core box is
+  processed in a window grown by ``R + 1`` (clamped to the image, whose true border then gets the
+  same border handling as the full frame). Inside the core box and one pixel around it, all values
+  equal the full-frame values, so the components lying inside the core box are exactly the
+  full-frame components.
 
-Centroids: ``u, v`` are the geometric centroid (mean column, mean row of the component's pixels, the value
-``connectedComponentsWithStats`` reports and the one the dissertation uses); ``u_w, v_w`` are the raw-intensity
-weighted centroid over the same pixels (equal to the geometric one when all pixels are equally bright).
-Pixel coordinates: u = column, v = row, pixel centres at integers.
+Centroids: ``u, v`` are the geometric centroid (mean column, mean row of the component's pixels, the
+value ``connectedComponentsWithStats`` reports and the one the dissertation uses); ``u_w, v_w`` are
+the raw-intensity weighted centroid over the same pixels (equal to the geometric one when all pixels
+are equally bright). Pixel coordinates: u = column, v = row, pixel centres at integers.
 """
 
 from __future__ import annotations
@@ -42,7 +45,9 @@ class DetectorConfig:
     """Pre-processor settings (Figure 1.8). A kernel size of 0 bypasses that step."""
 
     threshold: float = 40.0
-    """Q: a blurred pixel is foreground when its value is strictly greater than Q (LSB of the raw image)."""
+    """Q: a blurred pixel is foreground when its value is strictly greater than Q (LSB of the raw
+    image).
+    """
     gauss_ksize: int = 5
     """Gaussian kernel size k_n (odd), 0 = no filter."""
     gauss_sigma: float = 0.0
@@ -58,7 +63,9 @@ class DetectorConfig:
         for name in ("gauss_ksize", "morph_ksize"):
             k = getattr(self, name)
             if k < 0 or (k > 0 and k % 2 == 0):
-                raise RingdotError(f"detector {name}: expected 0 or an odd positive integer, got {k}")
+                raise RingdotError(
+                    f"detector {name}: expected 0 or an odd positive integer, got {k}"
+                )
         if self.dilations < 0 or self.erosions < 0:
             raise RingdotError("detector dilations/erosions: expected non-negative counts")
         if self.min_area < 1:
@@ -148,9 +155,12 @@ def _components(
     keep: tuple[int, int, int, int] | None,
     min_area: int,
 ) -> list[Blob]:
-    """Blobs of ``mask`` (a window at offset x0, y0 of the frame). ``keep`` = (x_lo, y_lo, x_hi, y_hi) in window
-    coordinates, inclusive: only components whose bounding box lies inside it are returned."""
-    n, labels, stats, cents = cv2.connectedComponentsWithStats(mask, connectivity=8, ltype=cv2.CV_32S)
+    """Blobs of ``mask`` (a window at offset x0, y0 of the frame). ``keep`` = (x_lo, y_lo, x_hi, y_hi)
+    in window coordinates, inclusive: only components whose bounding box lies inside it are
+    returned."""
+    n, labels, stats, cents = cv2.connectedComponentsWithStats(
+        mask, connectivity=8, ltype=cv2.CV_32S
+    )
     out: list[Blob] = []
     for k in range(1, n):
         bx, by, bw, bh, area = (int(s) for s in stats[k])
@@ -208,9 +218,9 @@ def _runs(flags: np.ndarray) -> list[tuple[int, int]]:
 
 
 def candidate_boxes(raw: np.ndarray, threshold: float) -> list[tuple[int, int, int, int]]:
-    """Rectangles (x_lo, y_lo, x_hi, y_hi inclusive) that together contain every raw pixel above ``threshold``:
-    row bands whose row maximum exceeds it, split by column runs inside each band, then shrunk to the rows that
-    hold such pixels."""
+    """Rectangles (x_lo, y_lo, x_hi, y_hi inclusive) that together contain every raw pixel above
+    ``threshold``: row bands whose row maximum exceeds it, split by column runs inside each band,
+    then shrunk to the rows that hold such pixels."""
     boxes = []
     row_max = raw.max(axis=1)
     for r0, r1 in _runs(row_max > threshold):
@@ -227,8 +237,8 @@ def candidate_boxes(raw: np.ndarray, threshold: float) -> list[tuple[int, int, i
 def merge_boxes(
     boxes: list[tuple[int, int, int, int]], grow: int, width: int, height: int
 ) -> list[tuple[int, int, int, int]]:
-    """Grow boxes by ``grow`` (clamped to the image) and merge any two that overlap or touch (gap < 1 pixel),
-    repeating until no two touch."""
+    """Grow boxes by ``grow`` (clamped to the image) and merge any two that overlap or touch (gap < 1
+    pixel), repeating until no two touch."""
     cur = [
         (max(0, a - grow), max(0, b - grow), min(width - 1, c + grow), min(height - 1, d + grow))
         for a, b, c, d in boxes
@@ -241,8 +251,18 @@ def merge_boxes(
         for box in cur:
             for i, o in enumerate(out):
                 # Touching: ranges [a, c] and [o0, o2] closer than one empty pixel (8-connectivity).
-                if box[0] <= o[2] + 1 and o[0] <= box[2] + 1 and box[1] <= o[3] + 1 and o[1] <= box[3] + 1:
-                    out[i] = (min(o[0], box[0]), min(o[1], box[1]), max(o[2], box[2]), max(o[3], box[3]))
+                if (
+                    box[0] <= o[2] + 1
+                    and o[0] <= box[2] + 1
+                    and box[1] <= o[3] + 1
+                    and o[1] <= box[3] + 1
+                ):
+                    out[i] = (
+                        min(o[0], box[0]),
+                        min(o[1], box[1]),
+                        max(o[2], box[2]),
+                        max(o[3], box[3]),
+                    )
                     changed = True
                     break
             else:
@@ -252,7 +272,9 @@ def merge_boxes(
 
 
 class Detector:
-    """Blob detector restricted to regions around bright pixels; results equal :func:`full_frame_blobs`."""
+    """Blob detector restricted to regions around bright pixels; results equal
+    :func:`full_frame_blobs`.
+    """
 
     def __init__(self, config: DetectorConfig | None = None) -> None:
         self.config = config or DetectorConfig()
@@ -277,7 +299,8 @@ class Detector:
             if wx0 == cx0 - pad and wy0 == cy0 - pad and wx1 == cx1 + pad and wy1 == cy1 + pad:
                 packed.append(((wx0, wy0, wx1, wy1), keep))
                 continue
-            # A window clamped by the image border keeps the image's own border handling: processed alone.
+            # A window clamped by the image border keeps the image's own border
+            # handling: processed alone.
             window = np.ascontiguousarray(raw[wy0 : wy1 + 1, wx0 : wx1 + 1])
             blobs.extend(_components(self._pre.mask(window), window, wx0, wy0, keep, cfg.min_area))
         if packed:
@@ -290,9 +313,10 @@ class Detector:
         raw: np.ndarray,
         packed: list[tuple[tuple[int, int, int, int], tuple[int, int, int, int]]],
     ) -> list[Blob]:
-        """Windows away from the image border, placed side by side in one strip and processed with one call
-        per filter. Exact for the same reason as a single window: a core's values depend only on raw pixels of
-        its own window (``R + 1`` margin), whatever lies next to the window in the strip."""
+        """Windows away from the image border, placed side by side in one strip and processed with one
+        call per filter. Exact for the same reason as a single window: a core's values depend only
+        on raw pixels of its own window (``R + 1`` margin), whatever lies next to the window in the
+        strip."""
         widths = [x1 - x0 + 1 for (x0, _, x1, _), _ in packed]
         heights = [y1 - y0 + 1 for (_, y0, _, y1), _ in packed]
         offs = np.concatenate(([0], np.cumsum(widths)))
@@ -300,7 +324,9 @@ class Detector:
         for j, ((x0, y0, x1, y1), _) in enumerate(packed):
             strip[: heights[j], offs[j] : offs[j + 1]] = raw[y0 : y1 + 1, x0 : x1 + 1]
         mask = self._pre.mask(strip)
-        n, labels, stats, cents = cv2.connectedComponentsWithStats(mask, connectivity=8, ltype=cv2.CV_32S)
+        n, labels, stats, cents = cv2.connectedComponentsWithStats(
+            mask, connectivity=8, ltype=cv2.CV_32S
+        )
         if n <= 1:
             return []
         sw = strip.shape[1]
@@ -321,7 +347,12 @@ class Detector:
         keeps = np.array([k for _, k in packed])
         kx0 = keeps[win, 0] + offs[win]
         kx1 = keeps[win, 2] + offs[win]
-        inside = (bx >= kx0) & (bx + bw - 1 <= kx1) & (by >= keeps[win, 1]) & (by + bh - 1 <= keeps[win, 3])
+        inside = (
+            (bx >= kx0)
+            & (bx + bw - 1 <= kx1)
+            & (by >= keeps[win, 1])
+            & (by + bh - 1 <= keeps[win, 3])
+        )
         inside &= area >= self.config.min_area
         inside[0] = False
         out = []

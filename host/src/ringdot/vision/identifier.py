@@ -1,30 +1,42 @@
 """Beacon identifier (dissertation §1.4 "Beacon identifier", §4.2; Lookup paper §III-B code detection).
 
-Every track runs one protocol decoder per coding used in the site (``ringdot.protocol.make_decoder``), fed with
-one scalar per frame:
+Every track runs one protocol decoder per coding used in the site
+(``ringdot.protocol.make_decoder``), fed with one scalar per frame:
 
-- codings whose beacon is always visible (``led_keys: ring_dot``, and TUPSOOK, §4) carry the data in the blob
-  **area** (X = ring on is the larger blob); a frame where such a track is not seen (occlusion) resets its
-  decoders, because the missing sample cannot be guessed;
-- single-LED codings (``led_keys: both`` / ``ring``) carry it in the summed blob **intensity**; a frame where the
-  track is not seen is a dark sample and is fed as 0.
+- TUPSOOK carries the data in the blob **area** (X = ring on is the larger blob, the size-ratio rule
+  γ of §4.2);
+- RUPSOOK and the single-LED codings are fed the summed blob **intensity**. With ring/dot keys this
+  is the "ring/dot-weighted" value: X (ring on) integrates the larger LED, so X > Y as with the
+  area, but unlike the area the sum stays proportional to the LED's on-fraction during the exposure.
+  The area of a thresholded blob saturates (a ring lit for a fifth of the exposure already passes
+  the threshold Q), which widens RUPSOOK's unsafe interval λ (eq. 5.13–5.15) at exposure boundaries;
+  the linear sum keeps the adaptive threshold (eq. 5.18–5.20) at the 50 % on-fraction;
+- beacons that are never dark (``led_keys: ring_dot``, and TUPSOOK) reset their decoders on a frame
+  where the track is not seen (an occlusion: the sample cannot be guessed); for single-LED codings
+  (``both`` / ``ring``) such a frame is a dark sample and is fed as 0.
 
 Identification:
 
-- **full packet**: the decoder reports an ID; IDs outside the site's database for that coding are counted and ignored.
-- **prefix**: as soon as the bits received after a header (``decoder.partial_bits()``) are the leading bits of
-  exactly one known ID (and at least ``min_prefix_bits`` long), the track is identified provisionally; the prefix
-  database is a table per prefix length of prefix value -> IDs, built once from the site.
-- **confirmation**: an ID counts as confirmed after ``confirm_packets`` full packets agreeing with it.
-- **conflicts on one track**: every full packet is a vote; the track's ID is the one with most votes (a provisional
-  prefix ID has no vote and yields to the first packet that disagrees). Each change is reported as an event.
-- **two tracks with one ID** (e.g. a mirror reflection, or a split blob): the track with the larger fraction of
-  agreeing packets keeps it, ties broken by the brighter track (a reflection is dimmer than its beacon), then by the
-  earlier identification; the other shows no ID and the clash is reported.
-- **dropped frames** (reported by the frame source): the equivalent-sampling step of RUPSOOK (eq. 5.3–5.4) and the
-  one-sample-per-symbol codings assume one sample per frame period, so every decoder is reset (the IDs already
-  found are kept; the tracker bridges the gap with its prediction). Garbage from a gap therefore never reaches a
-  decoder.
+- **full packet**: the decoder reports an ID; IDs outside the site's database for that coding are
+  counted and ignored.
+- **prefix**: as soon as the bits received after a header (``decoder.partial_bits()``) are the
+  leading bits of exactly one known ID (and at least ``min_prefix_bits`` long), the track is
+  identified provisionally; the prefix database is a table per prefix length of prefix value -> IDs,
+  built once from the site. Prefixes of a packet that began while the decoder was warming up
+  (``warmup_samples``) are not used.
+- **confirmation**: an ID counts as confirmed after ``confirm_packets`` full packets agreeing with
+  it.
+- **conflicts on one track**: every full packet is a vote; the track's ID is the one with most votes
+  (a provisional prefix ID has no vote and yields to the first packet that disagrees). Each change
+  is reported as an event.
+- **two tracks with one ID** (e.g. a mirror reflection, or a split blob): the track with the larger
+  fraction of agreeing packets keeps it, ties broken by the brighter track (a reflection is dimmer
+  than its beacon), then by the earlier identification; the other shows no ID and the clash is
+  reported.
+- **dropped frames** (reported by the frame source): the equivalent-sampling step of RUPSOOK (eq.
+  5.3–5.4) and the one-sample-per-symbol codings assume one sample per frame period, so every
+  decoder is reset (the IDs already found are kept; the tracker bridges the gap with its
+  prediction). Garbage from a gap therefore never reaches a decoder.
 """
 
 from __future__ import annotations
@@ -38,6 +50,7 @@ from ringdot.errors import RingdotError
 from ringdot.vision.tracker import Track
 
 ALWAYS_VISIBLE_CODINGS = frozenset({"tupsook"})
+AREA_CODINGS = frozenset({"tupsook"})
 
 
 class Decoder(Protocol):
@@ -55,7 +68,9 @@ DecoderFactory = Callable[..., Decoder]
 
 @dataclass(frozen=True)
 class CodingGroup:
-    """The beacons of a site that share one coding configuration, and their IDs (the known-ID database)."""
+    """The beacons of a site that share one coding configuration, and their IDs (the known-ID
+    database).
+    """
 
     coding: str
     bits: int
@@ -64,11 +79,16 @@ class CodingGroup:
     ids: frozenset[int] = frozenset()
 
     @property
+    def always_visible(self) -> bool:
+        """The beacon never goes dark (ring/dot keys): a frame without its blob is an occlusion, not
+        data.
+        """
+        return self.coding in ALWAYS_VISIBLE_CODINGS or self.led_keys == "ring_dot"
+
+    @property
     def signal(self) -> str:
         """Per-frame scalar fed to the decoder: ``"area"`` or ``"intensity"``."""
-        if self.coding in ALWAYS_VISIBLE_CODINGS or self.led_keys == "ring_dot":
-            return "area"
-        return "intensity"
+        return "area" if self.coding in AREA_CODINGS else "intensity"
 
     @property
     def key(self) -> tuple[str, int, str, str]:
@@ -110,6 +130,15 @@ class IdentifierConfig:
     """Identify from a unique prefix before the full packet (known-ID database)."""
     min_prefix_bits: int = 2
     """Shortest prefix accepted for a provisional identification."""
+    warmup_samples: int = 10
+    """A prefix counts only for a packet that started more than this many samples after the decoder was
+    created or reset: until its window (W ≈ 10, eq. 5.18–5.20) has seen both levels, the adaptive
+    threshold can turn the first samples into a false header. Full packets are not affected (their
+    framing is checked)."""
+    decoder_confirm: int = 1
+    """Consecutive packets the protocol decoder itself needs before it reports an ID. The identifier
+    confirms IDs on its own (``confirm_packets``) and shows an ID from the first valid packet, so 1.
+    """
     decoder_options: dict[str, Any] = field(default_factory=dict)
     """Extra keyword arguments for ``make_decoder`` (e.g. ``window=10, gamma=1.25``)."""
 
@@ -127,10 +156,29 @@ class IdentityEvent:
     frame: int
     track: int
     kind: str
-    """``"prefix"``, ``"packet"``, ``"confirmed"``, ``"conflict"``, ``"duplicate"``, ``"unknown_id"``."""
+    """``"prefix"``, ``"packet"``, ``"confirmed"``, ``"conflict"``, ``"duplicate"``, ``"unknown_id"``.
+    """
     id: int | None
     other: int | None = None
     """Conflict: the previous ID; duplicate: the track that keeps the ID."""
+
+
+@dataclass
+class DecoderChannel:
+    """One decoder of one track, with the bookkeeping the prefix rule needs."""
+
+    decoder: Decoder
+    samples: int = 0
+    """Samples pushed since creation or the last reset."""
+    header_at: int = -1
+    """``samples`` when the packet now being received started (its partial bits restarted)."""
+    partial_len: int = -1
+
+    def reset(self) -> None:
+        self.decoder.reset()
+        self.samples = 0
+        self.header_at = -1
+        self.partial_len = -1
 
 
 @dataclass
@@ -138,7 +186,7 @@ class TrackIdentity:
     """Identification state of one track."""
 
     track: int
-    decoders: dict[tuple, Decoder]
+    decoders: dict[tuple, DecoderChannel]
     id: int | None = None
     source: str | None = None
     """``"prefix"`` or ``"packet"``."""
@@ -164,9 +212,11 @@ class TrackIdentity:
 
 def _default_factory() -> DecoderFactory:
     try:
-        from ringdot.protocol import make_decoder
+        from ringdot.protocol.decoder import make_decoder
     except ImportError as exc:  # pragma: no cover - only before the protocol package exists
-        raise RingdotError(f"identifier: ringdot.protocol.make_decoder is not available ({exc})") from exc
+        raise RingdotError(
+            f"identifier: ringdot.protocol make_decoder is not available ({exc})"
+        ) from exc
     return make_decoder
 
 
@@ -198,15 +248,22 @@ class Identifier:
     # -- bookkeeping -------------------------------------------------------------------------
     def _new_state(self, track: int) -> TrackIdentity:
         decs = {}
+        opts = self.config.decoder_options
         for g in self.groups:
-            decs[g.key] = self._factory(g.coding, g.bits, header=g.header, **self.config.decoder_options)
+            try:
+                dec = self._factory(
+                    g.coding, g.bits, header=g.header, confirm=self.config.decoder_confirm, **opts
+                )
+            except TypeError:  # a decoder without the ``confirm`` option
+                dec = self._factory(g.coding, g.bits, header=g.header, **opts)
+            decs[g.key] = DecoderChannel(dec)
         return TrackIdentity(track=track, decoders=decs)
 
     def reset_decoders(self) -> None:
         """Reset every decoder (a dropped frame); the IDs found so far stay."""
         for st in self.states.values():
-            for d in st.decoders.values():
-                d.reset()
+            for ch in st.decoders.values():
+                ch.reset()
 
     def forget(self, tracks: Iterable[Track]) -> None:
         for tr in tracks:
@@ -236,28 +293,39 @@ class Identifier:
         self._resolve_duplicates(frame)
 
     def _feed(self, frame: int, t: float, st: TrackIdentity, g: CodingGroup, tr: Track) -> None:
-        dec = st.decoders[g.key]
-        if g.signal == "area":
-            if tr.blob is None:
-                dec.reset()
+        ch = st.decoders[g.key]
+        if tr.blob is None:
+            if g.always_visible:
+                ch.reset()
                 return
-            x = float(tr.blob.area)
+            x = 0.0
         else:
-            x = tr.blob.intensity_sum if tr.blob is not None else 0.0
-        for det in dec.push(x) or ():
+            x = float(tr.blob.area) if g.signal == "area" else tr.blob.intensity_sum
+        dets = ch.decoder.push(x) or ()
+        ch.samples += 1
+        for det in dets:
             did = _decoded_id(det)
             if did not in self._prefix[g.key].ids:
                 self.unknown_ids += 1
                 self.events.append(IdentityEvent(frame, st.track, "unknown_id", did))
                 continue
             self._packet(frame, t, st, did)
-        if self.config.use_prefix and st.id is None:
-            bits = dec.partial_bits()
-            if bits is not None and len(bits) >= self.config.min_prefix_bits:
-                pid = self._prefix[g.key].unique(list(bits))
-                if pid is not None:
-                    st.id, st.source = pid, "prefix"
-                    self._identified(frame, t, st, "prefix")
+        if not self.config.use_prefix:
+            return
+        bits = ch.decoder.partial_bits()
+        n = -1 if bits is None else len(bits)
+        if n >= 0 and (ch.partial_len < 0 or n < ch.partial_len):
+            ch.header_at = ch.samples  # a new packet started
+        ch.partial_len = n
+        if (
+            st.id is None
+            and n >= self.config.min_prefix_bits
+            and ch.header_at > self.config.warmup_samples
+        ):
+            pid = self._prefix[g.key].unique(list(bits))
+            if pid is not None:
+                st.id, st.source = pid, "prefix"
+                self._identified(frame, t, st, "prefix")
 
     def _identified(self, frame: int, t: float, st: TrackIdentity, kind: str) -> None:
         if st.first_frame is None:
@@ -309,7 +377,9 @@ class Identifier:
             keeper.shown = True
             for s in ranked[1:]:
                 if s.shown:
-                    self.events.append(IdentityEvent(frame, s.track, "duplicate", bid, other=keeper.track))
+                    self.events.append(
+                        IdentityEvent(frame, s.track, "duplicate", bid, other=keeper.track)
+                    )
                 s.shown = False
 
     # -- summaries ---------------------------------------------------------------------------
@@ -319,4 +389,7 @@ class Identifier:
 
     def counts(self) -> dict[str, int]:
         c = Counter(e.kind for e in self.events)
-        return {k: int(c.get(k, 0)) for k in ("prefix", "packet", "confirmed", "conflict", "duplicate", "unknown_id")}
+        return {
+            k: int(c.get(k, 0))
+            for k in ("prefix", "packet", "confirmed", "conflict", "duplicate", "unknown_id")
+        }

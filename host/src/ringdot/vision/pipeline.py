@@ -1,10 +1,12 @@
-"""Frames -> detections: detector, tracker and identifier in one object (dissertation §1.4, Figure 1.7).
+"""Frames -> detections: detector, tracker and identifier in one object (dissertation §1.4, Figure
+1.7).
 
 In-process use (the demo, ``ringdot run``)::
 
-    pipe = Pipeline(site)
-    for fd in pipe.run(IteratorSource(renderer.frames(), fps=site.protocol.fps_nominal)):
-        ...                      # fd: FrameDetections {frame, t, tracks: [TrackRecord(track, u, v, area, intensity, id)]}
+    pipe = Pipeline(site) for fd in pipe.run(IteratorSource(renderer.frames(),
+    fps=site.protocol.fps_nominal)):
+        ...                      # fd: FrameDetections {frame, t, tracks: [TrackRecord(track, u, v,
+        area, intensity, id)]}
     pipe.summary()               # frames, dropped, tracks, identified IDs with their first frame
 
 or frame by frame: ``pipe.process(index, t, image, dropped_before=0)``.
@@ -24,7 +26,13 @@ from ringdot.vision.identifier import CodingGroup, DecoderFactory, Identifier, I
 from ringdot.vision.sources import Frame, FrameSource, GapDetector, IteratorSource
 from ringdot.vision.tracker import Tracker, TrackerConfig
 
-DEFAULT_LED_KEYS = {"rupsook": "ring_dot", "tupsook": "ring_dot", "upsook": "both", "ufsook": "both", "lookup": "both"}
+DEFAULT_LED_KEYS = {
+    "rupsook": "ring_dot",
+    "tupsook": "ring_dot",
+    "upsook": "both",
+    "ufsook": "both",
+    "lookup": "both",
+}
 
 
 def _field(obj: Any, name: str, default: Any = None) -> Any:
@@ -38,10 +46,10 @@ def _field(obj: Any, name: str, default: Any = None) -> Any:
 def groups_from_site(site: Any) -> list[CodingGroup]:
     """Coding groups (coding, bits, header, led_keys) of a site's beacons with their IDs.
 
-    A beacon's ``coding`` may be absent (the site's ``protocol`` defaults apply), a coding name, or a mapping /
-    object with any of ``coding`` (or ``name``), ``bits``, ``header``, ``led_keys``; a beacon's own ``led_keys``
-    overrides ``protocol.led_keys``. Without either, RUPSOOK and TUPSOOK use ``ring_dot`` (the trackable
-    ring/dot beacon), the other codings ``both``.
+    A beacon's ``coding`` may be absent (the site's ``protocol`` defaults apply), a coding name, or
+    a mapping / object with any of ``coding`` (or ``name``), ``bits``, ``header``, ``led_keys``; a
+    beacon's own ``led_keys`` overrides ``protocol.led_keys``. Without either, RUPSOOK and TUPSOOK
+    use ``ring_dot`` (the trackable ring/dot beacon), the other codings ``both``.
     """
     proto = _field(site, "protocol")
     d_coding = str(_field(proto, "coding", "rupsook")).lower()
@@ -62,7 +70,9 @@ def groups_from_site(site: Any) -> list[CodingGroup]:
             header = _field(c, "header", d_header)
             keys = _field(c, "led_keys", _field(b, "led_keys") or d_keys)
         if bits is None:
-            raise RingdotError(f"site beacons[{i}]: no 'bits' for coding {coding} (set protocol.bits)")
+            raise RingdotError(
+                f"site beacons[{i}]: no 'bits' for coding {coding} (set protocol.bits)"
+            )
         keys = str(keys if keys is not None else DEFAULT_LED_KEYS.get(coding, "both")).lower()
         if coding == "tupsook":
             keys = "ring_dot"
@@ -99,8 +109,12 @@ class Pipeline:
         self.dropped = 0
         self.dropped_events: list[tuple[int, int]] = []
 
-    def process(self, index: int, t: float, image: np.ndarray, dropped_before: int = 0) -> FrameDetections:
-        """Run one frame through the pipeline. ``dropped_before`` = frames missing since the previous call."""
+    def process(
+        self, index: int, t: float, image: np.ndarray, dropped_before: int = 0
+    ) -> FrameDetections:
+        """Run one frame through the pipeline. ``dropped_before`` = frames missing since the previous
+        call.
+        """
         if dropped_before:
             self.dropped += dropped_before
             self.dropped_events.append((index, dropped_before))
@@ -116,25 +130,50 @@ class Pipeline:
             if tr.blob is not None:
                 b = tr.blob
                 records.append(
-                    TrackRecord(tr.track_id, b.u, b.v, b.area, b.intensity_sum, bid, self.identifier.confirmed(tr.track_id))
+                    TrackRecord(
+                        tr.track_id,
+                        b.u,
+                        b.v,
+                        b.area,
+                        b.intensity_sum,
+                        bid,
+                        self.identifier.confirmed(tr.track_id),
+                    )
                 )
             elif self.include_hidden:
                 u, v = (float(x) for x in tr.position)
                 records.append(
-                    TrackRecord(tr.track_id, u, v, 0, 0.0, bid, self.identifier.confirmed(tr.track_id), visible=False)
+                    TrackRecord(
+                        tr.track_id,
+                        u,
+                        v,
+                        0,
+                        0.0,
+                        bid,
+                        self.identifier.confirmed(tr.track_id),
+                        visible=False,
+                    )
                 )
         return FrameDetections(index, t, records, dropped_before)
 
-    def run(self, source: FrameSource | Iterable, fps: float | None = None) -> Iterator[FrameDetections]:
-        """Process every frame of a source (a :class:`FrameSource`, or an iterable of ``(index, t, image)``)."""
+    def run(
+        self, source: FrameSource | Iterable, fps: float | None = None
+    ) -> Iterator[FrameDetections]:
+        """Process every frame of a source (a :class:`FrameSource`, or an iterable of ``(index, t,
+        image)``).
+        """
         if not isinstance(source, FrameSource):
-            source = IteratorSource(source, fps=fps or _field(_field(self.site, "protocol"), "fps_nominal"))
+            source = IteratorSource(
+                source, fps=fps or _field(_field(self.site, "protocol"), "fps_nominal")
+            )
         for frame in source:
             assert isinstance(frame, Frame)
             yield self.process(frame.index, frame.t, frame.image, frame.dropped_before)
 
     def summary(self) -> dict[str, Any]:
-        """Frames, dropped frames, tracks and identified IDs with the frame/time of their first identification."""
+        """Frames, dropped frames, tracks and identified IDs with the frame/time of their first
+        identification.
+        """
         ident = self.identifier
         return {
             "frames": self.frames,
@@ -142,7 +181,8 @@ class Pipeline:
             "dropped_events": [list(e) for e in self.dropped_events],
             "tracks": self.tracker._next_id,
             "identified": {
-                str(i): {"first_frame": f, "first_t": t} for i, (f, t) in sorted(ident.first_identified.items())
+                str(i): {"first_frame": f, "first_t": t}
+                for i, (f, t) in sorted(ident.first_identified.items())
             },
             "events": ident.counts(),
             "conflicts": [

@@ -1,9 +1,10 @@
 """Frame sources: cameras, video files, GStreamer pipelines, image folders and in-process iterators.
 
-Every source yields :class:`Frame` objects with an index, a timestamp (s) and a grayscale image. Gaps are
-detected, not ignored: a :class:`GapDetector` compares each frame with the previous one and sets
-``Frame.dropped_before`` to the number of frames missing in between — from an index gap when the source numbers
-its frames (renderer, hardware frame counters), otherwise from a timestamp gap larger than 1.5 nominal periods.
+Every source yields :class:`Frame` objects with an index, a timestamp (s) and a grayscale image.
+Gaps are detected, not ignored: a :class:`GapDetector` compares each frame with the previous one and
+sets ``Frame.dropped_before`` to the number of frames missing in between — from an index gap when
+the source numbers its frames (renderer, hardware frame counters), otherwise from a timestamp gap
+larger than 1.5 nominal periods.
 """
 
 from __future__ import annotations
@@ -95,9 +96,9 @@ class FrameSource:
 class VideoCaptureSource(FrameSource):
     """OpenCV VideoCapture: a camera index (V4L2), a video file or a GStreamer pipeline string.
 
-    Timestamps: the container / driver timestamp (``CAP_PROP_POS_MSEC``) when it advances, else index / fps.
-    Indices count the frames read, so gaps show up only in the timestamps (``CAP_PROP_POS_FRAMES`` is used when
-    the backend reports a jump).
+    Timestamps: the container / driver timestamp (``CAP_PROP_POS_MSEC``) when it advances, else
+    index / fps. Indices count the frames read, so gaps show up only in the timestamps
+    (``CAP_PROP_POS_FRAMES`` is used when the backend reports a jump).
     """
 
     def __init__(self, spec: int | str, fps: float | None = None) -> None:
@@ -146,9 +147,9 @@ _NUM = re.compile(r"(\d+)")
 
 
 class ImageFolderSource(FrameSource):
-    """Image files of a folder in natural order. The index is the last number in the file name (so a missing
-    file is a dropped frame), else the position; the time is index / fps, or from ``timestamps.txt`` /
-    ``frames.csv`` lines ``index,t`` when the folder has one."""
+    """Image files of a folder in natural order. The index is the last number in the file name (so a
+    missing file is a dropped frame), else the position; the time is index / fps, or from
+    ``timestamps.txt`` / ``frames.csv`` lines ``index,t`` when the folder has one."""
 
     def __init__(self, folder: str | Path, fps: float | None = None) -> None:
         self.folder = Path(folder)
@@ -157,7 +158,9 @@ class ImageFolderSource(FrameSource):
         files = [p for p in self.folder.iterdir() if p.suffix.lower() in IMAGE_SUFFIXES]
         if not files:
             raise RingdotError(f"{folder}: no image files ({', '.join(IMAGE_SUFFIXES)}) found")
-        self.files = sorted(files, key=lambda p: [int(s) if s.isdigit() else s for s in _NUM.split(p.name)])
+        self.files = sorted(
+            files, key=lambda p: [int(s) if s.isdigit() else s for s in _NUM.split(p.name)]
+        )
         self.fps = fps
         self.length = len(self.files)
         self.times: dict[int, float] = {}
@@ -186,7 +189,12 @@ def _read_times(path: Path) -> dict[int, float]:
     out: dict[int, float] = {}
     for n, line in enumerate(path.read_text().splitlines(), 1):
         s = line.strip()
-        if not s or s.startswith("#") or s.lower().startswith("frame") or s.lower().startswith("index"):
+        if (
+            not s
+            or s.startswith("#")
+            or s.lower().startswith("frame")
+            or s.lower().startswith("index")
+        ):
             continue
         parts = re.split(r"[,\s]+", s)
         try:
@@ -197,11 +205,13 @@ def _read_times(path: Path) -> dict[int, float]:
 
 
 class IteratorSource(FrameSource):
-    """Adapter for in-process frames, e.g. ``Renderer(...).frames()``: items are ``(index, t, image, ...)``
-    tuples (extra items such as ground truth are ignored), :class:`Frame` objects, or objects with ``index``,
-    ``t`` and ``image`` attributes."""
+    """Adapter for in-process frames, e.g. ``Renderer(...).frames()``: items are ``(index, t, image,
+    ...)`` tuples (extra items such as ground truth are ignored), :class:`Frame` objects, or objects
+    with ``index``, ``t`` and ``image`` attributes."""
 
-    def __init__(self, frames: Iterable, fps: float | None = None, length: int | None = None) -> None:
+    def __init__(
+        self, frames: Iterable, fps: float | None = None, length: int | None = None
+    ) -> None:
         self.frames = frames
         self.fps = fps
         self.length = length
@@ -218,8 +228,12 @@ class IteratorSource(FrameSource):
             yield int(index), float(t), _gray(np.asarray(image), "frame iterator")
 
 
-def open_source(video: str | None = None, camera: int | None = None, fps: float | None = None) -> FrameSource:
-    """The source named on a command line: ``--video`` (file, image folder or GStreamer string) or ``--camera``."""
+def open_source(
+    video: str | None = None, camera: int | None = None, fps: float | None = None
+) -> FrameSource:
+    """The source named on a command line: ``--video`` (file, image folder or GStreamer string) or
+    ``--camera``.
+    """
     if (video is None) == (camera is None):
         raise RingdotError("give exactly one of --video or --camera")
     if camera is not None:

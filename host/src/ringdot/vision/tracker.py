@@ -1,15 +1,18 @@
 """Multi-blob tracker (dissertation §1.4 "Object tracker", §4.2).
 
-For each frame: every track predicts its position with its own constant-velocity Kalman filter; the detected
-blobs are paired with the tracks by the optimal assignment (``scipy.optimize.linear_sum_assignment``) that
-minimises the sum of Euclidean distances between predicted and measured centroids, subject to every paired
-distance being below ``d_max``. Paired tracks get ``N_INVIS = 0`` and a Kalman update; unpaired tracks get
-``N_INVIS += 1`` and are purged once ``N_INVIS > N_INVIS_MAX``; unpaired blobs start new tracks. Each track keeps a
-history of centroid, area and intensity (the identifier reads the per-frame scalar from it).
+For each frame: every track predicts its position with its own constant-velocity Kalman filter; the
+detected blobs are paired with the tracks by the optimal assignment
+(``scipy.optimize.linear_sum_assignment``) that minimises the sum of Euclidean distances between
+predicted and measured centroids, subject to every paired distance being below ``d_max``. Blobs left
+over next to a paired blob (fragments of one beacon, see ``TrackerConfig.fragment_scale``) are
+merged into it. Paired tracks get ``N_INVIS = 0`` and a Kalman update; unpaired tracks get ``N_INVIS
++= 1`` and are purged once ``N_INVIS > N_INVIS_MAX``; unpaired blobs start new tracks. Each track
+keeps a history of centroid, area and intensity (the identifier reads the per-frame scalar from it).
 """
 
 from __future__ import annotations
 
+import math
 from collections import deque
 from dataclasses import dataclass, field
 
@@ -26,16 +29,23 @@ _FORBIDDEN = 1.0e9
 @dataclass(frozen=True)
 class TrackerConfig:
     d_max: float = 40.0
-    """Gate: largest distance (px) between a track's predicted position and the blob paired with it."""
+    """Gate: largest distance (px) between a track's predicted position and the blob paired with it.
+    """
     n_invis_max: int = 8
-    """A track not seen for more than this many consecutive frames is purged (§4.2 N_INVIS_MAX). Single-LED
-    codings hide the beacon during L symbols (at most LL, about 4 frames at SPB 3.6), so keep it above that."""
+    """A track not seen for more than this many consecutive frames is purged (§4.2 N_INVIS_MAX).
+    Single-LED codings hide the beacon during L symbols (at most LL, about 4 frames at SPB 3.6), so
+    keep it above that."""
     process_noise: float = 5.0e4
     """Kalman white-acceleration spectral density q (px²/s³)."""
     measurement_noise: float = 0.25
     """Kalman centroid variance r (px²)."""
     history: int = 512
     """Samples kept per track."""
+    fragment_scale: float = 1.5
+    """A blob left over by the assignment whose centroid lies within ``fragment_scale`` times the
+    radius of the largest blob a track has had (sqrt(area/π)) of the blob paired with that track is
+    a fragment of the same beacon (a dim, partly exposed ring breaking up in noise) and is merged
+    into it instead of starting a new track. 0 disables merging."""
 
     def __post_init__(self) -> None:
         if not self.d_max > 0:
@@ -76,6 +86,8 @@ class Track:
     first_frame: int
     n_invis: int = 0
     hits: int = 1
+    max_area: int = 0
+    """Largest blob area paired with the track so far (px)."""
     blob: Blob | None = None
     """Blob paired with the track in the latest frame (None when unseen)."""
     history: deque[TrackSample] = field(default_factory=deque)
@@ -87,6 +99,31 @@ class Track:
     @property
     def seen(self) -> bool:
         return self.blob is not None
+
+
+def merge_blobs(a: Blob, b: Blob) -> Blob:
+    """One blob made of two fragments: areas and intensities add, centroids combine with their weights."""
+    area = a.area + b.area
+    total = a.intensity_sum + b.intensity_sum
+    x0, y0 = min(a.bbox[0], b.bbox[0]), min(a.bbox[1], b.bbox[1])
+    x1 = max(a.bbox[0] + a.bbox[2], b.bbox[0] + b.bbox[2])
+    y1 = max(a.bbox[1] + a.bbox[3], b.bbox[1] + b.bbox[3])
+    if total > 0:
+        uw = (a.u_w * a.intensity_sum + b.u_w * b.intensity_sum) / total
+        vw = (a.v_w * a.intensity_sum + b.v_w * b.intensity_sum) / total
+    else:
+        uw, vw = (a.u * a.area + b.u * b.area) / area, (a.v * a.area + b.v * b.area) / area
+    return Blob(
+        u=(a.u * a.area + b.u * b.area) / area,
+        v=(a.v * a.area + b.v * b.area) / area,
+        area=area,
+        intensity_sum=total,
+        intensity_mean=total / area,
+        intensity_peak=max(a.intensity_peak, b.intensity_peak),
+        u_w=uw,
+        v_w=vw,
+        bbox=(x0, y0, x1 - x0, y1 - y0),
+    )
 
 
 class Tracker:
@@ -101,7 +138,9 @@ class Tracker:
         self._last_t: float | None = None
 
     def update(self, frame: int, t: float, blobs: list[Blob]) -> list[Track]:
-        """Advance to frame ``frame`` at time ``t`` (s) with this frame's blobs; returns the live tracks."""
+        """Advance to frame ``frame`` at time ``t`` (s) with this frame's blobs; returns the live
+        tracks.
+        """
         cfg = self.config
         dt = 0.0 if self._last_t is None else max(0.0, t - self._last_t)
         self._last_t = t
@@ -117,8 +156,25 @@ class Tracker:
 
         paired_tracks = {r for r, _ in pairs}
         paired_blobs = {c for _, c in pairs}
-        for r, c in pairs:
-            tr, b = self.tracks[r], blobs[c]
+        merged = {r: blobs[c] for r, c in pairs}
+        if cfg.fragment_scale > 0 and pairs:
+            for j, b in enumerate(blobs):
+                if j in paired_blobs:
+                    continue
+                best, best_d = None, math.inf
+                for r, c in pairs:
+                    reach = cfg.fragment_scale * math.sqrt(
+                        max(self.tracks[r].max_area, blobs[c].area) / math.pi
+                    )
+                    d = math.hypot(b.u - blobs[c].u, b.v - blobs[c].v)
+                    if d <= reach and d < best_d:
+                        best, best_d = r, d
+                if best is not None:
+                    merged[best] = merge_blobs(merged[best], b)
+                    paired_blobs.add(j)
+        for r, _ in pairs:
+            tr, b = self.tracks[r], merged[r]
+            tr.max_area = max(tr.max_area, b.area)
             tr.kf.update(b.u, b.v)
             tr.n_invis = 0
             tr.hits += 1
@@ -139,6 +195,7 @@ class Tracker:
                     ),
                     first_frame=frame,
                     blob=b,
+                    max_area=b.area,
                     history=deque(maxlen=cfg.history),
                 )
                 self._next_id += 1

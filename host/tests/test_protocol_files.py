@@ -1,0 +1,93 @@
+"""Edge-trace and samples files (DESIGN.md formats, SPEC §5): round trips and malformed input."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from ringdot.errors import FormatError
+from ringdot.protocol import (
+    EdgeTrace,
+    default_timing,
+    encode,
+    packet_edges,
+    read_samples,
+    read_trace,
+    write_samples,
+    write_trace,
+)
+
+
+def test_trace_round_trip_recovers_ticks(tmp_path):
+    p = encode("upsook", 21, 5, led_keys="both")
+    t = default_timing("upsook", 60.0, 5)
+    ticks, levels = packet_edges(p, t, 3)
+    tr = EdgeTrace.from_edges(ticks, levels, t.clock_hz, header={"coding": "upsook", "id": "21", "bits": "5"})
+    path = tmp_path / "a.trace"
+    write_trace(path, tr, t.clock_hz)
+    text = path.read_text().splitlines()
+    assert "# clock_hz=16000000" in text and "# coding=upsook" in text
+    first = [ln for ln in text if not ln.startswith("#")][:2]
+    assert first[0] == "0 1 1" and first[1] == "25000 0 0"  # 400 ticks at 16 MHz = 25000 ns
+    back = read_trace(path)
+    assert np.array_equal(np.rint(back.t * t.clock_hz).astype(np.int64), ticks)
+    assert np.array_equal(back.levels, levels)
+    assert back.header["id"] == "21"
+
+
+def test_periodic_trace_round_trip(tmp_path):
+    p = encode("rupsook", 5, 3)
+    t = default_timing("rupsook", 30.0, 3)
+    tr = EdgeTrace.from_packet(p, t)
+    path = tmp_path / "p.trace"
+    write_trace(path, tr, t.clock_hz)
+    back = read_trace(path)
+    assert back.period == pytest.approx(tr.period, rel=1e-15)
+    q = np.linspace(0, 3 * tr.period, 50)
+    assert np.allclose(back.on_time(q, q + 1e-4), tr.on_time(q, q + 1e-4), atol=1e-6)
+
+
+@pytest.mark.parametrize(
+    "body, match",
+    [
+        ("# clock_hz=16000000\n0 1 1\n100 2 0\n", ":3: levels"),
+        ("# clock_hz=16000000\n0 1\n", ":2: expected"),
+        ("# clock_hz=16000000\n0 1 1\nabc 0 0\n", ":3: expected"),
+        ("# clock_hz=16000000\n100 1 1\n50 0 0\n", ":3: edge times"),
+        ("0 1 1\n", "clock_hz"),
+        ("# clock_hz=-3\n0 1 1\n", "positive"),
+        ("# clock_hz=16000000\n", "no edge lines"),
+    ],
+)
+def test_malformed_traces(tmp_path, body, match):
+    path = tmp_path / "bad.trace"
+    path.write_text(body)
+    with pytest.raises(FormatError, match=match):
+        read_trace(path)
+
+
+def test_samples_round_trip(tmp_path):
+    path = tmp_path / "s.txt"
+    vals = np.array([1.0, 2.5, 1e-7, 255.0, -3.25])
+    write_samples(path, vals, fps=29.97)
+    back, fps = read_samples(path)
+    assert np.array_equal(back, vals) and fps == 29.97
+    write_samples(path, vals)
+    assert read_samples(path)[1] is None
+    assert not list(tmp_path.glob("*.tmp"))
+
+
+@pytest.mark.parametrize(
+    "body, match",
+    [
+        ("1\n2\nthree\n", ":3: expected one number"),
+        ("1\nnan\n", ":2: expected a finite"),
+        ("# fps=abc\n1\n", ":1: fps"),
+        ("1 2\n", ":1: expected one number"),
+    ],
+)
+def test_malformed_samples(tmp_path, body, match):
+    path = tmp_path / "bad.txt"
+    path.write_text(body)
+    with pytest.raises(FormatError, match=match):
+        read_samples(path)

@@ -1,0 +1,112 @@
+"""Closed-loop SPB calibration logic against the fake beacon, observed by a simulated camera that
+samples the
+program read back over Modbus with the shared camera model (fast; the real-time simulator run is in
+tests/test_spb_calibrate_sim.py)."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import pytest
+
+sys.path.insert(0, str(Path(__file__).parent))
+
+from beacon_fake import FakeBeacon  # noqa: E402
+
+from ringdot import registers as regmap  # noqa: E402
+from ringdot.cli.main import main  # noqa: E402
+from ringdot.device import spb  # noqa: E402
+from ringdot.device.modbus_client import BeaconClient  # noqa: E402
+from ringdot.device.spb_sources import CameraSettings, config_camera  # noqa: E402
+
+
+@pytest.fixture
+def fake():
+    f = FakeBeacon((1,))
+    yield f
+    f.close()
+
+
+def _true_protocol_spb(period_q16: int, fps: float, m: int) -> float:
+    return spb.expected_protocol_spb(1.0 / fps, period_q16 / 65536.0 / regmap.CLOCK_HZ, m)
+
+
+@pytest.mark.parametrize("header,target", [("long", 3.6), ("short", 3.4)])
+def test_calibration_converges_restores_and_saves(fake, header, target):
+    fake.saved[1]["header"] = fake.staged[1]["header"] = regmap.ENUMS["header"][header]
+    if header == "short":  # short header needs an ID with LSB 1
+        fake.saved[1]["beacon_id"] = fake.staged[1]["beacon_id"] = 5
+    m = spb.packet_symbols(9, header)
+    with BeaconClient(fake.port) as c:
+        cam = CameraSettings(fps=29.97, noise=2.0)
+        result = spb.calibrate(c, config_camera(c, cam), target=target, tolerance=0.02)
+    assert result.converged and result.saved
+    assert 1 <= len(result.steps) <= 3
+    assert fake.saved[1]["coding"] == regmap.ENUMS["coding"]["rupsook"]  # restored, not left in spb
+    period = fake.saved[1]["symbol_period"]
+    assert period == result.final_symbol_period
+    assert abs(_true_protocol_spb(period, 29.97, m) - target) <= 0.02
+    # before calibration the 29.97 fps camera saw a shifted SPB (eq. 5.23), outside the tolerance
+    assert abs(result.steps[0].spb_protocol - target) > 0.02
+
+
+def test_cli_prints_each_step_and_json(fake, capsys):
+    assert (
+        main(
+            [
+                "spb",
+                "calibrate",
+                "--port",
+                fake.port,
+                "--sim-camera",
+                "fps=29.97",
+                "--target",
+                "3.6",
+                "--json",
+            ]
+        )
+        == 0
+    )
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["converged"] and doc["saved"] and doc["steps"][-1]["new_symbol_period"] is None
+    assert (
+        main(
+            [
+                "spb",
+                "calibrate",
+                "--port",
+                fake.port,
+                "--sim-camera",
+                "fps=29.97",
+                "--target",
+                "3.6",
+            ]
+        )
+        == 0
+    )
+    out = capsys.readouterr().out
+    assert "step 1:" in out and "saved" in out
+
+
+def test_not_converging_restores_and_does_not_save(fake, capsys):
+    before = dict(fake.saved[1])
+    rc = main(
+        ["spb", "calibrate", "--port", fake.port, "--sim-camera", "fps=29.9", "--target", "3.6"]
+        + ["--tolerance", "0.0001", "--max-steps", "1"]
+    )
+    assert rc == 2
+    assert "nothing was saved" in capsys.readouterr().err
+    assert fake.saved[1] == before
+    assert fake.live[1]["coding"] == regmap.ENUMS["coding"]["rupsook"]
+
+
+def test_bad_target_and_missing_port(capsys):
+    assert (
+        main(
+            ["spb", "calibrate", "--port", "/dev/nope", "--sim-camera", "fps=30", "--target", "3.6"]
+        )
+        == 2
+    )
+    assert "no such serial port" in capsys.readouterr().err

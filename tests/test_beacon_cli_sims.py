@@ -1,0 +1,96 @@
+"""``ringdot beacon`` against the firmware simulators over a pty (beacon-sim and beacon-avrsim).
+
+Scan finds every beacon of a ``--count 8`` bus; set/save survive a simulator restart with the same
+EEPROM
+file; mbpoll (Debian) reads the committed values independently; a missing port is one line and exit
+2.
+"""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+from beacon_sim_runner import Simulator, mbpoll_holding, ringdot, ringdot_process
+from ringdot import registers as regmap
+
+SIMS = ["beacon-sim", "beacon-avrsim"]
+
+
+def test_scan_finds_all_eight_on_one_bus(tmp_path):
+    with Simulator("beacon-sim", tmp_path / "bus.eep", count=8) as sim:
+        res = ringdot("beacon", "--port", sim.port, "--json", "scan", "--last", "12")
+        assert res.returncode == 0, res.stderr
+        doc = json.loads(res.stdout)
+        assert doc["found"] == list(range(1, 9))
+        assert all(b.get("fw_version") for b in doc["beacons"])
+
+
+@pytest.mark.parametrize("kind", SIMS)
+def test_set_save_survives_restart_and_mbpoll_agrees(kind, tmp_path):
+    eeprom = tmp_path / "beacon.eep"
+    with Simulator(kind, eeprom) as sim:
+        res = ringdot("beacon", "--port", sim.port, "--json", "info")
+        assert res.returncode == 0, res.stderr
+        info = json.loads(res.stdout)
+        assert info["vendor"] == "ringdot" and info["product"] == "beacon"
+        assert info["config_layout_version"] == regmap.LAYOUT_VERSION
+
+        res = ringdot(
+            "beacon",
+            "--port",
+            sim.port,
+            "set",
+            "beacon_id=301",
+            "coding=tupsook",
+            "fps_nominal=29.97fps",
+            "--save",
+        )
+        assert res.returncode == 0, res.stderr
+        sim.restart()  # same EEPROM file: the saved config must come back
+        res = ringdot(
+            "beacon",
+            "--port",
+            sim.port,
+            "--json",
+            "get",
+            "beacon_id",
+            "coding",
+            "fps_nominal",
+        )
+        assert res.returncode == 0, res.stderr
+        assert json.loads(res.stdout) == {
+            "beacon_id": 301,
+            "coding": "tupsook",
+            "fps_nominal": 2997,
+        }
+
+        regs = regmap.HOLDING
+        words = mbpoll_holding(sim.port, 1, regs["beacon_id"].address, 3)
+        assert words[0] == 301
+        assert (
+            words[regs["coding"].address - regs["beacon_id"].address]
+            == regmap.ENUMS["coding"]["tupsook"]
+        )
+        assert mbpoll_holding(sim.port, 1, regs["fps_nominal"].address, 1) == [2997]
+
+
+@pytest.mark.parametrize("kind", SIMS)
+def test_refused_values_and_missing_beacon_are_one_line(kind, tmp_path):
+    with Simulator(kind, tmp_path / "b.eep") as sim:
+        res = ringdot("beacon", "--port", sim.port, "set", "id_bits=40")
+        assert res.returncode == 2 and len(res.stderr.strip().splitlines()) == 1
+        assert "id_bits=40: expected 1..16" in res.stderr
+        res = ringdot("beacon", "--port", sim.port, "--address", "77", "get", "coding")
+        assert res.returncode == 2 and len(res.stderr.strip().splitlines()) == 1
+        assert "no answer from beacon 77" in res.stderr
+        # identify needs no unlock and returns to the configured coding by itself
+        res = ringdot("beacon", "--port", sim.port, "identify", "--seconds", "2")
+        assert res.returncode == 0, res.stderr
+
+
+def test_missing_port_exit_2():
+    res = ringdot_process("beacon", "--port", "/dev/ttyUSB-not-there", "info")
+    assert res.returncode == 2
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and "no such serial port" in lines[0]

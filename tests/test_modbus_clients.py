@@ -1,0 +1,180 @@
+"""Commissioning with standard Modbus masters — pymodbus (3.10+ API, ``device_id=``) and mbpoll
+(Debian package) — against beacon-sim and beacon-avrsim over the pty:
+unlock → set ID and coding → apply → save → reboot → read back."""
+
+from __future__ import annotations
+
+import re
+import shutil
+import subprocess
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+from modbus_frames import HR, IR, UNLOCK_KEY, Sim, start_sim, wait_ready
+from pymodbus.client import ModbusSerialClient
+from pymodbus.pdu import ExceptionResponse
+from ringdot import registers
+
+KINDS = ["beacon-sim", "beacon-avrsim"]
+CMD = registers.COMMANDS
+STATUS = registers.ENUMS["status"]
+
+
+@pytest.fixture(params=KINDS)
+def sim(request: pytest.FixtureRequest, tmp_path: Path) -> Iterator[Sim]:
+    s = start_sim(request.param, tmp_path / "eeprom.bin")
+    try:
+        wait_ready(s)
+        s.port.close()  # the client under test opens the pty itself
+        yield s
+    finally:
+        s.close()
+
+
+def pymodbus_client(sim: Sim) -> ModbusSerialClient:
+    c = ModbusSerialClient(
+        port=sim.pty,
+        baudrate=19200,
+        bytesize=8,
+        parity="E",
+        stopbits=1,
+        timeout=1.0,
+        retries=2,
+    )
+    assert c.connect(), f"pymodbus cannot open {sim.pty}"
+    return c
+
+
+def test_pymodbus_commissioning_round_trip(sim: Sim) -> None:
+    c = pymodbus_client(sim)
+    try:
+        dev = 1
+        r = c.read_holding_registers(HR["beacon_id"], count=3, device_id=dev)
+        assert not r.isError()
+        assert r.registers == [
+            registers.HOLDING[n].default for n in ("beacon_id", "id_bits", "coding")
+        ]
+        # locked: exception 01, nothing changes
+        r = c.write_register(HR["beacon_id"], 77, device_id=dev)
+        assert isinstance(r, ExceptionResponse) and r.exception_code == 1
+        # unlock, ID 345 with 10 bits, TUPSOOK; apply
+        assert not c.write_register(HR["unlock"], UNLOCK_KEY, device_id=dev).isError()
+        values = [345, 10, registers.ENUMS["coding"]["tupsook"]]
+        assert not c.write_registers(HR["beacon_id"], values, device_id=dev).isError()
+        st = c.read_input_registers(IR["status"], count=1, device_id=dev).registers[0]
+        assert st & STATUS["staged_dirty"] and st & STATUS["unlocked"]
+        assert not c.write_register(
+            HR["command"], CMD["apply"], device_id=dev
+        ).isError()
+        st = c.read_input_registers(IR["status"], count=1, device_id=dev).registers[0]
+        assert not st & STATUS["staged_dirty"]
+        assert c.read_input_registers(
+            IR["apply_count"], count=1, device_id=dev
+        ).registers == [1]
+        # save (re-locks), reboot needs the unlock again
+        assert not c.write_register(HR["command"], CMD["save"], device_id=dev).isError()
+        assert c.read_holding_registers(
+            HR["unlock"], count=1, device_id=dev
+        ).registers == [0]
+        assert c.read_input_registers(
+            IR["config_seq"], count=1, device_id=dev
+        ).registers == [1]
+        assert not c.write_register(HR["unlock"], UNLOCK_KEY, device_id=dev).isError()
+        r = c.write_register(HR["command"], CMD["reboot"], device_id=dev)
+        assert not r.isError()  # answered before the reboot
+        # after the reboot: the saved config, loaded from EEPROM, uptime restarted
+        deadline = time.monotonic() + 10
+        while True:
+            r = c.read_input_registers(IR["status"], count=3, device_id=dev)
+            if not r.isError() or time.monotonic() > deadline:
+                break
+        assert not r.isError()
+        assert r.registers[0] & STATUS["from_eeprom"]
+        r = c.read_holding_registers(HR["beacon_id"], count=3, device_id=dev)
+        assert r.registers == values
+        up = c.read_input_registers(IR["uptime"], count=2, device_id=dev).registers
+        assert up[0] == 0 and up[1] < 10
+        # identification through pymodbus' own request types
+        info = c.read_device_information(read_code=1, object_id=0, device_id=dev)
+        assert not info.isError()
+        assert info.information[0] == b"ringdot" and info.information[1] == b"beacon"
+        major, minor = registers.FW_VERSION_MAJOR, registers.FW_VERSION_MINOR
+        assert info.information[2] == f"{major}.{minor}".encode()
+    finally:
+        c.close()
+
+
+def mbpoll_cmd() -> list[str]:
+    exe = shutil.which("mbpoll")
+    if exe is None:
+        pytest.fail("mbpoll is not installed (Debian package mbpoll)")
+    return [
+        exe,
+        "-m",
+        "rtu",
+        "-a",
+        "1",
+        "-b",
+        "19200",
+        "-P",
+        "even",
+        "-0",
+        "-1",
+        "-o",
+        "2",
+    ]
+
+
+def mbpoll_write(sim: Sim, table: str, ref: int, *values: int) -> str:
+    """Write `values` from 0-based reference `ref` (one value: FC 06, more: FC 16)."""
+    cmd = mbpoll_cmd() + [
+        "-t",
+        table,
+        "-r",
+        str(ref),
+        sim.pty,
+        *(str(v) for v in values),
+    ]
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=30)
+    assert r.returncode == 0, f"{' '.join(cmd)}: {r.stdout}{r.stderr}"
+    return r.stdout
+
+
+def mbpoll_read(sim: Sim, table: str, ref: int, count: int) -> list[int]:
+    cmd = mbpoll_cmd() + ["-t", table, "-r", str(ref), "-c", str(count), sim.pty]
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=30)
+    assert r.returncode == 0, f"{' '.join(cmd)}: {r.stdout}{r.stderr}"
+    got = {
+        int(a): int(b) for a, b in re.findall(r"^\[(\d+)\]:\s+(-?\d+)", r.stdout, re.MULTILINE)
+    }
+    assert sorted(got) == list(range(ref, ref + count)), r.stdout
+    return [got[k] & 0xFFFF for k in sorted(got)]
+
+
+def test_mbpoll_commissioning_round_trip(sim: Sim) -> None:
+    assert mbpoll_read(sim, "3", IR["fw_version"], 2) == [
+        registers.FW_VERSION,
+        registers.LAYOUT_VERSION,
+    ]
+    mbpoll_write(sim, "4", HR["unlock"], UNLOCK_KEY)
+    lookup = registers.ENUMS["coding"]["lookup"]
+    mbpoll_write(sim, "4", HR["beacon_id"], 45, 7, lookup)  # FC 16: ID, bits, coding
+    mbpoll_write(sim, "4", HR["carrier_n"], 25)
+    mbpoll_write(sim, "4", HR["command"], CMD["apply"])
+    assert mbpoll_read(sim, "3", IR["last_error"], 1) == [0]
+    mbpoll_write(sim, "4", HR["command"], CMD["save"])
+    mbpoll_write(sim, "4", HR["unlock"], UNLOCK_KEY)
+    mbpoll_write(sim, "4", HR["command"], CMD["reboot"])
+    deadline = time.monotonic() + 10
+    while True:
+        try:
+            values = mbpoll_read(sim, "4", HR["beacon_id"], 3)
+            break
+        except AssertionError:
+            if time.monotonic() > deadline:
+                raise
+    assert values == [45, 7, lookup]
+    assert mbpoll_read(sim, "4", HR["carrier_n"], 1) == [25]
+    assert mbpoll_read(sim, "3", IR["status"], 1)[0] & STATUS["from_eeprom"]

@@ -1,0 +1,266 @@
+"""Modbus RTU conformance of the beacon over its pty, with raw frames (pyserial), against the native
+simulator and the simavr one running the real AVR binary. Expected wire bytes are written out here
+(SPEC.md §8), never taken from the firmware."""
+
+from __future__ import annotations
+
+import random
+import time
+from collections.abc import Iterator
+
+import pytest
+from modbus_frames import (
+    HR,
+    UNLOCK_KEY,
+    Sim,
+    crc16,
+    exception_frame,
+    frame,
+    read_req,
+    start_sim,
+    u16,
+    wait_ready,
+    write_multiple,
+    write_single,
+)
+from ringdot import registers
+
+KINDS = ["beacon-sim", "beacon-avrsim"]
+
+
+@pytest.fixture(scope="module", params=KINDS)
+def sim(
+    request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory
+) -> Iterator[Sim]:
+    eeprom = tmp_path_factory.mktemp(request.param) / "eeprom.bin"
+    s = start_sim(request.param, eeprom)
+    try:
+        wait_ready(s)
+        yield s
+    finally:
+        s.close()
+
+
+def test_read_defaults_exact_bytes(sim: Sim) -> None:
+    r = sim.transact(read_req(1, 3, HR["beacon_id"], 3))
+    d = registers.HOLDING
+    body = bytes([1, 3, 6]) + u16(d["beacon_id"].default) + u16(d["id_bits"].default)
+    assert r == frame(body + u16(d["coding"].default))
+    assert sim.read_ir("fw_version") == registers.FW_VERSION
+    assert sim.read_ir("config_layout_version") == registers.LAYOUT_VERSION
+    assert sim.read_hr("symbol_period") == d["symbol_period"].default
+
+
+def test_bad_crc_is_ignored(sim: Sim) -> None:
+    before = sim.read_ir("bus_comm_error_count")
+    good = read_req(1, 3, 0, 1)
+    bad = good[:-1] + bytes([good[-1] ^ 0x01])
+    assert sim.expect_silence(bad) == b""
+    assert sim.read_ir("bus_comm_error_count") == before + 1
+
+
+def test_other_address_is_ignored(sim: Sim) -> None:
+    assert sim.expect_silence(read_req(7, 3, 0, 1)) == b""
+
+
+def test_unknown_function_is_exception_01(sim: Sim) -> None:
+    for fc in (0x07, 0x41, 0x01):  # FC 01 (coils) is not implemented either
+        assert sim.transact(frame(1, fc, u16(0), u16(1))) == exception_frame(1, fc, 1)
+
+
+def test_address_outside_the_map_is_exception_02(sim: Sim) -> None:
+    end_cfg = registers.CONFIG_WORDS
+    assert sim.transact(read_req(1, 3, end_cfg, 1)) == exception_frame(1, 3, 2)
+    assert sim.transact(read_req(1, 3, end_cfg - 1, 2)) == exception_frame(
+        1, 3, 2
+    )  # partly
+    assert sim.transact(read_req(1, 3, 0x9000, 1)) == exception_frame(1, 3, 2)
+    last_in = max(r.address + r.count for r in registers.INPUT.values())
+    assert sim.transact(read_req(1, 4, last_in, 1)) == exception_frame(1, 4, 2)
+    assert sim.transact(read_req(1, 4, last_in - 1, 2)) == exception_frame(1, 4, 2)
+    assert sim.transact(write_single(1, 0x0050, 1)) == exception_frame(1, 6, 2)
+    assert sim.transact(write_multiple(1, end_cfg - 1, [1, 2])) == exception_frame(
+        1, 16, 2
+    )
+    # half of the 3-register symbol_period
+    assert sim.transact(write_single(1, HR["symbol_period"] + 2, 0)) == exception_frame(
+        1, 6, 2
+    )
+
+
+def test_bad_quantity_or_byte_count_is_exception_03(sim: Sim) -> None:
+    for qty in (0, 126):
+        assert sim.transact(read_req(1, 3, 0, qty)) == exception_frame(1, 3, 3)
+        assert sim.transact(read_req(1, 4, 0, qty)) == exception_frame(1, 4, 3)
+    # quantity is checked before the address (libmodbus order)
+    assert sim.transact(read_req(1, 3, 0xFFF0, 0)) == exception_frame(1, 3, 3)
+    # FC 16: quantity 0, quantity 124 (> 123), byte count != 2 * quantity, data shorter than said
+    assert sim.transact(frame(1, 16, u16(0), u16(0), 0)) == exception_frame(1, 16, 3)
+    assert sim.transact(frame(1, 16, u16(0), u16(124), 248, u16(1))) == exception_frame(
+        1, 16, 3
+    )
+    assert sim.transact(
+        frame(1, 16, u16(0), u16(1), 4, u16(5), u16(6))
+    ) == exception_frame(1, 16, 3)
+    assert sim.transact(frame(1, 16, u16(0), u16(2), 4, u16(5))) == exception_frame(
+        1, 16, 3
+    )
+
+
+def test_locked_commissioning_write_is_exception_01_and_changes_nothing(
+    sim: Sim,
+) -> None:
+    sim.transact(write_single(1, HR["unlock"], 0))  # make sure it is locked
+    before = sim.read_hr("beacon_id")
+    assert sim.transact(write_single(1, HR["beacon_id"], 321)) == exception_frame(
+        1, 6, 1
+    )
+    assert sim.transact(
+        write_multiple(1, HR["beacon_id"], [321, 9])
+    ) == exception_frame(1, 16, 1)
+    assert sim.transact(write_single(1, HR["command"], 1)) == exception_frame(1, 6, 1)
+    assert sim.read_hr("beacon_id") == before
+    assert sim.read_ir("last_error") == registers.ENUMS["error"]["locked"]
+    # wrong key: 03, still locked
+    assert sim.transact(
+        write_single(1, HR["unlock"], UNLOCK_KEY ^ 1)
+    ) == exception_frame(1, 6, 3)
+    assert sim.read_hr("unlock") == 0
+
+
+def test_out_of_range_write_is_exception_03_and_stages_nothing(sim: Sim) -> None:
+    req = write_single(1, HR["unlock"], UNLOCK_KEY)
+    assert sim.transact(req) == req  # FC 06 response echoes the request
+    good = sim.read_hr("beacon_id")
+    # beacon_id ok, id_bits 17 out of range: the whole FC 16 is refused
+    assert sim.transact(
+        write_multiple(1, HR["beacon_id"], [good + 1, 17])
+    ) == exception_frame(1, 16, 3)
+    assert sim.read_hr("beacon_id") == good
+    assert sim.transact(write_single(1, HR["baud"], 193)) == exception_frame(1, 6, 3)
+    assert sim.transact(write_single(1, HR["coding"], 8)) == exception_frame(1, 6, 3)
+    assert sim.read_ir("last_error") == registers.ENUMS["error"]["range"]
+    sim.transact(write_single(1, HR["unlock"], 0))
+
+
+def test_broadcast_write_is_applied_and_not_answered(sim: Sim) -> None:
+    assert sim.expect_silence(write_single(0, HR["unlock"], UNLOCK_KEY)) == b""
+    new_id = (sim.read_hr("beacon_id") + 5) % 500
+    assert sim.expect_silence(write_single(0, HR["beacon_id"], new_id)) == b""
+    assert sim.expect_silence(write_multiple(0, HR["identify_seconds"], [4])) == b""
+    assert sim.read_hr("beacon_id") == new_id
+    assert sim.read_hr("identify_seconds") == 4
+    # a broadcast read does nothing and is not answered either
+    assert sim.expect_silence(read_req(0, 3, 0, 1)) == b""
+    sim.transact(write_single(1, HR["unlock"], 0))
+
+
+def test_intra_frame_gap_discards_the_frame(sim: Sim) -> None:
+    """A valid request split by a silence longer than t1.5 (0.86 ms at 19200 Bd) is not answered:
+    below t3.5 it is one frame with a gap (frame_gap_count), above it two broken fragments
+    (bus_comm_error_count). The exact t1.5/t3.5 boundaries are tested in modbus_rtu_test.c."""
+    req = read_req(1, 3, 0, 1)
+    assert sim.transact(req)[:3] == bytes(
+        [1, 3, 2]
+    )  # control: in one piece it is answered
+    for split, pause in ((1, 0.005), (3, 0.01), (6, 0.05)):
+        before = sim.read_ir("frame_gap_count") + sim.read_ir("bus_comm_error_count")
+        sim.drain()
+        sim.send(req[:split])
+        time.sleep(pause)
+        sim.send(req[split:])
+        assert sim.collect(timeout=0.4, quiet=0.05) == b""
+        after = sim.read_ir("frame_gap_count") + sim.read_ir("bus_comm_error_count")
+        assert after > before
+    assert sim.transact(req)[:3] == bytes([1, 3, 2])
+
+
+def test_diagnostics_and_identification(sim: Sim) -> None:
+    echo = frame(1, 8, u16(0), b"\x12\x34\x56")
+    assert sim.transact(echo) == echo
+    r = sim.transact(frame(1, 0x11))
+    text = b"ringdot beacon %d.%d" % (
+        registers.FW_VERSION_MAJOR,
+        registers.FW_VERSION_MINOR,
+    )
+    assert r == frame(1, 0x11, 2 + len(text), 0x52, 0xFF, text)
+    r = sim.transact(frame(1, 0x2B, 0x0E, 0x01, 0x00))
+    ver = b"%d.%d" % (registers.FW_VERSION_MAJOR, registers.FW_VERSION_MINOR)
+    objs = (
+        bytes([0, 7])
+        + b"ringdot"
+        + bytes([1, 6])
+        + b"beacon"
+        + bytes([2, len(ver)])
+        + ver
+    )
+    assert r == frame(1, 0x2B, 0x0E, 0x01, 0x82, 0x00, 0x00, 3, objs)
+    # counters: 0x0B bus message count equals the input register (read after, +1 for the read)
+    r = sim.transact(frame(1, 8, u16(0x0B), u16(0)))
+    assert r[:4] == bytes([1, 8, 0, 0x0B]) and crc16(r) == 0
+    assert sim.read_ir("bus_message_count") == int.from_bytes(r[4:6], "big") + 1
+
+
+def test_listen_only_and_restart(sim: Sim) -> None:
+    assert sim.expect_silence(frame(1, 8, u16(0x04), u16(0))) == b""
+    assert sim.expect_silence(read_req(1, 3, 0, 1)) == b""
+    assert (
+        sim.expect_silence(frame(1, 8, u16(0x01), u16(0))) == b""
+    )  # restart: silent here
+    r = sim.transact(read_req(1, 3, 0, 1))
+    assert r[:3] == bytes([1, 3, 2])
+    # the restart cleared the counters: 1 message before this read (the read itself)
+    assert sim.read_ir("bus_message_count") == 2
+
+
+def random_frames(rng: random.Random, n: int) -> Iterator[bytes]:
+    """Random frames for other servers (2..247), half with a valid CRC; mostly short (the bus is
+    slow), one in fifty longer than 256 bytes."""
+    for _ in range(n):
+        size = rng.randint(257, 262) if rng.random() < 0.02 else rng.randint(1, 12)
+        body = bytes([rng.randint(2, 247)]) + rng.randbytes(size - 1)
+        if 4 <= size <= 256 and rng.random() < 0.5:
+            c = crc16(body[:-2])
+            body = body[:-2] + bytes([c & 0xFF, c >> 8])
+        yield body
+
+
+def test_random_frames_no_hang_counters_consistent(sim: Sim) -> None:
+    """10^4 random frames on beacon-sim (10^3 on the slower simavr run of the real binary), paced
+    by wall-clock pauses. How the simulated bus splits them depends on the simulator's speed, so
+    the exact per-frame accounting is in modbus_rtu_test.c; here: nothing is ever answered, every
+    frame the server saw was classified once, none reached this server, and it still answers."""
+    n = 10_000 if sim.kind == "beacon-sim" else 1_000
+    rng = random.Random(1234)
+    names = (
+        "bus_message_count",
+        "bus_comm_error_count",
+        "bus_char_overrun_count",
+        "frame_gap_count",
+        "server_message_count",
+        "bus_exception_count",
+    )
+    before = {k: sim.read_ir(k) for k in names}
+    replies = b""
+    for i, f in enumerate(random_frames(rng, n)):
+        sim.send(f)
+        time.sleep(0.0003)
+        if i % 500 == 499:
+            replies += sim.drain()
+    replies += sim.collect(timeout=1.0, quiet=0.2)
+    assert replies == b""
+    # the next valid request is answered (after the simulated bus has caught up)
+    polls = wait_ready(sim, timeout=60)
+    after = {k: sim.read_ir(k) for k in names}
+    d = {k: (after[k] - before[k]) % 65536 for k in names}
+    own = polls + len(names)  # requests of ours since `before` (at most)
+    assert (
+        len(names) <= d["server_message_count"] <= own
+    )  # no random frame reached this server
+    seen = (
+        d["bus_message_count"] - d["server_message_count"] + d["bus_comm_error_count"]
+    )
+    seen += d["bus_char_overrun_count"] + d["frame_gap_count"]
+    assert 0 < seen <= n + own  # each frame the server saw is classified once
+    assert d["bus_exception_count"] == 0
+    assert sim.transact(read_req(1, 3, 0, 1))[:3] == bytes([1, 3, 2])

@@ -1,0 +1,54 @@
+"""Closed-loop SPB calibration against beacon-sim in real time.
+
+The beacon is designed for a 30 fps camera; the simulated camera runs at 29.97 fps and watches the
+edge trace
+the simulator writes as it runs (``--sim-camera trace=FILE``), through the shared camera model. The
+loop must
+end within tolerance, restore the coding and save; after a restart the saved symbol period gives
+the target
+SPB for that camera (checked from the timing, independently of the estimators).
+"""
+
+from __future__ import annotations
+
+import json
+
+from beacon_sim_runner import Simulator, ringdot
+from ringdot import registers as regmap
+from ringdot.device import spb
+from ringdot.device.modbus_client import BeaconClient
+
+
+def test_calibrate_realtime_trace_camera_2997_fps(tmp_path):
+    trace = tmp_path / "beacon.trace"
+    target, tol, cam_fps = 3.6, 0.02, 29.97
+    with Simulator("beacon-sim", tmp_path / "cal.eep", trace=trace) as sim:
+        with BeaconClient(sim.port) as c:
+            before = c.read_many_raw(["coding", "symbol_period", "id_bits", "header"])
+        m = spb.packet_symbols(
+            before["id_bits"], "long" if before["header"] == 0 else "short"
+        )
+        t_b = before["symbol_period"] / 65536.0 / regmap.CLOCK_HZ
+        assert (
+            abs(spb.expected_protocol_spb(1 / cam_fps, t_b, m) - target) > tol
+        )  # off before calibration
+
+        res = ringdot(
+            "spb", "calibrate", "--port", sim.port, "--address", "1",
+            "--sim-camera", f"fps={cam_fps},noise=2,trace={trace}",
+            "--target", str(target), "--tolerance", str(tol), "--max-steps", "4", "--json",
+            timeout=180,
+        )  # fmt: skip
+        assert res.returncode == 0, res.stderr
+        doc = json.loads(res.stdout)
+        assert doc["converged"] and doc["saved"] and len(doc["steps"]) <= 3
+        last = doc["steps"][-1]
+        assert abs(last["spb_protocol"] - target) + last["uncertainty"] <= tol
+
+        sim.restart()
+        with BeaconClient(sim.port) as c:
+            after = c.read_many_raw(["coding", "symbol_period"])
+        assert after["coding"] == before["coding"]  # coding restored
+        assert after["symbol_period"] == doc["final_symbol_period"]
+        t_b = after["symbol_period"] / 65536.0 / regmap.CLOCK_HZ
+        assert abs(spb.expected_protocol_spb(1 / cam_fps, t_b, m) - target) <= tol
