@@ -13,14 +13,14 @@ from ringdot.protocol.timing import default_timing
 from ringdot.protocol.trace import EdgeTrace
 
 
-def _levels(header: str, cam_fps: float, n: int, seed: int) -> np.ndarray:
+def _samples(header: str, cam_fps: float, n: int, seed: int) -> np.ndarray:
     timing = default_timing("spb", 30.0, 9, header, spb=3.6)
     trace = EdgeTrace.from_packet(encode("spb", 0, 9, led_keys="both"), timing)
     x, _ = sampling.sample(
         trace, n, cam_fps, exposure_s=100e-6, start_s=0.1 * seed, low=40, high=160,
         noise_sigma=2.0, rng=seed,
     )  # fmt: skip
-    return spb.binarize(x)
+    return x
 
 
 def run(report) -> None:
@@ -37,9 +37,11 @@ def run(report) -> None:
             ("long", 30.0),
         ]
     ):
-        lv = _levels(header, fps, 2000, seed)
+        x = _samples(header, fps, 2000, seed)
+        lv = spb.binarize(x)
         records.append(lv[:600])
-        fit_frames.append(spb.frames_to_reach(lv, 0.01, "phase_fit") or 2000)
+        params = spb.fit_params(x)
+        fit_frames.append(spb.frames_to_reach(lv, 0.01, "phase_fit", **params) or 2000)
         count_frames.append(spb.frames_to_reach(lv, 0.01, "count") or 2000)
     f, c = float(np.mean(fit_frames)), float(np.mean(count_frames))
     report.figure("spb: frames to ±0.01, phase fit (mean of 5)", f, "frames")

@@ -1,25 +1,34 @@
-"""Vision benchmarks: ROI detector vs the full-frame pipeline, tracker + identifier cost, whole decode rate.
+"""Vision benchmarks: ROI detector vs the full-frame pipeline, tracker + identifier cost, whole
+decode rate.
 
-Frames are drawn directly (ring/dot beacons sampled from their RUPSOOK symbol streams, noise on a black level),
-so the figures measure the vision code, not the renderer. OpenCV runs on one thread ("one core").
+Frames are drawn directly (ring/dot beacons sampled from their RUPSOOK symbol streams, noise on a
+black level), so the figures measure the vision code, not the renderer. OpenCV runs on one thread
+("one core").
 """
 
 from __future__ import annotations
 
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import cv2
 import numpy as np
+from ringdot.vision.detector import Detector, DetectorConfig, full_frame_blobs
+from ringdot.vision.identifier import CodingGroup
+from ringdot.vision.pipeline import Pipeline
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from run import Report, best_time  # noqa: E402
+def best_time(
+    fn: Callable[[], object], repeat: int = 5, min_time: float = 0.2
+) -> float:
+    """bench/run.py's timer (imported lazily: bench modules are loaded from their file)."""
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from run import best_time as timer
 
-from ringdot.vision.detector import Detector, DetectorConfig, full_frame_blobs  # noqa: E402
-from ringdot.vision.identifier import CodingGroup  # noqa: E402
-from ringdot.vision.pipeline import Pipeline  # noqa: E402
+    return timer(fn, repeat=repeat, min_time=min_time)
+
 
 N_BEACONS = 12
 FPS = 120.0
@@ -57,7 +66,7 @@ def make_frames(
         img = noise[k % 4].copy()
         for i in range(N_BEACONS):
             s = syms[i][int((t + phase[i]) / t_b) % len(syms[i])]
-            c = tuple(int(round(x)) for x in centres[i] + vel[i] * t)
+            c = tuple(round(float(x)) for x in centres[i] + vel[i] * t)
             if s == "H":
                 cv2.circle(img, c, 12, 210, 4)
             else:
@@ -66,7 +75,7 @@ def make_frames(
     return frames, ids
 
 
-def _bench_detector(report: Report, w: int, h: int) -> None:
+def _bench_detector(report, w: int, h: int) -> None:
     frames, _ = make_frames(w, h, 8)
     img = frames[3]
     cfg = DetectorConfig()
@@ -89,7 +98,7 @@ def _pipeline(ids: list[int], detector_full: bool = False) -> Pipeline:
     return pipe
 
 
-def _bench_decode(report: Report) -> None:
+def _bench_decode(report) -> None:
     w, h = 1280, 1024
     n = 240
     frames, ids = make_frames(w, h, n)
@@ -135,7 +144,7 @@ def _bench_decode(report: Report) -> None:
     )
 
 
-def run(report: Report) -> None:
+def run(report) -> None:
     cv2.setNumThreads(1)
     for w, h in ((1920, 1080), (1280, 1024)):
         _bench_detector(report, w, h)
@@ -143,4 +152,7 @@ def run(report: Report) -> None:
 
 
 if __name__ == "__main__":
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from run import Report
+
     run(Report())

@@ -2,10 +2,9 @@
 system tests.
 
 Both share one command shape (DESIGN.md): ``--uart-pty`` prints ``pty: /dev/pts/N`` on stdout,
-``--eeprom FILE``,
-``--trace FILE``, ``--realtime``; beacon-sim also ``--count N``. Modbus over the pty needs
-real-time pacing
-(the host's timeouts are wall-clock). Every simulator is stopped by its own process id.
+``--eeprom FILE``, ``--trace FILE``, ``--realtime``; beacon-sim also ``--count N``. Modbus over the
+pty needs real-time pacing (the host's timeouts are wall-clock). Every simulator is stopped by its
+own process id.
 """
 
 from __future__ import annotations

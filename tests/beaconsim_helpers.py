@@ -30,8 +30,14 @@ FPS = 30.0
 WEIGHTS = {"ring_dot": (3.0, 1.0), "both": (1.0, 1.0), "ring": (1.0, 1.0)}
 
 
+_BUILT: list[bool] = []
+
+
 def beacon_sim() -> Path:
-    """Path of beacon-sim, built with make if needed (fails, never skips, when it cannot be built)."""
+    """Path of beacon-sim, built with make once per test process (fails, never skips, when it cannot be
+    built)."""
+    if _BUILT:
+        return BEACON_SIM
     res = subprocess.run(
         ["make", "-s", "-C", str(ROOT / "firmware"), str(BEACON_SIM)],
         capture_output=True,
@@ -41,6 +47,7 @@ def beacon_sim() -> Path:
     )
     if res.returncode != 0 or not BEACON_SIM.exists():
         pytest.fail(f"cannot build {BEACON_SIM}: {res.stderr[-2000:]}")
+    _BUILT.append(True)
     return BEACON_SIM
 
 

@@ -70,7 +70,7 @@ def exception_frame(addr: int, fc: int, code: int) -> bytes:
 
 @dataclass
 class Sim:
-    """A running simulator with its pty opened as a serial port (19200 Bd 8E1 unless told)."""
+    """A running simulator with its pty opened as a serial port (19200 Bd, see start_sim)."""
 
     kind: str
     proc: subprocess.Popen
@@ -97,7 +97,13 @@ class Sim:
             r, _, _ = select.select([self.port.fileno()], [], [], 0.02)
             if not r:
                 return out
-            out += os.read(self.port.fileno(), 4096)
+            try:
+                chunk = os.read(self.port.fileno(), 4096)
+            except OSError:
+                return out
+            if not chunk:
+                return out
+            out += chunk
 
     def send(self, data: bytes) -> None:
         """One write, so the simulator sees the bytes back to back (no gap inside the frame)."""
@@ -125,10 +131,18 @@ class Sim:
             wait = quiet if out else deadline - time.monotonic()
             if wait <= 0:
                 return out
-            r, _, _ = select.select([fd], [], [], wait)
+            r, _, _ = select.select([fd], [], [], min(wait, 0.05))
             if not r:
+                if self.proc.poll() is not None or wait <= 0.05:
+                    return out  # silence, or the simulator is gone (power cut)
+                continue
+            try:
+                chunk = os.read(fd, 4096)
+            except OSError:  # EIO: the simulator closed the pty
                 return out
-            out += os.read(fd, 4096)
+            if not chunk:  # end of file: the simulator is gone
+                return out
+            out += chunk
 
     def expect_silence(self, data: bytes, wait: float = 0.3) -> bytes:
         """Send and return whatever came back within `wait` s (the tests expect b"")."""
@@ -196,9 +210,13 @@ def start_sim(
     eeprom: Path,
     extra: list[str] | None = None,
     baud: int = 19200,
-    parity: str = serial.PARITY_EVEN,
+    parity: str = serial.PARITY_NONE,
 ) -> Sim:
-    """Start `kind` with --uart-pty and --eeprom, open its pty."""
+    """Start `kind` with --uart-pty and --eeprom, open its pty.
+
+    The host side of a pty is opened without parity: a pty carries bytes, not characters, and
+    Linux refuses PARENB on it (a second open at 8E1 fails with EINVAL). The beacon's own UART is
+    still set to its configured format (factory 8E1); the simulators do not model parity."""
     args = [str(simulator(kind)), "--uart-pty", "--eeprom", str(eeprom), *(extra or [])]
     proc = subprocess.Popen(
         args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT

@@ -1,9 +1,8 @@
 """``ringdot beacon`` against the firmware simulators over a pty (beacon-sim and beacon-avrsim).
 
 Scan finds every beacon of a ``--count 8`` bus; set/save survive a simulator restart with the same
-EEPROM
-file; mbpoll (Debian) reads the committed values independently; a missing port is one line and exit
-2.
+EEPROM file; mbpoll (Debian) reads the committed values independently; a missing port is one line
+and exit 2.
 """
 
 from __future__ import annotations
@@ -94,3 +93,18 @@ def test_missing_port_exit_2():
     assert res.returncode == 2
     lines = res.stderr.strip().splitlines()
     assert len(lines) == 1 and "no such serial port" in lines[0]
+
+
+@pytest.mark.parametrize("kind", SIMS)
+def test_client_unlocks_again_after_the_beacon_relocked(kind, tmp_path):
+    from ringdot.device.modbus_client import BeaconClient, ModbusExceptionError
+
+    with Simulator(kind, tmp_path / "lock.eep") as sim, BeaconClient(sim.port) as c:
+        c.write("beacon_id", 5)
+        # the unlock lapses behind the client's back (timeout, another master locked it)
+        c._write_words(regmap.REGISTERS["unlock"], [0], "locking")
+        with pytest.raises(ModbusExceptionError, match="locked"):
+            c._write_words(regmap.REGISTERS["beacon_id"], [6], "writing beacon_id=6")
+        assert c.read("beacon_id") == 5  # refused: nothing staged
+        c.write("beacon_id", 7)  # refused as locked, unlocked again, retried, verified
+        assert c.read("beacon_id") == 7

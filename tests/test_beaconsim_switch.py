@@ -23,7 +23,7 @@ from beaconsim_helpers import (
     write_register,
 )
 from ringdot import registers as regmap
-from ringdot.protocol import encode
+from ringdot.protocol import default_timing, encode
 from ringdot.protocol.edges import packet_edges
 from ringdot.protocol.timing import Timing
 
@@ -213,7 +213,10 @@ def test_pymodbus_and_mbpoll_on_the_pty(tmp_path):
     bus is indifferent to parity.)"""
     from pymodbus.client import ModbusSerialClient
 
-    cfg = Beacon("rupsook", 37, 9)
+    fast = default_timing(
+        "rupsook", 120.0, 9, spb=3.6
+    )  # a 120 fps design keeps the wait short
+    cfg = Beacon("rupsook", 37, 9, timing=fast)
     trace = tmp_path / "p.trace"
     proc = subprocess.Popen(
         [str(beacon_sim()), "--uart-pty", "--trace", str(trace), "--eeprom", str(tmp_path / "p.eep"),
@@ -257,13 +260,36 @@ def test_pymodbus_and_mbpoll_on_the_pty(tmp_path):
             if ln.startswith("[0]:")
         ]
         assert values == [["222"]], res.stdout
-        time.sleep(max(0.0, 5.0 - (time.monotonic() - applied_at)))
+        time.sleep(max(0.0, 2.3 - (time.monotonic() - applied_at)))
     finally:
         proc.send_signal(signal.SIGTERM)
         assert proc.wait(timeout=10) == 0
     header, ticks, _ = trace_ticks(trace)
     assert header["id"] == "37"
     t_end = ticks[-1] / CLOCK_HZ
-    assert set(decode_trace(trace, Beacon("rupsook", 222, 9), t_end - 4.5, t_end)) == {
-        222
-    }
+    new = Beacon("rupsook", 222, 9, timing=fast)
+    assert set(decode_trace(trace, new, t_end - 2.0, t_end, fps=120.0)) == {222}
+
+
+def test_broadcast_apply_switches_every_beacon_of_a_bus(tmp_path):
+    old, new = Beacon("rupsook", 5, 9), Beacon("rupsook", 5, 9, led_keys="ring")
+    keys = regmap.HOLDING["led_keys"].address
+    script = tmp_path / "bcast.txt"
+    script.write_text(
+        f"0.05 {write_register(0, UNLOCK, regmap.UNLOCK_KEY)}\n"  # address 0: broadcast, no reply
+        f"0.06 {write_register(0, keys, regmap.ENUMS['led_keys']['ring'])}\n"
+        f"0.07 {write_register(0, COMMAND, CMD['apply'])}\n"
+    )
+    run_sim("--count", "3", "--trace", str(tmp_path / "b{n}.trace"), "--duration", "0.4",
+            "--bus-script", str(script), *old.set_args())  # fmt: skip
+    end = int(0.4 * CLOCK_HZ)
+    switched = set()
+    for k in (1, 2, 3):
+        header, ticks, levels = trace_ticks(tmp_path / f"b{k}.trace")
+        assert header["address"] == str(k)
+        b = find_switch(
+            ticks, levels, old, new, boundaries(old, int(0.075 * CLOCK_HZ), 3), end
+        )
+        assert b is not None, f"beacon {k} did not switch at a packet boundary"
+        switched.add(b)
+    assert len(switched) == 1  # same program, same clock: all at the same boundary

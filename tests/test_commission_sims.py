@@ -1,8 +1,6 @@
 """Commissioning against the firmware simulators: site file + address map → IDs saved and verified;
-an
-interrupted run (port closed, simulator killed mid-sequence) leaves the saved config unchanged and
-the beacon
-transmitting."""
+an interrupted run (port closed, simulator killed mid-sequence) leaves the saved config unchanged
+and the beacon transmitting."""
 
 from __future__ import annotations
 

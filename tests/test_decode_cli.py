@@ -9,9 +9,7 @@ import sys
 from pathlib import Path
 
 import cv2
-import numpy as np
 import pytest
-
 from ringdot.camera import equidistant, save_camera
 from ringdot.protocol import default_timing, encode
 from ringdot.protocol.trace import EdgeTrace
@@ -27,7 +25,7 @@ RINGDOT = [sys.executable, "-m", "ringdot.cli.main"]
 
 @pytest.fixture(scope="module")
 def scene(tmp_path_factory):
-    """site.yaml, camera.yaml and 1.3 s of rendered frames of 4 RUPSOOK ring/dot beacons (6 bits, 60 fps)."""
+    """site.yaml, camera.yaml and 1.3 s of frames of 4 RUPSOOK ring/dot beacons (6 bits, 60 fps)."""
     d = tmp_path_factory.mktemp("decode-cli")
     site = site_from_dict(
         {
@@ -40,7 +38,9 @@ def scene(tmp_path_factory):
             "geometry": {"dot_diameter": 0.10, "ring_inner": 0.16, "ring_outer": 0.30},
             "beacons": [
                 {"id": i, "position": [x, y, 3.0]}
-                for i, (x, y) in zip(IDS, [(-1, -1), (1, -1), (-1, 1), (1, 1)])
+                for i, (x, y) in zip(
+                    IDS, [(-1, -1), (1, -1), (-1, 1), (1, 1)], strict=True
+                )
             ],
         }
     )
@@ -67,7 +67,7 @@ def scene(tmp_path_factory):
 
 def _run(*args: str) -> subprocess.CompletedProcess:
     return subprocess.run(
-        [*RINGDOT, *args], capture_output=True, text=True, timeout=120
+        [*RINGDOT, *args], check=False, capture_output=True, text=True, timeout=120
     )
 
 
@@ -84,8 +84,8 @@ def test_decode_video_file_writes_detections_annotation_and_summary(
     wr.release()
     out, ann = tmp_path / "det.jsonl", tmp_path / "ann.mkv"
     p = _run(
-        "decode", "--video", str(video), "--camera-model", str(d / "camera.yaml"), "--site", str(d / "site.yaml"),
-        "--out", str(out), "--annotate", str(ann), "--json",
+        "decode", "--video", str(video), "--camera-model", str(d / "camera.yaml"),
+        "--site", str(d / "site.yaml"), "--out", str(out), "--annotate", str(ann), "--json",
     )  # fmt: skip
     assert p.returncode == 0, p.stderr
     summary = json.loads(p.stdout)
@@ -156,6 +156,7 @@ def test_decode_image_folder_reports_a_missing_frame(scene, tmp_path: Path) -> N
         (["--video", "{d}/site.yaml"], "site.yaml"),
         (["--video", "{d}", "--site", "{d}/missing.yaml"], "missing.yaml"),
         (["--video", "{d}", "--camera-model", "{d}/site.yaml"], "site.yaml"),
+        (["--camera", "63"], "camera 63"),
     ],
 )
 def test_decode_bad_input_is_one_line_and_exit_2(

@@ -1,16 +1,17 @@
-"""System tests: rendered fisheye video of 8 beacons -> ringdot.vision pipeline -> identified, tracked beacons.
+"""System tests: rendered fisheye video of 8 beacons -> ringdot.vision pipeline -> identified,
+tracked beacons.
 
-The beacons' LED outputs are edge traces from the firmware's native simulator ``beacon-sim`` (the same C
-encoder and edge generator as the AVR build), rendered through an equidistant 185° camera model at 640×480,
-60 fps. Scenarios: RUPSOOK with ring/dot keys, RUPSOOK single LED, TUPSOOK; camera static and moving at
-1 m/s with a 90° turn; robustness (noise σ 5 LSB, ±100 µs frame jitter, −0.1 Hz camera frequency error,
-one frame in 50 dropped, a partial occlusion, a mirror reflection).
+The beacons' LED outputs are edge traces from the firmware's native simulator ``beacon-sim`` (the
+same C encoder and edge generator as the AVR build), rendered through an equidistant 185° camera
+model at 640×480, 60 fps. Scenarios: RUPSOOK with ring/dot keys, RUPSOOK single LED, TUPSOOK; camera
+static and moving at 1 m/s with a 90° turn; robustness (noise σ 5 LSB, ±100 µs frame jitter, −0.1 Hz
+camera frequency error, one frame in 50 dropped, a partial occlusion, a mirror reflection).
 
 Checked against the renderer's ground truth (projected beacon centres):
 - every beacon in view is identified with its correct ID, and no track ever shows a wrong ID;
-- identification latency ≤ the worst-case response time of ``ringdot.analysis.rupsook.design`` (RUPSOOK) or
-  two TUPSOOK packets (one packet per M frames plus the footer, §4) — the latency distribution and the time the
-  prefix database saves are printed (``pytest -s``).
+- identification latency ≤ the worst-case response time of ``ringdot.analysis.rupsook.design``
+  (RUPSOOK) or two TUPSOOK packets (one packet per M frames plus the footer, §4) — the latency
+  distribution and the time the prefix database saves are printed (``pytest -s``).
 """
 
 from __future__ import annotations
@@ -20,12 +21,12 @@ import math
 import os
 import shutil
 import subprocess
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 import pytest
-
 from ringdot.analysis.rupsook import design
 from ringdot.camera import equidistant
 from ringdot.protocol import default_timing, encode
@@ -55,25 +56,42 @@ def _positions() -> list[list[float]]:
     return [[(k % 4) * 1.6 - 2.4, (k // 4) * 2.0 - 1.0, 3.0] for k in range(len(IDS))]
 
 
+def beacon_codings(coding: str) -> dict[int, str]:
+    """Each beacon's coding; ``"mixed"`` alternates RUPSOOK and TUPSOOK beacons in one site."""
+    if coding == "mixed":
+        return {i: ("rupsook", "tupsook")[k % 2] for k, i in enumerate(IDS)}
+    return dict.fromkeys(IDS, coding)
+
+
 def make_site(coding: str, led_keys: str):
+    codings = beacon_codings(coding)
     return site_from_dict(
         {
             "protocol": {
-                "coding": coding,
+                "coding": "rupsook" if coding == "mixed" else coding,
                 "bits": BITS,
                 "header": "long",
                 "fps_nominal": FPS,
                 "led_keys": led_keys,
             },
             "geometry": GEOMETRY,
-            "beacons": [{"id": i, "position": p} for i, p in zip(IDS, _positions())],
+            "beacons": [
+                {"id": i, "position": p, "coding": codings[i]}
+                for i, p in zip(IDS, _positions(), strict=True)
+            ],
         }
     )
 
 
-# ----------------------------------------------------------------------------------------- traces
+# --------------------------------------------------------------------------------------- traces
 def _beacon_sim_trace(
-    coding: str, beacon_id: int, led_keys: str, timing, duration: float, tmp: Path
+    coding: str,
+    beacon_id: int,
+    led_keys: str,
+    timing,
+    duration: float,
+    tmp: Path,
+    bits: int = BITS,
 ) -> EdgeTrace:
     path = tmp / f"{coding}-{led_keys}-{beacon_id}.trace"
     cmd = [
@@ -87,7 +105,7 @@ def _beacon_sim_trace(
         "--set",
         f"coding={coding}",
         "--set",
-        f"bits={BITS}",
+        f"bits={bits}",
         "--set",
         "header=long",
         "--set",
@@ -97,15 +115,23 @@ def _beacon_sim_trace(
         "--set",
         f"carrier_n={timing.carrier_n}",
     ]
-    subprocess.run(cmd, check=True, capture_output=True, timeout=60)
+    for attempt in range(5):
+        try:
+            subprocess.run(cmd, check=True, capture_output=True, timeout=60)
+            break
+        except OSError:  # the shared tree's firmware build may be relinking the binary
+            if attempt == 4:
+                raise
+            time.sleep(1.0)
     return read_trace(path)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _beacon_sim_available() -> bool:
     if not BEACON_SIM.exists() and shutil.which("make"):
         subprocess.run(
             ["make", "-s", "-C", str(ROOT / "firmware"), str(BEACON_SIM)],
+            check=False,
             capture_output=True,
             timeout=300,
         )
@@ -126,7 +152,7 @@ def make_traces(
 
 
 def test_beacon_sim_traces_match_the_python_encoder(tmp_path: Path) -> None:
-    """The rendered light comes from the firmware; it must be the SPEC §4 waveform the decoders expect."""
+    """The rendered light comes from the firmware: it must be the SPEC §4 waveform."""
     t0 = np.linspace(0.0, 2.0, 4001)
     for coding, keys in (
         ("rupsook", "ring_dot"),
@@ -147,9 +173,9 @@ def test_beacon_sim_traces_match_the_python_encoder(tmp_path: Path) -> None:
             )
 
 
-# --------------------------------------------------------------------------------------- scenarios
+# ------------------------------------------------------------------------------------- scenarios
 def moving_path() -> Trajectory:
-    """1 m/s: straight, a 90° left turn on a 0.4 m radius, straight again (heading follows the path)."""
+    """1 m/s: straight, a 90° left turn on a 0.4 m radius, straight again (heading along the path)."""
     return (
         PathBuilder(-1.0, -0.4, z=0.5)
         .straight(0.8, speed=1.0)
@@ -173,8 +199,10 @@ class Scenario:
 
 
 def _tupsook_phases(timing) -> dict[int, float]:
-    """Clock phases away from the chip edges (TUPSOOK has no slip: a beacon whose exposure sits on an edge
-    stays in the unsafe interval, §3.2.3; real systems rely on clock offsets moving them through)."""
+    """Clock phases away from the chip edges (TUPSOOK has no slip: a beacon whose exposure sits on
+    an edge
+    stays in the unsafe interval, §3.2.3; real systems rely on clock offsets moving them through).
+    """
     chip = timing.symbol_period_s / (2 * timing.carrier_n)
     rng = np.random.default_rng(4)
     return {
@@ -183,28 +211,33 @@ def _tupsook_phases(timing) -> dict[int, float]:
     }
 
 
-@functools.lru_cache(maxsize=None)
 def render(scn: Scenario):
-    """(frames [(index, t, image)], truths [FrameTruth], site, camera, timing) of a scenario (cached)."""
+    """(frames [(index, t, image)], truths [FrameTruth], site, camera) of a scenario."""
     import tempfile
 
     site = make_site(scn.coding, scn.led_keys)
     camera = equidistant(WIDTH, HEIGHT, 185.0, fps=FPS, exposure_s=2e-4)
-    timing = default_timing(scn.coding, FPS, BITS, "long")
+    codings = beacon_codings(scn.coding)
+    sources, phases = {}, {}
     with tempfile.TemporaryDirectory() as tmp:
-        sources = make_traces(
-            scn.coding, scn.led_keys, timing, DURATION + 1.0, Path(tmp)
-        )
+        for coding in sorted(set(codings.values())):
+            timing = default_timing(coding, FPS, BITS, "long")
+            traces = make_traces(
+                coding, scn.led_keys, timing, DURATION + 1.0, Path(tmp)
+            )
+            sources.update({i: traces[i] for i in IDS if codings[i] == coding})
+            if scn.safe_phases and coding == "tupsook":
+                tp = _tupsook_phases(timing)
+                phases.update({i: tp[i] for i in IDS if codings[i] == coding})
     traj = (
         moving_path()
         if scn.moving
         else Trajectory.static(0.0, 0.0, 0.5, 0.3, duration=DURATION)
     )
-    settings = dict(gain=200.0, read_noise=2.0, black_level=8.0, seed=11)
+    settings = {"gain": 200.0, "read_noise": 2.0, "black_level": 8.0, "seed": 11}
     settings.update(dict(scn.settings))
-    if scn.safe_phases:
-        settings["phases"] = _tupsook_phases(timing)
-        settings["phase_max_s"] = 0.0
+    if phases:
+        settings["phases"] = phases
     r = Renderer(
         site,
         camera,
@@ -219,11 +252,11 @@ def render(scn: Scenario):
     for image, truth in r.frames_with_truth():
         frames.append((truth.frame, truth.t, image))
         truths.append(truth)
-    return frames, truths, site, camera, timing
+    return frames, truths, site, camera
 
 
-def decode(scn: Scenario, **identifier_kw):
-    frames, truths, site, camera, _ = render(scn)
+def decode(scn: Scenario, rendered=None, **identifier_kw):
+    frames, truths, site, camera = rendered if rendered is not None else render(scn)
     pipe = Pipeline(site, camera, identifier=IdentifierConfig(**identifier_kw))
     fds = list(pipe.run(IteratorSource(frames, fps=FPS)))
     return fds, truths, pipe
@@ -236,7 +269,7 @@ def evaluate(fds, truths) -> dict:
     first_ok: dict[int, float] = {}
     identified_before: set[int] = set()
     t0 = truths[0].t
-    for fd, truth in zip(fds, truths):
+    for fd, truth in zip(fds, truths, strict=True):
         assert fd.frame == truth.frame
         views = [
             v for v in truth.views if v.in_image and v.kind in ("beacon", "reflection")
@@ -298,7 +331,8 @@ NOMINAL = [
 def test_every_beacon_identified_correctly_within_the_response_time(
     scn: Scenario,
 ) -> None:
-    fds, truths, pipe = decode(scn)
+    rendered = render(scn)
+    fds, truths, pipe = decode(scn, rendered)
     if scn.moving:  # the beacons really move through the image (1 m/s and the turn)
         paths = np.array(
             [[truth.centre_of(i) for i in IDS] for truth in truths], dtype=float
@@ -317,7 +351,7 @@ def test_every_beacon_identified_correctly_within_the_response_time(
     assert max(lat.values()) <= bound, lat
 
     # The same frames without the prefix database: later or equal, never earlier.
-    fds_np, _, _ = decode(scn, use_prefix=False)
+    fds_np, _, _ = decode(scn, rendered, use_prefix=False)
     ev_np = evaluate(fds_np, truths)
     assert ev_np["wrong"] == []
     saved = {i: ev_np["first"][i] - lat[i] for i in expected if i in ev_np["first"]}
@@ -325,7 +359,8 @@ def test_every_beacon_identified_correctly_within_the_response_time(
     assert np.mean(list(saved.values())) > 0
     vals = np.array(sorted(lat.values()))
     print(
-        f"\n{scn.name}: latency s min {vals.min():.3f} median {np.median(vals):.3f} max {vals.max():.3f} "
+        f"\n{scn.name}: latency s min {vals.min():.3f} median {np.median(vals):.3f} "
+        f"max {vals.max():.3f} "
         f"(bound {bound:.3f}); prefix database saves mean {np.mean(list(saved.values())):.3f} s, "
         f"max {max(saved.values()):.3f} s; tracks {pipe.summary()['tracks']}"
     )
@@ -352,8 +387,8 @@ ROBUST_SINGLE = Scenario(
         ("drop_frames", frozenset({30, 80})),
     ),
 )
-# Beacon 62 (x = 2.4, y = 1) is about half covered by a beam from 0.3 s to 1.3 s; a mirror wall at x = 2.7 mirrors
-# beacon 30 (x = 2.4, y = -1).
+# Beacon 62 (x = 2.4, y = 1) is about half covered by a beam from 0.3 s to 1.3 s; a mirror wall
+# at x = 2.7 mirrors beacon 30 (x = 2.4, y = -1).
 ROBUST_SCENE = Scenario(
     "robust-occlusion-reflection",
     moving=True,
@@ -368,6 +403,111 @@ ROBUST_SCENE = Scenario(
         ),
     ),
 )
+
+
+OTHER_CODINGS = [
+    ("upsook", 60.0, 6, 1.0),
+    ("ufsook", 60.0, 6, 1.5),
+    ("lookup", 30.0, 7, 4.0),
+]
+
+
+@pytest.mark.parametrize(
+    "coding, fps, bits, duration", OTHER_CODINGS, ids=lambda v: str(v)
+)
+def test_other_single_led_codings_identify_without_wrong_ids(
+    coding: str, fps: float, bits: int, duration: float, tmp_path: Path
+) -> None:
+    """UPSOOK, UFSOOK and Lookup beacons (one LED, keys ``both``), static camera, beacon-sim light.
+    These codings have unsafe phases (§2.2, §3.2): the beacons' clock phases are put mid-chip."""
+    from ringdot.protocol import lookup
+
+    ids = IDS if coding != "lookup" else lookup.valid_ids(bits)[3::7][: len(IDS)]
+    site = site_from_dict(
+        {
+            "protocol": {
+                "coding": coding,
+                "bits": bits,
+                "fps_nominal": fps,
+                "led_keys": "both",
+            },
+            "geometry": GEOMETRY,
+            "beacons": [
+                {"id": i, "position": p} for i, p in zip(ids, _positions(), strict=True)
+            ],
+        }
+    )
+    camera = equidistant(WIDTH, HEIGHT, 185.0, fps=fps, exposure_s=2e-4)
+    timing = default_timing(coding, fps, bits, "long")
+    if not _beacon_sim_available():
+        pytest.fail(f"{BEACON_SIM} is missing and could not be built")
+    sources = {
+        i: _beacon_sim_trace(
+            coding, i, "both", timing, duration + 1.0, tmp_path, bits=bits
+        )
+        for i in ids
+    }
+    chips = 4 * timing.carrier_n if coding == "ufsook" else 2 * timing.carrier_n
+    chip = timing.symbol_period_s / chips
+    rng = np.random.default_rng(4)
+    phases = {
+        i: float((rng.integers(0, 8) + 0.5 + rng.uniform(-0.2, 0.2)) * chip)
+        for i in ids
+    }
+    r = Renderer(
+        site,
+        camera,
+        Trajectory.static(0.0, 0.0, 0.5, 0.3, duration=duration),
+        sources,
+        gain=200.0,
+        read_noise=2.0,
+        black_level=8.0,
+        seed=11,
+        phases=phases,
+        duration=duration,
+    )
+    frames, truths = [], []
+    for image, truth in r.frames_with_truth():
+        frames.append((truth.frame, truth.t, image))
+        truths.append(truth)
+    pipe = Pipeline(site, camera)
+    fds = list(pipe.run(IteratorSource(frames, fps=fps)))
+    ev = evaluate(fds, truths)
+    assert ev["wrong"] == []
+    assert set(ids) <= set(ev["first"]), sorted(set(ids) - set(ev["first"]))
+    assert pipe.summary()["tracks"] == len(
+        ids
+    )  # dark frames bridged (N_INVIS from the coding)
+    print(
+        f"\n{coding}: first identification s {sorted(round(v, 3) for v in ev['first'].values())}"
+    )
+
+
+MIXED = Scenario(
+    "mixed-rupsook-tupsook-moving", coding="mixed", moving=True, safe_phases=True
+)
+
+
+def test_site_with_mixed_codings_has_no_wrong_ids() -> None:
+    """4 RUPSOOK and 4 TUPSOOK beacons in one site: each track runs both decoders; a decoder fed the
+    other coding's signal must not produce wrong IDs (prefixes are off with mixed codings)."""
+    fds, truths, pipe = decode(MIXED)
+    assert [(g.coding, len(g.ids)) for g in pipe.groups] == [
+        ("rupsook", 4),
+        ("tupsook", 4),
+    ]
+    ev = evaluate(fds, truths)
+    assert ev["wrong"] == []
+    assert set(IDS) <= set(ev["first"])
+    # Full packets only: the packet is reported when the next header's run of 5 H samples is seen.
+    header_run = 5 / FPS
+    for i, t in ev["first"].items():
+        bound = latency_bound(Scenario("x", coding=beacon_codings("mixed")[i]))
+        assert t <= bound + header_run, (i, t)
+    assert pipe.summary()["events"]["prefix"] == 0
+    print(
+        f"\nmixed codings: first identification s {sorted(round(v, 3) for v in ev['first'].values())}"
+    )
 
 
 def test_robust_region_precondition() -> None:
@@ -403,7 +543,7 @@ def test_no_wrong_ids_with_partial_occlusion_and_a_reflection() -> None:
     # Every beacon is identified, the half-covered one included.
     assert set(IDS) <= set(ev["first"])
     s = pipe.summary()
-    # The reflection decoded its beacon's ID too; the duplicate was resolved in favour of the real beacon.
+    # The reflection decoded its beacon's ID too; the duplicate went to the real beacon.
     assert s["events"]["duplicate"] >= 1
     print(
         f"\nocclusion/reflection: events {s['events']}, first {sorted(ev['first'].items())}"

@@ -184,3 +184,52 @@ def test_sim_montecarlo_small(tmp_path, capsys):
     assert out["outliers"]["0"]["rbl"]["mean"] < 0.1
     assert (tmp_path / "h.png").exists()
     assert main(["sim", "montecarlo", "rbl", "--outliers", "x"]) == 2
+
+
+def test_detections_with_camera_model_and_gravity(tmp_path, capsys):
+    from ringdot.camera import equidistant, save_camera
+    from ringdot.position import predict_rays, tilt_matrix
+
+    cam = equidistant()
+    save_camera(cam, tmp_path / "camera.yaml")
+    (tmp_path / "site.yaml").write_text(SITE)
+    up = np.array([math.sin(0.05), 0.0, math.cos(0.05)])  # tilted by ~2.9 deg
+    rays = predict_rays(B, 1.2, 1.6, 0.1, 0.8, tilt=tilt_matrix(up))
+    uv = cam.ray_to_pixel(rays)
+    tracks = [
+        {
+            "track": k,
+            "u": float(u),
+            "v": float(v),
+            "area": 20,
+            "intensity": 200,
+            "id": k + 1,
+        }
+        for k, (u, v) in enumerate(uv)
+    ]
+    tracks.append(
+        {"track": 9, "u": 10.0, "v": 10.0, "area": 3, "intensity": 50, "id": None}
+    )
+    (tmp_path / "d.jsonl").write_text(
+        json.dumps({"frame": 0, "t": 0.0, "tracks": tracks, "gravity": list(-up)})
+        + "\n"
+    )
+    rc = main(
+        [
+            "locate",
+            "--detections",
+            str(tmp_path / "d.jsonl"),
+            "--camera-model",
+            str(tmp_path / "camera.yaml"),
+            "--site",
+            str(tmp_path / "site.yaml"),
+            "--out",
+            str(tmp_path / "p.jsonl"),
+        ]
+    )
+    assert rc == 0
+    rec = json.loads((tmp_path / "p.jsonl").read_text())
+    assert (
+        math.hypot(rec["x"] - 1.2, rec["y"] - 1.6) < 1e-6 and abs(rec["z"] - 0.1) < 1e-6
+    )
+    assert abs(wrap_h(rec["heading"] - 0.8)) < 1e-6

@@ -1,6 +1,9 @@
 """Commissioning with standard Modbus masters — pymodbus (3.10+ API, ``device_id=``) and mbpoll
 (Debian package) — against beacon-sim and beacon-avrsim over the pty:
-unlock → set ID and coding → apply → save → reboot → read back."""
+unlock → set ID and coding → apply → save → reboot → read back.
+
+The clients open the pty without parity (Linux ptys refuse PARENB; see modbus_frames.start_sim).
+"""
 
 from __future__ import annotations
 
@@ -12,7 +15,14 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
-from modbus_frames import HR, IR, UNLOCK_KEY, Sim, start_sim, wait_ready
+from modbus_frames import (
+    HR,
+    IR,
+    UNLOCK_KEY,
+    Sim,
+    start_sim,
+    wait_ready,
+)
 from pymodbus.client import ModbusSerialClient
 from pymodbus.pdu import ExceptionResponse
 from ringdot import registers
@@ -38,7 +48,7 @@ def pymodbus_client(sim: Sim) -> ModbusSerialClient:
         port=sim.pty,
         baudrate=19200,
         bytesize=8,
-        parity="E",
+        parity="N",
         stopbits=1,
         timeout=1.0,
         retries=2,
@@ -137,17 +147,18 @@ def mbpoll_write(sim: Sim, table: str, ref: int, *values: int) -> str:
         sim.pty,
         *(str(v) for v in values),
     ]
-    r = subprocess.run(cmd, capture_output=True, text=True, timeout=30)
+    r = subprocess.run(cmd, check=False, capture_output=True, text=True, timeout=30)
     assert r.returncode == 0, f"{' '.join(cmd)}: {r.stdout}{r.stderr}"
     return r.stdout
 
 
 def mbpoll_read(sim: Sim, table: str, ref: int, count: int) -> list[int]:
     cmd = mbpoll_cmd() + ["-t", table, "-r", str(ref), "-c", str(count), sim.pty]
-    r = subprocess.run(cmd, capture_output=True, text=True, timeout=30)
+    r = subprocess.run(cmd, check=False, capture_output=True, text=True, timeout=30)
     assert r.returncode == 0, f"{' '.join(cmd)}: {r.stdout}{r.stderr}"
     got = {
-        int(a): int(b) for a, b in re.findall(r"^\[(\d+)\]:\s+(-?\d+)", r.stdout, re.MULTILINE)
+        int(a): int(b)
+        for a, b in re.findall(r"^\[(\d+)\]:\s+(-?\d+)", r.stdout, re.MULTILINE)
     }
     assert sorted(got) == list(range(ref, ref + count)), r.stdout
     return [got[k] & 0xFFFF for k in sorted(got)]

@@ -5,8 +5,10 @@ simulator and the simavr one running the real AVR binary. Expected wire bytes ar
 from __future__ import annotations
 
 import random
+import subprocess
 import time
 from collections.abc import Iterator
+from pathlib import Path
 
 import pytest
 from modbus_frames import (
@@ -17,6 +19,7 @@ from modbus_frames import (
     exception_frame,
     frame,
     read_req,
+    simulator,
     start_sim,
     u16,
     wait_ready,
@@ -226,11 +229,12 @@ def random_frames(rng: random.Random, n: int) -> Iterator[bytes]:
 
 
 def test_random_frames_no_hang_counters_consistent(sim: Sim) -> None:
-    """10^4 random frames on beacon-sim (10^3 on the slower simavr run of the real binary), paced
-    by wall-clock pauses. How the simulated bus splits them depends on the simulator's speed, so
-    the exact per-frame accounting is in modbus_rtu_test.c; here: nothing is ever answered, every
-    frame the server saw was classified once, none reached this server, and it still answers."""
-    n = 10_000 if sim.kind == "beacon-sim" else 1_000
+    """500 random frames over the pty, paced by wall-clock pauses. How the simulated bus splits
+    them depends on the simulator's speed, so the exact per-frame accounting is in
+    modbus_rtu_test.c (10^4 frames) and the 10^4-frame bus run is the bus-script test below; here:
+    nothing is ever answered, every frame the server saw was classified once, none reached this
+    server, and it still answers."""
+    n = 500
     rng = random.Random(1234)
     names = (
         "bus_message_count",
@@ -264,3 +268,64 @@ def test_random_frames_no_hang_counters_consistent(sim: Sim) -> None:
     assert 0 < seen <= n + own  # each frame the server saw is classified once
     assert d["bus_exception_count"] == 0
     assert sim.transact(read_req(1, 3, 0, 1))[:3] == bytes([1, 3, 2])
+
+
+def test_ten_thousand_random_frames_then_commissioning(tmp_path: Path) -> None:
+    """beacon-sim --bus-script (virtual time, as fast as possible): 10^4 random frames, some for
+    this server, with t3.5 of silence after each; then unlock, a new ID and save. The saved
+    EEPROM boots with that ID: the server neither hung nor lost requests after the noise."""
+    rng = random.Random(99)
+    t_char = 11 / 19200
+    t = 0.1
+    lines = []
+    for i in range(10_000):
+        size = rng.randint(257, 258) if rng.random() < 0.02 else rng.randint(1, 16)
+        body = bytearray(rng.randbytes(size))
+        body[0] = rng.choice([0, 1, rng.randint(2, 247)])
+        if body[0] in (0, 1) and size >= 4:
+            body[1] = rng.choice(
+                [3, 4, 8, 0x11, 0x2B, 0x41]
+            )  # read-like functions only
+        if 4 <= size <= 256 and rng.random() < 0.5:
+            c = crc16(bytes(body[:-2]))
+            body[-2:] = bytes([c & 0xFF, c >> 8])
+        lines.append(f"{t:.6f} " + " ".join(f"{b:02x}" for b in body) + f"  # {i}")
+        t += size * t_char + 0.004
+    for f in (
+        frame(1, 8, u16(0x01), u16(0)),  # leave listen-only mode, if the noise set it
+        write_single(1, HR["unlock"], UNLOCK_KEY),
+        write_single(1, HR["beacon_id"], 4321),
+        write_single(1, HR["command"], registers.COMMANDS["save"]),
+    ):
+        lines.append(f"{t:.6f} " + " ".join(f"{b:02x}" for b in f))
+        t += 0.05
+    script = tmp_path / "noise.bus"
+    script.write_text("\n".join(lines) + "\n")
+    eeprom = tmp_path / "e.eep"
+    exe = str(simulator("beacon-sim"))
+    r = subprocess.run(
+        [
+            exe,
+            "--eeprom",
+            str(eeprom),
+            "--bus-script",
+            str(script),
+            "--duration",
+            f"{t + 0.1}",
+        ],
+        check=False,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert r.returncode == 0, r.stderr
+    trace = tmp_path / "boot.trace"
+    r = subprocess.run(
+        [exe, "--eeprom", str(eeprom), "--trace", str(trace), "--duration", "0.01"],
+        check=False,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert r.returncode == 0, r.stderr
+    assert " id=4321 " in trace.read_text()

@@ -1,12 +1,10 @@
 """Closed-loop SPB calibration against beacon-sim in real time.
 
 The beacon is designed for a 30 fps camera; the simulated camera runs at 29.97 fps and watches the
-edge trace
-the simulator writes as it runs (``--sim-camera trace=FILE``), through the shared camera model. The
-loop must
-end within tolerance, restore the coding and save; after a restart the saved symbol period gives
-the target
-SPB for that camera (checked from the timing, independently of the estimators).
+edge trace the simulator writes as it runs (``--sim-camera trace=FILE``), through the shared camera
+model. The loop must end within tolerance, restore the coding and save; after a restart the saved
+symbol period gives the target SPB for that camera (checked from the timing, independently of the
+estimators).
 """
 
 from __future__ import annotations
@@ -15,8 +13,11 @@ import json
 
 from beacon_sim_runner import Simulator, ringdot
 from ringdot import registers as regmap
+from ringdot import sampling
 from ringdot.device import spb
 from ringdot.device.modbus_client import BeaconClient
+from ringdot.device.spb_sources import program_trace
+from ringdot.protocol.decoder import decode_samples
 
 
 def test_calibrate_realtime_trace_camera_2997_fps(tmp_path):
@@ -48,7 +49,29 @@ def test_calibrate_realtime_trace_camera_2997_fps(tmp_path):
         sim.restart()
         with BeaconClient(sim.port) as c:
             after = c.read_many_raw(["coding", "symbol_period"])
+            names = [
+                "coding",
+                "beacon_id",
+                "id_bits",
+                "header",
+                "led_keys",
+                "symbol_period",
+            ]
+            config = {n: c.read(n) for n in names + ["carrier_n", "hf_half_period"]}
         assert after["coding"] == before["coding"]  # coding restored
         assert after["symbol_period"] == doc["final_symbol_period"]
         t_b = after["symbol_period"] / 65536.0 / regmap.CLOCK_HZ
         assert abs(spb.expected_protocol_spb(1 / cam_fps, t_b, m) - target) <= tol
+
+        # the saved program, seen by the 29.97 fps camera, decodes to the beacon's ID
+        trace = program_trace(config, regmap.CLOCK_HZ)
+        x, _ = sampling.sample(
+            trace, 400, cam_fps, exposure_s=100e-6, start_s=0.37, low=40, high=160,
+            weights=(7.0, 1.0), noise_sigma=2.0, rng=1,
+        )  # fmt: skip
+        header = str(config["header"])
+        ids = {
+            d.id
+            for d in decode_samples("rupsook", int(config["id_bits"]), x, header=header)
+        }
+        assert ids == {int(config["beacon_id"])}

@@ -28,8 +28,10 @@
 #include "program.h"
 #include "registers.h"
 
-#define RD_APP_SLOTS 3   /* live config, identify, and one being prepared */
-#define RD_APP_HISTORY 4 /* packet decisions kept for the trailing channel (power of two) */
+#define RD_APP_SLOTS 3 /* live config, identify, and one being prepared */
+/* Packet decisions kept for the trailing channel (power of two): the two channels may be at most
+ * RD_APP_HISTORY - 1 packets apart, i.e. a port may fetch a few edges ahead per channel. */
+#define RD_APP_HISTORY 8
 
 /* Bits of the application status (the `app_status` input register). The high byte holds the
  * RD_PERR_* code of the live config when it could not be transmitted. */

@@ -33,15 +33,17 @@ void rd_comm_rx(rd_comm *c, uint8_t byte, uint32_t t_us) {
 }
 
 uint8_t rd_comm_poll(rd_comm *c, uint32_t now_us) {
-    if (c->polled) {
-        c->sub_us += (uint32_t)(now_us - c->last_poll_us);
+    int32_t d = (int32_t)(now_us - c->last_poll_us);
+    if (!c->polled || d >= 0) { /* a clock that steps back is ignored, never counted as 71 min */
+        if (c->polled)
+            c->sub_us += (uint32_t)d;
         while (c->sub_us >= 1000000ul) {
             c->sub_us -= 1000000ul;
             c->uptime_s++;
         }
+        c->polled = 1;
+        c->last_poll_us = now_us;
     }
-    c->polled = 1;
-    c->last_poll_us = now_us;
     rd_regs_tick(&c->regs, c->uptime_s);
     if (rd_mb_ended(&c->mb, now_us))
         finish_frame(c);

@@ -32,8 +32,8 @@ typedef struct rd_comm {
     uint32_t last_poll_us; /* time of the previous poll */
     uint32_t sub_us;       /* µs not yet counted into uptime */
     uint32_t uptime_s;
-    uint8_t polled;  /* last_poll_us is valid */
-    uint8_t events;  /* RD_EV_* not yet returned */
+    uint8_t polled; /* last_poll_us is valid */
+    uint8_t events; /* RD_EV_* not yet returned */
 } rd_comm;
 
 void rd_comm_init(rd_comm *c, const rd_port *port, rd_config *live);

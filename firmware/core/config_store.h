@@ -14,9 +14,9 @@
 #include "port.h"
 #include "registers.h"
 
-#define RD_STORE_COPY_A 0u                 /* EEPROM offset of copy A */
-#define RD_STORE_COPY_B 64u                /* EEPROM offset of copy B */
-#define RD_STORE_COMMIT 0xA5u              /* commit byte of a complete copy */
+#define RD_STORE_COPY_A 0u    /* EEPROM offset of copy A */
+#define RD_STORE_COPY_B 64u   /* EEPROM offset of copy B */
+#define RD_STORE_COMMIT 0xA5u /* commit byte of a complete copy */
 #define RD_STORE_PAYLOAD (2u * RD_CONFIG_WORDS)
 #define RD_STORE_COPY_SIZE (5u + RD_STORE_PAYLOAD + 2u)
 #define RD_STORE_EEPROM_MIN (RD_STORE_COPY_B + RD_STORE_COPY_SIZE) /* EEPROM bytes needed */

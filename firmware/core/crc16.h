@@ -1,4 +1,5 @@
-/* crc16.h - CRC-16/MODBUS: reflected polynomial 0xA001 (0x8005), initial value 0xFFFF, no final XOR.
+/* crc16.h - CRC-16/MODBUS: reflected polynomial 0xA001 (0x8005), initial value 0xFFFF, no final
+ * XOR.
  *
  * The check value of the ASCII string "123456789" is 0x4B37. On the wire the CRC is sent low byte
  * first; running the CRC over a whole frame including its CRC bytes therefore gives 0.

@@ -52,16 +52,23 @@ void rd_mb_init(rd_mb *m, uint8_t address, uint32_t baud, const rd_mb_handler *h
     m->h = *h;
 }
 
+/* Time from the last byte to `t`, signed: a `t` before it (clocks read in different contexts)
+ * counts as no time. */
+static int32_t since_last(const rd_mb *m, uint32_t t) {
+    int32_t d = (int32_t)(t - m->t_last);
+    return d < 0 ? 0 : d;
+}
+
 uint8_t rd_mb_ended(const rd_mb *m, uint32_t now_us) {
-    return (uint8_t)(m->len != 0 && (uint32_t)(now_us - m->t_last) >= m->t35);
+    return (uint8_t)(m->len != 0 && (uint32_t)since_last(m, now_us) >= m->t35);
 }
 
 uint8_t rd_mb_ended_by(const rd_mb *m, uint32_t t_us) {
-    return (uint8_t)(m->len != 0 && (uint32_t)(t_us - m->t_last) >= m->t_char + m->t35);
+    return (uint8_t)(m->len != 0 && (uint32_t)since_last(m, t_us) >= m->t_char + m->t35);
 }
 
 void rd_mb_rx(rd_mb *m, uint8_t byte, uint32_t t_us) {
-    if (m->len != 0 && (uint32_t)(t_us - m->t_last) > m->t_char + m->t15)
+    if (m->len != 0 && (uint32_t)since_last(m, t_us) > m->t_char + m->t15)
         m->gap = 1; /* silence > t1.5 inside the frame */
     m->t_last = t_us;
     if (m->len < RD_MB_MAX_ADU) {

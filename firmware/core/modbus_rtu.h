@@ -1,9 +1,9 @@
 /* modbus_rtu.h - allocation-free Modbus RTU server: frame assembler and request handler.
  *
  * The assembler collects bytes with their arrival times (end of the stop bit, wrapping µs). A frame
- * ends after a silence of t3.5; a silence longer than t1.5 inside a frame marks it bad (discarded at
- * its end). t1.5/t3.5 are 1.5/3.5 character times (11 bits each) up to 19200 Bd and fixed at
- * 750 µs / 1750 µs above (Modbus over Serial Line V1.02, §2.5.1.1).
+ * ends after a silence of t3.5; a silence longer than t1.5 inside a frame marks it bad (discarded
+ * at its end). t1.5/t3.5 are 1.5/3.5 character times (11 bits each) up to 19200 Bd and fixed at 750
+ * µs / 1750 µs above (Modbus over Serial Line V1.02, §2.5.1.1).
  *
  * The handler checks address and CRC, keeps the serial-line diagnostics counters and serves FC 03,
  * 04, 06, 16, 08, 17 and 43/14; register access goes through rd_mb_handler (regs.c). The response
@@ -32,7 +32,8 @@ enum {
 
 enum { RD_MB_HOLDING = 0, RD_MB_INPUT = 1 };
 
-/* Serial-line diagnostics counters (FC 08 sub-functions 0x0B..0x12, in that order) and gap discards. */
+/* Serial-line diagnostics counters (FC 08 sub-functions 0x0B..0x12, in that order) and gap
+ * discards. */
 typedef struct rd_mb_counters {
     uint16_t bus_message;        /* good CRC, any address */
     uint16_t bus_comm_error;     /* bad CRC or shorter than 4 bytes */
@@ -56,14 +57,14 @@ typedef struct rd_mb_handler {
 
 typedef struct rd_mb {
     uint8_t buf[RD_MB_MAX_ADU]; /* frame being received; then the response */
-    uint16_t len;               /* bytes received in the current frame (saturates above the buffer) */
-    uint16_t crc;               /* running CRC of the bytes received */
-    uint32_t t_last;            /* arrival time of the last byte, µs */
-    uint8_t gap;                /* current frame saw a silence > t1.5 */
-    uint8_t address;            /* this server's address, 1..247 */
-    uint8_t listen_only;        /* FC 08 / 0x04 mode */
-    uint32_t t_char;            /* one 11-bit character, µs */
-    uint32_t t15, t35;          /* µs */
+    uint16_t len;        /* bytes received in the current frame (saturates above the buffer) */
+    uint16_t crc;        /* running CRC of the bytes received */
+    uint32_t t_last;     /* arrival time of the last byte, µs */
+    uint8_t gap;         /* current frame saw a silence > t1.5 */
+    uint8_t address;     /* this server's address, 1..247 */
+    uint8_t listen_only; /* FC 08 / 0x04 mode */
+    uint32_t t_char;     /* one 11-bit character, µs */
+    uint32_t t15, t35;   /* µs */
     rd_mb_counters cnt;
     rd_mb_handler h;
 } rd_mb;

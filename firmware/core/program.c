@@ -14,7 +14,7 @@ typedef struct kind_def {
 } kind_def;
 
 /* The symbol kinds of a coding; returns how many (0 for an unknown coding). */
-static uint8_t kinds_of(const rd_config *cfg, kind_def k[4]) {
+static uint8_t kinds_of(const rd_config *cfg, kind_def k[3]) {
     uint16_t n = cfg->carrier_n;
     switch (cfg->coding) {
     case RD_CODING_OFF:
@@ -81,7 +81,7 @@ int rd_program_check(const rd_config *cfg) {
         return RD_PERR_PERIOD_SMALL;
     if (P > ((uint64_t)RD_MAX_PACKET_TICKS << 16) / (uint64_t)n)
         return RD_PERR_PERIOD_LARGE;
-    kind_def k[4];
+    kind_def k[3];
     uint8_t nk = kinds_of(cfg, k);
     for (uint8_t i = 0; i < nk; i++)
         if (P / k[i].chips < min_edge)
@@ -98,7 +98,7 @@ int rd_program_check(const rd_config *cfg) {
 /* Fills p from a configuration already known to be valid. */
 static void fill(rd_program *p, const rd_config *cfg) {
     char sym[RD_MAX_SYMBOLS + 1];
-    kind_def k[4];
+    kind_def k[3];
     int n = rd_encode(cfg, sym);
     memset(p, 0, sizeof *p);
     p->coding = cfg->coding;

@@ -52,7 +52,7 @@ typedef struct rd_program {
     uint16_t p_frac;
     uint16_t pk_frac; /* packet length M * P, split like P */
     uint32_t pk_tick;
-    rd_symkind kind[4];
+    rd_symkind kind[3]; /* at most three symbol kinds per coding (UPSOOK, UFSOOK: F, M, S) */
     uint8_t seq[(RD_MAX_SYMBOLS + 3) / 4]; /* kind index of symbol s in bits 2(s%4).. of seq[s/4] */
 } rd_program;
 

@@ -346,9 +346,18 @@ static void on_de(struct avr_irq_t *irq, uint32_t value, void *param) {
 
 static avr_irq_t *uart_in;
 
+static int reset_pending; /* --reset-on-open: the host opened the port, reset at its first byte */
+static void reset_mcu_external(void);
+
 static void inject_rx(void) {
     if (rxq_head == rxq_tail || avr->cycle < rx_next_cycle)
         return;
+    if (reset_pending) {
+        reset_pending = 0;
+        reset_mcu_external();
+        rx_next_cycle = avr->cycle + CLOCK_HZ / 1000u; /* the bootloader sets up its UART */
+        return;
+    }
     uint8_t b = rxq[rxq_head];
     rxq_head = (rxq_head + 1) % sizeof rxq;
     if (bus_log)
@@ -399,7 +408,9 @@ static void service_pty(void) {
     if (poll(&p, 1, 0) > 0 && (p.revents & POLLHUP))
         hup = 1;
     if (pty_hup && !hup && opt.reset_on_open) /* host opened the port: DTR auto-reset */
-        reset_mcu_external();
+        reset_pending = 1;
+    if (hup)
+        reset_pending = 0;
     if (hup)
         restore_pty_settings();
     pty_hup = hup;
@@ -629,8 +640,9 @@ static void usage(void) {
          "  --elf FILE          application ELF (default firmware/build/avr/beacon.elf)\n"
          "  --bootloader HEX    load a bootloader (optiboot) at its address; reset vectors to it\n"
          "  --uart-pty          bridge USART0 to a new pty; first stdout line 'pty: /dev/pts/N'\n"
-         "  --reset-on-open     external reset when the host opens the pty (the DTR auto-reset\n"
-         "                      of an Arduino-style board; a pty has no DTR line)\n"
+         "  --reset-on-open     emulate the DTR auto-reset of an Arduino-style board: after the\n"
+         "                      host opens the pty, an external reset precedes its first byte\n"
+         "                      (a pty has no DTR line)\n"
          "  --trace FILE        LED edge trace (DESIGN.md format, SPEC section 5)\n"
          "  --eeprom FILE       EEPROM image (1024 bytes), loaded at start, saved on every write\n"
          "  --duration S        simulated seconds, then exit (default: until SIGINT/SIGTERM)\n"

@@ -23,6 +23,12 @@ typedef struct drv {
     uint64_t next_tick[2]; /* pending edge per channel, 64-bit */
     uint8_t next_level[2];
     uint32_t last32[2];
+    uint64_t last64[2];
+    /* edges fetched ahead of the pending one (the AVR port keeps one prefetched edge) */
+    int depth[2];
+    uint64_t ahead_tick[2][4];
+    uint8_t ahead_level[2][4];
+    int ahead_n[2];
     uint8_t level[2];
     rd_rows rows; /* merged level changes */
     uint8_t rx_byte[512];
@@ -50,11 +56,28 @@ static void port_reboot(void *ctx) {
     ((drv *)ctx)->reboots++;
 }
 
-static void fetch(drv *s, uint8_t ch) {
+static void fetch_one(drv *s, uint8_t ch) {
     rd_edge e = rd_app_next_edge(&s->app, ch);
-    s->next_tick[ch] += (uint32_t)(e.tick - s->last32[ch]);
+    s->last64[ch] += (uint32_t)(e.tick - s->last32[ch]);
     s->last32[ch] = e.tick;
-    s->next_level[ch] = e.level;
+    s->ahead_tick[ch][s->ahead_n[ch]] = s->last64[ch];
+    s->ahead_level[ch][s->ahead_n[ch]] = e.level;
+    s->ahead_n[ch]++;
+}
+
+/* Makes the next queued edge the pending one and refills the queue to the channel's depth. */
+static void fetch(drv *s, uint8_t ch) {
+    while (s->ahead_n[ch] < s->depth[ch] + 1)
+        fetch_one(s, ch);
+    s->next_tick[ch] = s->ahead_tick[ch][0];
+    s->next_level[ch] = s->ahead_level[ch][0];
+    for (int i = 1; i < s->ahead_n[ch]; i++) {
+        s->ahead_tick[ch][i - 1] = s->ahead_tick[ch][i];
+        s->ahead_level[ch][i - 1] = s->ahead_level[ch][i];
+    }
+    s->ahead_n[ch]--;
+    while (s->ahead_n[ch] < s->depth[ch])
+        fetch_one(s, ch);
 }
 
 static void boot(drv *s) {
@@ -69,6 +92,8 @@ static void boot(drv *s) {
     s->now = 0;
     s->next_tick[0] = s->next_tick[1] = 0;
     s->last32[0] = s->last32[1] = 0;
+    s->last64[0] = s->last64[1] = 0;
+    s->ahead_n[0] = s->ahead_n[1] = 0;
     fetch(s, 0);
     fetch(s, 1);
     s->next_poll = 0;
@@ -237,6 +262,9 @@ static void test_boot_defaults(void) {
 static void check_switch(const rd_config *from, const rd_config *to, uint64_t seed) {
     drv *s = calloc(1, sizeof *s);
     drv_init(s);
+    /* look-ahead per channel: 0 (the ISR computes the next edge when one fires) .. 2 */
+    s->depth[0] = (int)(seed % 3);
+    s->depth[1] = (int)((seed / 3) % 3);
     rd_store st;
     memset(&st, 0, sizeof st);
     s->port.ctx = s;
@@ -255,7 +283,7 @@ static void check_switch(const rd_config *from, const rd_config *to, uint64_t se
     /* start the request somewhere in packets 1..3 */
     uint64_t at = rd_rand_range(pk_a >> 16, (3 * pk_a) >> 16);
     uint64_t after = apply_config(s, to, at);
-    uint64_t end = after + 2 * ((pk_a + packet_ticks_q16(&pb)) >> 16) + 1000;
+    uint64_t end = after + 4 * ((pk_a + packet_ticks_q16(&pb)) >> 16) + 1000;
     run_until(s, end);
     CHECK(s->pending_at > 0);
     CHECK(s->app.pending == 0);
@@ -263,18 +291,19 @@ static void check_switch(const rd_config *from, const rd_config *to, uint64_t se
     uint64_t n = 1;
     while (((n * pk_a) >> 16) <= s->pending_at)
         n++;
-    uint64_t B1 = (n * pk_a) >> 16, B2 = ((n + 1) * pk_a) >> 16, B = 0;
-    /* with one edge of look-ahead per channel the switch is at B1 unless a channel's next edge
-     * already was the packet start at B1 */
+    /* the switch is at the first boundary after the apply unless a channel's edges fetched ahead
+     * already reach into that packet: a constant channel (one no-op edge per packet) with two
+     * edges of look-ahead can be three packets ahead */
+    uint64_t B = 0;
     char what[96];
     snprintf(what, sizeof what, "switch %s -> %s seed %llu", rd_coding_name(from->coding),
              rd_coding_name(to->coding), (unsigned long long)seed);
-    if (switched_at(&s->rows, &pa, &pb, B1, end, NULL))
-        B = B1;
-    else
-        B = B2;
+    for (uint64_t k = n; k <= n + 3 && !B; k++)
+        if (switched_at(&s->rows, &pa, &pb, (k * pk_a) >> 16, end, NULL))
+            B = (k * pk_a) >> 16;
+    if (!B)
+        B = (n * pk_a) >> 16; /* report the mismatch against the first boundary */
     CHECK(switched_at(&s->rows, &pa, &pb, B, end, what));
-    CHECK(B == B1 || B == B2);
     CHECK(rd_app_status(&s->app) == RD_APP_ST_RUNNING);
     free(s->rows.v);
     free(s);
@@ -302,7 +331,7 @@ static void test_switches(void) {
     rd_config lku = make(RD_CODING_LOOKUP, 5, 5, RD_KEYS_BOTH, frame30 / 8);
     rd_config stdy = make(RD_CODING_STEADY, 0, 9, RD_KEYS_BOTH, 20000ull << 16);
     rd_config spb = make(RD_CODING_SPB, 0, 9, RD_KEYS_RING_DOT, 1483833962ull);
-    for (uint64_t seed = 1; seed <= 6; seed++) {
+    for (uint64_t seed = 1; seed <= 9; seed++) {
         check_switch(&rup, &rup_ring, seed);
         check_switch(&rup_ring, &tup, seed + 100);
         check_switch(&tup, &ups, seed + 200);
@@ -361,6 +390,50 @@ static void test_identify(void) {
     free(s);
 }
 
+/* An apply during identify ends the blink at the next blink boundary with the new config. */
+static void test_apply_ends_identify(void) {
+    drv *s = calloc(1, sizeof *s);
+    drv_init(s);
+    boot(s);
+    rd_config d;
+    rd_config_defaults(&d);
+    rd_config n = d;
+    n.beacon_id = 99;
+    n.led_keys = RD_KEYS_BOTH;
+    rd_program p, q, blink;
+    rd_program_build(&p, &d);
+    rd_program_build(&q, &n);
+    rd_program_build_identify(&blink, 16000000);
+    uint64_t at = write_reg(s, RD_HR_IDENTIFY_SECONDS, 10, 100000);
+    at = write_reg(s, RD_HR_COMMAND, RD_CMD_IDENTIFY, at);
+    run_until(s, at + 8000000); /* the blink has started */
+    CHECK(rd_app_status(&s->app) & RD_APP_ST_IDENTIFY);
+    uint64_t B = 0;
+    for (size_t i = 0; i < s->rows.n; i++) /* identify start: first row with both LEDs on */
+        if (s->rows.v[i].ring && s->rows.v[i].dot) {
+            B = s->rows.v[i].tick;
+            break;
+        }
+    CHECK(B > 0);
+    s->pending_at = 0;
+    uint64_t after = apply_config(s, &n, s->now);
+    run_until(s, after + 20000000);
+    CHECK(s->pending_at > after - 200000);
+    /* the new config starts at the first blink boundary (every 1/2 s from B) after the apply */
+    uint64_t E = B;
+    while (E <= s->pending_at)
+        E += 8000000;
+    rd_rows want = {0};
+    append_program(&want, &p, 0, B);
+    append_program(&want, &blink, B, E);
+    append_program(&want, &q, E, s->now);
+    CHECK(rows_same(&s->rows, &want, s->now, "apply during identify"));
+    CHECK(rd_app_status(&s->app) == RD_APP_ST_RUNNING);
+    free(want.v);
+    free(s->rows.v);
+    free(s);
+}
+
 /* A saved config that fails the program check: LEDs dark, status says why. */
 static void test_invalid_saved_config(void) {
     drv *s = calloc(1, sizeof *s);
@@ -403,6 +476,7 @@ int main(void) {
     test_boot_defaults();
     test_switches();
     test_identify();
+    test_apply_ends_identify();
     test_invalid_saved_config();
     test_reboot_command();
     printf("core_app: rd_app is %zu bytes (rd_comm %zu, programs %zu)\n", sizeof(rd_app),

@@ -1,10 +1,9 @@
 """A small in-process Modbus RTU beacon on a pty, for client unit tests that need no firmware build.
 
 It follows the register map of ``ringdot.registers``: holding registers staged/live/saved, the
-unlock key and
-its re-lock after ``save``, FC 03/04/06/16/43-14, exceptions 02 (address) / 03 (range) / 04
-(locked, with
-``last_error``). It is a test double, not a reference: the system tests run the real simulators.
+unlock key and its re-lock after ``save``, FC 03/04/06/16/43-14, exceptions 02 (address) / 03
+(range) / 04 (locked, with ``last_error``). It is a test double, not a reference: the system tests
+run the real simulators.
 """
 
 from __future__ import annotations
@@ -43,6 +42,7 @@ class FakeBeacon:
         self.last_error: dict[int, int] = {}
         self.fail_after_writes: int | None = None  # stop answering after this many accepted writes
         self.writes = 0
+        self.layout = regmap.LAYOUT_VERSION
         for a in addresses:
             d = {n: r.default for n, r in regmap.HOLDING.items() if r.persisted}
             d["modbus_address"] = a
@@ -106,7 +106,7 @@ class FakeBeacon:
         else:
             v = {
                 "fw_version": regmap.FW_VERSION,
-                "config_layout_version": regmap.LAYOUT_VERSION,
+                "config_layout_version": self.layout,
                 "status": int(self.unlocked[a]) | (2 if self.staged[a] != self.live[a] else 0),
                 "last_error": self.last_error[a],
             }.get(r.name, 0)

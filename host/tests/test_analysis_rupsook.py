@@ -42,7 +42,8 @@ def test_unsafe_width_makes_range_narrower():
 
 
 def test_response_time_example_5_3_4():
-    # SPB 3.5, 9 data bits + the 2-bit header (HHHL), 30 fps: 39 samples per packet, ≈ 2.6 s worst case
+    # SPB 3.5, 9 data bits + the 2-bit header (HHHL), 30 fps: 39 samples per packet, ≈ 2.6 s worst
+    # case
     d = design(30.0, 9, "short", spb=3.5)
     assert d["M"] == 22
     assert np.ceil(d["samples_per_packet"]) == 39
@@ -71,7 +72,9 @@ def test_spb_shift_example_5_3_1():
     r = spb_real(3.5, 30.0, 5, "long", -0.1)
     assert r["approx"] == pytest.approx(3.2, abs=0.02)
     assert r["exact"] == pytest.approx(3.2, abs=0.02)
-    assert r["linear"] == pytest.approx(3.5 - 3.5**2 * 0.1 / (2 * (1 / (30 * (15 + 2 / 3.5)))) / 900, rel=1e-9)
+    assert r["linear"] == pytest.approx(
+        3.5 - 3.5**2 * 0.1 / (2 * (1 / (30 * (15 + 2 / 3.5)))) / 900, rel=1e-9
+    )
     faster = spb_real(3.5, 30.0, 5, "long", +0.1)
     assert faster["exact"] > 3.5  # a faster camera reads a higher SPB (§5.3.1)
     d = design(30.0, 5, "long", spb=3.5, cam_freq_error_hz=-0.1)
@@ -84,7 +87,9 @@ def test_spb_real_exact_matches_simulation():
     for header in ("long", "short"):
         m = 5 + 2 * bits if header == "long" else 4 + 2 * bits
         tr = EdgeTrace.from_packet(pkt, timing_for(30.0, bits, header, 3.5))
-        x, _ = sample(tr, 4000, 30.0, fps_error_hz=-0.1, exposure_s=50e-6, low=0, high=100, start_s=0.004)
+        x, _ = sample(
+            tr, 4000, 30.0, fps_error_hz=-0.1, exposure_s=50e-6, low=0, high=100, start_s=0.004
+        )
         got, err, _ = measure_spb(x)
         want = pattern_spb_from_protocol(spb_real(3.5, 30.0, bits, header, -0.1)["exact"], m)
         assert abs(got - want) <= err + 1e-9
@@ -93,7 +98,9 @@ def test_spb_real_exact_matches_simulation():
 @pytest.mark.parametrize("header, m", [("long", 23), ("short", 22)])
 def test_spb_pattern_parity(header, m):
     spb = 3.6
-    tr = EdgeTrace.from_packet(encode("spb", 0, 9, led_keys="both"), timing_for(30.0, 9, header, spb))
+    tr = EdgeTrace.from_packet(
+        encode("spb", 0, 9, led_keys="both"), timing_for(30.0, 9, header, spb)
+    )
     x, _ = sample(tr, 3000, 30.0, exposure_s=50e-6, low=0, high=100, start_s=0.0021)
     got, err, n_b = measure_spb(x)
     expect = pattern_spb_from_protocol(spb, m)

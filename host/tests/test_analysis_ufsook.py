@@ -8,13 +8,17 @@ import pytest
 from ringdot.analysis.ufsook import ber_table, ber_with_noise, closed_form
 from ringdot.errors import RingdotError
 
-P = dict(slip_frac=0.025, exposure_frac=0.05, low=5.0, high=25.0)  # δ/T = 0.025, S/T = 0.05, FS = 20
+P = dict(
+    slip_frac=0.025, exposure_frac=0.05, low=5.0, high=25.0
+)  # δ/T = 0.025, S/T = 0.05, FS = 20
 
 
 def test_closed_form_levels():
     q = np.array([0.0, 5.0, 9.0, 15.0, 21.0, 24.9, 25.0, 30.0])
     r = closed_form(q, **P)
-    assert r["q0a"] == pytest.approx(15 - 5) and r["q0b"] == pytest.approx(15 + 5)  # Q0 ∓ FS/4 (§2.2.2)
+    assert r["q0a"] == pytest.approx(15 - 5) and r["q0b"] == pytest.approx(
+        15 + 5
+    )  # Q0 ∓ FS/4 (§2.2.2)
     assert r["space"].tolist() == pytest.approx([0, 0.05, 0.05, 0.05, 0.05, 0.05, 0, 0])  # eq. 2.9
     assert r["mark"][3] == pytest.approx(0.05)  # minimum 2δ/T (eq. 2.25)
     assert r["mark"][1] == pytest.approx(0.1)  # 2S/T at A_L (eq. 2.29)
@@ -49,7 +53,9 @@ def test_more_noise_more_errors_near_extremes():
 
 def test_table_and_bad_input():
     t = ber_table(np.array([10.0, 15.0]), n=4, fps=30, **P)
-    assert t["f_space_hz"] == pytest.approx(120) and t["f_mark_hz"] == pytest.approx(105)  # §2 example
+    assert t["f_space_hz"] == pytest.approx(120) and t["f_mark_hz"] == pytest.approx(
+        105
+    )  # §2 example
     with pytest.raises(RingdotError):
         closed_form(np.array([1.0]), slip_frac=0.025, exposure_frac=0.7, low=5, high=25)
     with pytest.raises(RingdotError):

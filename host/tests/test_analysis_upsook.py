@@ -1,7 +1,8 @@
 """UPSOOK unsafe widths and outages (eq. 3.8–3.18) against Table 3.1 and the camera model.
 
-§3.4's link: n = 4, 30 fps, δ = 0.2 µs, S = 250 µs, A_L = 7, A_H = 109, 9 bits; measured noise σ = 0.6 LSB. We take
-the maximum noise amplitude A_n = 3σ = 1.8 LSB and no jitter.
+§3.4's link: n = 4, 30 fps, δ = 0.2 µs, S = 250 µs, A_L = 7, A_H = 109, 9 bits; measured noise σ =
+0.6 LSB. We take the maximum noise amplitude A_n = 3σ = 1.8 LSB and no jitter.
+
 """
 
 from __future__ import annotations
@@ -14,7 +15,9 @@ from ringdot.errors import RingdotError
 from ringdot.protocol import EdgeTrace, Timing, decode_samples, encode
 from ringdot.sampling import sample
 
-LINK = dict(fps=30.0, n=4, slip_s=0.2e-6, exposure_s=250e-6, low=7.0, high=109.0, noise_max=1.8, bits=9)
+LINK = dict(
+    fps=30.0, n=4, slip_s=0.2e-6, exposure_s=250e-6, low=7.0, high=109.0, noise_max=1.8, bits=9
+)
 TABLE_3_1 = {20: 33.5, 50: 8.5, 58: 1.8}  # theoretical T_unsafe (s); T_P = 694 s for all
 
 
@@ -26,14 +29,24 @@ def test_table_3_1_theoretical_column(q):
 
 
 def test_unsafe_width_components():
-    w = unsafe_widths(exposure_s=250e-6, low=7, high=109, threshold=50, noise_max=1.8, jitter_s=1e-6,
-                      slip_s=0.2e-6, bit_index=9)  # fmt: skip
+    w = unsafe_widths(
+        exposure_s=250e-6,
+        low=7,
+        high=109,
+        threshold=50,
+        noise_max=1.8,
+        jitter_s=1e-6,
+        slip_s=0.2e-6,
+        bit_index=9,
+    )
     assert w["q0"] == 58
     assert w["lambda_q_s"] == pytest.approx(2 * 8 / 102 * 250e-6)  # eq. 3.8
     assert w["lambda_n_s"] == pytest.approx(2 * 1.8 / 102 * 250e-6)  # eq. 3.9
     assert w["lambda_j_s"] == pytest.approx(2e-6)  # eq. 3.10
     assert w["lambda_f_s"] == pytest.approx(9 * 0.2e-6)  # eq. 3.12
-    assert w["lambda_space_s"] - w["lambda_mark_s"] == pytest.approx(w["lambda_q_s"])  # eq. 3.13–3.14
+    assert w["lambda_space_s"] - w["lambda_mark_s"] == pytest.approx(
+        w["lambda_q_s"]
+    )  # eq. 3.13–3.14
 
 
 def test_outage_rejects_bad_links():
@@ -47,11 +60,24 @@ def test_camera_model_shows_the_outage_period():
     """Simulate 1500 s of the §3.4 link (45 000 frames, vectorized) and decode with Q = 50."""
     fps, delta = LINK["fps"], LINK["slip_s"]
     bid = 0b101100101
-    trace = EdgeTrace.from_packet(encode("upsook", bid, 9, led_keys="both"), Timing.from_seconds(1 / fps))
+    trace = EdgeTrace.from_packet(
+        encode("upsook", bid, 9, led_keys="both"), Timing.from_seconds(1 / fps)
+    )
     f_real = 1 / (1 / fps + delta)
     n = int(1500 * f_real)
-    x, _ = sample(trace, n, fps, exposure_s=LINK["exposure_s"], fps_error_hz=f_real - fps, low=7, high=109,
-                  noise_sigma=0.6, bit_depth=8, rng=1, start_s=0.0)  # fmt: skip
+    x, _ = sample(
+        trace,
+        n,
+        fps,
+        exposure_s=LINK["exposure_s"],
+        fps_error_hz=f_real - fps,
+        low=7,
+        high=109,
+        noise_sigma=0.6,
+        bit_depth=8,
+        rng=1,
+        start_s=0.0,
+    )
     dets = decode_samples("upsook", 9, x, threshold=50)
     good = np.array([d.sample for d in dets if d.id == bid])
     gaps = np.diff(good) / f_real
@@ -71,3 +97,37 @@ def test_camera_model_shows_the_outage_period():
     assert 0.5 * predicted["unsafe_s"] < late.max() < 1.5 * predicted["unsafe_s"]
     # and between outages the link is up: a detection every packet (11 frames)
     assert np.median(np.diff(good)) == 11
+
+
+@pytest.mark.parametrize("q", sorted(TABLE_3_1))
+def test_camera_model_outage_lengths(q):
+    """Simulate only a window around the second predicted outage (660–740 s; the first starts at 0 s
+    here).
+
+    The gap between good detections is the outage plus up to two packets (the confirmation needs two
+    whole good packets); 8-bit quantization adds ±0.5 LSB to the 3σ noise, so Q = Q0 comes out
+    somewhat longer.
+
+    """
+    fps, delta = LINK["fps"], LINK["slip_s"]
+    bid = 0b101100101
+    trace = EdgeTrace.from_packet(
+        encode("upsook", bid, 9, led_keys="both"), Timing.from_seconds(1 / fps)
+    )
+    f_real = 1 / (1 / fps + delta)
+    k0, n = int(660 * f_real), int(80 * f_real)
+    x, _ = sample(
+        trace, n, fps, exposure_s=LINK["exposure_s"], fps_error_hz=f_real - fps, low=7, high=109,
+        noise_sigma=0.6, bit_depth=8, rng=2, start_s=k0 / f_real,
+    )  # fmt: skip
+    dets = decode_samples("upsook", 9, x, threshold=q)
+    good = np.array([d.sample for d in dets if d.id == bid])
+    gaps = np.diff(good) / f_real
+    packet_s = 11 / f_real
+    measured = gaps.max() - 2 * packet_s
+    theory = outage(threshold=q, **LINK)["unsafe_s"]
+    assert gaps.max() > 1.0  # the outage is inside the window
+    if q == 58:
+        assert 0.5 * theory < measured < 2.0 * theory
+    else:
+        assert abs(measured - theory) < 0.2 * theory

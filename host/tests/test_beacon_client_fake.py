@@ -1,16 +1,14 @@
 """BeaconClient, commissioning and ``ringdot beacon`` against an in-process fake beacon on a pty.
 
 The fake (beacon_fake.py) is only a double for fast, deterministic checks of the host logic; the
-system tests in
-tests/test_beacon_cli_*.py and tests/test_commission_*.py run the same flows against the firmware
-simulators.
+system tests in tests/test_beacon_cli_*.py and tests/test_commission_*.py run the same flows against
+the firmware simulators.
 """
 
 from __future__ import annotations
 
 import json
 import sys
-import time
 from pathlib import Path
 
 import pytest
@@ -93,10 +91,18 @@ def test_exception_names_register_and_last_error(fake):
 
 def test_missing_beacon_is_fast_and_named(fake):
     with BeaconClient(fake.port, address=9) as c:
-        t0 = time.monotonic()
+        # the worst case a missing beacon costs is the configured timeout per try times the tries
+        assert c.timeout * (c.retries + 1) < 0.5
         with pytest.raises(BeaconTimeout, match="no answer from beacon 9"):
             c.read("coding")
-        assert time.monotonic() - t0 < 0.5
+
+
+def test_layout_mismatch_refuses_writes(fake, monkeypatch):
+    monkeypatch.setattr(regmap, "LAYOUT_VERSION", regmap.LAYOUT_VERSION + 1)
+    with BeaconClient(fake.port) as c:
+        with pytest.raises(DeviceError, match="config layout"):
+            c.write("beacon_id", 3)
+    assert fake.staged[1]["beacon_id"] == 1
 
 
 def test_device_info(fake):

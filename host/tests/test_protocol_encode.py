@@ -7,7 +7,15 @@ import pytest
 
 from ringdot.analysis.rupsook import timing_for
 from ringdot.errors import RingdotError
-from ringdot.protocol import CODINGS, Timing, default_timing, encode, end_tick, packet_edges, packet_waveform
+from ringdot.protocol import (
+    CODINGS,
+    Timing,
+    default_timing,
+    encode,
+    end_tick,
+    packet_edges,
+    packet_waveform,
+)
 from ringdot.protocol.lookup import header_positions, is_valid_id, valid_ids
 
 
@@ -136,12 +144,22 @@ def test_packet_waveform_segments():
     t = default_timing("ufsook", 30, carrier_n=4)
     segs = packet_waveform(p, t)
     assert [s.symbol for s in segs] == list("FMMS")
-    assert segs[1].ring.kind == "square" and segs[1].ring.period_s == pytest.approx(1 / (3.5 * 30), rel=1e-6)
+    assert segs[1].ring.kind == "square" and segs[1].ring.period_s == pytest.approx(
+        1 / (3.5 * 30), rel=1e-6
+    )
     assert segs[3].ring.period_s == pytest.approx(1 / 120, rel=1e-6)
     assert segs[0].ring.period_s == pytest.approx(2 * 400 / 16e6)
     assert all(s.dot.kind == "const" and s.dot.level == 0 for s in segs)
     r = packet_waveform(encode("rupsook", 1, 1), timing_for(30, 1, "long", 3.6))
-    assert [(s.ring.level, s.dot.level) for s in r] == [(0, 1), (1, 0), (1, 0), (1, 0), (0, 1), (1, 0), (0, 1)]
+    assert [(s.ring.level, s.dot.level) for s in r] == [
+        (0, 1),
+        (1, 0),
+        (1, 0),
+        (1, 0),
+        (0, 1),
+        (1, 0),
+        (0, 1),
+    ]
 
 
 def test_packet_edges_rejects_bad_counts():

@@ -1,4 +1,5 @@
-"""No false IDs: 10^5 frames of noise or random samples decode to nothing, for every coding (issue 2)."""
+"""No false IDs: 10^5 frames of noise or random samples decode to nothing, for every coding (issue
+2)."""
 
 from __future__ import annotations
 
@@ -11,7 +12,8 @@ N = 100_000
 
 
 def noise_frames(seed: int) -> np.ndarray:
-    """10^5 frames: uniform, Gaussian around a level, random two-level, three-level and biased two-level."""
+    """10^5 frames: uniform, Gaussian around a level, random two-level, three-level and biased
+    two-level."""
     rng = np.random.default_rng(seed)
     k = N // 5
     parts = [
@@ -39,3 +41,8 @@ def test_noise_decodes_to_nothing_other_widths(coding, bits):
 
 def test_rupsook_short_header_noise():
     assert decode_samples("rupsook", 9, noise_frames(3), header="short") == []
+
+
+@pytest.mark.parametrize("coding", ["rupsook", "tupsook", "upsook", "ufsook", "lookup"])
+def test_noise_decodes_to_nothing_with_a_fixed_threshold(coding):
+    assert decode_samples(coding, 9, noise_frames(21), threshold=100.0) == []

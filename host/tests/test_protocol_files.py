@@ -22,7 +22,9 @@ def test_trace_round_trip_recovers_ticks(tmp_path):
     p = encode("upsook", 21, 5, led_keys="both")
     t = default_timing("upsook", 60.0, 5)
     ticks, levels = packet_edges(p, t, 3)
-    tr = EdgeTrace.from_edges(ticks, levels, t.clock_hz, header={"coding": "upsook", "id": "21", "bits": "5"})
+    tr = EdgeTrace.from_edges(
+        ticks, levels, t.clock_hz, header={"coding": "upsook", "id": "21", "bits": "5"}
+    )
     path = tmp_path / "a.trace"
     write_trace(path, tr, t.clock_hz)
     text = path.read_text().splitlines()

@@ -11,11 +11,19 @@ from ringdot.protocol.lookup import is_valid_id
 from ringdot.sampling import levels_for_keys, sample
 
 FPS = 30.0
-KEYS = {"rupsook": "ring_dot", "tupsook": "ring_dot", "upsook": "both", "ufsook": "both", "lookup": "both"}
+KEYS = {
+    "rupsook": "ring_dot",
+    "tupsook": "ring_dot",
+    "upsook": "both",
+    "ufsook": "both",
+    "lookup": "both",
+}
 WEIGHTS = {"ring_dot": (3.0, 1.0), "both": (1.0, 1.0), "ring": (1.0, 1.0)}
 
 
-def simulate(coding, bid, bits, *, header="long", keys=None, receptions=5, start_s=0.0123, spb=3.6, **kw):
+def simulate(
+    coding, bid, bits, *, header="long", keys=None, receptions=5, start_s=0.0123, spb=3.6, **kw
+):
     """Samples of ``receptions`` packet receptions of (coding, id) at 30 fps, ideal camera."""
     keys = keys or KEYS[coding]
     pkt = encode(coding, bid, bits, header=header, led_keys=keys)
@@ -31,13 +39,16 @@ def simulate(coding, bid, bits, *, header="long", keys=None, receptions=5, start
     w = WEIGHTS[keys]
     low, high = levels_for_keys(keys, 40.0, 160.0, w)
     n = int(np.ceil((receptions + 1) * frames_per_packet)) + 2
-    x, _ = sample(trace, n, FPS, exposure_s=100e-6, low=low, high=high, weights=w, start_s=start_s, **kw)
+    x, _ = sample(
+        trace, n, FPS, exposure_s=100e-6, low=low, high=high, weights=w, start_s=start_s, **kw
+    )
     return x
 
 
 def ideal_start(trace, seed_s, exposure_s=100e-6):
-    """A start time near ``seed_s`` at which no exposure window straddles a carrier edge ("ideal conditions":
-    with an exact frame rate the sampling phase never moves, so a phase on an edge would stay there)."""
+    """A start time near ``seed_s`` at which no exposure window straddles a carrier edge ("ideal
+    conditions": with an exact frame rate the sampling phase never moves, so a phase on an edge
+    would stay there)."""
     t_cam = 1.0 / FPS
     k = np.arange(int(np.ceil(2 * trace.period / t_cam)) + 2)
     best = None
@@ -110,7 +121,12 @@ def test_rupsook_short_header_and_all_keys(bid):
 
 def test_rupsook_streaming_equals_batch():
     rng = np.random.default_rng(3)
-    for bid, header, noise in [(37, "long", 0.0), (37, "short", 4.0), (300, "long", 8.0), (511, "short", 12.0)]:
+    for bid, header, noise in [
+        (37, "long", 0.0),
+        (37, "short", 4.0),
+        (300, "long", 8.0),
+        (511, "short", 12.0),
+    ]:
         x = simulate("rupsook", bid, 9, header=header, receptions=8, noise_sigma=noise, rng=rng)
         x = np.concatenate([x, rng.uniform(0, 200, 300), x])
         for thr in (None, 90.0):

@@ -15,9 +15,18 @@ from ringdot.protocol.packet import key_levels, symbol_wave
 ROOT = repo_root()
 VEC_DIR = ROOT / "protocol" / "vectors"
 KEY_ORDER = [
-    "coding", "id", "bits", "header", "led_keys", "carrier_n", "hf_half_period",
-    "symbol_period_q16", "clock_hz", "packets", "symbols",
-]  # fmt: skip
+    "coding",
+    "id",
+    "bits",
+    "header",
+    "led_keys",
+    "carrier_n",
+    "hf_half_period",
+    "symbol_period_q16",
+    "clock_hz",
+    "packets",
+    "symbols",
+]
 
 
 def parse_vec(path: Path) -> tuple[dict[str, str], list[tuple[int, int, int]], int]:
@@ -81,7 +90,15 @@ def test_vector_set_covers_the_issue():
     cs = cases()
     assert len(cs) >= 60
     assert len({c.name for c in cs}) == len(cs)
-    assert {c.coding for c in cs} >= {"rupsook", "tupsook", "upsook", "ufsook", "lookup", "spb", "steady"}
+    assert {c.coding for c in cs} >= {
+        "rupsook",
+        "tupsook",
+        "upsook",
+        "ufsook",
+        "lookup",
+        "spb",
+        "steady",
+    }
     assert {1, 5, 9, 16} <= {c.bits for c in cs}
     assert {c.header for c in cs if c.coding == "rupsook"} == {"long", "short"}
     assert {c.led_keys for c in cs} == {"both", "ring", "ring_dot"}
@@ -103,9 +120,14 @@ def test_vector_matches_literal_spec(case):
         hf_half_period=int(head["hf_half_period"]),
     )
     symbols, rows, ref_end = reference_edges(
-        head["coding"], int(head["id"]), int(head["bits"]), head["header"], head["led_keys"], t,
+        head["coding"],
+        int(head["id"]),
+        int(head["bits"]),
+        head["header"],
+        head["led_keys"],
+        t,
         int(head["packets"]),
-    )  # fmt: skip
+    )
     assert head["symbols"] == symbols
     assert end == ref_end
     assert edges[0][0] == 0

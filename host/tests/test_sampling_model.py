@@ -31,7 +31,7 @@ def test_on_time_equals_fine_integration(periodic):
     t0 = rng.uniform(-0.05, 0.5 if periodic else 0.3, 25)
     t1 = t0 + rng.uniform(1e-4, 0.05, 25)
     got = tr.on_time(t0, t1)
-    ref = np.array([naive_on_time(tr, a, b) for a, b in zip(t0, t1)])
+    ref = np.array([naive_on_time(tr, a, b) for a, b in zip(t0, t1, strict=False)])
     assert np.max(np.abs(got - ref)) < 2e-4
 
 
@@ -44,7 +44,8 @@ def test_periodic_trace_far_from_origin():
 
 
 def test_sampling_instant_is_the_end_of_the_exposure():
-    # dark until 0.5 s, then on: a frame at 0.5 + S/2 sees half, at 0.5 + S full, at 0.5 dark (eq. 2.3)
+    # dark until 0.5 s, then on: a frame at 0.5 + S/2 sees half, at 0.5 + S full, at 0.5 dark (eq.
+    # 2.3)
     tr = EdgeTrace(np.array([0.0, 0.5]), np.array([[0, 0], [1, 1]]))
     s = 1e-3
     x, t = sample(tr, 3, 1.0, exposure_s=s, start_s=0.5, low=10, high=110)
@@ -83,7 +84,9 @@ def test_noise_saturation_quantization():
     assert abs(x.mean() - 100) < 0.2 and abs(x.std() - 5) < 0.1
     x, _ = sample(tr, 100, 30, exposure_s=1e-4, low=0, high=400, saturation=255)
     assert np.all(x == 255)
-    x, _ = sample(tr, 2000, 30, exposure_s=1e-4, low=0, high=100.3, noise_sigma=3, bit_depth=6, rng=5)
+    x, _ = sample(
+        tr, 2000, 30, exposure_s=1e-4, low=0, high=100.3, noise_sigma=3, bit_depth=6, rng=5
+    )
     assert np.all(x == np.rint(x)) and x.max() <= 63 and x.min() >= 0
 
 

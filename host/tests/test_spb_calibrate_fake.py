@@ -1,7 +1,8 @@
-"""Closed-loop SPB calibration logic against the fake beacon, observed by a simulated camera that
-samples the
-program read back over Modbus with the shared camera model (fast; the real-time simulator run is in
-tests/test_spb_calibrate_sim.py)."""
+"""Closed-loop SPB calibration logic against the fake beacon.
+
+The simulated camera samples the program read back over Modbus with the shared camera model (fast;
+the real-time simulator run is in tests/test_spb_calibrate_sim.py).
+"""
 
 from __future__ import annotations
 
@@ -44,6 +45,8 @@ def test_calibration_converges_restores_and_saves(fake, header, target):
         result = spb.calibrate(c, config_camera(c, cam), target=target, tolerance=0.02)
     assert result.converged and result.saved
     assert 1 <= len(result.steps) <= 3
+    # every step also measured the camera: the beacon clock is the reference, 29.97 fps is found
+    assert all(abs(s.camera_fps - 29.97) < 0.003 for s in result.steps)
     assert fake.saved[1]["coding"] == regmap.ENUMS["coding"]["rupsook"]  # restored, not left in spb
     period = fake.saved[1]["symbol_period"]
     assert period == result.final_symbol_period

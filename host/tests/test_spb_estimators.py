@@ -2,10 +2,9 @@
 traces.
 
 Truth comes from the timing alone: the pattern ``HLHL…`` has period ``2·T_B``; a camera of period
-``T_CAM``
-advances its phase by ``frac(T_CAM / 2T_B)`` per frame, folded to at most half a period; the
-protocol SPB of a
-packet of M symbols is ``2·T_B / δ_E`` with ``δ_E = T_CAM mod (M·T_B)`` (eq. 5.3, 5.4, 5.21).
+``T_CAM`` advances its phase by ``frac(T_CAM / 2T_B)`` per frame, folded to at most half a period;
+the protocol SPB of a packet of M symbols is ``2·T_B / δ_E`` with ``δ_E = T_CAM mod (M·T_B)`` (eq.
+5.3, 5.4, 5.21).
 """
 
 from __future__ import annotations
@@ -93,21 +92,25 @@ def test_odd_m_pattern_differs_from_protocol_and_is_converted():
     assert abs(r_even.spb_pattern - 3.6) <= r_even.best.uncertainty + 1e-4
 
 
-def test_random_phases_and_rates_all_covered():
+def test_random_phases_rates_exposures_noise_all_covered():
     rng = np.random.default_rng(5)
     misses = 0
-    for trial in range(25):
+    for trial in range(40):
         header = "long" if trial % 2 else "short"
         m = spb.packet_symbols(9, header)
-        timing = _timing(9, header, float(rng.uniform(2.9, 4.5)))
-        cam_fps = 30.0 + float(rng.uniform(-0.15, 0.15))
-        x = _samples(
-            timing,
-            int(rng.integers(40, 300)),
+        timing = _timing(9, header, float(rng.uniform(2.8, 4.6)))
+        cam_fps = 30.0 + float(rng.uniform(-0.2, 0.2))
+        packet = encode("spb", 0, 9, led_keys="both")
+        x, _ = sampling.sample(
+            EdgeTrace.from_packet(packet, timing),
+            int(rng.integers(40, 400)),
             cam_fps,
-            noise=2.0,
-            seed=trial,
-            start=float(rng.uniform(0, 1)),
+            exposure_s=float(rng.choice([50e-6, 200e-6, 500e-6, 1e-3])),
+            start_s=float(rng.uniform(0, 1)),
+            low=40,
+            high=160,
+            noise_sigma=float(rng.choice([0.0, 2.0, 5.0, 10.0])),
+            rng=trial,
         )
         true_pattern, _ = _truth(timing, cam_fps, m)
         r = spb.measure(x, m_symbols=m)
@@ -122,13 +125,14 @@ def test_phase_fit_reaches_0_01_in_fewer_frames():
         timing = _timing(9, header, 3.6)
         x = _samples(timing, 1500, cam_fps, noise=2.0)
         levels = spb.binarize(x)
-        n_fit = spb.frames_to_reach(levels, 0.01, "phase_fit")
+        params = spb.fit_params(x)
+        n_fit = spb.frames_to_reach(levels, 0.01, "phase_fit", **params)
         n_count = spb.frames_to_reach(levels, 0.01, "count")
         assert n_fit is not None and n_count is not None
         assert n_fit * 2 < n_count, (header, n_fit, n_count)
         # and the short record really is that good
         true_pattern, _ = _truth(timing, cam_fps, m)
-        assert abs(spb.estimate_phase_fit(levels[:n_fit]).spb - true_pattern) <= 0.01
+        assert abs(spb.estimate_phase_fit(levels[:n_fit], **params).spb - true_pattern) <= 0.01
 
 
 def test_symbol_period_update_is_exact_in_one_step():

@@ -29,7 +29,7 @@ def _scene(rng: np.random.Generator, h: int, w: int, n: int, dtype=np.uint8) -> 
 
 def assert_same_blobs(a, b) -> None:
     assert len(a) == len(b)
-    for x, y in zip(a, b):
+    for x, y in zip(a, b, strict=True):
         assert x.area == y.area
         assert x.bbox == y.bbox
         assert abs(x.u - y.u) < 1e-6 and abs(x.v - y.v) < 1e-6
@@ -133,7 +133,7 @@ def test_bad_config_and_image_are_user_errors() -> None:
 
 
 def test_roi_detector_equals_full_frame_on_rendered_fisheye_frames() -> None:
-    """Frames from the scene renderer (ring/dot beacons through a 185° fisheye, noise, blur, a mirror)."""
+    """Rendered frames: ring/dot beacons through a 185° fisheye, noise, blur, a mirror."""
     from ringdot.camera import equidistant
     from ringdot.protocol import default_timing, encode
     from ringdot.protocol.trace import EdgeTrace

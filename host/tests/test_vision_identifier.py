@@ -137,6 +137,8 @@ def test_packet_overrides_a_wrong_prefix_and_reports_the_conflict() -> None:
     assert ident.id_of(0) == 0b0110
     (c,) = [e for e in ident.events if e.kind == "conflict"]
     assert c.id == 0b0110 and c.other == 0b1000
+    # The withdrawn identification does not count as a first identification of 0b1000.
+    assert set(ident.first_identified) == {0b0110}
 
 
 def test_majority_of_packets_decides_conflicting_ids() -> None:
@@ -179,7 +181,7 @@ def test_inconsistent_track_loses_a_shared_id() -> None:
     ident = make([0b1010, 0b0110], use_prefix=False)
     a = symbols(0b1010, 4) * 3
     b = symbols(0b1010, 4) * 2 + symbols(0b0110, 4)
-    for f, (xa, xb) in enumerate(zip(a, b)):
+    for f, (xa, xb) in enumerate(zip(a, b, strict=True)):
         ident.update(f, f / 30, [track(1, xb), track(2, xa)])
     # Track 1 still holds 0b1010 by majority but with 2/3 agreement; track 2 agrees 3/3.
     assert ident.id_of(2) == 0b1010 and ident.id_of(1) is None

@@ -130,20 +130,17 @@ def test_detections_writer_is_atomic(tmp_path) -> None:
     assert [p.name for p in tmp_path.iterdir()] == ["d.jsonl"]
 
 
+TRACK = '{"track": 0, "u": 1, "v": 2, "area": 3, "intensity": 4'
+
+
 @pytest.mark.parametrize(
     "line, where",
     [
         ("not json", "d.jsonl:1"),
         ('{"frame": 0, "t": 0}', "missing field 'tracks'"),
         ('{"frame": "a", "t": 0, "tracks": []}', "'frame'"),
-        (
-            '{"frame": 0, "t": 0, "tracks": [{"track": 0, "u": 1, "v": 2, "area": 3, "intensity": 4}]}',
-            "tracks[0]",
-        ),
-        (
-            '{"frame": 0, "t": 0, "tracks": [{"track": 0, "u": 1, "v": 2, "area": 3, "intensity": 4, "id": "x"}]}',
-            "'id'",
-        ),
+        ('{"frame": 0, "t": 0, "tracks": [' + TRACK + "}]}", "tracks[0]"),
+        ('{"frame": 0, "t": 0, "tracks": [' + TRACK + ', "id": "x"}]}', "'id'"),
     ],
 )
 def test_detections_reader_names_the_bad_field(tmp_path, line: str, where: str) -> None:

@@ -65,6 +65,8 @@ static const char USAGE[] =
     "                           symbol_period_s (seconds), carrier_n, hf_half_period (ticks),\n"
     "                           fps_nominal (fps, e.g. 29.97), osccal, modbus_address|address,\n"
     "                           baud (Bd, e.g. 19200), parity (none odd even)\n"
+    "  --clock-hz HZ          timer tick rate of the simulated beacons (default 16000000, the\n"
+    "                         board; register values in ticks keep their meaning in ticks)\n"
     "  --help                 this text\n"
     "\n"
     "Exit status: 0 done (duration over, SIGTERM or SIGINT; traces flushed), 2 bad arguments,\n"
@@ -426,6 +428,10 @@ int main(int argc, char **argv) {
             if (!parse_u64(argv[++i], &v) || v < 1)
                 usage_error("--powercut-after-writes expects a positive count", argv[i]);
             g_powercut_after = (unsigned long)v;
+        } else if (!strcmp(a, "--clock-hz") && next) {
+            if (!parse_u64(argv[++i], &v) || v < 1000000 || v > 100000000 || v % 1000000)
+                usage_error("--clock-hz expects a whole number of MHz, 1..100 MHz", argv[i]);
+            tick_hz = (uint32_t)v;
         } else if (!strcmp(a, "--set") && next) {
             if (nsets == MAX_SETS)
                 usage_error("too many --set options", NULL);

@@ -1,13 +1,14 @@
 """Global-shutter camera model (dissertation §2.1, eq. 2.3–2.5), vectorized and exact.
 
-A frame taken at instant t_n integrates the light over its exposure window [t_n − S, t_n] (eq. 2.3: the sampling
-instant is the end of the window). The light of a beacon is piecewise constant (an :class:`EdgeTrace`), so the
-integral is exact: :meth:`EdgeTrace.on_time` gives each LED's on-fraction of every window at once. The scalar is
+A frame taken at instant t_n integrates the light over its exposure window [t_n − S, t_n] (eq. 2.3:
+the sampling instant is the end of the window). The light of a beacon is piecewise constant (an
+:class:`EdgeTrace`), so the integral is exact: :meth:`EdgeTrace.on_time` gives each LED's
+on-fraction of every window at once. The scalar is
 
     x_n = low + (high − low) · (w_ring · f_ring + w_dot · f_dot) / (w_ring + w_dot) + noise_n
 
-(``low``: both LEDs dark; ``high``: both fully on; ``weights``: each LED's contribution, e.g. blob areas), then
-saturated at ``saturation`` and quantized to ``bit_depth`` bits. Frame n is taken at
+(``low``: both LEDs dark; ``high``: both fully on; ``weights``: each LED's contribution, e.g. blob
+areas), then saturated at ``saturation`` and quantized to ``bit_depth`` bits. Frame n is taken at
 start_s + n / (fps + fps_error_hz) + jitter_n with jitter_n uniform in [−jitter_s, jitter_s].
 """
 
@@ -20,7 +21,13 @@ from ringdot.protocol.trace import EdgeTrace
 
 
 def frame_times(
-    n_frames: int, fps: float, *, fps_error_hz: float = 0.0, jitter_s: float = 0.0, start_s: float = 0.0, rng=None
+    n_frames: int,
+    fps: float,
+    *,
+    fps_error_hz: float = 0.0,
+    jitter_s: float = 0.0,
+    start_s: float = 0.0,
+    rng=None,
 ) -> np.ndarray:
     """Sampling instants (ends of the exposure windows) of ``n_frames`` frames."""
     if isinstance(n_frames, bool) or int(n_frames) != n_frames or n_frames < 0:
@@ -39,10 +46,11 @@ def frame_times(
 def levels_for_keys(
     led_keys: str, a_low: float, a_high: float, weights: tuple[float, float] = (1.0, 1.0)
 ) -> tuple[float, float]:
-    """(low, high) of :func:`sample` that make logical 0 read ``a_low`` and logical 1 read ``a_high``.
+    """(low, high) of :func:`sample` that make logical 0 read ``a_low`` and logical 1 read
+    ``a_high``.
 
-    ``both``: as given; ``ring``: only the ring lights; ``ring_dot``: logical 1 = ring (X), 0 = dot (Y),
-    which needs w_ring ≠ w_dot.
+    ``both``: as given; ``ring``: only the ring lights; ``ring_dot``: logical 1 = ring (X), 0 = dot
+    (Y), which needs w_ring ≠ w_dot.
     """
     wr, wd = weights
     w = wr + wd
@@ -54,7 +62,9 @@ def levels_for_keys(
         return a_low, a_low + (a_high - a_low) * w / wr
     if led_keys == "ring_dot":
         if wr == wd:
-            raise RingdotError("ring_dot keys need different ring and dot weights (X and Y must differ)")
+            raise RingdotError(
+                "ring_dot keys need different ring and dot weights (X and Y must differ)"
+            )
         # a_high = low + span·wr/w, a_low = low + span·wd/w
         span = (a_high - a_low) * w / (wr - wd)
         low = a_low - span * wd / w
@@ -88,7 +98,9 @@ def sample(
     if noise_sigma < 0:
         raise RingdotError(f"noise_sigma must not be negative, got {noise_sigma}")
     gen = np.random.default_rng(rng)
-    t = frame_times(n_frames, fps, fps_error_hz=fps_error_hz, jitter_s=jitter_s, start_s=start_s, rng=gen)
+    t = frame_times(
+        n_frames, fps, fps_error_hz=fps_error_hz, jitter_s=jitter_s, start_s=start_s, rng=gen
+    )
     if t.size == 0:
         return np.zeros(0), t
     frac = trace.on_time(t - exposure_s, t)

@@ -1,8 +1,9 @@
-"""RUPSOOK design math (dissertation §5.1, §5.3): robust c range, c_opt, SPB, symbol period, response time,
-SPB under camera frequency error, and the SPB-pattern conversion for odd/even packet length.
+"""RUPSOOK design math (dissertation §5.1, §5.3): robust c range, c_opt, SPB, symbol period,
+response time, SPB under camera frequency error, and the SPB-pattern conversion for odd/even packet
+length.
 
-Notation: T_CAM = 1/fps, T_B symbol period, M = N_HEAD + 2B symbols (eq. 5.2), T_CAM = T_B (M + c) (eq. 5.3),
-δ_E = c T_B (eq. 5.4), SPB = 2/c (eq. 5.21), λ = a_λ T_B unsafe width (eq. 5.13).
+Notation: T_CAM = 1/fps, T_B symbol period, M = N_HEAD + 2B symbols (eq. 5.2), T_CAM = T_B (M + c)
+(eq. 5.3), δ_E = c T_B (eq. 5.4), SPB = 2/c (eq. 5.21), λ = a_λ T_B unsafe width (eq. 5.13).
 """
 
 from __future__ import annotations
@@ -24,7 +25,12 @@ DEFAULTS = {
 
 
 def unsafe_width_s(
-    exposure_s: float, low: float, high: float, threshold_error: float, noise_max: float, jitter_s: float
+    exposure_s: float,
+    low: float,
+    high: float,
+    threshold_error: float,
+    noise_max: float,
+    jitter_s: float,
 ) -> float:
     """λ = λ_Q + λ_n + λ_j (eq. 3.8–3.10, 3.14 with λ_f = 0 for RUPSOOK, §5.1)."""
     if not high > low:
@@ -39,15 +45,19 @@ def unsafe_width_s(
 
 
 def c_range(a_lambda: float) -> tuple[float, float, float]:
-    """(c_min, c_max, c_opt) of eq. 5.14 and 5.17: (1+a)/2 < c < 3/5 (1 − a/3), c_opt = 0.55 + 0.15 a."""
+    """(c_min, c_max, c_opt) of eq. 5.14 and 5.17: (1+a)/2 < c < 3/5 (1 − a/3), c_opt = 0.55 + 0.15
+    a."""
     return 0.5 * (1.0 + a_lambda), 0.6 * (1.0 - a_lambda / 3.0), 0.55 + 0.15 * a_lambda
 
 
-def spb_real(spb: float, fps: float, bits: int, header: str, cam_freq_error_hz: float) -> dict[str, float]:
-    """Real SPB when the camera runs at fps + Δf instead of fps (eq. 5.23, sign: Δf = f_real − f_nominal).
+def spb_real(
+    spb: float, fps: float, bits: int, header: str, cam_freq_error_hz: float
+) -> dict[str, float]:
+    """Real SPB when the camera runs at fps + Δf instead of fps (eq. 5.23, sign: Δf = f_real −
+    f_nominal).
 
-    Returns ``approx`` (eq. 5.23 first form), ``linear`` (its second form) and ``exact``
-    (c' = T̃_CAM / T_B − M).
+    Returns ``approx`` (eq. 5.23 first form), ``linear`` (its second form) and ``exact`` (c' =
+    T̃_CAM / T_B − M).
     """
     m = packet_length(bits, header)
     c = 2.0 / spb
@@ -81,11 +91,12 @@ def design(
 ) -> dict[str, float | int | bool]:
     """RUPSOOK design for a camera at ``fps`` (eq. 5.2–5.17, 5.21, 5.23).
 
-    With ``spb`` the symbol period follows from it (c = 2/spb); otherwise from c_opt. a_λ = λ/T_B depends on
-    T_B, which depends on c; the fixed point is found by iteration. ``response_time_s`` is the worst-case time
-    to the first decoded packet as §5.3.4 counts it: almost two packets, 2·ceil(M/c) frames.
-    ``response_time_decoder_s`` adds what a real single-packet decoder also waits for when the recording starts
-    inside a header run (the ≥ 5 H samples of HHH cannot be recognized from a partial run): ceil(3/c) frames.
+    With ``spb`` the symbol period follows from it (c = 2/spb); otherwise from c_opt. a_λ = λ/T_B
+    depends on T_B, which depends on c; the fixed point is found by iteration. ``response_time_s``
+    is the worst-case time to the first decoded packet as §5.3.4 counts it: almost two packets,
+    2·ceil(M/c) frames. ``response_time_decoder_s`` adds what a real single-packet decoder also
+    waits for when the recording starts inside a header run (the ≥ 5 H samples of HHH cannot be
+    recognized from a partial run): ceil(3/c) frames.
     """
     from ringdot.protocol.packet import check_bits
 
@@ -126,7 +137,8 @@ def design(
         "symbol_period_s": t_b,
         "samples_per_packet": samples_per_packet,
         "response_time_s": 2.0 * math.ceil(samples_per_packet - 1e-9) * t_cam,
-        "response_time_decoder_s": (2.0 * math.ceil(samples_per_packet - 1e-9) + math.ceil(3.0 / c)) * t_cam,
+        "response_time_decoder_s": (2.0 * math.ceil(samples_per_packet - 1e-9) + math.ceil(3.0 / c))
+        * t_cam,
     }
     if cam_freq_error_hz is not None:
         r = spb_real(2.0 / c, fps, bits, header, cam_freq_error_hz)
@@ -146,9 +158,11 @@ def timing_for(
     carrier_n: int = 4,
     hf_half_period: int = 400,
 ) -> Timing:
-    """Beacon timing for a RUPSOOK design: T_B = T_CAM / (M + 2/spb), rounded to Q16 ticks (eq. 5.3, 5.21).
+    """Beacon timing for a RUPSOOK design: T_B = T_CAM / (M + 2/spb), rounded to Q16 ticks (eq. 5.3,
+    5.21).
 
-    ``led_keys`` does not change the timing; it is validated so that a design names a complete program.
+    ``led_keys`` does not change the timing; it is validated so that a design names a complete
+    program.
     """
     from ringdot.protocol.packet import LED_KEYS, check_bits
 
@@ -161,14 +175,16 @@ def timing_for(
         raise RingdotError(f"spb must be positive, got {spb!r}")
     m = packet_length(bits, header)
     t_b = 1.0 / (fps * (m + 2.0 / spb))
-    return Timing.from_seconds(t_b, clock_hz=clock_hz, carrier_n=carrier_n, hf_half_period=hf_half_period)
+    return Timing.from_seconds(
+        t_b, clock_hz=clock_hz, carrier_n=carrier_n, hf_half_period=hf_half_period
+    )
 
 
 def pattern_spb_from_protocol(spb: float, m: int) -> float:
     """SPB read on the HL… measurement pattern when the beacon keeps the protocol's T_B (§5.3.3).
 
-    The pattern has period 2 T_B and the camera step is (M + c) T_B: for even M the equivalent step is c T_B
-    (reads the protocol SPB), for odd M it aliases to (1 − c) T_B, which reads 2 / (1 − c).
+    The pattern has period 2 T_B and the camera step is (M + c) T_B: for even M the equivalent step
+    is c T_B (reads the protocol SPB), for odd M it aliases to (1 − c) T_B, which reads 2 / (1 − c).
     """
     c = 2.0 / spb
     if m % 2 == 0:
@@ -179,7 +195,8 @@ def pattern_spb_from_protocol(spb: float, m: int) -> float:
 
 
 def protocol_spb_from_pattern(pattern_spb: float, m: int) -> float:
-    """Inverse of :func:`pattern_spb_from_protocol`: protocol SPB from the SPB measured on the pattern."""
+    """Inverse of :func:`pattern_spb_from_protocol`: protocol SPB from the SPB measured on the
+    pattern."""
     if m % 2 == 0:
         return pattern_spb
     if not pattern_spb > 2:

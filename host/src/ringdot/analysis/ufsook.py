@@ -1,8 +1,8 @@
-"""UFSOOK bit error rates (dissertation §2.2): frequency error (eq. 2.9, 2.12–2.13, 2.25, 2.28) and noise
-(eq. 2.32–2.39).
+"""UFSOOK bit error rates (dissertation §2.2): frequency error (eq. 2.9, 2.12–2.13, 2.25, 2.28) and
+noise (eq. 2.32–2.39).
 
-Times are fractions of the symbol's own square-wave period T (T_SPACE = 1/(n f_CAM), T_MARK = 1/((n − ½) f_CAM)),
-as in Figures 2.4–2.6: ``slip_frac`` = δ/T, ``exposure_frac`` = S/T.
+Times are fractions of the symbol's own square-wave period T (T_SPACE = 1/(n f_CAM), T_MARK = 1/((n
+− ½) f_CAM)), as in Figures 2.4–2.6: ``slip_frac`` = δ/T, ``exposure_frac`` = S/T.
 """
 
 from __future__ import annotations
@@ -26,7 +26,8 @@ def _check(slip_frac: float, exposure_frac: float, low: float, high: float) -> N
 def closed_form(
     thresholds: np.ndarray, *, slip_frac: float, exposure_frac: float, low: float, high: float
 ) -> dict[str, np.ndarray | float]:
-    """Noise-free BER of SPACE (eq. 2.9) and MARK (eq. 2.25 for δ < S, 2.28 for δ ≥ S) vs threshold Q.
+    """Noise-free BER of SPACE (eq. 2.9) and MARK (eq. 2.25 for δ < S, 2.28 for δ ≥ S) vs threshold
+    Q.
 
     Outside [A_L, A_H) every symbol reads as SPACE: μ_SPACE = 0, μ_MARK = 1.
     """
@@ -48,7 +49,8 @@ def closed_form(
 
 
 def _trapezoid(phase: np.ndarray, s: float, low: float, high: float) -> np.ndarray:
-    """d(t) = A_L + (A_H − A_L)·(on fraction of [t − S, t]) for a 50 % wave of period 1 that is on in [0, ½)."""
+    """d(t) = A_L + (A_H − A_L)·(on fraction of [t − S, t]) for a 50 % wave of period 1 that is on
+    in [0, ½)."""
 
     def on_cum(x):  # on-time of the wave over [0, x]
         k = np.floor(x)
@@ -78,10 +80,11 @@ def ber_with_noise(
     noise_sigma: float,
     points: int = 4000,
 ) -> dict[str, np.ndarray]:
-    """BER of SPACE and MARK with AWGN, eq. 2.33–2.39 (discrete average over ``points`` primary sampling times).
+    """BER of SPACE and MARK with AWGN, eq. 2.33–2.39 (discrete average over ``points`` primary
+    sampling times).
 
-    SPACE: the second sample is taken δ later in the same phase (T_CAM = n T_SPACE); MARK: half a period + δ
-    later (T_CAM = (n − ½) T_MARK).
+    SPACE: the second sample is taken δ later in the same phase (T_CAM = n T_SPACE); MARK: half a
+    period + δ later (T_CAM = (n − ½) T_MARK).
     """
     _check(slip_frac, exposure_frac, low, high)
     if noise_sigma < 0:
@@ -115,9 +118,16 @@ def ber_table(
         raise RingdotError(f"n must be a positive integer, got {n!r}")
     if not fps > 0:
         raise RingdotError(f"fps must be positive, got {fps!r}")
-    cf = closed_form(thresholds, slip_frac=slip_frac, exposure_frac=exposure_frac, low=low, high=high)
+    cf = closed_form(
+        thresholds, slip_frac=slip_frac, exposure_frac=exposure_frac, low=low, high=high
+    )
     nz = ber_with_noise(
-        thresholds, slip_frac=slip_frac, exposure_frac=exposure_frac, low=low, high=high, noise_sigma=noise_sigma
+        thresholds,
+        slip_frac=slip_frac,
+        exposure_frac=exposure_frac,
+        low=low,
+        high=high,
+        noise_sigma=noise_sigma,
     )
     t_space = 1.0 / (n * fps)
     t_mark = 1.0 / ((n - 0.5) * fps)

@@ -1,8 +1,8 @@
 """UPSOOK unsafe intervals and outages (dissertation §3.2–§3.3, eq. 3.8–3.18).
 
-The slip δ between the camera period and n·T_data (eq. 3.11) makes the sampling phase sweep over the data
-waveform; samples within λ of an edge may decode wrongly. With λ the worst-case unsafe width the link fails
-for T_unsafe = T̃_CAM·λ/δ every T_P = T̃_CAM·T_data/(2δ).
+The slip δ between the camera period and n·T_data (eq. 3.11) makes the sampling phase sweep over the
+data waveform; samples within λ of an edge may decode wrongly. With λ the worst-case unsafe width
+the link fails for T_unsafe = T̃_CAM·λ/δ every T_P = T̃_CAM·T_data/(2δ).
 """
 
 from __future__ import annotations
@@ -23,8 +23,8 @@ def unsafe_widths(
 ) -> dict[str, float]:
     """λ_Q (eq. 3.8), λ_n (3.9), λ_j (3.10), λ_f = kδ (3.12) and the MARK/SPACE sums (3.13, 3.14).
 
-    ΔQ is measured from the ideal threshold Q0 = (A_L + A_H)/2, the midpoint of the trapezoid (eq. 3.7 prints
-    the difference; the midpoint is what Figure 3.2 and §2 use).
+    ΔQ is measured from the ideal threshold Q0 = (A_L + A_H)/2, the midpoint of the trapezoid (eq.
+    3.7 prints the difference; the midpoint is what Figure 3.2 and §2 use).
     """
     if not high > low:
         raise RingdotError(f"high amplitude must exceed low amplitude, got low={low}, high={high}")
@@ -72,11 +72,19 @@ def outage(
     if int(n) != n or n < 1:
         raise RingdotError(f"n must be a positive integer, got {n!r}")
     if slip_s == 0:
-        raise RingdotError("slip must not be zero (a synchronized link never changes phase: eq. 3.17 diverges)")
+        raise RingdotError(
+            "slip must not be zero (a synchronized link never changes phase: eq. 3.17 diverges)"
+        )
     w = unsafe_widths(
-        exposure_s=exposure_s, low=low, high=high, threshold=threshold, noise_max=noise_max,
-        jitter_s=jitter_s, slip_s=slip_s, bit_index=bits,
-    )  # fmt: skip
+        exposure_s=exposure_s,
+        low=low,
+        high=high,
+        threshold=threshold,
+        noise_max=noise_max,
+        jitter_s=jitter_s,
+        slip_s=slip_s,
+        bit_index=bits,
+    )
     delta = abs(slip_s)
     t_data = 1.0 / (n * fps)  # eq. 3.1
     t_cam_real = 1.0 / fps + slip_s  # eq. 3.11

@@ -1,4 +1,5 @@
-"""``ringdot analyze rupsook-design|upsook-outage|ufsook-ber``: the design and error math of §2, §3, §5."""
+"""``ringdot analyze rupsook-design|upsook-outage|ufsook-ber``: the design and error math of §2, §3,
+§5."""
 
 from __future__ import annotations
 
@@ -8,7 +9,9 @@ from ringdot.cli.main import print_json
 
 
 def register(reg) -> None:
-    p = reg.subcommand("analyze", "rupsook-design", "RUPSOOK robust c/SPB range and timing (eq. 5.2-5.23)", _rup)
+    p = reg.subcommand(
+        "analyze", "rupsook-design", "RUPSOOK robust c/SPB range and timing (eq. 5.2-5.23)", _rup
+    )
     p.add_argument("--fps", type=float, required=True, help="nominal camera frame rate")
     p.add_argument("--bits", type=int, required=True, help="ID bits B")
     p.add_argument("--header", choices=("long", "short"), default="long")
@@ -19,10 +22,17 @@ def register(reg) -> None:
     p.add_argument("--noise-max", type=float, default=0.0, help="maximum noise amplitude A_n")
     p.add_argument("--jitter", type=float, default=0.0, help="maximum jitter tau_j (s)")
     p.add_argument("--spb", type=float, default=None, help="use this SPB instead of c_opt")
-    p.add_argument("--cam-freq-error", type=float, default=None, help="camera frequency error (Hz, real - nominal)")
+    p.add_argument(
+        "--cam-freq-error",
+        type=float,
+        default=None,
+        help="camera frequency error (Hz, real - nominal)",
+    )
     p.add_argument("--json", action="store_true")
 
-    u = reg.subcommand("analyze", "upsook-outage", "UPSOOK outage period and length (eq. 3.8-3.18)", _ups)
+    u = reg.subcommand(
+        "analyze", "upsook-outage", "UPSOOK outage period and length (eq. 3.8-3.18)", _ups
+    )
     u.add_argument("--fps", type=float, required=True)
     u.add_argument("--n", type=int, required=True, help="carrier multiple n")
     u.add_argument("--slip", type=float, required=True, help="slip delta = T~_CAM - n T_data (s)")
@@ -35,7 +45,12 @@ def register(reg) -> None:
     u.add_argument("--bits", type=int, default=9)
     u.add_argument("--json", action="store_true")
 
-    f = reg.subcommand("analyze", "ufsook-ber", "UFSOOK SPACE/MARK bit error rate vs threshold (eq. 2.9-2.39)", _ufs)
+    f = reg.subcommand(
+        "analyze",
+        "ufsook-ber",
+        "UFSOOK SPACE/MARK bit error rate vs threshold (eq. 2.9-2.39)",
+        _ufs,
+    )
     f.add_argument("--n", type=int, required=True)
     f.add_argument("--fps", type=float, required=True)
     f.add_argument("--slip-frac", type=float, required=True, help="delta / T of each symbol")
@@ -63,10 +78,18 @@ def _rup(args: argparse.Namespace) -> int:
     from ringdot.analysis.rupsook import design
 
     res = design(
-        args.fps, args.bits, args.header, exposure_s=args.exposure, low=args.low, high=args.high,
-        threshold_error=args.threshold_error, noise_max=args.noise_max, jitter_s=args.jitter, spb=args.spb,
+        args.fps,
+        args.bits,
+        args.header,
+        exposure_s=args.exposure,
+        low=args.low,
+        high=args.high,
+        threshold_error=args.threshold_error,
+        noise_max=args.noise_max,
+        jitter_s=args.jitter,
+        spb=args.spb,
         cam_freq_error_hz=args.cam_freq_error,
-    )  # fmt: skip
+    )
     _print(res, args.json)
     return 0
 
@@ -75,9 +98,17 @@ def _ups(args: argparse.Namespace) -> int:
     from ringdot.analysis.upsook import outage
 
     res = outage(
-        fps=args.fps, n=args.n, slip_s=args.slip, exposure_s=args.exposure, low=args.low, high=args.high,
-        threshold=args.threshold, noise_max=args.noise_max, jitter_s=args.jitter, bits=args.bits,
-    )  # fmt: skip
+        fps=args.fps,
+        n=args.n,
+        slip_s=args.slip,
+        exposure_s=args.exposure,
+        low=args.low,
+        high=args.high,
+        threshold=args.threshold,
+        noise_max=args.noise_max,
+        jitter_s=args.jitter,
+        bits=args.bits,
+    )
     _print(res, args.json)
     return 0
 
@@ -88,16 +119,22 @@ def _ufs(args: argparse.Namespace) -> int:
 
     q = parse_range(args.thresholds, "thresholds")
     res = ber_table(
-        q, n=args.n, fps=args.fps, slip_frac=args.slip_frac, exposure_frac=args.exposure_frac, low=args.low,
-        high=args.high, noise_sigma=args.noise,
-    )  # fmt: skip
+        q,
+        n=args.n,
+        fps=args.fps,
+        slip_frac=args.slip_frac,
+        exposure_frac=args.exposure_frac,
+        low=args.low,
+        high=args.high,
+        noise_sigma=args.noise,
+    )
     if args.plot:
         _plot_ber(res, args.plot)
     if args.json:
         print_json(res)
     else:
         print(f"{'Q':>8} {'BER SPACE':>10} {'BER MARK':>10}")
-        for row in zip(res["threshold"], res["ber_space"], res["ber_mark"]):
+        for row in zip(res["threshold"], res["ber_space"], res["ber_mark"], strict=False):
             print(f"{row[0]:8.3f} {row[1]:10.4f} {row[2]:10.4f}")
     return 0
 

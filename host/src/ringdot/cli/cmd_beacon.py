@@ -1,7 +1,8 @@
-"""``ringdot beacon``: talk to beacons over RS-485 Modbus RTU (scan, info, get, set, save, reboot,
-identify,
-commission). Register names, ranges and enums come from the generated map
-(``protocol/registers.yaml``)."""
+"""``ringdot beacon``: talk to beacons over RS-485 Modbus RTU.
+
+Subcommands scan, info, get, set, apply, save, reboot, identify, commission. Register names, ranges
+and enums come from the generated map (``protocol/registers.yaml``).
+"""
 
 from __future__ import annotations
 

@@ -29,6 +29,11 @@ def register(reg: Any) -> None:
     p.add_argument("--d-max", type=float, help="tracker gate (px), default 40")
     p.add_argument("--confirm", type=int, help="packets that confirm an ID (k), default 2")
     p.add_argument("--no-prefix", action="store_true", help="identify only from full packets")
+    p.add_argument(
+        "--include-hidden",
+        action="store_true",
+        help="also list tracks not seen in a frame, at their predicted position (visible: false)",
+    )
     p.add_argument("--max-frames", type=int, help="stop after this many frames")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
 
@@ -73,6 +78,7 @@ def _run(args: argparse.Namespace) -> int:
         detector=DetectorConfig(**det_kw),
         tracker=TrackerConfig(**trk_kw),
         identifier=IdentifierConfig(**id_kw),
+        include_hidden=args.include_hidden,
     )
     writer = DetectionsWriter(args.out)
     video = AnnotatedVideoWriter(args.annotate, source.fps or 30.0) if args.annotate else None
@@ -126,7 +132,8 @@ def _run(args: argparse.Namespace) -> int:
     ev = summary["events"]
     if ev["conflict"] or ev["duplicate"] or ev["unknown_id"]:
         out.write(
-            f"conflicts {ev['conflict']}, duplicate IDs {ev['duplicate']}, IDs not in the site {ev['unknown_id']}\n"
+            f"conflicts {ev['conflict']}, duplicate IDs {ev['duplicate']}, "
+            f"IDs not in the site {ev['unknown_id']}\n"
         )
     out.write(f"wrote {args.out}\n")
     return 0

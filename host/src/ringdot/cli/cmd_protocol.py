@@ -1,4 +1,4 @@
-"""``ringdot protocol encode|decode``: symbols of a program, IDs from a samples file (SPEC §3, §9)."""
+"""``ringdot protocol encode|decode``: symbols of a program; IDs from samples (SPEC §3, §6.5)."""
 
 from __future__ import annotations
 
@@ -17,22 +17,41 @@ def register(reg) -> None:
     p.add_argument("--id", type=int, default=0, dest="beacon_id", help="beacon ID (0 <= ID < 2^B)")
     p.add_argument("--header", choices=("long", "short"), default="long", help="RUPSOOK header")
     p.add_argument("--led-keys", choices=LED_KEYS, default="ring_dot")
-    p.add_argument("--fps", type=float, default=30.0, help="camera frame rate the timing is derived from")
-    p.add_argument("--spb", type=float, default=None, help="RUPSOOK samples per bit (default: c_opt design)")
+    p.add_argument(
+        "--fps", type=float, default=30.0, help="camera frame rate the timing is derived from"
+    )
+    p.add_argument(
+        "--spb", type=float, default=None, help="RUPSOOK samples per bit (default: c_opt design)"
+    )
     p.add_argument("--carrier-n", type=int, default=None, help="carrier multiple n")
-    p.add_argument("--trace", metavar="FILE", default=None, help="also write the edge trace of --packets packets")
+    p.add_argument(
+        "--trace",
+        metavar="FILE",
+        default=None,
+        help="also write the edge trace of --packets packets",
+    )
     p.add_argument("--packets", type=int, default=10, help="packets in --trace (default 10)")
     p.add_argument("--json", action="store_true", help="machine-readable output")
 
-    d = reg.subcommand("protocol", "decode", "decode beacon IDs from a per-frame samples file", _decode)
-    d.add_argument("--coding", required=True, choices=("rupsook", "tupsook", "upsook", "ufsook", "lookup"))
+    d = reg.subcommand(
+        "protocol", "decode", "decode beacon IDs from a per-frame samples file", _decode
+    )
+    d.add_argument(
+        "--coding", required=True, choices=("rupsook", "tupsook", "upsook", "ufsook", "lookup")
+    )
     d.add_argument("--bits", type=int, required=True, help="ID bits B (1..16)")
     d.add_argument("--header", choices=("long", "short"), default="long", help="RUPSOOK header")
-    d.add_argument("--samples", required=True, metavar="FILE", help="samples file (one value per line)")
-    d.add_argument("--threshold", type=float, default=None, help="fixed threshold Q (default: adaptive)")
+    d.add_argument(
+        "--samples", required=True, metavar="FILE", help="samples file (one value per line)"
+    )
+    d.add_argument(
+        "--threshold", type=float, default=None, help="fixed threshold Q (default: adaptive)"
+    )
     d.add_argument("--window", type=int, default=10, help="adaptive threshold window W (RUPSOOK)")
     d.add_argument("--gamma", type=float, default=1.25, help="TUPSOOK size ratio")
-    d.add_argument("--confirm", type=int, default=None, help="consecutive identical packets required")
+    d.add_argument(
+        "--confirm", type=int, default=None, help="consecutive identical packets required"
+    )
     d.add_argument("--samples-per-bit", type=float, default=None, help="Lookup samples per bit")
     d.add_argument("--json", action="store_true", help="machine-readable output")
 
@@ -59,11 +78,17 @@ def _encode(args: argparse.Namespace) -> int:
         )
         ticks, levels = packet_edges(pkt, timing, args.packets)
         hdr = {
-            "coding": pkt.coding, "id": str(pkt.beacon_id), "bits": str(pkt.bits), "header": pkt.header,
-            "led_keys": pkt.led_keys, "symbol_period_q16": str(timing.symbol_period_q16),
-            "carrier_n": str(timing.carrier_n), "hf_half_period": str(timing.hf_half_period),
-            "packets": str(args.packets), "end_tick": str(end_tick(pkt, timing, args.packets)),
-        }  # fmt: skip
+            "coding": pkt.coding,
+            "id": str(pkt.beacon_id),
+            "bits": str(pkt.bits),
+            "header": pkt.header,
+            "led_keys": pkt.led_keys,
+            "symbol_period_q16": str(timing.symbol_period_q16),
+            "carrier_n": str(timing.carrier_n),
+            "hf_half_period": str(timing.hf_half_period),
+            "packets": str(args.packets),
+            "end_tick": str(end_tick(pkt, timing, args.packets)),
+        }
         trace = EdgeTrace.from_edges(ticks, levels, timing.clock_hz, header=hdr)
         write_trace(args.trace, trace, timing.clock_hz)
         out["trace"] = args.trace

@@ -12,6 +12,19 @@ import numpy as np
 from ringdot.device import spb
 from ringdot.errors import RingdotError
 
+MEASURE_EPILOG = """\
+output (--json keys):
+  spb_count, spb_count_uncertainty   counter of eq. 5.24: N_f/N_b +- 1/N_b on the HLHL pattern
+  spb_fit, spb_fit_uncertainty       equivalent-time phase-line fit: the exact interval of pattern
+                                     SPB values consistent with every thresholded sample
+                                     (its width shrinks like 1/frames^2)
+  spb_pattern, uncertainty, method   the narrower of the two
+  spb_protocol(_uncertainty), c      with --bits/--header: the SPB a RUPSOOK packet of M symbols
+                                     sees (even M: the same; odd M: the pattern is sampled with
+                                     step (1 - c) T_B, so c = 1 - 2/spb_pattern and SPB = 2/c)
+  frames_to_0.01                     frames each estimator needed to reach +-0.01 on this record
+"""
+
 
 def register(reg: Any) -> None:
     p = reg.subcommand(
@@ -45,6 +58,8 @@ def register(reg: Any) -> None:
     p.add_argument(
         "--plot", help="write a PNG: samples, equivalent-time view, both estimators vs frames"
     )
+    p.formatter_class = argparse.RawDescriptionHelpFormatter
+    p.epilog = MEASURE_EPILOG
 
     p = reg.subcommand(
         "spb",
@@ -116,7 +131,7 @@ def _cmd_measure(args: argparse.Namespace) -> int:
     levels = spb.binarize(x, result.threshold)
     doc["frames_to_0.01"] = {
         "count": spb.frames_to_reach(levels, 0.01, "count"),
-        "phase_fit": spb.frames_to_reach(levels, 0.01, "phase_fit"),
+        "phase_fit": spb.frames_to_reach(levels, 0.01, "phase_fit", **result.params),
     }
     if args.plot:
         _plot(args.plot, x, result)
@@ -182,7 +197,7 @@ def _plot(path: str, x: np.ndarray, result: spb.SpbMeasurement) -> None:
     ax.set_title(f"equivalent-time view, step {u:.5f} periods/frame")
 
     ax = axes[2]
-    run = spb.running_estimates(levels)
+    run = spb.running_estimates(levels, **result.params)
     for name, color in (("count", "tab:orange"), ("phase_fit", "tab:blue")):
         if not run[name]:
             continue
@@ -244,7 +259,7 @@ def _cmd_calibrate(args: argparse.Namespace) -> int:
             f"({(step.symbol_period_s or 0) * 1e3:.6f} ms)  "
             f"SPB {step.spb_protocol:.4f} ± {step.uncertainty:.4f} (pattern "
             f"{step.spb_pattern:.4f}, "
-            f"{step.frames} frames)  error {step.error:+.4f}"
+            f"{step.frames} frames, camera {step.camera_fps or 0:.4f} fps)  error {step.error:+.4f}"
         )
         if step.new_symbol_period is not None:
             text += f"  -> {step.new_symbol_period}"

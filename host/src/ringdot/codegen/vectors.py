@@ -1,8 +1,10 @@
-"""Shared protocol test vectors ``protocol/vectors/*.vec`` (SPEC §4, format in protocol/vectors/README.md).
+"""Shared protocol test vectors ``protocol/vectors/*.vec`` (SPEC §4, format in
+protocol/vectors/README.md).
 
-Each vector is one program (coding, ID, bits, header, keys, timing) with its symbol string and the exact edge
-ticks of ``packets`` repetitions. The Python implementation generates them here; the C core must reproduce
-every symbol and every tick. ``python -m ringdot.codegen --check`` fails when a file is stale.
+Each vector is one program (coding, ID, bits, header, keys, timing) with its symbol string and the
+exact edge ticks of ``packets`` repetitions. The Python implementation generates them here; the C
+core must reproduce every symbol and every tick. ``python -m ringdot.codegen --check`` fails when a
+file is stale.
 """
 
 from __future__ import annotations
@@ -30,7 +32,16 @@ class VectorCase:
     packets: int = PACKETS
 
 
-def _t(coding: str, fps: float, *, bits: int = 9, header: str = "long", carrier_n=None, hf=400, clock=16e6):
+def _t(
+    coding: str,
+    fps: float,
+    *,
+    bits: int = 9,
+    header: str = "long",
+    carrier_n=None,
+    hf=400,
+    clock=16e6,
+):
     return default_timing(
         coding, fps, bits, header, carrier_n=carrier_n, hf_half_period=hf, clock_hz=clock
     )
@@ -48,7 +59,8 @@ def cases() -> list[VectorCase]:
             name += f"_{tag}"
         out.append(VectorCase(name, coding, bid, bits, header, keys, timing, packets))
 
-    # RUPSOOK: both headers, every key, designs at 30 and 29.97 fps and a few SPB values (fractional Q16)
+    # RUPSOOK: both headers, every key, designs at 30 and 29.97 fps and a few SPB values
+    # (fractional Q16)
     rup = [
         (1, 0, "long", "ring_dot", 30.0, 3.6),
         (1, 1, "long", "both", 30.0, 3.6),
@@ -85,7 +97,13 @@ def cases() -> list[VectorCase]:
         (16, 1, 80.0, 5),
     ]
     for bits, bid, fps, n in tup:
-        add("tupsook", bid, bits, _t("tupsook", fps, carrier_n=n), tag=f"{fps:g}fps_n{n}".replace(".", "p"))
+        add(
+            "tupsook",
+            bid,
+            bits,
+            _t("tupsook", fps, carrier_n=n),
+            tag=f"{fps:g}fps_n{n}".replace(".", "p"),
+        )
 
     # UPSOOK / UFSOOK: keys both/ring/ring_dot, hf_half_period 300/400, several frame rates
     ups = [
@@ -136,8 +154,17 @@ def cases() -> list[VectorCase]:
     add("rupsook", 37, 9, timing_for(30.0, 9, "long", 3.55, clock_hz=8e6), keys="both", tag="8MHz")
     add("tupsook", 0, 9, _t("tupsook", 60.0, carrier_n=4), tag="60fps_n4")
     add("upsook", 0, 9, _t("upsook", 60.0, carrier_n=4, hf=400), keys="both", tag="60fps_n4_hf400")
-    add("ufsook", 65535, 16, _t("ufsook", 120.0, carrier_n=3, hf=300), keys="both", tag="120fps_n3_hf300")
-    add("lookup", 0, 7, _t("lookup", 120.0, carrier_n=4, hf=400), keys="both", tag="120fps_n4_hf400")
+    add(
+        "ufsook",
+        65535,
+        16,
+        _t("ufsook", 120.0, carrier_n=3, hf=300),
+        keys="both",
+        tag="120fps_n3_hf300",
+    )
+    add(
+        "lookup", 0, 7, _t("lookup", 120.0, carrier_n=4, hf=400), keys="both", tag="120fps_n4_hf400"
+    )
     return out
 
 
@@ -163,7 +190,10 @@ def render(case: VectorCase) -> str:
         f"symbols {pkt.symbols}",
         "edges",
     ]
-    lines += [f"{int(k)} {int(r)} {int(d)}" for k, (r, d) in zip(ticks.tolist(), levels.tolist())]
+    lines += [
+        f"{int(k)} {int(r)} {int(d)}"
+        for k, (r, d) in zip(ticks.tolist(), levels.tolist(), strict=False)
+    ]
     lines.append(f"end {end_tick(pkt, t, case.packets)}")
     return "\n".join(lines) + "\n"
 

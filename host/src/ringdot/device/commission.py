@@ -1,24 +1,18 @@
 """Commissioning: give every beacon on a bus its ID, coding and timing from the site file, safely.
 
 Inputs: the site (``site.yaml`` via :func:`ringdot.site.load_site`) and an address map CSV with the
-columns
-``address,id[,coding]`` (one beacon per line, an optional header line, ``#`` comments). The target
-configuration
-of each address follows from the site's protocol defaults and the beacon's own entry (coding,
-led_keys), with the
-timing of :func:`ringdot.protocol.timing.default_timing` unless the site fixes ``symbol_period_s``.
+columns ``address,id[,coding]`` (one beacon per line, an optional header line, ``#`` comments). The
+target configuration of each address follows from the site's protocol defaults and the beacon's own
+entry (coding, led_keys), with the timing of :func:`ringdot.protocol.timing.default_timing` unless
+the site fixes ``symbol_period_s``.
 
 Safety rule (the whole point of this module): per beacon, **nothing is saved until every write was
-verified by
-read-back and the staged configuration was applied without complaint**. So an interruption at any
-moment
-(port closed, beacon or simulator killed, a refused value) leaves that beacon's EEPROM config as it
-was, and the
-beacon keeps transmitting (either its old live config or the applied new one). After an
-interruption before
-``apply`` the staged registers are put back to their old values (best effort), so a later ``save``
-by someone
-else cannot persist a half-written config.
+verified by read-back and the staged configuration was applied without complaint**. So an
+interruption at any moment (port closed, beacon or simulator killed, a refused value) leaves that
+beacon's EEPROM config as it was, and the beacon keeps transmitting (either its old live config or
+the applied new one). After an interruption before ``apply`` the staged registers are put back to
+their old values (best effort), so a later ``save`` by someone else cannot persist a half-written
+config.
 """
 
 from __future__ import annotations
@@ -132,8 +126,7 @@ def load_address_map(path: str) -> list[MapEntry]:
 def build_targets(
     site: Any, entries: list[MapEntry], map_path: str = "addresses.csv"
 ) -> list[Target]:
-    """Per-address target configuration (raw register values), checked before any beacon is
-    touched."""
+    """Per-address target configuration (raw values), checked before any beacon is touched."""
     from ringdot.protocol.timing import default_timing
 
     proto = site.protocol
@@ -193,8 +186,7 @@ def build_targets(
 def _check_program(
     coding: str, beacon_id: int, bits: int, header: str, source: str, line: int
 ) -> None:
-    """Refuse an ID the coding cannot carry (ID ≥ 2^B, short header with LSB 0, Lookup header
-    clash)."""
+    """Refuse an ID the coding cannot carry (≥ 2^B, short header with LSB 0, Lookup clash)."""
     if not 0 <= beacon_id < 1 << bits:
         raise FormatError(source, line, f"an id below 2^{bits} = {1 << bits}, got {beacon_id}")
     if coding in ("off", "steady", "spb"):
@@ -217,8 +209,7 @@ def _check_program(
 def commission_one(
     client: BeaconClient, target: Target, on_stage: Callable[[BeaconReport], None] | None = None
 ) -> BeaconReport:
-    """Write, verify, apply, verify, save one beacon. Raises nothing for beacon problems: see the
-    report."""
+    """Write, verify, apply, verify, save one beacon; beacon problems go into the report."""
     report = BeaconReport(address=target.address, beacon_id=target.beacon_id)
     client.address = target.address
     before: dict[str, int] = {}
@@ -285,8 +276,7 @@ def commission(
     targets: list[Target],
     on_stage: Callable[[BeaconReport], None] | None = None,
 ) -> list[BeaconReport]:
-    """Commission every target in order; a port failure stops the run (later beacons stay
-    untouched)."""
+    """Commission every target in order; a lost port stops the run (later ones untouched)."""
     reports: list[BeaconReport] = []
     for t in targets:
         r = commission_one(client, t, on_stage)

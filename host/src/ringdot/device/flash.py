@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import os
 import re
+import select
 import shutil
 import subprocess
 import tempfile
@@ -125,7 +126,7 @@ def flash_firmware(
     avrdude: str | None = None,
     app_limit: int | None = None,
     on_progress: Callable[[str, int], None] | None = None,
-    timeout_s: float = 300.0,
+    timeout_s: float = 120.0,
 ) -> FlashResult:
     """Validate ``firmware`` and write + verify it through the bootloader on ``port``.
 
@@ -169,29 +170,37 @@ def _run_with_progress(
     except OSError as exc:
         raise DeviceError(f"cannot run avrdude: {exc.strerror or exc}") from None
     assert proc.stdout is not None
+    fd = proc.stdout.fileno()
     out = bytearray()
     phase: str | None = None
     hashes = 0
     deadline = time.monotonic() + timeout_s
     while True:
-        ch = proc.stdout.read(1)
-        if not ch:
-            break
-        out += ch
-        if time.monotonic() > deadline:
+        left = deadline - time.monotonic()
+        if left <= 0:
             proc.kill()
-            raise DeviceError(f"avrdude did not finish within {timeout_s:.0f} s")
-        if ch == b"|" and phase is None:
-            tail = out[-12:].decode(errors="replace")
-            if "Writing" in tail:
-                phase, hashes = "write", 0
-            elif "Reading" in tail:
-                phase, hashes = "verify", 0
-        elif ch == b"#" and phase is not None:
-            hashes += 1
-            if on_progress:
-                on_progress(phase, min(100, 2 * hashes))
-        elif ch == b"|" and phase is not None:
-            phase = None
+            proc.wait()
+            raise DeviceError(f"avrdude did not finish within {timeout_s:.0f} s (board stopped answering?)")
+        ready, _, _ = select.select([fd], [], [], min(left, 1.0))
+        if not ready:
+            continue
+        chunk = os.read(fd, 256)
+        if not chunk:
+            break
+        for byte in chunk:
+            ch = bytes([byte])
+            out += ch
+            if ch == b"|" and phase is None:
+                tail = out[-12:].decode(errors="replace")
+                if "Writing" in tail:
+                    phase, hashes = "write", 0
+                elif "Reading" in tail:
+                    phase, hashes = "verify", 0
+            elif ch == b"#" and phase is not None:
+                hashes += 1
+                if on_progress:
+                    on_progress(phase, min(100, 2 * hashes))
+            elif ch == b"|" and phase is not None:
+                phase = None
     code = proc.wait()
     return code, out.decode(errors="replace")

@@ -2,16 +2,14 @@
 
 Every register access goes by name through the generated map :mod:`ringdot.registers`. The client
 
-* fails fast: a short timeout and few retries, so an address without a beacon costs well under 0.5
-s;
-* unlocks by itself: before a write to a commissioning register it writes the unlock key, and when
-a write is
-  refused because the unlock lapsed (the beacon reports ``last_error = locked``) it unlocks and
-  retries once;
+* fails fast: a short timeout and few retries, so an address without a beacon costs under
+  0.5 s;
+* unlocks by itself: before a write to a commissioning register it writes the unlock key, and when a
+  write is refused because the unlock lapsed (the beacon reports ``last_error = locked``) it unlocks
+  and retries once;
 * verifies every write by reading the register back;
 * turns every failure into a one-line :class:`~ringdot.errors.DeviceError`: port missing/busy, no
-answer,
-  and Modbus exceptions 01–04 with the register name and, where the beacon says more, its
+  answer, and Modbus exceptions 01–04 with the register name and, where the beacon says more, its
   ``last_error``.
 """
 
@@ -54,7 +52,7 @@ EXCEPTION_HINTS = {
     4: "the beacon refused the request",
 }
 PARITY = {"N": "N", "E": "E", "O": "O", "none": "N", "even": "E", "odd": "O"}
-DEFAULT_TIMEOUT_S = 0.15
+DEFAULT_TIMEOUT_S = 0.2  # x (retries + 1) = 0.4 s for an address without a beacon
 DEFAULT_RETRIES = 1
 
 
@@ -91,8 +89,7 @@ class DeviceInfo:
 
 
 class BeaconClient:
-    """A connection to the beacon(s) on one serial port. ``address`` selects the beacon and may be
-    changed."""
+    """A connection to the beacon(s) on one serial port; ``address`` selects the beacon."""
 
     def __init__(
         self,
@@ -117,6 +114,7 @@ class BeaconClient:
         self.unlock_key = unlock_key
         self._client: Any = None
         self._unlocked_at: dict[int, float] = {}
+        self._compatible: set[int] = set()
 
     # ------------------------------------------------------------------------------------------
     # connection
@@ -174,8 +172,7 @@ class BeaconClient:
     # raw access
 
     def _call(self, what: str, fn: str, *args: Any, reg: Register | None = None, **kw: Any) -> Any:
-        """Run one pymodbus request; map every failure to a DeviceError that says what was
-        attempted."""
+        """Run one pymodbus request; any failure becomes a DeviceError saying what was tried."""
         from pymodbus.exceptions import ConnectionException, ModbusException
 
         if self._client is None:
@@ -267,8 +264,7 @@ class BeaconClient:
     # writes
 
     def unlock(self) -> None:
-        """Write the unlock key; the beacon then accepts commissioning writes until the unlock
-        lapses."""
+        """Write the unlock key: commissioning writes are accepted until the unlock lapses."""
         reg = register("unlock")
         self._write_words(reg, [self.unlock_key], f"writing the unlock key to {reg.name}")
         self._unlocked_at[self.address] = time.monotonic()
@@ -277,6 +273,20 @@ class BeaconClient:
         reg = register("unlock")
         self._write_words(reg, [0], "locking")
         self._unlocked_at.pop(self.address, None)
+
+    def check_compatible(self) -> None:
+        """Refuse to write to a beacon whose persisted-config layout differs from the host's map.
+
+        Addresses and meanings could differ between layouts. Checked once per address."""
+        if self.address in self._compatible:
+            return
+        layout = self.read_raw("config_layout_version")
+        if layout != regmap.LAYOUT_VERSION:
+            raise DeviceError(
+                f"beacon {self.address}: config layout {layout}, but this ringdot knows layout "
+                f"{regmap.LAYOUT_VERSION}; update the firmware or ringdot before writing"
+            )
+        self._compatible.add(self.address)
 
     def _ensure_unlocked(self) -> None:
         t = self._unlocked_at.get(self.address)
@@ -290,11 +300,11 @@ class BeaconClient:
             self._call(what, "write_registers", reg.address, words, reg=reg)
 
     def write_raw(self, name: str, raw: int, verify: bool = True) -> None:
-        """Write a raw count (range-checked first), unlocking as needed, then verify by
-        read-back."""
+        """Write a raw count (range-checked first), unlocking as needed; verify by read-back."""
         reg = register(name)
         parse_value(reg, raw)  # range check with a readable message before anything is sent
         what = f"writing {name}={format_value(reg, raw)}"
+        self.check_compatible()
         if reg.unlock:
             self._ensure_unlocked()
             self._unlocked_at[self.address] = time.monotonic()
@@ -315,8 +325,7 @@ class BeaconClient:
                 )
 
     def write(self, name: str, value: str | int, verify: bool = True) -> int:
-        """Write a user value (number, enum name, or quantity with unit); returns the raw count
-        written."""
+        """Write a user value (number, enum name or quantity with unit); returns the raw count."""
         reg = register(name)
         raw = parse_value(reg, value)
         self.write_raw(name, raw, verify=verify)
@@ -329,6 +338,7 @@ class BeaconClient:
         if name not in reg.enum:
             raise RingdotError(f"command: expected one of {', '.join(reg.enum)}, got {name!r}")
         needs_unlock = name != "identify"
+        self.check_compatible()
         if needs_unlock:
             self._ensure_unlocked()
         what = f"command {name}"
@@ -404,8 +414,7 @@ class BeaconTimeout(DeviceError):
 
 
 class ModbusExceptionError(DeviceError):
-    """The beacon answered with a Modbus exception; the message names the register and the
-    reason."""
+    """The beacon answered with a Modbus exception; the message names register and reason."""
 
     def __init__(
         self, client: BeaconClient, what: str, code: int | None, reg: Register | None
@@ -489,8 +498,7 @@ def _quiet_pymodbus() -> None:
 
 
 def scan(client: BeaconClient, addresses: Iterable[int], desc: str = "scan") -> list[int]:
-    """Addresses that answer, probing each once with the client's timeout (restores the client's
-    address)."""
+    """Addresses that answer, probing each once with the client's timeout."""
     from ringdot.progress import progress
 
     addrs = list(addresses)

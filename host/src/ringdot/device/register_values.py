@@ -2,16 +2,14 @@
 
 The register map (names, addresses, widths, ranges, enums, units) is the generated module
 :mod:`ringdot.registers` (from ``protocol/registers.yaml``); nothing here repeats an address or a
-range.
-A user may write a value as
+range. A user may write a value as
 
 * a raw count: ``beacon_id=42``, ``symbol_period=92233720`` (hex ``0x...`` too);
 * an enum name: ``coding=rupsook``, ``header=short``, ``baud=b19200`` (or ``baud=19200``: the bit
-rate itself);
+  rate itself);
 * a physical quantity with a unit, where the register's unit allows a conversion:
   ``symbol_period=1.4155ms`` (unit ``2^-16 tick``), ``hf_half_period=25us`` (``tick``),
-  ``fps_nominal=29.97fps``
-  (``0.01 fps``), ``identify_seconds=30s``.
+  ``fps_nominal=29.97fps`` (``0.01 fps``), ``identify_seconds=30s``.
 """
 
 from __future__ import annotations
@@ -29,8 +27,7 @@ _NUMBER = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"
 
 
 def register(name: str) -> Register:
-    """The register called ``name`` (holding or input), or a RingdotError listing the known
-    names."""
+    """The register called ``name`` (holding or input); unknown names list the known ones."""
     try:
         return regmap.REGISTERS[name]
     except KeyError:
@@ -51,8 +48,7 @@ def seconds_per_count(reg: Register) -> float | None:
 
 
 def parse_value(reg: Register, text: str | int) -> int:
-    """Raw count for a user-written value (see the module docstring); range-checked like the beacon
-    does."""
+    """Raw count for a user-written value (module docstring), range-checked as the beacon does."""
     if isinstance(text, bool):
         raise RingdotError(f"{reg.name}: expected a number or name, got {text!r}")
     if isinstance(text, int):
@@ -64,8 +60,7 @@ def parse_value(reg: Register, text: str | int) -> int:
 
 
 def check_value(reg: Register, raw: int) -> None:
-    """Raise a RingdotError naming the accepted range or names when the beacon would refuse
-    ``raw``."""
+    """A RingdotError naming the accepted range or names when the beacon would refuse ``raw``."""
     if reg.access == "r":
         raise RingdotError(f"{reg.name} is read-only")
     if not reg.accepts(raw):
@@ -122,8 +117,7 @@ def _round_count(reg: Register, value: float, text: str) -> int:
 
 
 def format_value(reg: Register, raw: int) -> str | int:
-    """The readable form of a raw value: enum name (or the raw number if unknown), else the
-    number."""
+    """Readable form of a raw value: the enum name where there is one, else the number."""
     if reg.enum is not None and reg.type == "enum":
         for k, v in reg.enum.items():
             if v == raw:

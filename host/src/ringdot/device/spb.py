@@ -1,41 +1,33 @@
 """Samples-per-bit (SPB) estimation for the RUPSOOK calibration bench (dissertation §5.3.3).
 
-During an SPB measurement the beacon sends the service pattern ``HLHL…`` (no header, SPEC §3.6): a
-square wave
-of period ``2·T_B``. A camera with frame period ``T_CAM`` samples it; the phase of frame ``k``
-inside the pattern
-(in pattern periods) is ``p + k·Δ (mod 1)`` with ``Δ = frac(T_CAM / (2·T_B))``. Because the square
-wave looks the
-same played backwards, only the folded step ``u = min(Δ, 1 − Δ)`` can be observed, and the pattern
-SPB is
-``1/u`` samples per ``2·T_B``.
+During an SPB measurement the beacon sends the service pattern ``HLHL…`` (no header, SPEC §3.6):
+a square wave of period ``2·T_B``. A camera with frame period ``T_CAM`` samples it; the phase of
+frame ``k`` inside the pattern (in pattern periods) is ``p + k·Δ (mod 1)`` with
+``Δ = frac(T_CAM / (2·T_B))``. Because the square wave looks the same played backwards, only the
+folded step ``u = min(Δ, 1 − Δ)`` can be observed, and the pattern SPB is ``1/u`` samples per
+``2·T_B``.
 
 Two estimators are provided:
 
-* :func:`estimate_count` — the counter method of eq. 5.24: ``SPB = N_f/N_b ± 1/N_b`` (frames per
-full bit).
-* :func:`estimate_phase_fit` — ours: an equivalent-time phase-line fit. Each run of equal binarized
-samples is
-  one half period of the pattern, so after unwrapping (the half-period index increases by one at
-  every level
-  change) each frame ``k`` of run ``n`` satisfies ``n/2 ≤ p + k·u ≤ (n+1)/2``. These are linear
-  constraints on
-  ``(p, u)``; two tiny linear programs give the exact interval of steps that explain every sample
-  (a digital
-  straight-line recognition). Its width shrinks like ``1/K²`` in the number of frames ``K``,
-  whereas the counter's
-  ``1/N_b`` shrinks like ``1/K``, so it reaches ±0.01 several times sooner. A small slack
-  (``edge_margin``)
-  tolerates samples taken right at an edge that the threshold put on the wrong side.
+* :func:`estimate_count` — the counter method of eq. 5.24: ``SPB = N_f/N_b ± 1/N_b`` (frames
+  per full bit).
+* :func:`estimate_phase_fit` — ours: an equivalent-time phase-line fit. Each run of equal
+  binarized samples is one half period of the pattern, so after unwrapping (the half-period index
+  increases by one at every level change) each frame ``k`` of run ``n`` satisfies
+  ``n/2 ≤ p + k·u ≤ (n+1)/2``. These are linear constraints on ``(p, u)``; two tiny linear
+  programs give the exact interval of steps that explain every sample (a digital straight-line
+  recognition). Its width shrinks like ``1/K²`` in the number of frames ``K``, whereas the
+  counter's ``1/N_b`` shrinks like ``1/K``, so it reaches ±0.01 several times sooner. A small
+  slack (``edge_margin``) tolerates samples taken right at an edge that the threshold put on the
+  wrong side.
 
 The protocol SPB that a RUPSOOK packet of ``M`` symbols will see with the same ``T_B`` and camera
-follows from
-eq. 5.3/5.21: ``T_CAM = T_B (M + c)``, ``SPB = 2/c``. With even ``M`` the packet spans whole
-pattern periods and
-the pattern is sampled with step ``c·T_B`` (same SPB); with odd ``M`` (long header) the step within
-the pattern
-is ``(1 + c)·T_B``, which folds to ``(1 − c)·T_B``: ``SPB_pattern = 2/(1 − c)``
-(:func:`protocol_spb_from_pattern`). Both conversions assume ``0 < c < 1`` (a working RUPSOOK link).
+follows from eq. 5.3/5.21: ``T_CAM = T_B (M + c)``, ``SPB = 2/c``. With even ``M`` the packet
+spans whole pattern periods and the pattern is sampled with step ``c·T_B`` (same SPB); with odd
+``M`` (long header) the step within the pattern is ``(1 + c)·T_B``, which folds to
+``(1 − c)·T_B``: ``SPB_pattern = 2/(1 − c)`` (:func:`protocol_spb_from_pattern`). Both
+conversions assume ``0 < c < 1`` (a working RUPSOOK link); the calibration loop does not need
+that assumption (:func:`unfold_frame_ratio`).
 """
 
 from __future__ import annotations
@@ -84,8 +76,7 @@ class SpbEstimate:
 
 
 def packet_symbols(bits: int, header: str) -> int:
-    """Packet length ``M`` of RUPSOOK in symbols (eq. 5.2; SPEC §3.1): long header 5 + 2B, short 4
-    + 2B."""
+    """RUPSOOK packet length ``M`` (eq. 5.2; SPEC §3.1): long header 5 + 2B, short 4 + 2B."""
     if not 1 <= bits <= 16:
         raise RingdotError(f"bits: expected 1..16, got {bits}")
     if header not in ("long", "short"):
@@ -94,11 +85,11 @@ def packet_symbols(bits: int, header: str) -> int:
 
 
 def protocol_spb_from_pattern(spb_pattern: float, m_symbols: int) -> float:
-    """SPB of a RUPSOOK packet of ``m_symbols`` symbols given the SPB measured on the alternating
-    pattern.
+    """SPB a RUPSOOK packet of ``m_symbols`` symbols sees, from the SPB measured on ``HLHL…``.
 
-    Even M: the same value. Odd M: the pattern is sampled with step ``(1 − c)·T_B``, so
-    ``c = 1 − 2/SPB_pattern`` and ``SPB = 2/c`` (eq. 5.21).
+    Even M: the same value. Odd M: the pattern is sampled with step ``(1 − c)·T_B``, so ``c = 1 −
+    2/SPB_pattern`` and ``SPB = 2/c`` (eq. 5.21).
+
     """
     if spb_pattern < 2.0:
         raise SpbError(
@@ -123,8 +114,7 @@ def pattern_spb_from_protocol(spb_protocol: float, m_symbols: int) -> float:
 
 
 def protocol_uncertainty(spb_pattern: float, uncertainty: float, m_symbols: int) -> float:
-    """Propagate a pattern-SPB half-width to the protocol SPB (exact interval image, not a
-    derivative)."""
+    """A pattern-SPB half-width mapped to the protocol SPB (exact interval image)."""
     if m_symbols % 2 == 0:
         return uncertainty
     lo = max(spb_pattern - uncertainty, 2.0 + 1e-12)
@@ -140,12 +130,10 @@ def symbol_period_update(
     """The symbol period that puts the protocol SPB on target, from one measurement (eq. 5.3, 5.21).
 
     The measurement fixes the real camera period: ``T_CAM = T_B (M + c)`` with ``c = 2/SPB``.
-    Keeping
-    ``T_CAM`` and asking for ``c_t = 2/SPB_target`` gives ``T_B' = T_B (M + c)/(M + c_t)``.
-    ``period`` may be in
-    any unit proportional to time (the register's fixed-point value). One step is exact up to the
-    measurement
-    error, so the loop converges in one to three steps.
+    Keeping ``T_CAM`` and asking for ``c_t = 2/SPB_target`` gives ``T_B' = T_B (M + c)/(M + c_t)``.
+    ``period`` may be in any unit proportional to time (the register's fixed-point value). One step
+    is exact up to the measurement error, so the loop converges in one to three steps.
+
     """
     if spb_target <= 2.0:
         raise RingdotError(f"target SPB must exceed 2, got {spb_target:g}")
@@ -155,19 +143,15 @@ def symbol_period_update(
 
 
 def unfold_frame_ratio(spb_pattern: float, ratio_nominal: float) -> float:
-    """The frame-to-symbol period ratio ``x = T_CAM/T_B`` from a pattern measurement, unfolded near
-    a guess.
+    """The period ratio ``x = T_CAM/T_B`` from a pattern measurement, unfolded near a guess.
 
-    The pattern only shows ``u = 1/SPB_pattern = fold(frac(x/2))``, so ``x/2`` is ``k + u`` or ``k
-    + 1 − u`` for
-    some integer ``k``. ``ratio_nominal`` (from the nominal frame rate, ``1/(fps_nominal·T_B)``)
-    picks the
-    candidate; it is right whenever the camera's real period is within a quarter symbol of the
-    nominal one
-    (0.5 % at M ≈ 23). Unlike :func:`protocol_spb_from_pattern` this also works when the current
-    setting is
-    so far off that ``c`` is outside (0, 1), e.g. a long-header timing running a short-header
-    packet.
+    The pattern only shows ``u = 1/SPB_pattern = fold(frac(x/2))``, so ``x/2`` is ``k + u`` or ``k +
+    1 − u`` for some integer ``k``. ``ratio_nominal`` (from the nominal frame rate,
+    ``1/(fps_nominal·T_B)``) picks the candidate; it is right whenever the camera's real period is
+    within a quarter symbol of the nominal one (0.5 % at M ≈ 23). Unlike
+    :func:`protocol_spb_from_pattern` this also works when the current setting is so far off that
+    ``c`` is outside (0, 1), e.g. a long-header timing running a short-header packet.
+
     """
     u = 1.0 / spb_pattern
     half = ratio_nominal / 2.0
@@ -185,8 +169,7 @@ def protocol_spb_from_ratio(ratio: float, m_symbols: int) -> float:
 
 
 def expected_pattern_spb(frame_period_s: float, symbol_period_s: float) -> float:
-    """The pattern SPB a camera of period ``frame_period_s`` sees on ``HLHL…`` with symbol period
-    ``T_B``."""
+    """Pattern SPB a camera of period ``frame_period_s`` sees on ``HLHL…`` of symbol ``T_B``."""
     delta = math.fmod(frame_period_s / (2.0 * symbol_period_s), 1.0)
     u = min(delta, 1.0 - delta)
     return math.inf if u <= 0 else 1.0 / u
@@ -203,11 +186,12 @@ def expected_protocol_spb(frame_period_s: float, symbol_period_s: float, m_symbo
 
 
 def binarize(samples: np.ndarray, threshold: float | None = None) -> np.ndarray:
-    """H/L decisions: above the threshold is H. Default threshold: the mid-range of eq. 5.20 over
-    the whole record
-    (the bench has a steady amplitude), taken between the 1st and 99th percentiles so a stray pixel
-    value does
-    not move it."""
+    """H/L decisions: above the threshold is H.
+
+    Default threshold: the mid-range of eq. 5.20 over the whole record (the bench has a steady
+    amplitude), taken between the 1st and 99th percentiles so a stray pixel value does not move it.
+
+    """
     x = np.asarray(samples, dtype=float).ravel()
     if x.size == 0:
         raise SpbError("no samples")
@@ -242,9 +226,9 @@ def estimate_count(levels: np.ndarray) -> SpbEstimate:
     """Eq. 5.24: counters of frames ``N_f`` and full bits ``N_b`` from the first level change on.
 
     A full bit is two level changes (one period of ``HL``). ``N_f`` counts frames from the first
-    change to the
-    change that completes the last full bit; each end of that span is known to one frame, so
-    ``SPB = N_f/N_b ± 1/N_b``.
+    change to the change that completes the last full bit; each end of that span is known to one
+    frame, so ``SPB = N_f/N_b ± 1/N_b``.
+
     """
     lv = np.asarray(levels, dtype=bool)
     change = np.flatnonzero(lv[1:] != lv[:-1]) + 1
@@ -261,74 +245,115 @@ def estimate_count(levels: np.ndarray) -> SpbEstimate:
     )
 
 
-def _step_range(
-    a: np.ndarray, b: np.ndarray, n: np.ndarray, slack: float | None
-) -> tuple[float, float, float]:
-    """Range of the folded step ``u`` satisfying ``n/2 − s ≤ p + k·u ≤ (n+1)/2 + s`` for the run
-    bounds.
+def _run_constraints(
+    starts: np.ndarray, ends: np.ndarray, first_high: bool
+) -> tuple[np.ndarray, np.ndarray]:
+    """Rows ``A x ≤ b`` in ``x = (p, u, d, s)`` that the runs impose (phase in pattern periods).
 
-    Only each run's first frame ``a`` can violate the lower bound and its last frame ``b`` the
-    upper bound
-    (``u > 0``), so two constraints per run suffice. ``slack=None`` first finds the smallest slack
-    ``s*`` that makes
-    the runs consistent (a Chebyshev fit) and returns it as the third value.
+    In period ``j`` the H part is ``[j, j + d)`` and the L part ``[j + d, j + 1)`` (``d``: the share
+    of the period read as H, free so that a threshold off the middle or unequal LED rise and fall
+    times do not bias the step). A run can break its bounds only at its first frame ``a`` (lower
+    bound) and its last frame ``b`` (upper bound), because ``u > 0``; ``s`` is a common slack.
     """
-    lo_bound = n / 2.0
-    hi_bound = (n + 1) / 2.0
-    # variables x = (p, u, s); rows:  -(p + a u) - s <= -lo ;  p + b u - s <= hi
-    rows = np.concatenate(
-        (
-            np.column_stack((-np.ones_like(a, float), -a.astype(float), -np.ones_like(a, float))),
-            np.column_stack((np.ones_like(b, float), b.astype(float), -np.ones_like(b, float))),
-        )
-    )
-    rhs = np.concatenate((-lo_bound, hi_bound))
-    bounds_pu = [(-1.0, 1.5), (0.0, 0.5)]
-    if slack is None:
-        res = linprog(
-            c=[0.0, 0.0, 1.0],
-            A_ub=rows,
-            b_ub=rhs,
-            bounds=[(None, None), (0.0, 0.5), (-0.5, None)],
-            method="highs",
-        )
-        if not res.success:
-            raise SpbError(f"phase fit failed: {res.message}")
-        return float("nan"), float("nan"), float(res.x[2])
-    # fixed slack: move it to the right-hand side
-    rows2 = rows[:, :2]
-    rhs2 = rhs + slack
+    r = np.arange(starts.size)
+    high = (r % 2 == 0) if first_high else (r % 2 == 1)
+    j = (r // 2) if first_high else ((r + 1) // 2)
+    a = starts.astype(float)
+    b = ends.astype(float)
+    one = np.ones_like(a)
+    # lower bound: p + a·u ≥ j (H) or j + d (L)   →   −p − a·u + [d] − s ≤ −j
+    lower = np.column_stack((-one, -a, np.where(high, 0.0, 1.0), -one))
+    # upper bound: p + b·u ≤ j + d (H) or j + 1 (L)   →   p + b·u − [d] − s ≤ j (+1)
+    upper = np.column_stack((one, b, np.where(high, -1.0, 0.0), -one))
+    rows = np.concatenate((lower, upper))
+    rhs = np.concatenate((-j.astype(float), j + np.where(high, 0.0, 1.0)))
+    return rows, rhs
+
+
+def _min_slack(rows: np.ndarray, rhs: np.ndarray, bounds: list) -> float:
+    """Smallest common slack that makes every run consistent with one phase line (Chebyshev fit)."""
+    res = linprog(c=[0, 0, 0, 1.0], A_ub=rows, b_ub=rhs, bounds=bounds + [(-0.5, None)])
+    if not res.success:
+        raise SpbError(f"phase fit failed: {res.message}")
+    return float(res.x[3])
+
+
+def _step_range(
+    rows: np.ndarray, rhs: np.ndarray, slack: float, bounds: list
+) -> tuple[float, float]:
+    """Smallest and largest step ``u`` feasible with the given slack (two small LPs)."""
+    a_ub = rows[:, :3]
+    b_ub = rhs + slack
     out = []
     for sign in (1.0, -1.0):
-        res = linprog(c=[0.0, sign], A_ub=rows2, b_ub=rhs2, bounds=bounds_pu, method="highs")
+        res = linprog(c=[0.0, sign, 0.0], A_ub=a_ub, b_ub=b_ub, bounds=bounds)
         if not res.success:
             raise SpbError(f"phase fit failed: {res.message}")
         out.append(float(res.x[1]))
-    return out[0], out[1], slack
+    return out[0], out[1]
 
 
-def estimate_phase_fit(levels: np.ndarray, edge_margin: float = DEFAULT_EDGE_MARGIN) -> SpbEstimate:
+def signal_stats(samples: np.ndarray, threshold: float) -> tuple[float, float]:
+    """``(σ, r)``: noise relative to the H−L swing, and the ramp width in pattern periods.
+
+    A sample whose exposure straddles an edge reads in between; it ramps over ``r`` pattern periods
+    (``r = S/(2·T_B)``), estimated as the share of in-between samples over the two ramps of a
+    period. ``σ`` comes from the spread (MAD) of the plateau samples.
+    """
+    x = np.asarray(samples, dtype=float).ravel()
+    hi_level = float(np.median(x[x > threshold])) if np.any(x > threshold) else threshold
+    lo_level = float(np.median(x[x <= threshold])) if np.any(x <= threshold) else threshold
+    span = hi_level - lo_level
+    if span <= 0:
+        return 0.0, 0.0
+    y = (x - lo_level) / span
+    mads = [np.median(np.abs(v - np.median(v))) for v in (y[y > 0.8], y[y < 0.2]) if v.size >= 5]
+    sigma = 1.4826 * float(max(mads)) if mads else 0.0
+    a = min(0.25, max(0.1, 3.0 * sigma))
+    ramp_share = float(np.mean((y > a) & (y < 1.0 - a))) / (1.0 - 2.0 * a)
+    return sigma, min(0.5, ramp_share / 2.0)
+
+
+def noise_margin(sigma: float, ramp: float, k: float = 4.0) -> float:
+    """Phase slack (pattern periods) within which noise can flip a decision: ``k·σ·r``."""
+    return k * sigma * ramp
+
+
+def duty_tolerance(sigma: float, ramp: float) -> float:
+    """How far the H share of a period may be from ½: a threshold off the middle by up to
+    ``0.1 + 3σ`` of the swing moves both edges of a ramp of width ``r``; plus 1 % for LED rise/fall
+    asymmetry."""
+    return min(0.48, 2.0 * ramp * (0.1 + 3.0 * sigma) + 0.01)
+
+
+def estimate_phase_fit(
+    levels: np.ndarray,
+    edge_margin: float = DEFAULT_EDGE_MARGIN,
+    noise_slack: float = 0.0,
+    duty_tol: float = 0.48,
+) -> SpbEstimate:
     """Equivalent-time phase-line fit (our estimator; see the module docstring).
 
     Returns the centre of the exact interval of pattern SPB values consistent with every binarized
-    sample,
-    allowing each sample a slack of ``edge_margin`` pattern periods (plus twice the slack the data
-    themselves
-    need, when a threshold decision near an edge was wrong), and its half-width as the uncertainty.
+    sample and its half-width as the uncertainty. Each sample gets a slack of
+    ``max(edge_margin, noise_slack)`` pattern periods (``noise_slack``: :func:`noise_margin`), plus
+    twice the slack the data themselves need when a decision near an edge was visibly wrong. The H
+    share ``d`` of a period is fitted within ``½ ± duty_tol`` (:func:`duty_tolerance`).
     """
     lv = np.asarray(levels, dtype=bool)
     starts, ends = _runs(lv)
     if starts.size < 3:
         raise SpbError(f"need at least 3 runs of equal samples, got {starts.size}")
-    n = np.arange(starts.size)
-    _, _, s_star = _step_range(starts, ends, n, None)
+    rows, rhs = _run_constraints(starts, ends, bool(lv[0]))
+    bounds = [(None, None), (0.0, 0.5), (0.5 - duty_tol, 0.5 + duty_tol)]
+    s_star = _min_slack(rows, rhs, bounds)
     if s_star > MAX_SLACK:
         raise SpbError(
             f"samples are not an alternating HLHL pattern (phase fit needs slack {s_star:.3f} "
             "periods)"
         )
-    slack = edge_margin + 2.0 * max(s_star, 0.0)
-    u_lo, u_hi, _ = _step_range(starts, ends, n, slack)
+    slack = max(edge_margin, noise_slack) + 2.0 * max(s_star, 0.0)
+    u_lo, u_hi = _step_range(rows, rhs, slack, bounds)
     u_lo = max(u_lo, 1e-12)
     spb_hi = 1.0 / u_lo
     spb_lo = 1.0 / u_hi
@@ -347,21 +372,30 @@ def estimate_phase_fit(levels: np.ndarray, edge_margin: float = DEFAULT_EDGE_MAR
 
 
 def frames_to_reach(
-    levels: np.ndarray, tolerance: float, method: str = "phase_fit", start: int = 8, step: int = 2
+    levels: np.ndarray,
+    tolerance: float,
+    method: str = "phase_fit",
+    start: int = 8,
+    step: int = 2,
+    **fit_params: float,
 ) -> int | None:
-    """Smallest prefix length (frames) whose estimate's uncertainty is ≤ ``tolerance`` (None if
-    never)."""
+    """Shortest prefix (frames) whose uncertainty is ≤ ``tolerance``; None if none is.
+
+    ``fit_params`` go to :func:`estimate_phase_fit` (see :func:`fit_params`).
+    """
     lv = np.asarray(levels, dtype=bool)
-    estimator = estimate_phase_fit if method == "phase_fit" else estimate_count
-    # coarse doubling search, then a linear refinement (uncertainty shrinks almost monotonically)
+
+    def estimator(x: np.ndarray) -> SpbEstimate:
+        if method == "phase_fit":
+            return estimate_phase_fit(x, **fit_params)
+        return estimate_count(x)
+
+    # coarse geometric search, then a linear refinement (uncertainty shrinks almost monotonically)
     k = start
     prev = start
     while k <= lv.size:
-        try:
-            if estimator(lv[:k]).uncertainty <= tolerance:
-                break
-        except SpbError:
-            pass
+        if _reaches(estimator, lv[:k], tolerance):
+            break
         prev, k = k, int(k * 1.5) + 1
     else:
         if not _reaches(estimator, lv, tolerance):
@@ -380,16 +414,29 @@ def _reaches(estimator: Any, lv: np.ndarray, tolerance: float) -> bool:
         return False
 
 
-def running_estimates(levels: np.ndarray, points: int = 40) -> dict[str, list[list[float]]]:
-    """Both estimators on growing prefixes, ``{method: [[frames, spb, uncertainty], ...]}`` (for
-    plots)."""
+def fit_params(samples: np.ndarray, threshold: float | None = None) -> dict[str, float]:
+    """Slack and duty tolerance of the phase fit derived from a record (noise, exposure ramps)."""
+    x = np.asarray(samples, dtype=float).ravel()
+    q = default_threshold(x) if threshold is None else float(threshold)
+    sigma, ramp = signal_stats(x, q)
+    return {"noise_slack": noise_margin(sigma, ramp), "duty_tol": duty_tolerance(sigma, ramp)}
+
+
+def running_estimates(
+    levels: np.ndarray, points: int = 40, **params: float
+) -> dict[str, list[list[float]]]:
+    """Both estimators on growing prefixes: ``{method: [[frames, spb, uncertainty], ...]}``."""
     lv = np.asarray(levels, dtype=bool)
     sizes = np.unique(np.geomspace(8, max(lv.size, 9), points).astype(int))
     out: dict[str, list[list[float]]] = {"count": [], "phase_fit": []}
     for k in sizes:
-        for name, fn in (("count", estimate_count), ("phase_fit", estimate_phase_fit)):
+        for name in ("count", "phase_fit"):
             try:
-                e = fn(lv[:k])
+                e = (
+                    estimate_count(lv[:k])
+                    if name == "count"
+                    else estimate_phase_fit(lv[:k], **params)
+                )
             except SpbError:
                 continue
             out[name].append([int(k), e.spb, e.uncertainty])
@@ -405,6 +452,7 @@ class SpbMeasurement:
     m_symbols: int | None
     threshold: float
     fps: float | None
+    params: dict[str, float] = field(default_factory=dict)
 
     @property
     def spb_pattern(self) -> float:
@@ -465,9 +513,15 @@ def measure(
         threshold = default_threshold(x)
     levels = binarize(x, threshold)
     count = estimate_count(levels)
-    fit = estimate_phase_fit(levels, edge_margin=edge_margin)
+    params = {"edge_margin": edge_margin, **fit_params(x, float(threshold))}
+    fit = estimate_phase_fit(levels, **params)
     return SpbMeasurement(
-        count=count, fit=fit, m_symbols=m_symbols, threshold=float(threshold), fps=fps
+        count=count,
+        fit=fit,
+        m_symbols=m_symbols,
+        threshold=float(threshold),
+        fps=fps,
+        params=params,
     )
 
 
@@ -484,14 +538,14 @@ def measure_source(
     chunk: int = 30,
     fps: float | None = None,
 ) -> tuple[SpbMeasurement, np.ndarray]:
-    """Read frames from a :class:`~ringdot.device.spb_sources.SampleSource` until the best
-    estimate's
-    uncertainty (protocol SPB when ``m_symbols`` is known) is at most ``goal``, or ``max_frames``
-    were read.
+    """Read frames from a :class:`~ringdot.device.spb_sources.SampleSource` until good enough.
 
-    Returns the measurement and the samples it used. ``source.start()`` is called first, so no
-    frame from
-    before the call (an old beacon setting) is used.
+    Reading stops when the best estimate's uncertainty (protocol SPB when ``m_symbols`` is known)
+    is at most ``goal``, or after ``max_frames``.
+
+    Returns the measurement and the samples it used. ``source.start()`` is called first, so no frame
+    from before the call (an old beacon setting) is used.
+
     """
     source.start()
     x = np.empty(0)
@@ -537,6 +591,8 @@ class CalibrationStep:
     uncertainty: float
     frames: int
     error: float
+    #: the camera's real frame rate implied by the measurement, 1/(x·T_B) (informative)
+    camera_fps: float | None = None
     new_symbol_period: int | None = None
 
     def as_dict(self) -> dict[str, Any]:
@@ -575,16 +631,16 @@ def calibrate(
     restore_coding: str | None = None,
     on_step: Any = None,
 ) -> CalibrationResult:
-    """Closed loop of the SPB bench (§5.3.3): spb pattern → measure → correct ``symbol_period`` →
-    repeat,
-    then restore the coding, apply and save.
+    """Closed loop of the SPB bench (§5.3.3): spb pattern, measure, correct ``symbol_period``.
+
+    Repeats until on target, then restores the coding, applies and saves.
 
     ``client`` is a :class:`~ringdot.device.modbus_client.BeaconClient` (or anything with ``read``,
     ``read_raw``, ``write``, ``write_raw``, ``apply``, ``save``). The loop ends when the measured
-    protocol SPB is
-    within ``tolerance`` of ``target`` including its uncertainty. If it cannot converge, or
-    anything fails, the
-    original coding is restored and applied (best effort) and nothing is saved.
+    protocol SPB is within ``tolerance`` of ``target`` including its uncertainty. If it cannot
+    converge, or anything fails, the original coding is restored and applied (best effort) and
+    nothing is saved.
+
     """
     from ringdot.device.register_values import physical, register
 
@@ -626,6 +682,7 @@ def calibrate(
                 uncertainty=u,
                 frames=meas.fit.frames,
                 error=spb_p - target,
+                camera_fps=1.0 / (ratio * period_s),
             )
             steps.append(step)
             if abs(spb_p - target) + u <= tolerance:

@@ -2,23 +2,18 @@
 
 :class:`SampleSource` is the one interface the measurement and the closed-loop calibration use:
 ``start()`` begins a fresh record (nothing taken before the call is returned), ``read(n)`` returns
-the next
-``n`` consecutive frames as one scalar each. Implementations:
+the next ``n`` consecutive frames as one scalar each. Implementations:
 
 * :class:`ArraySource` — a samples file (one value per line, optional ``# fps=`` header) or an
-array;
+  array;
 * :class:`VideoSource` — an OpenCV capture (video file, camera index, GStreamer string); the scalar
-of a frame
-  is the sum of the grey levels inside the ROI, or inside the brightest blob's box when no ROI is
-  given
-  (deliberately simple and independent of the vision pipeline);
+  of a frame is the sum of the grey levels inside the ROI, or inside the brightest blob's box when
+  no ROI is given (deliberately simple and independent of the vision pipeline);
 * :class:`VideoCommandSource` — runs a recording command (``{out}``, ``{frames}`` placeholders) per
-record;
-* :class:`SimulatedCamera` — a camera model (``ringdot.sampling.sample``) observing a beacon:
-either the edge
-  trace a running simulator writes in real time (``trace=FILE``), or the program read back from the
-  beacon
-  over Modbus, at a camera rate of its own (e.g. 29.97 fps for a 30 fps design).
+  record;
+* :class:`SimulatedCamera` — a camera model (``ringdot.sampling.sample``) observing a beacon: either
+  the edge trace a running simulator writes in real time (``trace=FILE``), or the program read back
+  from the beacon over Modbus, at a camera rate of its own (e.g. 29.97 fps for a 30 fps design).
 """
 
 from __future__ import annotations
@@ -45,8 +40,7 @@ class SampleSource(ABC):
     fps: float | None = None
 
     def start(self) -> None:  # noqa: B027 - optional hook
-        """Begin a fresh record: frames returned by later ``read`` calls are taken after this
-        call."""
+        """Begin a fresh record: later ``read`` calls return frames taken after this call."""
 
     @abstractmethod
     def read(self, n_frames: int) -> np.ndarray:
@@ -66,8 +60,7 @@ class SampleSource(ABC):
 
 
 def load_samples(path: str) -> tuple[np.ndarray, float | None]:
-    """Read a samples file (DESIGN.md): one number per line, ``#`` comments, optional ``#
-    fps=F``."""
+    """Read a samples file (DESIGN.md): a number per line, ``#`` comments, optional ``# fps=F``."""
     values: list[float] = []
     fps: float | None = None
     with open(path, encoding="utf-8") as fh:
@@ -136,8 +129,7 @@ def parse_roi(text: str | None) -> tuple[int, int, int, int] | None:
 
 
 def brightest_blob_roi(frames: list[np.ndarray], margin: float = 0.5) -> tuple[int, int, int, int]:
-    """Box around the connected bright region (≥ half the peak of the max-projection) holding the
-    peak pixel."""
+    """Box around the bright region (≥ half the max-projection peak) that holds the peak pixel."""
     import cv2
 
     peak_img = np.max(np.stack(frames), axis=0)
@@ -157,8 +149,7 @@ def brightest_blob_roi(frames: list[np.ndarray], margin: float = 0.5) -> tuple[i
 
 
 class VideoSource(SampleSource):
-    """Frames from OpenCV (file path, camera index or pipeline string) reduced to the ROI pixel
-    sum."""
+    """Frames from OpenCV (file, camera index or pipeline string) reduced to the ROI pixel sum."""
 
     #: frames used to locate the brightest blob when no ROI is given
     LOCATE_FRAMES = 30
@@ -234,8 +225,7 @@ class VideoSource(SampleSource):
 
 
 class VideoCommandSource(SampleSource):
-    """Runs ``command`` (``{out}`` = video file to write, ``{frames}`` = frame count) and reads the
-    clip."""
+    """Runs ``command`` (``{out}``: video file to write, ``{frames}``: count), reads the clip."""
 
     def __init__(
         self, command: str, roi: tuple[int, int, int, int] | None = None, fps: float | None = None
@@ -282,8 +272,7 @@ class VideoCommandSource(SampleSource):
 
 @dataclass(frozen=True)
 class CameraSettings:
-    """The simulated camera: real frame rate, exposure, amplitudes, noise (eq. 2.3–2.5 via
-    ringdot.sampling)."""
+    """Simulated camera: real frame rate, exposure, amplitudes, noise (eq. 2.3–2.5)."""
 
     fps: float = 29.97
     exposure_s: float = 100e-6
@@ -298,8 +287,7 @@ class CameraSettings:
 
     @classmethod
     def parse(cls, text: str) -> tuple[CameraSettings, str | None]:
-        """``fps=29.97,exposure=1e-4,noise=1,low=40,high=160,seed=1[,trace=FILE]`` → (settings,
-        trace)."""
+        """``fps=29.97,exposure=1e-4,noise=1,low=40,high=160,seed=1[,trace=FILE]``."""
         fields: dict[str, Any] = {}
         trace = None
         names = {
@@ -332,8 +320,7 @@ class CameraSettings:
 
 
 class TraceTail:
-    """Incremental reader of an edge trace file that a simulator is still writing (DESIGN.md
-    format)."""
+    """Incremental reader of an edge trace file a simulator is still writing (DESIGN.md)."""
 
     def __init__(self, path: str) -> None:
         self.path = path
@@ -402,12 +389,10 @@ class SimulatedCamera(SampleSource):
     """A camera model looking at a beacon whose light is known as an edge trace.
 
     ``trace_now(first_s, last_s)`` returns an :class:`~ringdot.protocol.trace.EdgeTrace` covering
-    (at least) that
-    span when available and the beacon time "now" in seconds (how far the light is known). With a
-    trace file being
-    written by a real-time simulator "now" is its newest edge, so ``read`` waits (wall clock) until
-    the simulator
-    has produced the frames' time span; with a program read back from the beacon "now" is infinite.
+    (at least) that span when available and the beacon time "now" in seconds (how far the light is
+    known). With a trace file being written by a real-time simulator "now" is its newest edge, so
+    ``read`` waits (wall clock) until the simulator has produced the frames' time span; with a
+    program read back from the beacon "now" is infinite.
     """
 
     def __init__(
@@ -431,8 +416,12 @@ class SimulatedCamera(SampleSource):
         self._records = 0
 
     def start(self) -> None:
-        """A fresh record starting ``settle_s`` after the newest edge seen (a change applies at a
-        packet end)."""
+        """A fresh record that starts well after the newest edge seen now.
+
+        A change made just before (``apply``) takes effect at the next packet end, and a simulator's
+        trace file lags its clock by up to one output buffer (a few hundred ms), so the record
+        begins ``2·settle_s`` after the newest edge seen ``settle_s`` after the call.
+        """
         self._records += 1
         if self._on_start is not None:
             self._t0 = self._on_start()
@@ -440,7 +429,7 @@ class SimulatedCamera(SampleSource):
             if self.realtime:
                 time.sleep(self.settle_s)
             _, now = self._trace_now(0.0, 0.0)
-            self._t0 = now + self.settle_s
+            self._t0 = now + 2.0 * self.settle_s
         self._frame = 0
 
     def read(self, n_frames: int) -> np.ndarray:
@@ -482,8 +471,7 @@ class SimulatedCamera(SampleSource):
 
 
 def trace_file_camera(path: str, cam: CameraSettings, realtime: bool = True) -> SimulatedCamera:
-    """A simulated camera watching the trace file a running simulator writes (``beacon-sim
-    --trace``)."""
+    """A simulated camera watching the trace a running simulator writes (``--trace``)."""
     tail = TraceTail(path)
 
     def trace_now(first_s: float, last_s: float) -> tuple[Any, float]:
@@ -500,8 +488,7 @@ def trace_file_camera(path: str, cam: CameraSettings, realtime: bool = True) -> 
 
 
 def program_trace(config: dict[str, Any], clock_hz: float) -> Any:
-    """Periodic :class:`~ringdot.protocol.trace.EdgeTrace` of a beacon program given as typed
-    register values."""
+    """Periodic :class:`~ringdot.protocol.trace.EdgeTrace` of a program (typed register values)."""
     from ringdot.protocol.packet import encode
     from ringdot.protocol.timing import Timing
     from ringdot.protocol.trace import EdgeTrace
@@ -525,11 +512,10 @@ def program_trace(config: dict[str, Any], clock_hz: float) -> Any:
 
 
 def config_camera(client: Any, cam: CameraSettings) -> SimulatedCamera:
-    """A simulated camera observing the program the beacon reports over Modbus (read back at every
-    record).
+    """A simulated camera observing the program the beacon reports over Modbus.
 
-    No waiting: the light is periodic and known for all time. Each record starts at a fresh random
-    phase.
+    The program is read back at every record. No waiting: the light is periodic and known for all
+    time. Each record starts at a fresh random phase.
     """
     from ringdot import registers as regmap
 

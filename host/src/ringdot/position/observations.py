@@ -10,6 +10,9 @@ Wrong *shapes* are programming errors and raise ``ValueError``.
 
 from __future__ import annotations
 
+import math
+import statistics
+
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -96,14 +99,16 @@ def height_from_elevations(
     """
     if elevation is None:
         return None
-    rows = np.asarray(rows, dtype=int)
-    e = elevation[rows]
-    ok = np.isfinite(e) & (np.abs(e) < np.deg2rad(89.9))
-    if not np.any(ok):
+    limit = math.radians(89.9)
+    heights = []
+    for k in np.asarray(rows, dtype=int).tolist():
+        e = float(elevation[k])
+        if math.isfinite(e) and abs(e) < limit:
+            px, py, pz = xyz[k].tolist()
+            heights.append(pz - math.hypot(px - cx, py - cy) * math.tan(e))
+    if not heights:
         return None
-    p = xyz[rows][ok]
-    d = np.hypot(p[:, 0] - cx, p[:, 1] - cy)
-    return float(np.median(p[:, 2] - d * np.tan(e[ok])))
+    return float(statistics.median(heights))
 
 
 def geometry_problem(xy: np.ndarray, rows: np.ndarray, x: float, y: float, max_std: float = 1.0) -> str:

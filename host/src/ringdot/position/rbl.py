@@ -397,7 +397,7 @@ def refine_nelder_mead(
         energy,
         np.array([x, y]),
         method="Nelder-Mead",
-        options={"xatol": 1e-11, "fatol": 1e-20, "maxiter": 2000, "initial_simplex": None},
+        options={"xatol": 1e-9, "fatol": 1e-18, "maxiter": 600},
     )
     xr, yr = float(res.x[0]), float(res.x[1])
     return xr, yr, profiled_heading(xy, az, rows, xr, yr, phi)

@@ -1,4 +1,5 @@
-"""ringdot.protocol: the codings of SPEC.md — encoders, exact edges, traces, samples files and decoders.
+"""ringdot.protocol: the codings of SPEC.md — encoders, exact edges, traces, samples files and
+decoders.
 
 Typical use::
 
@@ -8,7 +9,13 @@ Typical use::
     dets = decode_samples("rupsook", 9, samples)         # [Detection(id=37, sample=...), ...]
 """
 
-from ringdot.protocol.decoder import Decoder, Detection, decode_samples, default_confirm, make_decoder
+from ringdot.protocol.decoder import (
+    Decoder,
+    Detection,
+    decode_samples,
+    default_confirm,
+    make_decoder,
+)
 from ringdot.protocol.edges import end_tick, packet_edges
 from ringdot.protocol.packet import (
     CODINGS,

@@ -1,9 +1,9 @@
-"""Decoder front end: :func:`make_decoder`, :func:`decode_samples` and :class:`Detection` (SPEC §9).
+"""Decoder front end: :func:`make_decoder`, :func:`decode_samples`, :class:`Detection` (SPEC §6.5).
 
-Every decoder is streaming: ``push(x)`` takes one per-frame scalar (intensity or blob area, X larger than Y for
-ring/dot keys) and returns the detections that this sample completed; ``partial_bits()`` gives the bits of the
-packet being received (for prefix identification against a known-ID database); ``reset()`` forgets everything
-(call it after a dropped frame).
+Every decoder is streaming: ``push(x)`` takes one per-frame scalar (intensity or blob area, X larger
+than Y for ring/dot keys) and returns the detections that this sample completed; ``partial_bits()``
+gives the bits of the packet being received (for prefix identification against a known-ID database);
+``reset()`` forgets everything (call it after a dropped frame).
 """
 
 from __future__ import annotations
@@ -34,10 +34,10 @@ class Decoder(Protocol):
 
 
 def default_confirm(packet_symbols: int, data_bits: int) -> int:
-    """Consecutive identical packets required before an ID is reported (SPEC §9.1).
+    """Consecutive identical packets required before an ID is reported (SPEC §6.5.1).
 
-    At least 2 packets, and at least 12 data bits checked in total, so that short IDs (B = 1…5) are not
-    confirmed by chance from noise.
+    At least 2 packets, and at least 12 data bits checked in total, so that short IDs (B = 1…5) are
+    not confirmed by chance from noise.
     """
     k = 2
     while k * data_bits < 12:
@@ -46,7 +46,7 @@ def default_confirm(packet_symbols: int, data_bits: int) -> int:
 
 
 class Window:
-    """The last ``size`` samples with their max/min (the adaptive threshold window, eq. 5.18–5.19)."""
+    """The last ``size`` samples and their max/min (adaptive threshold window, eq. 5.18–5.19)."""
 
     def __init__(self, size: int) -> None:
         if int(size) != size or size < 1:
@@ -81,12 +81,12 @@ def make_decoder(
     threshold: float | None = None,
     **kw,
 ) -> Decoder:
-    """A streaming decoder for ``coding`` with B = ``bits`` (SPEC §9).
+    """A streaming decoder for ``coding`` with B = ``bits`` (SPEC §6.5).
 
     ``window``: adaptive-threshold window W (RUPSOOK, eq. 5.18–5.20); ``gamma``: TUPSOOK size ratio;
-    ``threshold``: fixed decision threshold Q instead of the adaptive one (eq. 3.6). Further keywords:
-    ``confirm`` (consecutive identical packets, default :func:`default_confirm`), RUPSOOK ``min_swing``,
-    ``max_length_jitter``; UPSOOK/UFSOOK ``margin``; Lookup ``samples_per_bit``.
+    ``threshold``: fixed decision threshold Q instead of the adaptive one (eq. 3.6). Further
+    keywords: ``confirm`` (consecutive identical packets, default :func:`default_confirm`), RUPSOOK
+    ``min_swing``, ``max_length_jitter``; UPSOOK/UFSOOK ``margin``; Lookup ``samples_per_bit``.
     """
     from ringdot.protocol import lookup, rupsook, tupsook, ufsook, upsook
     from ringdot.protocol.packet import check_bits
@@ -108,12 +108,13 @@ def make_decoder(
 
 
 def decode_samples(coding: str, bits: int, samples, **kw) -> list[Detection]:
-    """Run a decoder over a whole sample series. RUPSOOK uses the vectorized decoder, which returns exactly
-    what the streaming one does."""
+    """Run a decoder over a whole sample series. RUPSOOK uses the vectorized decoder, which returns
+    exactly what the streaming one does."""
     arr = check_samples(samples)
     if coding == "rupsook":
         from ringdot.protocol.rupsook import decode_rupsook_batch
 
+        kw.pop("gamma", None)  # a TUPSOOK parameter, accepted by make_decoder for every coding
         return decode_rupsook_batch(arr, bits, **kw)
     dec = make_decoder(coding, bits, **kw)
     out: list[Detection] = []

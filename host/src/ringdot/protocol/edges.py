@@ -1,8 +1,9 @@
 """Exact LED edges in timer ticks (SPEC §4).
 
-Symbol k starts at S_k = k·P (Q16 ticks); chip i of a c-chip symbol starts at S_k + floor(i·P / c); a level is
-applied at floor(t / 65536). HF symbols toggle every H ticks from floor(S_k / 65536) while before the next
-symbol's start tick. Because every time is computed from k·P, the run never drifts.
+Symbol k starts at S_k = k·P (Q16 ticks); chip i of a c-chip symbol starts at S_k + floor(i·P / c);
+a level is applied at floor(t / 65536). HF symbols toggle every H ticks from floor(S_k / 65536)
+while before the next symbol's start tick. Because every time is computed from k·P, the run never
+drifts.
 """
 
 from __future__ import annotations
@@ -24,9 +25,9 @@ def end_tick(packet: Packet, timing: Timing, packets: int) -> int:
 def packet_edges(packet: Packet, timing: Timing, packets: int) -> tuple[np.ndarray, np.ndarray]:
     """Edges of ``packets`` repetitions of ``packet`` starting at tick 0.
 
-    Returns ``ticks`` (K,) int64 and ``levels`` (K, 2) uint8 ``[ring, dot]``: the first row is tick 0, then one row
-    for every tick at which at least one LED changes (levels after the change). Several level applications at the
-    same tick collapse into the last one (SPEC §4).
+    Returns ``ticks`` (K,) int64 and ``levels`` (K, 2) uint8 ``[ring, dot]``: the first row is tick
+    0, then one row for every tick at which at least one LED changes (levels after the change).
+    Several level applications at the same tick collapse into the last one (SPEC §4).
     """
     if isinstance(packets, bool) or int(packets) != packets or packets < 1:
         raise RingdotError(f"packets must be a positive integer, got {packets!r}")
@@ -34,7 +35,9 @@ def packet_edges(packet: Packet, timing: Timing, packets: int) -> tuple[np.ndarr
     p_q16 = timing.symbol_period_q16
     m = packet.length
     if (packets * m + 1) * p_q16 >= _INT64_SAFE:
-        raise RingdotError(f"{packets} packets of {m} symbols at P={p_q16} overflow the 64-bit tick range")
+        raise RingdotError(
+            f"{packets} packets of {m} symbols at P={p_q16} overflow the 64-bit tick range"
+        )
     h = timing.hf_half_period
     keys = packet.led_keys
 

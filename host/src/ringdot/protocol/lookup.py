@@ -1,7 +1,8 @@
-"""Lookup coding (Lookup paper §III-B): 1 = full-power 50 % blink at f_LED, 0 = constant half brightness.
+"""Lookup coding (Lookup paper §III-B): 1 = full-power 50 % blink at f_LED, 0 = constant half
+brightness.
 
-Packet = header 1110 + the B-bit ID; the header may occur only once in the cyclic packet (SPEC §3.5).
-Decoder (three-level classification and a run-length state machine): SPEC §9.6.
+Packet = header 1110 + the B-bit ID; the header may occur only once in the cyclic packet (SPEC
+§3.5). Decoder (three-level classification and a run-length state machine): SPEC §6.5.6.
 """
 
 from __future__ import annotations
@@ -41,26 +42,28 @@ def encode_symbols(beacon_id: int, bits: int) -> str:
     if pos != [0]:
         extra = [p for p in pos if p != 0]
         raise RingdotError(
-            f"Lookup id {beacon_id} ({bits} bits) is invalid: its cyclic code {code} contains the header "
-            f"{HEADER} again at position {extra[0]}"
+            f"Lookup id {beacon_id} ({bits} bits) is invalid: its cyclic code {code} "
+            f"contains the header {HEADER} again at position {extra[0]}"
         )
     return code
 
 
-# ---------------------------------------------------------------------------------------------- decoder
+# ----------------------------------------------------------------------------------------------
+# decoder
 
 #: samples per bit at the default timing: f_CAM · carrier_n / f_LED = 25 / 5.5
 DEFAULT_SAMPLES_PER_BIT = 25 / 5.5
 
 
 class LookupDecoder:
-    """Streaming Lookup decoder (SPEC §9.6): a state machine over oscillating and constant segments.
+    """Streaming Lookup decoder (SPEC §6.5.6): state machine over oscillating and constant segments.
 
-    Each sample is classified against the range of the last ``window`` samples: within ±``band``·range of the
-    middle → C (constant half brightness, bit 0), above/below → H/L (the blinking of bit 1, which aliases to
-    f_CAM/2 and alternates H, L, H, …). A segment of k bits lasts k·``samples_per_bit`` ± ``tolerance`` samples;
-    anything else (or a non-alternating oscillation) clears the bit history. When the history ends with
-    1110 + ID + 111 and the following constant segment is long enough to be a 0, the packet is complete.
+    Each sample is classified against the range of the last ``window`` samples: within
+    ±``band``·range of the middle → C (constant half brightness, bit 0), above/below → H/L (the
+    blinking of bit 1, which aliases to f_CAM/2 and alternates H, L, H, …). A segment of k bits
+    lasts k·``samples_per_bit`` ± ``tolerance`` samples; anything else (or a non-alternating
+    oscillation) clears the bit history. When the history ends with 1110 + ID + 111 and the
+    following constant segment is long enough to be a 0, the packet is complete.
     """
 
     def __init__(
@@ -79,7 +82,8 @@ class LookupDecoder:
 
         if not samples_per_bit > 2 * tolerance:
             raise RingdotError(
-                f"samples_per_bit must exceed twice the tolerance ({2 * tolerance}), got {samples_per_bit!r}"
+                f"samples_per_bit must exceed twice the tolerance ({2 * tolerance}), "
+                f"got {samples_per_bit!r}"
             )
         self.bits = bits
         self.spb = float(samples_per_bit)
@@ -130,7 +134,7 @@ class LookupDecoder:
             del self.history[: len(self.history) - keep]
 
     def _check_footer(self) -> None:
-        """After a 1-segment closed by a constant sample: does the history end with 1110 + ID + 111?"""
+        """After a 1-run closed by a constant sample: does the history end with 1110 + ID + 111?"""
         b = self.bits
         h = self.history
         if len(h) < b + 7 or h[-3:] != [1, 1, 1] or h[-(b + 7) : -(b + 3)] != [1, 1, 1, 0]:
@@ -176,7 +180,11 @@ class LookupDecoder:
         if self.pending is not None and typ == "C" and self.seg_len == self.min_zero:
             bid, pos = self.pending, self.bitpos + 1  # position just after the footer's 0
             self.pending = None
-            if self.last is not None and self.last[0] == bid and self.last[1] + packet_length(self.bits) == pos:
+            if (
+                self.last is not None
+                and self.last[0] == bid
+                and self.last[1] + packet_length(self.bits) == pos
+            ):
                 self.streak += 1
             else:
                 self.streak = 1

@@ -1,8 +1,9 @@
 """Packets: the symbol string of one program, and the waveform of each symbol (SPEC §2–§3).
 
-:func:`encode` validates an (coding, ID, bits, header, led_keys) program and returns a :class:`Packet` whose
-``symbols`` string repeats forever. :func:`symbol_wave` says what a symbol does on the LEDs (constant level,
-chip square wave or HF), :func:`packet_waveform` lists per-LED segments with durations.
+:func:`encode` validates an (coding, ID, bits, header, led_keys) program and returns a
+:class:`Packet` whose ``symbols`` string repeats forever. :func:`symbol_wave` says what a symbol
+does on the LEDs (constant level, chip square wave or HF), :func:`packet_waveform` lists per-LED
+segments with durations.
 """
 
 from __future__ import annotations
@@ -25,9 +26,9 @@ MAX_BITS = 16
 class Wave:
     """What one symbol does on the logical channel.
 
-    kind ``chips``: ``chips`` equal chips, the first at logical level ``first``, toggling at every chip boundary
-    (``chips == 1`` is a constant level); kind ``hf``: 50 % square wave of ``hf_half_period`` ticks starting at 1;
-    kind ``off``: both LEDs off whatever the keys.
+    kind ``chips``: ``chips`` equal chips, the first at logical level ``first``, toggling at every
+    chip boundary (``chips == 1`` is a constant level); kind ``hf``: 50 % square wave of
+    ``hf_half_period`` ticks starting at 1; kind ``off``: both LEDs off whatever the keys.
     """
 
     kind: str
@@ -60,9 +61,15 @@ def check_bits(bits: int) -> int:
 
 
 def check_id(beacon_id: int, bits: int) -> int:
-    """0 ≤ ID < 2^B (SPEC §1, §8)."""
-    if isinstance(beacon_id, bool) or int(beacon_id) != beacon_id or not 0 <= beacon_id < (1 << bits):
-        raise RingdotError(f"id must be an integer in 0..{(1 << bits) - 1} for {bits} bits, got {beacon_id!r}")
+    """0 ≤ ID < 2^B (SPEC §1, §6.3)."""
+    if (
+        isinstance(beacon_id, bool)
+        or int(beacon_id) != beacon_id
+        or not 0 <= beacon_id < (1 << bits)
+    ):
+        raise RingdotError(
+            f"id must be an integer in 0..{(1 << bits) - 1} for {bits} bits, got {beacon_id!r}"
+        )
     return int(beacon_id)
 
 
@@ -88,8 +95,9 @@ def encode(
 ) -> Packet:
     """Encode a program into its packet (SPEC §3).
 
-    ``header`` matters for RUPSOOK only (``long`` = LHHHL, ``short`` = HHHL); TUPSOOK always uses ``ring_dot`` keys.
-    The service patterns (spb, steady, off) take ``beacon_id=0`` and any valid ``bits``.
+    ``header`` matters for RUPSOOK only (``long`` = LHHHL, ``short`` = HHHL); TUPSOOK always uses
+    ``ring_dot`` keys. The service patterns (spb, steady, off) take ``beacon_id=0`` and any valid
+    ``bits``.
     """
     from ringdot.protocol import lookup, rupsook, spb, tupsook, ufsook, upsook
 
@@ -156,8 +164,8 @@ def key_levels(led_keys: str, level: int) -> tuple[int, int]:
 
 @dataclass(frozen=True)
 class LedWave:
-    """One LED during a segment: constant ``level``, or a 50 % square wave of ``period_s`` whose first half
-    period has level ``level`` (phase 0 if 1, 180° if 0)."""
+    """One LED during a segment: constant ``level``, or a 50 % square wave of ``period_s`` whose
+    first half period has level ``level`` (phase 0 if 1, 180° if 0)."""
 
     kind: str  # "const" | "square"
     level: int

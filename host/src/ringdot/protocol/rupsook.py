@@ -1,7 +1,7 @@
 """RUPSOOK (dissertation §5): Manchester H/L symbols, header LHHHL or HHHL, intentional camera slip.
 
-Encoder: SPEC §3.1. Decoder: adaptive threshold (eq. 5.18–5.20), run lengths → symbols (R1–R3), header and
-footer framing, and the confirmation rules of SPEC §9.2.
+Encoder: SPEC §3.1. Decoder: adaptive threshold (eq. 5.18–5.20), run lengths → symbols (R1–R3),
+header and footer framing, and the confirmation rules of SPEC §6.5.2.
 """
 
 from __future__ import annotations
@@ -32,18 +32,20 @@ def packet_length(bits: int, header: str) -> int:
 
 
 def encode_symbols(beacon_id: int, bits: int, header: str) -> str:
-    """Header + Manchester data, MSB first. The short header needs LSB = 1 (data ends with L, SPEC §3.1)."""
+    """Header + Manchester data, MSB first. The short header needs LSB = 1 (data ends with L, SPEC
+    §3.1)."""
     head = header_symbols(header)
     b = id_bits(beacon_id, bits)
     if header == "short" and b[-1] != 1:
         raise RingdotError(
-            f"the short RUPSOOK header needs an ID whose least significant bit is 1 (data must end with L); "
-            f"id {beacon_id} ends with 0"
+            "the short RUPSOOK header needs an ID whose least significant bit is 1 "
+            f"(data must end with L); id {beacon_id} ends with 0"
         )
     return head + "".join(MANCHESTER[x] for x in b)
 
 
-# ---------------------------------------------------------------------------------------------- decoder
+# ----------------------------------------------------------------------------------------------
+# decoder
 
 _HEAD_RUN = 5  # R3: at least five H samples are the header's HHH
 
@@ -55,7 +57,8 @@ def _run_symbols(level: int, length: int) -> str:
 
 
 class _Framer:
-    """Symbol-level framing shared by the streaming decoder: header, B Manchester pairs, footer, confirmation."""
+    """Symbol-level framing shared by the streaming decoder: header, B Manchester pairs, footer,
+    confirmation."""
 
     def __init__(self, bits: int, header: str, confirm: int, max_length_jitter: int) -> None:
         self.bits = bits
@@ -64,7 +67,9 @@ class _Framer:
         self.jitter = max_length_jitter
         self.seg: list[str] | None = None  # symbols since the last header
         self.head_at = -1
-        self.last: tuple[int, int, int] | None = None  # (id, head index, length) of the previous valid packet
+        self.last: tuple[int, int, int] | None = (
+            None  # (id, head index, length) of the previous valid packet
+        )
         self.streak = 0
 
     def reset(self) -> None:
@@ -129,7 +134,8 @@ class _Framer:
 def parse_segment(seg: str, bits: int, header: str) -> int | None:
     """ID from the symbols between two headers (HEAD_H … HEAD_H), or None.
 
-    long: ``L`` + 2B data + ``L`` (the next header's first L); short: ``L`` + 2B data whose last symbol is L.
+    long: ``L`` + 2B data + ``L`` (the next header's first L); short: ``L`` + 2B data whose last
+    symbol is L.
     """
     n = 2 * bits
     if header == "long":
@@ -155,13 +161,14 @@ def parse_segment(seg: str, bits: int, header: str) -> int | None:
 
 
 class RupsookDecoder:
-    """Streaming RUPSOOK decoder (SPEC §9.2).
+    """Streaming RUPSOOK decoder (SPEC §6.5.2).
 
-    Threshold: fixed ``threshold`` Q, or adaptive Q0(k) = (max + min)/2 over the last ``window`` samples
-    (eq. 5.18–5.20); a sample is H when x ≥ Q (and the window's max − min exceeds ``min_swing``). Runs: 1–2 → one
-    symbol, 3–4 → two, ≥ 5 H → header (reported at the fifth sample), ≥ 5 L → break (R1–R3). Framing: header,
-    L, B Manchester pairs (eq. 5.1), [L], next header; ``confirm`` consecutive identical packets whose sample
-    lengths differ by at most ``max_length_jitter``.
+    Threshold: fixed ``threshold`` Q, or adaptive Q0(k) = (max + min)/2 over the last ``window``
+    samples (eq. 5.18–5.20); a sample is H when x ≥ Q (and the window's max − min exceeds
+    ``min_swing``). Runs: 1–2 → one symbol, 3–4 → two, ≥ 5 H → header (reported at the fifth
+    sample), ≥ 5 L → break (R1–R3). Framing: header, L, B Manchester pairs (eq. 5.1), [L], next
+    header; ``confirm`` consecutive identical packets whose sample lengths differ by at most
+    ``max_length_jitter``.
     """
 
     def __init__(
@@ -242,8 +249,8 @@ def decode_rupsook_batch(
 ):
     """Vectorized RUPSOOK decoding with the same rules and results as :class:`RupsookDecoder`.
 
-    With ``with_segments`` also returns the list of (id or None, head index, next head index) of every
-    segment between consecutive headers (used by the PER map).
+    With ``with_segments`` also returns the list of (id or None, head index, next head index) of
+    every segment between consecutive headers (used by the PER map).
     """
     from numpy.lib.stride_tricks import sliding_window_view
 
@@ -279,7 +286,9 @@ def decode_rupsook_batch(
     sym_chars: list[str] = []
     sym_idx: list[int] = []
     last = starts.size - 1
-    for r, (st, ln, lv, en) in enumerate(zip(starts.tolist(), lengths.tolist(), levels.tolist(), ends.tolist())):
+    for r, (st, ln, lv, en) in enumerate(
+        zip(starts.tolist(), lengths.tolist(), levels.tolist(), ends.tolist(), strict=False)
+    ):
         if ln >= _HEAD_RUN:
             sym_chars.append("D" if lv else "X")
             sym_idx.append(st + _HEAD_RUN - 1)
@@ -294,7 +303,7 @@ def decode_rupsook_batch(
     segs = []
     prev: tuple[int, int, int] | None = None
     streak = 0
-    for a, b in zip(marks, marks[1:]):
+    for a, b in zip(marks, marks[1:], strict=False):
         if s[a] == "X":
             prev, streak = None, 0
             continue
@@ -309,7 +318,12 @@ def decode_rupsook_batch(
             prev, streak = None, 0
             continue
         length = h1 - h0
-        if prev is not None and prev[0] == bid and prev[1] + prev[2] == h0 and abs(prev[2] - length) <= max_length_jitter:
+        if (
+            prev is not None
+            and prev[0] == bid
+            and prev[1] + prev[2] == h0
+            and abs(prev[2] - length) <= max_length_jitter
+        ):
             streak += 1
         else:
             streak = 1

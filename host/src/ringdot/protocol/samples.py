@@ -1,4 +1,5 @@
-"""Samples files: one per-frame value (intensity or blob area) per line, optional ``# fps=...`` header."""
+"""Samples files: one per-frame value (intensity or blob area) per line, optional ``# fps=...``
+header."""
 
 from __future__ import annotations
 
@@ -29,12 +30,16 @@ def read_samples(path: str | os.PathLike) -> tuple[np.ndarray, float | None]:
                             if not (fps > 0 and math.isfinite(fps)):
                                 raise ValueError
                         except ValueError:
-                            raise FormatError(src, lineno, "fps must be a positive number") from None
+                            raise FormatError(
+                                src, lineno, "fps must be a positive number"
+                            ) from None
                 continue
             try:
                 v = float(line)
             except ValueError:
-                raise FormatError(src, lineno, f"expected one number per line, got {line[:40]!r}") from None
+                raise FormatError(
+                    src, lineno, f"expected one number per line, got {line[:40]!r}"
+                ) from None
             if not math.isfinite(v):
                 raise FormatError(src, lineno, f"expected a finite number, got {line[:40]!r}")
             values.append(v)

@@ -1,5 +1,5 @@
-"""Service patterns (SPEC §3.6): the SPB-measurement pattern HL… (dissertation §5.3.3), steady and off,
-and the SPB meter of eq. 5.24."""
+"""Service patterns (SPEC §3.6): the SPB-measurement pattern HL… (dissertation §5.3.3), steady and
+off, and the SPB meter of eq. 5.24."""
 
 from __future__ import annotations
 
@@ -18,10 +18,10 @@ def encode_symbols(coding: str) -> str:
 def measure_spb(samples, *, threshold: float | None = None) -> tuple[float, float, int]:
     """SPB read from samples of the HL… pattern (eq. 5.24): (N_f / N_b, ±1/N_b, N_b).
 
-    Samples are binarized at ``threshold`` (default: the midpoint of their range); N_b is the number of whole
-    pattern periods between the first and the last rising edge and N_f the frames between them. For a packet of
-    odd length M the value read is 2/(1 − c), not the protocol SPB 2/c: convert it with
-    :func:`ringdot.analysis.rupsook.protocol_spb_from_pattern`.
+    Samples are binarized at ``threshold`` (default: the midpoint of their range); N_b is the number
+    of whole pattern periods between the first and the last rising edge and N_f the frames between
+    them. For a packet of odd length M the value read is 2/(1 − c), not the protocol SPB 2/c:
+    convert it with :func:`ringdot.analysis.rupsook.protocol_spb_from_pattern`.
     """
     import numpy as np
 

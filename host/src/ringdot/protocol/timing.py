@@ -1,8 +1,9 @@
-"""Beacon timing: symbol period in Q16 timer ticks, carrier multiple and header half period (SPEC §1, §4).
+"""Beacon timing: symbol period in Q16 timer ticks, carrier multiple and header half period (SPEC
+§1, §4).
 
-The symbol period ``P`` is stored as an integer number of 2^-16 timer ticks so that the firmware can generate
-edges without drift (SPEC §4). :func:`default_timing` derives each coding's timing from a camera frame rate
-(SPEC §7).
+The symbol period ``P`` is stored as an integer number of 2^-16 timer ticks so that the firmware can
+generate edges without drift (SPEC §4). :func:`default_timing` derives each coding's timing from a
+camera frame rate (SPEC §6.1).
 """
 
 from __future__ import annotations
@@ -16,7 +17,8 @@ Q16 = 1 << 16
 DEFAULT_CLOCK_HZ = 16e6
 #: default frame rate the timing defaults are designed for
 DEFAULT_FPS = 30.0
-#: Lookup default: f_LED = 5.5 · f_CAM (165 Hz at 30 fps, aliasing to f_CAM / 2), 25 LED periods per bit
+#: Lookup default: f_LED = 5.5 · f_CAM (165 Hz at 30 fps, aliasing to f_CAM / 2), 25 LED periods
+# per bit
 LOOKUP_ALIAS_MULTIPLE = 5.5
 LOOKUP_CARRIER_N = 25
 
@@ -33,8 +35,9 @@ def _q16_from_seconds(period_s: float, clock_hz: float) -> int:
 class Timing:
     """Timing of a beacon program.
 
-    ``symbol_period_q16``: symbol period P in units of 2^-16 timer tick; ``carrier_n``: carrier multiple n
-    (chips per symbol follow from it, SPEC §3); ``hf_half_period``: half period of the HF header wave in ticks.
+    ``symbol_period_q16``: symbol period P in units of 2^-16 timer tick; ``carrier_n``: carrier
+    multiple n (chips per symbol follow from it, SPEC §3); ``hf_half_period``: half period of the HF
+    header wave in ticks.
     """
 
     clock_hz: float = DEFAULT_CLOCK_HZ
@@ -53,10 +56,13 @@ class Timing:
         if int(self.symbol_period_q16) >= 1 << 62:
             raise RingdotError(f"timing: symbol_period_q16 too large: {self.symbol_period_q16}")
         if int(self.carrier_n) != self.carrier_n or not 1 <= self.carrier_n <= 1000:
-            raise RingdotError(f"timing: carrier_n must be an integer in 1..1000, got {self.carrier_n!r}")
+            raise RingdotError(
+                f"timing: carrier_n must be an integer in 1..1000, got {self.carrier_n!r}"
+            )
         if int(self.hf_half_period) != self.hf_half_period or self.hf_half_period < 1:
             raise RingdotError(
-                f"timing: hf_half_period must be a positive integer (ticks), got {self.hf_half_period!r}"
+                "timing: hf_half_period must be a positive integer (ticks), "
+                f"got {self.hf_half_period!r}"
             )
         object.__setattr__(self, "symbol_period_q16", int(self.symbol_period_q16))
         object.__setattr__(self, "carrier_n", int(self.carrier_n))
@@ -87,7 +93,12 @@ class Timing:
     ) -> Timing:
         """Timing whose symbol period is ``symbol_period_s`` rounded to the nearest 2^-16 tick."""
         q = _q16_from_seconds(symbol_period_s, clock_hz)
-        return cls(clock_hz=clock_hz, symbol_period_q16=q, carrier_n=carrier_n, hf_half_period=hf_half_period)
+        return cls(
+            clock_hz=clock_hz,
+            symbol_period_q16=q,
+            carrier_n=carrier_n,
+            hf_half_period=hf_half_period,
+        )
 
     def as_dict(self) -> dict[str, float | int]:
         return {
@@ -110,11 +121,11 @@ def default_timing(
     clock_hz: float = DEFAULT_CLOCK_HZ,
     hf_half_period: int = 400,
 ) -> Timing:
-    """The timing each coding uses for a camera at ``fps`` (SPEC §7).
+    """The timing each coding uses for a camera at ``fps`` (SPEC §6.1).
 
-    rupsook/spb/steady/off: T_B = T_CAM / (M + c) with c = 2 / spb (eq. 5.3, 5.21; spb defaults to the
-    c_opt design of :func:`ringdot.analysis.rupsook.design`); tupsook/upsook: P = T_CAM (eq. 3.2);
-    ufsook: P = 2 T_CAM; lookup: P = carrier_n / f_LED with f_LED = 5.5 f_CAM (Lookup §III-B).
+    rupsook/spb/steady/off: T_B = T_CAM / (M + c) with c = 2 / spb (eq. 5.3, 5.21; spb defaults to
+    the c_opt design of :func:`ringdot.analysis.rupsook.design`); tupsook/upsook: P = T_CAM (eq.
+    3.2); ufsook: P = 2 T_CAM; lookup: P = carrier_n / f_LED with f_LED = 5.5 f_CAM (Lookup §III-B).
     """
     if not (fps > 0):
         raise RingdotError(f"fps must be positive, got {fps!r}")
@@ -139,4 +150,6 @@ def default_timing(
         period = n / (LOOKUP_ALIAS_MULTIPLE * fps)
     else:
         raise RingdotError(f"unknown coding {coding!r}")
-    return Timing.from_seconds(period, clock_hz=clock_hz, carrier_n=n, hf_half_period=hf_half_period)
+    return Timing.from_seconds(
+        period, clock_hz=clock_hz, carrier_n=n, hf_half_period=hf_half_period
+    )

@@ -1,8 +1,8 @@
 """Edge traces: the LED levels of a beacon over time (DESIGN.md edge-trace format, SPEC §5).
 
-:class:`EdgeTrace` holds edge times in seconds and the levels after each edge; a periodic trace (one packet,
-``period`` set) extends itself forever. :meth:`EdgeTrace.on_time` integrates it exactly over many windows at
-once, which is what the camera model needs (eq. 2.3–2.4).
+:class:`EdgeTrace` holds edge times in seconds and the levels after each edge; a periodic trace (one
+packet, ``period`` set) extends itself forever. :meth:`EdgeTrace.on_time` integrates it exactly over
+many windows at once, which is what the camera model needs (eq. 2.3–2.4).
 """
 
 from __future__ import annotations
@@ -23,10 +23,11 @@ from ringdot.protocol.timing import Timing
 
 @dataclass
 class EdgeTrace:
-    """Edges ``t`` (K,) in seconds, strictly increasing; ``levels`` (K, 2) uint8 [ring, dot] after each edge.
+    """Edges ``t`` (K,) in seconds, strictly increasing; ``levels`` (K, 2) uint8 [ring, dot] after
+    each edge.
 
-    Before ``t[0]`` the levels of the first row hold (non-periodic); after the last edge its levels hold. With
-    ``period`` (seconds) the pattern on [t[0], t[0] + period) repeats in both directions.
+    Before ``t[0]`` the levels of the first row hold (non-periodic); after the last edge its levels
+    hold. With ``period`` (seconds) the pattern on [t[0], t[0] + period) repeats in both directions.
     """
 
     t: np.ndarray
@@ -40,7 +41,9 @@ class EdgeTrace:
         if self.t.size == 0:
             raise RingdotError("edge trace: at least one edge (the levels at t = 0) is needed")
         if self.levels.shape[0] != self.t.size:
-            raise RingdotError(f"edge trace: {self.t.size} times but {self.levels.shape[0]} level rows")
+            raise RingdotError(
+                f"edge trace: {self.t.size} times but {self.levels.shape[0]} level rows"
+            )
         if np.any(self.levels > 1):
             raise RingdotError("edge trace: levels must be 0 or 1")
         if not np.all(np.isfinite(self.t)) or np.any(np.diff(self.t) <= 0):
@@ -48,7 +51,9 @@ class EdgeTrace:
         if self.period is not None:
             self.period = float(self.period)
             if not self.period > 0 or self.t[-1] >= self.t[0] + self.period:
-                raise RingdotError("edge trace: period must be positive and longer than the edge span")
+                raise RingdotError(
+                    "edge trace: period must be positive and longer than the edge span"
+                )
         lev = self.levels.astype(np.float64)
         dt = np.diff(self.t)
         self._cum = np.zeros((self.t.size, 2))
@@ -60,7 +65,8 @@ class EdgeTrace:
             self._cum_period = self._cum[-1] + lev[-1] * tail
         self.header = {str(k): str(v) for k, v in self.header.items()}
 
-    # -- construction ---------------------------------------------------------------------------------
+    # -- construction
+    # ---------------------------------------------------------------------------------
     @classmethod
     def from_edges(
         cls,
@@ -80,7 +86,7 @@ class EdgeTrace:
 
     @classmethod
     def from_packet(cls, packet: Packet, timing: Timing) -> EdgeTrace:
-        """Periodic trace of one packet with exact SPEC §4 edges; period = M·P (fractional ticks)."""
+        """Periodic trace of one packet, exact SPEC §4 edges; period = M·P (fractional ticks)."""
         ticks, levels = packet_edges(packet, timing, 1)
         period_ticks = packet.length * timing.symbol_period_q16 / 65536.0
         header = {
@@ -94,11 +100,15 @@ class EdgeTrace:
             "hf_half_period": str(timing.hf_half_period),
             "symbols": packet.symbols,
         }
-        return cls.from_edges(ticks, levels, timing.clock_hz, period_ticks=period_ticks, header=header)
+        return cls.from_edges(
+            ticks, levels, timing.clock_hz, period_ticks=period_ticks, header=header
+        )
 
-    # -- evaluation -------------------------------------------------------------------------------------
+    # -- evaluation
+    # -------------------------------------------------------------------------------------
     def _cum_at(self, x: np.ndarray) -> np.ndarray:
-        """On-time integral from t[0] to x (x may be before t[0]: negative), no periodic wrap. (N, 2)."""
+        """On-time integral from t[0] to x (x may be before t[0]: negative), no periodic wrap. (N,
+        2)."""
         j = np.searchsorted(self.t, x, side="right") - 1
         j = np.clip(j, 0, self.t.size - 1)
         return self._cum[j] + self._lev[j] * (x - self.t[j])[:, None]
@@ -127,7 +137,11 @@ class EdgeTrace:
             q1 = np.floor((t1 - base) / self.period)
             r0 = np.clip(t0 - base - q0 * self.period, 0.0, self.period)
             r1 = np.clip(t1 - base - q1 * self.period, 0.0, self.period)
-            total = (q1 - q0)[:, None] * self._cum_period + self._cum_at(base + r1) - self._cum_at(base + r0)
+            total = (
+                (q1 - q0)[:, None] * self._cum_period
+                + self._cum_at(base + r1)
+                - self._cum_at(base + r0)
+            )
         return np.clip(total / width[:, None], 0.0, 1.0)
 
     @property
@@ -162,7 +176,8 @@ def _t_ns(tick: int, clock_hz: float) -> int:
 
 
 def write_trace(path: str | os.PathLike, trace: EdgeTrace, clock_hz: float) -> None:
-    """Write ``trace`` in the edge-trace format (atomic). Edge times are rounded to ticks of ``clock_hz``."""
+    """Write ``trace`` in the edge-trace format (atomic). Edge times are rounded to ticks of
+    ``clock_hz``."""
     if not clock_hz > 0:
         raise RingdotError(f"clock_hz must be positive, got {clock_hz!r}")
     header = dict(trace.header)
@@ -175,13 +190,14 @@ def write_trace(path: str | os.PathLike, trace: EdgeTrace, clock_hz: float) -> N
     ticks = np.rint(trace.t * clock_hz).astype(np.int64)
     if np.any(np.diff(ticks) <= 0):
         raise RingdotError("write_trace: two edges fall on the same tick of clock_hz")
-    for tk, (r, d) in zip(ticks.tolist(), trace.levels.tolist()):
+    for tk, (r, d) in zip(ticks.tolist(), trace.levels.tolist(), strict=False):
         lines.append(f"{_t_ns(tk, clock_hz)} {r} {d}")
     _atomic_write(path, "\n".join(lines) + "\n")
 
 
 def read_trace(path: str | os.PathLike) -> EdgeTrace:
-    """Read an edge-trace file; ticks are recovered exactly from ``t_ns`` and ``clock_hz`` (SPEC §5)."""
+    """Read an edge-trace file; ticks are recovered exactly from ``t_ns`` and ``clock_hz`` (SPEC
+    §5)."""
     src = str(path)
     header: dict[str, str] = {}
     rows: list[tuple[int, int, int]] = []
@@ -202,9 +218,13 @@ def read_trace(path: str | os.PathLike) -> EdgeTrace:
             try:
                 t_ns, r, d = (int(p) for p in parts)
             except ValueError:
-                raise FormatError(src, lineno, "expected 't_ns ring dot' (three integers)") from None
+                raise FormatError(
+                    src, lineno, "expected 't_ns ring dot' (three integers)"
+                ) from None
             if r not in (0, 1) or d not in (0, 1) or t_ns < 0:
-                raise FormatError(src, lineno, "levels must be 0 or 1 and t_ns must not be negative")
+                raise FormatError(
+                    src, lineno, "levels must be 0 or 1 and t_ns must not be negative"
+                )
             if rows and t_ns < rows[-1][0]:
                 raise FormatError(src, lineno, "edge times must not decrease")
             if rows and t_ns == rows[-1][0]:

@@ -1,6 +1,7 @@
-"""TUPSOOK (dissertation §4): X/Y keys (ring on / dot on), Manchester 1 = XY, 0 = YX, header/footer YXXXY.
+"""TUPSOOK (dissertation §4): X/Y keys (ring on / dot on), Manchester 1 = XY, 0 = YX, header/footer
+YXXXY.
 
-Encoder: SPEC §3.2. Decoder (size-ratio rule with γ, header/footer checks, inversion): SPEC §9.3.
+Encoder: SPEC §3.2. Decoder (size-ratio rule with γ, header/footer checks, inversion): SPEC §6.5.3.
 """
 
 from __future__ import annotations
@@ -24,16 +25,18 @@ def encode_symbols(beacon_id: int, bits: int) -> str:
     return HEADER + "".join(MANCHESTER[x] for x in id_bits(beacon_id, bits))
 
 
-# ---------------------------------------------------------------------------------------------- decoder
+# ----------------------------------------------------------------------------------------------
+# decoder
 
 
 class TupsookDecoder:
-    """Streaming TUPSOOK decoder (dissertation §4.2, SPEC §9.3); input: blob area per frame.
+    """Streaming TUPSOOK decoder (dissertation §4.2, SPEC §6.5.3); input: blob area per frame.
 
-    Symbol rule: s_{k−1} > γ s_k → Y, γ s_{k−1} < s_k → X, otherwise the previous symbol (or, with a fixed
-    ``threshold``, X when s ≥ threshold). A packet is header, B pairs, footer over 2B + 10 symbols with header ==
-    footer ∈ {YXXXY, XYYYX} (XYYYX flips the bit meaning) and no XX/YY pair. With ``check_levels`` the X frames of
-    the packet must all be larger than its Y frames. ``confirm`` consecutive identical packets report the ID.
+    Symbol rule: s_{k−1} > γ s_k → Y, γ s_{k−1} < s_k → X, otherwise the previous symbol (or, with a
+    fixed ``threshold``, X when s ≥ threshold). A packet is header, B pairs, footer over 2B + 10
+    symbols with header == footer ∈ {YXXXY, XYYYX} (XYYYX flips the bit meaning) and no XX/YY pair.
+    With ``check_levels`` the X frames of the packet must all be larger than its Y frames.
+    ``confirm`` consecutive identical packets report the ID.
     """
 
     def __init__(
@@ -124,8 +127,8 @@ class TupsookDecoder:
         return value
 
     def _levels_ok(self, tail: str) -> bool:
-        xs = [a for a, s in zip(self.areas, tail) if s == "X"]
-        ys = [a for a, s in zip(self.areas, tail) if s == "Y"]
+        xs = [a for a, s in zip(self.areas, tail, strict=False) if s == "X"]
+        ys = [a for a, s in zip(self.areas, tail, strict=False) if s == "Y"]
         return min(xs) > max(ys)
 
     def partial_bits(self) -> list[int] | None:

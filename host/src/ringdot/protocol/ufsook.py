@@ -1,7 +1,7 @@
 """UFSOOK (dissertation §2): HF header F, SFD = MARK, 1 → MARK ((n − ½) f_CAM), 0 → SPACE (n f_CAM).
 
 Two camera samples per symbol: a MARK's two samples differ, a SPACE's are equal. Encoder: SPEC §3.4;
-decoder: SPEC §9.5.
+decoder: SPEC §6.5.5.
 """
 
 from __future__ import annotations
@@ -24,15 +24,17 @@ def encode_symbols(beacon_id: int, bits: int) -> str:
     return "FM" + "".join("M" if x else "S" for x in id_bits(beacon_id, bits))
 
 
-# ---------------------------------------------------------------------------------------------- decoder
+# ----------------------------------------------------------------------------------------------
+# decoder
 
 
 class UfsookDecoder:
-    """Streaming UFSOOK decoder (SPEC §9.5): two samples per symbol, packet F M d1…dB (2M samples).
+    """Streaming UFSOOK decoder (SPEC §6.5.5): 2 samples per symbol, packet F M d1…dB (2M samples).
 
-    The last ``confirm``·2M + 2 samples must be whole packets: two header samples at the start of every packet
-    and at the end, checked with :func:`ringdot.protocol.upsook.periodic_sides`; the SFD pair must differ
-    (MARK); a data pair that differs is 1 (MARK), an equal pair 0 (SPACE); all packets must agree.
+    The last ``confirm``·2M + 2 samples must be whole packets: two header samples at the start of
+    every packet and at the end, checked with :func:`ringdot.protocol.upsook.periodic_sides`; the
+    SFD pair must differ (MARK); a data pair that differs is 1 (MARK), an equal pair 0 (SPACE); all
+    packets must agree.
     """
 
     def __init__(
@@ -51,7 +53,7 @@ class UfsookDecoder:
         self.confirm = default_confirm(self.m, bits) if confirm is None else int(confirm)
         if self.confirm < 1:
             raise RingdotError(f"confirm must be at least 1, got {confirm!r}")
-        self.margin = (0.2 if threshold is None else 0.05) if margin is None else float(margin)
+        self.margin = (0.2 if threshold is None else 0.02) if margin is None else float(margin)
         self.min_swing = float(min_swing)
         self.size = self.confirm * self.n + 2
         self.head_mask = np.zeros(self.size, dtype=bool)
@@ -72,14 +74,27 @@ class UfsookDecoder:
             return []
         buf = self.buf
         lo, hi = min(buf), max(buf)
-        tol = HEADER_SPREAD * (hi - lo)
+        r = hi - lo
+        tol = HEADER_SPREAD * r
+        # cheap pre-checks of the full test below: header pair like the previous one, unlike the SFD
         if abs(x - buf[-2]) > tol or abs(x - buf[-1 - self.n]) > tol:
             return []
-        w = np.fromiter(buf, dtype=np.float64, count=self.size)
+        if abs(x - buf[-3]) < self.margin * r or abs(x - buf[2]) < self.margin * r:
+            return []
+        vals = list(buf)
+        near = (self.margin - HEADER_SPREAD) * r
+        n = self.n
+        if any(abs(v - x) < near for k, v in enumerate(vals) if k % n > 1):
+            return []
+        w = np.asarray(vals, dtype=np.float64)
         sides = periodic_sides(
-            w, self.head_mask, margin=self.margin, strict=self.threshold is None, threshold=self.threshold,
+            w,
+            self.head_mask,
+            margin=self.margin,
+            strict=self.threshold is None,
+            threshold=self.threshold,
             min_swing=self.min_swing,
-        )  # fmt: skip
+        )
         if sides is None or sides[1]:
             return []  # one-sided is impossible: the SFD MARK has one sample on each side
         sides = sides[0]

@@ -1,6 +1,7 @@
-"""UPSOOK (dissertation §3): HF header F, SFD = MARK, then 1 → MARK, 0 → SPACE; one camera sample per symbol.
+"""UPSOOK (dissertation §3): HF header F, SFD = MARK, then 1 → MARK, 0 → SPACE; one camera sample
+per symbol.
 
-Encoder: SPEC §3.3. Decoder (three-level header detection, SFD comparison eq. 3.5): SPEC §9.4.
+Encoder: SPEC §3.3. Decoder (three-level header detection, SFD comparison eq. 3.5): SPEC §6.5.4.
 """
 
 from __future__ import annotations
@@ -22,12 +23,16 @@ def encode_symbols(beacon_id: int, bits: int) -> str:
     return "FM" + "".join("M" if x else "S" for x in id_bits(beacon_id, bits))
 
 
-# ---------------------------------------------------------------------------------------------- decoder
+# ----------------------------------------------------------------------------------------------
+# decoder
 
 #: header samples of one window may differ by this fraction of the window's range
 HEADER_SPREAD = 0.1
-#: a cluster (the samples on one side of the header level) may spread over this fraction of the range
+#: a cluster (the samples on one side of the header level) may spread over this fraction of the
+# range
 CLUSTER_SPREAD = 0.25
+#: the same with a fixed threshold (a little looser: samples may sit on aligned carrier edges)
+FIXED_SPREAD = 0.3
 
 
 def periodic_sides(
@@ -39,14 +44,16 @@ def periodic_sides(
     threshold: float | None,
     min_swing: float = 0.0,
 ) -> tuple[np.ndarray, bool] | None:
-    """Three-level check of a window that should hold whole packets (SPEC §9.4).
+    """Three-level check of a window that should hold whole packets (SPEC §6.5.4).
 
-    ``head_mask`` marks the header samples (HF, half intensity). Returns, for every sample, +1 (H) or −1 (L)
-    (header samples 0), or None when the window does not look like packets: header samples not alike, a
-    non-header sample within ``margin``·range of the header level, the header level not centred between the
-    two clusters, or a cluster wider than CLUSTER_SPREAD·range (a one-sided window — an all-ones ID — always
-    gets that check, both sides only when ``strict``). Bits are decided against the header level, or against
-    ``threshold`` when given (eq. 3.6). The flag says whether all non-header samples were on one side.
+    ``head_mask`` marks the header samples (HF, half intensity). Returns, for every sample, +1 (H)
+    or −1 (L) (header samples 0), or None when the window does not look like packets: header samples
+    not alike, a non-header sample within ``margin``·range of the header level, the header level not
+    centred between the two clusters, or a cluster wider than CLUSTER_SPREAD·range (FIXED_SPREAD
+    for two clusters with a fixed threshold; a one-sided window — an all-ones ID — always gets
+    CLUSTER_SPREAD). Bits are
+    decided against the header level, or against ``threshold`` when given (eq. 3.6). The flag says
+    whether all non-header samples were on one side.
     """
     lo, hi = float(w.min()), float(w.max())
     r = hi - lo
@@ -66,9 +73,10 @@ def periodic_sides(
         mu, md = float(up.mean()), float(dn.mean())
         if abs(f - 0.5 * (mu + md)) > 0.25 * (mu - md):
             return None
-        if strict and (
-            float(up.max() - up.min()) > CLUSTER_SPREAD * r or float(dn.max() - dn.min()) > CLUSTER_SPREAD * r
-        ):
+        # tight clusters, also with a fixed threshold: the carrier edges of all symbols are aligned
+        # (T_CAM = n T_data), so even near an edge the samples take only two values (eq. 3.11–3.12)
+        spread = (CLUSTER_SPREAD if strict else FIXED_SPREAD) * r
+        if float(up.max() - up.min()) > spread or float(dn.max() - dn.min()) > spread:
             return None
         one_sided = False
     else:
@@ -83,13 +91,13 @@ def periodic_sides(
 
 
 class UpsookDecoder:
-    """Streaming UPSOOK decoder (SPEC §9.4): one sample per symbol, packet F M d1…dB.
+    """Streaming UPSOOK decoder (SPEC §6.5.4): one sample per symbol, packet F M d1…dB.
 
-    The last ``confirm``·M + 1 samples must be ``confirm`` whole packets with header samples every M samples
-    (:func:`periodic_sides`); each bit is 1 when its sample is on the same side as the packet's SFD sample
-    (eq. 3.5); all packets of the window must carry the same ID. A one-sided window (only the all-ones ID
-    gives one: every sample equals the SFD) is ambiguous with two-level noise, so it must repeat for
-    ``2·confirm`` consecutive packets before the ID is reported.
+    The last ``confirm``·M + 1 samples must be ``confirm`` whole packets with header samples every M
+    samples (:func:`periodic_sides`); each bit is 1 when its sample is on the same side as the
+    packet's SFD sample (eq. 3.5); all packets of the window must carry the same ID. A one-sided
+    window (only the all-ones ID gives one: every sample equals the SFD) is ambiguous with two-level
+    noise, so it must repeat for ``2·confirm`` consecutive packets before the ID is reported.
     """
 
     def __init__(
@@ -107,7 +115,7 @@ class UpsookDecoder:
         self.confirm = default_confirm(self.m, bits) if confirm is None else int(confirm)
         if self.confirm < 1:
             raise RingdotError(f"confirm must be at least 1, got {confirm!r}")
-        self.margin = (0.2 if threshold is None else 0.05) if margin is None else float(margin)
+        self.margin = (0.2 if threshold is None else 0.02) if margin is None else float(margin)
         self.min_swing = float(min_swing)
         self.size = self.confirm * self.m + 1
         self.head_mask = np.zeros(self.size, dtype=bool)
@@ -128,13 +136,26 @@ class UpsookDecoder:
             return []
         buf = self.buf
         lo, hi = min(buf), max(buf)
-        if abs(x - buf[-1 - self.m]) > HEADER_SPREAD * (hi - lo):
+        r = hi - lo
+        # cheap pre-checks of the test below: header like the last header, unlike its neighbours
+        if abs(x - buf[-1 - self.m]) > HEADER_SPREAD * r:
             return []
-        w = np.fromiter(buf, dtype=np.float64, count=self.size)
+        if abs(x - buf[-2]) < self.margin * r or abs(x - buf[1]) < self.margin * r:
+            return []
+        vals = list(buf)
+        near = (self.margin - HEADER_SPREAD) * r
+        m = self.m
+        if any(abs(v - x) < near for k, v in enumerate(vals) if k % m):
+            return []
+        w = np.asarray(vals, dtype=np.float64)
         sides = periodic_sides(
-            w, self.head_mask, margin=self.margin, strict=self.threshold is None, threshold=self.threshold,
+            w,
+            self.head_mask,
+            margin=self.margin,
+            strict=self.threshold is None,
+            threshold=self.threshold,
             min_swing=self.min_swing,
-        )  # fmt: skip
+        )
         if sides is None:
             return []
         sides, one_sided = sides

@@ -1,8 +1,9 @@
 """RUPSOOK packet-error-rate map over SPB × threshold (dissertation §5.3.1, Figure 5.5, eq. 5.22).
 
-For every SPB the beacon timing follows eq. 5.3/5.21; the camera model (eq. 2.3–2.5) samples ``packets``
-receptions of one packet, with optional noise, jitter, camera frequency error and saturation; each threshold
-Q decodes the same samples with a fixed threshold and single-packet confirmation. PER = 1 − correct/packets.
+For every SPB the beacon timing follows eq. 5.3/5.21; the camera model (eq. 2.3–2.5) samples
+``packets`` receptions of one packet, with optional noise, jitter, camera frequency error and
+saturation; each threshold Q decodes the same samples with a fixed threshold and single-packet
+confirmation. PER = 1 − correct/packets.
 """
 
 from __future__ import annotations
@@ -19,7 +20,8 @@ from ringdot.sampling import sample
 
 
 def parse_range(text: str, name: str) -> np.ndarray:
-    """``a:b:step`` → a, a+step, … ≤ b (inclusive within 1e-9 of a step); a single number is one value."""
+    """``a:b:step`` → a, a+step, … ≤ b (inclusive within 1e-9 of a step); a single number is one
+    value."""
     try:
         parts = [float(p) for p in text.split(":")]
     except ValueError:
@@ -36,7 +38,7 @@ def parse_range(text: str, name: str) -> np.ndarray:
 
 
 def default_id(bits: int, header: str) -> int:
-    """A packet with both data symbol runs (alternating bits), LSB forced to 1 for the short header."""
+    """Alternating bits (both data run lengths occur); LSB forced to 1 for the short header."""
     bid = int(("10" * 8)[:bits], 2)
     return bid | 1 if header == "short" else bid
 
@@ -63,9 +65,11 @@ def per_map(
     seed: int = 0,
     max_runs: int = 10,
 ) -> dict[str, list]:
-    """PER for every (SPB, Q): ``{"spb": [...], "threshold": [...], "per": [[per per Q] per SPB]}``."""
+    """PER per (SPB, Q): ``{"spb": [..], "threshold": [..], "per": [[PER per Q] per SPB]}``."""
     if coding != "rupsook":
-        raise RingdotError(f"per-map is defined for rupsook (SPB is a RUPSOOK parameter), got {coding!r}")
+        raise RingdotError(
+            f"per-map is defined for rupsook (SPB is a RUPSOOK parameter), got {coding!r}"
+        )
     if int(packets) != packets or packets < 1:
         raise RingdotError(f"packets must be a positive integer, got {packets!r}")
     spb_values = np.asarray(spb_values, dtype=float)
@@ -77,14 +81,19 @@ def per_map(
     m = packet_length(bits, header)
     rng = np.random.default_rng(seed)
     per = np.ones((spb_values.size, thresholds.size))
-    # with an exact frame rate M·SPB/2 is often an integer, and then every reception samples the packet at the
+    # with an exact frame rate M·SPB/2 is often an integer, and then every reception samples the
+    # packet at the
     # same phases; independent runs with random start phases sample the phase space instead
     runs = int(min(packets, max_runs))
     per_run = [packets // runs + (1 if r < packets % runs else 0) for r in range(runs)]
     for i, spb in enumerate(spb_values.tolist()):
         timing = timing_for(fps, bits, header, spb)
         trace = EdgeTrace.from_packet(pkt, timing)
-        real = spb_real(spb, fps, bits, header, cam_freq_error_hz)["exact"] if cam_freq_error_hz else spb
+        real = (
+            spb_real(spb, fps, bits, header, cam_freq_error_hz)["exact"]
+            if cam_freq_error_hz
+            else spb
+        )
         eff = real if math.isfinite(real) and real > 0 else spb
         frames_per_packet = m * max(eff, spb, 1.0) / 2.0
         good = np.zeros(thresholds.size)
@@ -92,11 +101,22 @@ def per_map(
         for want in per_run:
             n = int(math.ceil((want + 1.5) * frames_per_packet)) + 8
             x, _ = sample(
-                trace, n, fps, exposure_s=exposure_s, fps_error_hz=cam_freq_error_hz, jitter_s=jitter_s,
-                start_s=float(rng.uniform(0.0, 1.0 / fps)), low=low, high=high, noise_sigma=noise_sigma,
-                saturation=saturation, bit_depth=bit_depth, rng=rng,
-            )  # fmt: skip
-            # receptions the frames contain: equivalent time n·c·T_B over M·T_B, minus the partial first one
+                trace,
+                n,
+                fps,
+                exposure_s=exposure_s,
+                fps_error_hz=cam_freq_error_hz,
+                jitter_s=jitter_s,
+                start_s=float(rng.uniform(0.0, 1.0 / fps)),
+                low=low,
+                high=high,
+                noise_sigma=noise_sigma,
+                saturation=saturation,
+                bit_depth=bit_depth,
+                rng=rng,
+            )
+            # receptions the frames contain: equivalent time n·c·T_B over M·T_B, minus the partial
+            # first one
             receptions = max(1, min(want, int(math.floor(n * (2.0 / eff) / m)) - 1))
             total += receptions
             for j, q in enumerate(thresholds.tolist()):
@@ -107,7 +127,8 @@ def per_map(
 
 
 def plot_per_map(result: dict[str, list], path: str, title: str = "RUPSOOK PER") -> None:
-    """Figure 5.5-style image: SPB on x, threshold on y, PER as grey level (black = 0), written as PNG."""
+    """Figure 5.5-style image: SPB on x, threshold on y, PER as grey level (black = 0), written as
+    PNG."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -124,7 +145,9 @@ def plot_per_map(result: dict[str, list], path: str, title: str = "RUPSOOK PER")
         mid = (v[1:] + v[:-1]) / 2
         return np.concatenate([[v[0] - (mid[0] - v[0])], mid, [v[-1] + (v[-1] - mid[-1])]])
 
-    mesh = ax.pcolormesh(edges(spb), edges(q), per.T, cmap="gray", vmin=0.0, vmax=1.0, shading="flat")
+    mesh = ax.pcolormesh(
+        edges(spb), edges(q), per.T, cmap="gray", vmin=0.0, vmax=1.0, shading="flat"
+    )
     fig.colorbar(mesh, ax=ax, label="PER")
     ax.set_xlabel("samples per bit (SPB)")
     ax.set_ylabel("threshold Q")

@@ -129,7 +129,7 @@ def write_detections(path: str | Path, frames: Iterable[FrameDetections]) -> Non
 
 
 def iter_detections(path: str | Path) -> Iterator[FrameDetections]:
-    """Read a detections JSONL file; bad lines raise :class:`FormatError` naming the line and field."""
+    """Read a detections JSONL file; a bad line raises :class:`FormatError` (line and field)."""
     src = str(path)
     with open(path, encoding="utf-8") as fh:
         for n, line in enumerate(fh, 1):

@@ -22,7 +22,9 @@ Two implementations with identical results:
   processed in a window grown by ``R + 1`` (clamped to the image, whose true border then gets the
   same border handling as the full frame). Inside the core box and one pixel around it, all values
   equal the full-frame values, so the components lying inside the core box are exactly the
-  full-frame components.
+  full-frame components. Windows away from the image border are laid side by side in one strip so
+  that each filter runs once per frame; a core's values depend only on its own window, so the
+  neighbours in the strip change nothing.
 
 Centroids: ``u, v`` are the geometric centroid (mean column, mean row of the component's pixels, the
 value ``connectedComponentsWithStats`` reports and the one the dissertation uses); ``u_w, v_w`` are
@@ -155,7 +157,8 @@ def _components(
     keep: tuple[int, int, int, int] | None,
     min_area: int,
 ) -> list[Blob]:
-    """Blobs of ``mask`` (a window at offset x0, y0 of the frame). ``keep`` = (x_lo, y_lo, x_hi, y_hi)
+    """Blobs of ``mask`` (a window at offset x0, y0 of the frame). ``keep`` = (x_lo, y_lo, x_hi,
+    y_hi)
     in window coordinates, inclusive: only components whose bounding box lies inside it are
     returned."""
     n, labels, stats, cents = cv2.connectedComponentsWithStats(
@@ -214,7 +217,7 @@ def _runs(flags: np.ndarray) -> list[tuple[int, int]]:
     breaks = np.flatnonzero(idx[1:] - idx[:-1] > 1)
     starts = idx[np.concatenate(([0], breaks + 1))]
     ends = idx[np.concatenate((breaks, [idx.size - 1]))]
-    return list(zip(starts.tolist(), ends.tolist()))
+    return list(zip(starts.tolist(), ends.tolist(), strict=True))
 
 
 def candidate_boxes(raw: np.ndarray, threshold: float) -> list[tuple[int, int, int, int]]:
@@ -237,7 +240,8 @@ def candidate_boxes(raw: np.ndarray, threshold: float) -> list[tuple[int, int, i
 def merge_boxes(
     boxes: list[tuple[int, int, int, int]], grow: int, width: int, height: int
 ) -> list[tuple[int, int, int, int]]:
-    """Grow boxes by ``grow`` (clamped to the image) and merge any two that overlap or touch (gap < 1
+    """Grow boxes by ``grow`` (clamped to the image) and merge any two that overlap or touch (gap <
+    1
     pixel), repeating until no two touch."""
     cur = [
         (max(0, a - grow), max(0, b - grow), min(width - 1, c + grow), min(height - 1, d + grow))
@@ -313,7 +317,8 @@ class Detector:
         raw: np.ndarray,
         packed: list[tuple[tuple[int, int, int, int], tuple[int, int, int, int]]],
     ) -> list[Blob]:
-        """Windows away from the image border, placed side by side in one strip and processed with one
+        """Windows away from the image border, placed side by side in one strip and processed with
+        one
         call per filter. Exact for the same reason as a single window: a core's values depend only
         on raw pixels of its own window (``R + 1`` margin), whatever lies next to the window in the
         strip."""

@@ -1,4 +1,5 @@
-"""Beacon identifier (dissertation §1.4 "Beacon identifier", §4.2; Lookup paper §III-B code detection).
+"""Beacon identifier (dissertation §1.4 "Beacon identifier", §4.2; Lookup paper §III-B code
+detection).
 
 Every track runs one protocol decoder per coding used in the site
 (``ringdot.protocol.make_decoder``), fed with one scalar per frame:
@@ -17,13 +18,12 @@ Every track runs one protocol decoder per coding used in the site
 
 Identification:
 
-- **full packet**: the decoder reports an ID; IDs outside the site's database for that coding are
-  counted and ignored.
+- **full packet**: the decoder reports an ID; IDs that are not in the site are counted and ignored.
 - **prefix**: as soon as the bits received after a header (``decoder.partial_bits()``) are the
   leading bits of exactly one known ID (and at least ``min_prefix_bits`` long), the track is
   identified provisionally; the prefix database is a table per prefix length of prefix value -> IDs,
   built once from the site. Prefixes of a packet that began while the decoder was warming up
-  (``warmup_samples``) are not used.
+  (``warmup_samples``) are not used, nor (by default) any prefix when the site mixes codings.
 - **confirmation**: an ID counts as confirmed after ``confirm_packets`` full packets agreeing with
   it.
 - **conflicts on one track**: every full packet is a vote; the track's ID is the one with most votes
@@ -96,7 +96,7 @@ class CodingGroup:
 
 
 class PrefixDatabase:
-    """Known IDs of one coding group indexed by their leading bits (MSB first, the transmission order)."""
+    """Known IDs of one coding group indexed by their leading bits (MSB first, as transmitted)."""
 
     def __init__(self, ids: Iterable[int], bits: int) -> None:
         self.bits = bits
@@ -127,11 +127,17 @@ class IdentifierConfig:
     confirm_packets: int = 2
     """k: full packets agreeing with an ID before it counts as confirmed."""
     use_prefix: bool = True
+    prefix_with_mixed_codings: bool = False
+    """Allow prefix identification when the site uses more than one coding. Off by default:
+    every track runs every coding's decoder, and a decoder fed another coding's signal finds false
+    headers now and then; a prefix has no framing check to catch that (a full packet has header,
+    footer, length and Manchester checks), so with mixed codings only full packets identify."""
     """Identify from a unique prefix before the full packet (known-ID database)."""
     min_prefix_bits: int = 2
     """Shortest prefix accepted for a provisional identification."""
     warmup_samples: int = 10
-    """A prefix counts only for a packet that started more than this many samples after the decoder was
+    """A prefix counts only for a packet that started more than this many samples after the decoder
+    was
     created or reset: until its window (W ≈ 10, eq. 5.18–5.20) has seen both levels, the adaptive
     threshold can turn the first samples into a false header. Full packets are not affected (their
     framing is checked)."""
@@ -151,12 +157,13 @@ class IdentifierConfig:
 
 @dataclass
 class IdentityEvent:
-    """Something the identifier reports: an identification, a confirmation, a conflict or a duplicate."""
+    """What the identifier reports: identification, confirmation, conflict or duplicate."""
 
     frame: int
     track: int
     kind: str
-    """``"prefix"``, ``"packet"``, ``"confirmed"``, ``"conflict"``, ``"duplicate"``, ``"unknown_id"``.
+    """``"prefix"``, ``"packet"``, ``"confirmed"``, ``"conflict"``, ``"duplicate"``,
+    ``"unknown_id"``.
     """
     id: int | None
     other: int | None = None
@@ -206,7 +213,7 @@ class TrackIdentity:
 
     @property
     def consistency(self) -> float:
-        """Fraction of this track's full packets that agree with its ID (1 when none was decoded yet)."""
+        """Fraction of the track's full packets that agree with its ID (1 before any packet)."""
         return self.confirmations / self.packets if self.packets else 1.0
 
 
@@ -225,7 +232,7 @@ def _decoded_id(det: Any) -> int:
 
 
 class Identifier:
-    """Per-track decoding and ID bookkeeping; call :meth:`update` once per frame after the tracker."""
+    """Per-track decoding and ID bookkeeping; :meth:`update` once per frame, after the tracker."""
 
     def __init__(
         self,
@@ -239,11 +246,17 @@ class Identifier:
         self.config = config or IdentifierConfig()
         self._factory = decoder_factory or _default_factory()
         self._prefix = {g.key: PrefixDatabase(g.ids, g.bits) for g in self.groups}
+        self._all_ids = frozenset().union(*(g.ids for g in self.groups))
+        self._prefix_enabled = self.config.use_prefix and (
+            len(self.groups) == 1 or self.config.prefix_with_mixed_codings
+        )
         self.states: dict[int, TrackIdentity] = {}
         self.events: list[IdentityEvent] = []
         self.unknown_ids = 0
         self.first_identified: dict[int, tuple[int, float]] = {}
-        """ID -> (frame, t) of its first identification on any track."""
+        """ID -> (frame, t) of its first identification on any track. An identification withdrawn by
+        a conflict (a wrong prefix) is removed again, so only IDs that held count."""
+        self._first_by: dict[int, int] = {}
 
     # -- bookkeeping -------------------------------------------------------------------------
     def _new_state(self, track: int) -> TrackIdentity:
@@ -305,12 +318,12 @@ class Identifier:
         ch.samples += 1
         for det in dets:
             did = _decoded_id(det)
-            if did not in self._prefix[g.key].ids:
+            if did not in self._all_ids:
                 self.unknown_ids += 1
                 self.events.append(IdentityEvent(frame, st.track, "unknown_id", did))
                 continue
             self._packet(frame, t, st, did)
-        if not self.config.use_prefix:
+        if not self._prefix_enabled:
             return
         bits = ch.decoder.partial_bits()
         n = -1 if bits is None else len(bits)
@@ -331,8 +344,12 @@ class Identifier:
         if st.first_frame is None:
             st.first_frame, st.first_t = frame, t
         self.events.append(IdentityEvent(frame, st.track, kind, st.id))
+        self._note_first(frame, t, st)
+
+    def _note_first(self, frame: int, t: float, st: TrackIdentity) -> None:
         if st.id is not None and st.id not in self.first_identified:
             self.first_identified[st.id] = (frame, t)
+            self._first_by[st.id] = st.track
 
     def _packet(self, frame: int, t: float, st: TrackIdentity, did: int) -> None:
         st.packets += 1
@@ -346,8 +363,9 @@ class Identifier:
                 old = st.id
                 st.id, st.source = (did if st.source == "prefix" else leader), "packet"
                 self.events.append(IdentityEvent(frame, st.track, "conflict", st.id, other=old))
-                if st.id not in self.first_identified:
-                    self.first_identified[st.id] = (frame, t)
+                if old is not None and self._first_by.get(old) == st.track:
+                    del self.first_identified[old], self._first_by[old]
+                self._note_first(frame, t, st)
             else:
                 self.events.append(IdentityEvent(frame, st.track, "conflict", st.id, other=did))
         else:

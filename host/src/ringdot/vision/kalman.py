@@ -9,9 +9,9 @@ the same covariance, so the two axes share one 2×2 covariance ``[[a, b], [b, c]
 variance, position-velocity covariance, velocity variance) for all time. The filter therefore runs
 on plain floats:
 
-    predict:  u += dt·du;  a += 2·dt·b + dt²·c + q·dt³/3;  b += dt·c + q·dt²/2;  c += q·dt update:
-    S = a + r;  K = (a/S, b/S);  u += K0·(z − u);  du += K1·(z − u);
-              a, b, c = (1 − K0)·a, (1 − K0)·b, c − b²/S
+    predict: u += dt·du;  a += 2·dt·b + dt²·c + q·dt³/3;  b += dt·c + q·dt²/2;  c += q·dt
+    update:  S = a + r;  K = (a/S, b/S);  u += K0·(z − u);  du += K1·(z − u);
+             a, b, c = (1 − K0)·a, (1 − K0)·b, c − b²/S
 """
 
 from __future__ import annotations

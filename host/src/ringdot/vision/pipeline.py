@@ -1,13 +1,11 @@
-"""Frames -> detections: detector, tracker and identifier in one object (dissertation §1.4, Figure
-1.7).
+"""Frames -> detections: detector, tracker and identifier in one object (§1.4, Figure 1.7).
 
 In-process use (the demo, ``ringdot run``)::
 
-    pipe = Pipeline(site) for fd in pipe.run(IteratorSource(renderer.frames(),
-    fps=site.protocol.fps_nominal)):
-        ...                      # fd: FrameDetections {frame, t, tracks: [TrackRecord(track, u, v,
-        area, intensity, id)]}
-    pipe.summary()               # frames, dropped, tracks, identified IDs with their first frame
+    pipe = Pipeline(site)
+    for fd in pipe.run(IteratorSource(renderer.frames(), fps=site.protocol.fps_nominal)):
+        ...  # FrameDetections {frame, t, tracks: [TrackRecord(track, u, v, area, intensity, id)]}
+    pipe.summary()  # frames, dropped, tracks, identified IDs with their first frame
 
 or frame by frame: ``pipe.process(index, t, image, dropped_before=0)``.
 """
@@ -83,6 +81,22 @@ def groups_from_site(site: Any) -> list[CodingGroup]:
     return [CodingGroup(k[0], k[1], k[2], k[3], frozenset(v)) for k, v in sorted(groups.items())]
 
 
+def dark_frames_bound(groups: Iterable[CodingGroup], base: int = 8) -> int:
+    """N_INVIS_MAX for a site: single-LED codings leave the beacon dark in some frames, and a track
+    must survive the longest dark run. RUPSOOK: at most LL (about 4 frames at SPB 3.6); UPSOOK: a
+    SPACE sampled in its off phase repeats for a run of 0 bits, up to B frames; UFSOOK: two frames
+    per bit, up to 2B. Ring/dot beacons are never dark."""
+    n = base
+    for g in groups:
+        if g.always_visible:
+            continue
+        if g.coding == "upsook":
+            n = max(n, g.bits + 3)
+        elif g.coding == "ufsook":
+            n = max(n, 2 * g.bits + 3)
+    return n
+
+
 class Pipeline:
     """Detector + tracker + identifier for one camera."""
 
@@ -102,7 +116,7 @@ class Pipeline:
         self.camera = camera
         self.groups = list(groups) if groups is not None else groups_from_site(site)
         self.detector = Detector(detector)
-        self.tracker = Tracker(tracker)
+        self.tracker = Tracker(tracker or TrackerConfig(n_invis_max=dark_frames_bound(self.groups)))
         self.identifier = Identifier(self.groups, identifier, decoder_factory)
         self.include_hidden = include_hidden
         self.frames = 0
@@ -112,9 +126,7 @@ class Pipeline:
     def process(
         self, index: int, t: float, image: np.ndarray, dropped_before: int = 0
     ) -> FrameDetections:
-        """Run one frame through the pipeline. ``dropped_before`` = frames missing since the previous
-        call.
-        """
+        """Run one frame; ``dropped_before`` = frames missing since the previous call."""
         if dropped_before:
             self.dropped += dropped_before
             self.dropped_events.append((index, dropped_before))

@@ -103,16 +103,23 @@ class VideoCaptureSource(FrameSource):
 
     def __init__(self, spec: int | str, fps: float | None = None) -> None:
         self.spec = spec
+        _quiet_opencv()
         if isinstance(spec, int):
             cap = cv2.VideoCapture(spec)
+            what = f"camera {spec}: cannot open (no such video device, or it is busy)"
         elif isinstance(spec, str) and ("!" in spec):
             cap = cv2.VideoCapture(spec, cv2.CAP_GSTREAMER)
+            what = f"{spec}: cannot open the GStreamer pipeline" + (
+                "" if _has_gstreamer() else " (this OpenCV build has no GStreamer support)"
+            )
         else:
             if not Path(str(spec)).exists():
                 raise RingdotError(f"{spec}: video file not found")
             cap = cv2.VideoCapture(str(spec))
+            what = f"{spec}: not a readable video file (or image folder)"
         if not cap.isOpened():
-            raise RingdotError(f"{spec}: cannot open as a camera, video file or GStreamer pipeline")
+            cap.release()
+            raise RingdotError(what)
         self.cap = cap
         reported = cap.get(cv2.CAP_PROP_FPS)
         self.fps = fps or (reported if reported and reported > 0 else None)
@@ -141,6 +148,21 @@ class VideoCaptureSource(FrameSource):
 
     def close(self) -> None:
         self.cap.release()
+
+
+def _quiet_opencv() -> None:
+    """Silence OpenCV's own warnings on failed opens; the error is reported as one line."""
+    try:
+        cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_ERROR)
+    except AttributeError:  # pragma: no cover - very old OpenCV
+        pass
+
+
+def _has_gstreamer() -> bool:
+    for line in cv2.getBuildInformation().splitlines():
+        if "GStreamer" in line:
+            return "YES" in line
+    return False
 
 
 _NUM = re.compile(r"(\d+)")

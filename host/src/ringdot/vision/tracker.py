@@ -56,7 +56,7 @@ class TrackerConfig:
 
 @dataclass
 class TrackSample:
-    """One frame of a track's history; ``blob`` is None when the track was not seen in that frame."""
+    """One frame of a track's history; ``blob`` is None when the track was not seen."""
 
     frame: int
     t: float
@@ -102,7 +102,7 @@ class Track:
 
 
 def merge_blobs(a: Blob, b: Blob) -> Blob:
-    """One blob made of two fragments: areas and intensities add, centroids combine with their weights."""
+    """One blob made of two fragments: areas and intensities add, centroids are weighted means."""
     area = a.area + b.area
     total = a.intensity_sum + b.intensity_sum
     x0, y0 = min(a.bbox[0], b.bbox[0]), min(a.bbox[1], b.bbox[1])
@@ -152,7 +152,9 @@ class Tracker:
             dist = np.linalg.norm(predicted[:, None, :] - measured[None, :, :], axis=2)
             cost = np.where(dist < cfg.d_max, dist, _FORBIDDEN)
             rows, cols = linear_sum_assignment(cost)
-            pairs = [(int(r), int(c)) for r, c in zip(rows, cols) if dist[r, c] < cfg.d_max]
+            pairs = [
+                (int(r), int(c)) for r, c in zip(rows, cols, strict=True) if dist[r, c] < cfg.d_max
+            ]
 
         paired_tracks = {r for r, _ in pairs}
         paired_blobs = {c for _, c in pairs}

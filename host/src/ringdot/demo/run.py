@@ -1,0 +1,213 @@
+"""The demo run: firmware traces -> rendered frames -> localiser -> results.
+
+1. **Firmware**: every beacon of the scenario runs the real firmware core in the native simulator
+   ``firmware/build/host/beacon-sim``, one process per beacon with its own factory configuration
+   (``--set beacon_id=... coding=rupsook ...``), virtual time, ``--duration``; each writes its LED
+   edge trace (SPEC §5).
+2. **Render** (in process): ``ringdot.sim.render.Renderer`` integrates those traces over every
+   exposure and draws the fisheye frames with noise, the glossy wall's mirror images, the racks and
+   the hidden beacon; it also gives the ground truth. Optionally the frames go to a lossless video.
+3. **Localise**: :class:`ringdot.demo.localizer.Localizer` (decode, track, identify, bearings,
+   RBL, pose filter), the same object ``ringdot run`` uses on real video.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ringdot.demo.localizer import FrameResult, Localizer, LocalizerConfig
+from ringdot.demo.scenario import Scenario
+from ringdot.errors import RingdotError
+from ringdot.progress import bar
+from ringdot.protocol.trace import EdgeTrace, read_trace
+from ringdot.sim.render import FrameTruth, Renderer
+
+REPO_ROOT = Path(__file__).resolve().parents[4]
+BEACON_SIM_ENV = "RINGDOT_BEACON_SIM"
+TRACE_MARGIN_S = 1.0  # traces run this much longer than the video (clock phases, ppm errors)
+
+
+def beacon_sim_path(build: bool = True) -> Path:
+    """The native firmware simulator: ``$RINGDOT_BEACON_SIM`` or ``firmware/build/host/beacon-sim``
+    of this checkout, built with make when missing (``build``)."""
+    env = os.environ.get(BEACON_SIM_ENV)
+    if env:
+        path = Path(env)
+        if not (path.is_file() and os.access(path, os.X_OK)):
+            raise RingdotError(f"{BEACON_SIM_ENV}={env}: not an executable file")
+        return path
+    path = REPO_ROOT / "firmware" / "build" / "host" / "beacon-sim"
+    if not path.exists() and build and shutil.which("make") and (REPO_ROOT / "firmware").is_dir():
+        subprocess.run(
+            ["make", "-s", "-C", str(REPO_ROOT / "firmware"), str(path)],
+            capture_output=True,
+            timeout=600,
+            check=False,
+        )
+    if not (path.is_file() and os.access(path, os.X_OK)):
+        raise RingdotError(
+            f"{path}: beacon-sim is missing (build it with `make -C firmware all`, "
+            f"or point {BEACON_SIM_ENV} at it)"
+        )
+    return path
+
+
+def beacon_sim_command(
+    sim: Path, scenario: Scenario, beacon_id: int, trace: Path, duration_s: float
+) -> list[str]:
+    """The beacon-sim command line of one beacon: its factory config, virtual time, a trace."""
+    cmd = [str(sim), "--trace", str(trace), "--duration", f"{duration_s:.6f}"]
+    for key, value in scenario.set_options(beacon_id).items():
+        cmd += ["--set", f"{key}={value}"]
+    return cmd
+
+
+def firmware_traces(
+    scenario: Scenario, directory: Path, duration_s: float | None = None
+) -> dict[int, EdgeTrace]:
+    """Run beacon-sim once per beacon (own ID and config via ``--set``) and read the traces back.
+
+    Trace ``directory/beacon-<id>.trace``; the header's id must be the configured one.
+    """
+    sim = beacon_sim_path()
+    directory.mkdir(parents=True, exist_ok=True)
+    duration = scenario.duration + TRACE_MARGIN_S if duration_s is None else duration_s
+    out: dict[int, EdgeTrace] = {}
+    progress = bar(len(scenario.site.beacons), "firmware (beacon-sim)")
+    try:
+        for b in scenario.site.beacons:
+            path = directory / f"beacon-{b.id}.trace"
+            cmd = beacon_sim_command(sim, scenario, b.id, path, duration)
+            res = subprocess.run(cmd, capture_output=True, text=True, timeout=120, check=False)
+            if res.returncode != 0 or not path.exists():
+                msg = (res.stderr or res.stdout).strip().splitlines()
+                raise RingdotError(
+                    f"{sim}: beacon {b.id} failed (exit {res.returncode})"
+                    + (f": {msg[-1]}" if msg else "")
+                )
+            trace = read_trace(path)
+            got = int(trace.header.get("id", -1))
+            if got != b.id:
+                raise RingdotError(f"{path}: trace header id={got}, configured {b.id}")
+            out[b.id] = trace
+            progress.update(1)
+    finally:
+        progress.close()
+    return out
+
+
+def demo_config(scenario: Scenario) -> LocalizerConfig:
+    """Localiser settings of the demo: the defaults, exactly what ``ringdot run`` uses."""
+    return LocalizerConfig()
+
+
+def make_renderer(scenario: Scenario, sources: dict[int, EdgeTrace]) -> Renderer:
+    """The scenario's renderer (frames and ground truth) driven by ``sources``."""
+    return Renderer(
+        scenario.site,
+        scenario.camera,
+        scenario.trajectory,
+        sources,
+        scenario.settings,
+        mirrors=list(scenario.mirrors),
+        occluders=list(scenario.occluders),
+        hidden=list(scenario.hidden),
+        duration=scenario.duration,
+    )
+
+
+@dataclass
+class DemoRun:
+    """What a demo run produced, for :mod:`ringdot.demo.report`."""
+
+    scenario: Scenario
+    results: list[FrameResult]
+    truths: list[FrameTruth]
+    pipeline_summary: dict
+    seconds: dict[str, float] = field(default_factory=dict)
+    """Wall-clock seconds per stage: ``firmware``, ``render``, ``localize``."""
+    snapshot: tuple[np.ndarray, FrameResult, FrameTruth] | None = None
+    """(image, result, truth) of the frame chosen for the annotated PNG."""
+    video: Path | None = None
+
+
+def snapshot_time(scenario: Scenario) -> float:
+    """When the annotated frame is taken: in the middle of the hidden interval (the hidden beacon,
+    the mirror images and the racks' shadows all show), else mid-run."""
+    if scenario.hidden:
+        h = scenario.hidden[0]
+        return 0.5 * (h.t_start + h.t_end)
+    return 0.5 * scenario.duration
+
+
+def run_demo(
+    scenario: Scenario,
+    workdir: Path,
+    config: LocalizerConfig | None = None,
+    video: Path | None = None,
+) -> DemoRun:
+    """Firmware traces into ``workdir/traces``, then render and localise every frame."""
+    seconds: dict[str, float] = {}
+    t0 = time.perf_counter()
+    sources = firmware_traces(scenario, workdir / "traces")
+    seconds["firmware"] = time.perf_counter() - t0
+
+    renderer = make_renderer(scenario, sources)
+    localizer = Localizer(scenario.site, scenario.camera, config)
+    sink = None
+    if video is not None:
+        from ringdot.sim.frame_writer import FrameSink
+
+        sink = FrameSink(
+            video, scenario.camera.width, scenario.camera.height, renderer.fps, 8
+        )
+    t_snap = snapshot_time(scenario)
+    results: list[FrameResult] = []
+    truths: list[FrameTruth] = []
+    snapshot = None
+    t_render = t_loc = 0.0
+    last_index = None
+    progress = bar(len(renderer), "render + localise")
+    try:
+        for pos in range(len(renderer)):
+            a = time.perf_counter()
+            image, truth = renderer.render(pos)
+            b = time.perf_counter()
+            dropped = 0 if last_index is None else max(0, truth.frame - last_index - 1)
+            last_index = truth.frame
+            res = localizer.process(truth.frame, truth.t, image, dropped)
+            c = time.perf_counter()
+            t_render += b - a
+            t_loc += c - b
+            results.append(res)
+            truths.append(truth)
+            if snapshot is None and truth.t >= t_snap:
+                snapshot = (image.copy(), res, truth)
+            if sink is not None:
+                sink.write(image)
+            progress.update(1)
+    except BaseException:
+        if sink is not None:
+            sink.abort()
+        raise
+    finally:
+        progress.close()
+    written = sink.close() if sink is not None else None
+    seconds["render"] = t_render
+    seconds["localize"] = t_loc
+    return DemoRun(
+        scenario=scenario,
+        results=results,
+        truths=truths,
+        pipeline_summary=localizer.summary(),
+        seconds=seconds,
+        snapshot=snapshot,
+        video=written,
+    )
