@@ -1,7 +1,9 @@
 /* edgegen.c - per-channel edge stream, SPEC §4, in split Q16 arithmetic. */
 #include "edgegen.h"
 
-enum { EG_START = 0, EG_IN = 1, EG_CONST = 2 };
+/* States: at a packet start; inside a constant channel's packet; inside a symbol whose next event
+ * is its end (LEVEL), a chip boundary (CARRIER) or an HF toggle (HF). */
+enum { EG_START = 0, EG_CONST = 1, EG_LEVEL = 2, EG_CARRIER = 3, EG_HF = 4 };
 
 /* (*t, *f) += (dt, df): a Q16 time split in whole ticks and a 16-bit fraction. */
 static inline void q16_add(uint32_t *t, uint16_t *f, uint32_t dt, uint16_t df) {
@@ -31,7 +33,7 @@ void rd_eg_start(rd_eg *g, uint32_t tick0) {
     g->sym = 0;
     g->state = EG_START;
     g->level = 0;
-    g->logical = 0;
+    g->k = 0;
 }
 
 void rd_eg_restart(rd_eg *g) {
@@ -43,69 +45,79 @@ void rd_eg_restart(rd_eg *g) {
 /* Sets up symbol g->sym starting at S = (s_tick, s_frac); returns its first logical level. */
 static uint8_t begin_symbol(rd_eg *g, const rd_program *p) {
     const rd_symkind *d = &p->kind[rd_program_kind_of(p, g->sym)];
+    g->k = d;
     g->chip = 1;
     g->o_tick = 0;
     g->o_frac = 0;
     g->acc = 0;
     if (d->type == RD_KIND_HF) {
+        g->state = EG_HF;
         g->end_tick = q16_tick(g->s_tick, g->s_frac, p->p_tick, p->p_frac);
         g->hf_next = g->s_tick + p->hf_half;
         return 1;
     }
+    g->state = d->type == RD_KIND_CARRIER ? EG_CARRIER : EG_LEVEL;
     return d->first;
 }
 
 uint8_t rd_eg_next(rd_eg *g, const rd_program *p, uint8_t ch, rd_edge *e) {
-    if (g->state == EG_START) {
-        g->sym = 0;
-        g->logical = begin_symbol(g, p);
-        g->level = map_level(p, ch, g->logical);
-        g->state = p->mask[ch] ? EG_IN : EG_CONST;
-        e->tick = g->s_tick; /* every packet's first edge is returned, changed or not */
-        e->level = g->level;
-        return RD_EG_EDGE;
-    }
-    if (g->state == EG_CONST) { /* nothing changes inside the packet: jump to its end */
-        q16_add(&g->s_tick, &g->s_frac, p->pk_tick, p->pk_frac);
-        g->sym = 0;
-        g->state = EG_START;
-        return RD_EG_PACKET_END;
-    }
     for (;;) {
-        const rd_symkind *d = &p->kind[rd_program_kind_of(p, g->sym)];
-        uint32_t t;
-        if (d->type == RD_KIND_CARRIER && g->chip < d->chips) {
-            /* chip i offset floor(i P / c) = previous + q + carry of (i r mod c) */
-            q16_add(&g->o_tick, &g->o_frac, d->q_tick, d->q_frac);
-            g->acc = (uint16_t)(g->acc + d->r);
-            if (g->acc >= d->chips) {
-                g->acc = (uint16_t)(g->acc - d->chips);
-                q16_add(&g->o_tick, &g->o_frac, 0, 1);
+        /* Fast paths first: inside a symbol every event of a non-constant channel is a level
+         * change (an HF toggle or a chip boundary), so the level just toggles. */
+        if (g->state == EG_HF) {
+            uint32_t t = g->hf_next;
+            if ((int32_t)(g->end_tick - t) > 0) { /* t < floor(S_{k+1} / 65536) */
+                g->hf_next = t + p->hf_half;
+                g->level ^= 1u;
+                e->tick = t;
+                e->level = g->level;
+                return RD_EG_EDGE;
             }
-            t = q16_tick(g->s_tick, g->s_frac, g->o_tick, g->o_frac);
-            g->logical = (uint8_t)(d->first ^ (g->chip & 1u));
-            g->chip++;
-        } else if (d->type == RD_KIND_HF &&
-                   (uint32_t)(g->hf_next - g->s_tick) < (uint32_t)(g->end_tick - g->s_tick)) {
-            t = g->hf_next;
-            g->hf_next += p->hf_half;
-            g->logical ^= 1u;
-        } else { /* symbol complete: S_{k+1} = S_k + P, exactly */
-            q16_add(&g->s_tick, &g->s_frac, p->p_tick, p->p_frac);
-            if (++g->sym == p->nsym) {
-                g->sym = 0;
-                g->state = EG_START;
-                return RD_EG_PACKET_END;
+        } else if (g->state == EG_CARRIER) {
+            const rd_symkind *d = g->k;
+            if (g->chip < d->chips) {
+                /* chip i offset floor(i P / c) = previous + q + carry of (i r mod c) */
+                q16_add(&g->o_tick, &g->o_frac, d->q_tick, d->q_frac);
+                g->acc = (uint16_t)(g->acc + d->r);
+                if (g->acc >= d->chips) {
+                    g->acc = (uint16_t)(g->acc - d->chips);
+                    q16_add(&g->o_tick, &g->o_frac, 0, 1);
+                }
+                g->chip++;
+                g->level ^= 1u;
+                e->tick = q16_tick(g->s_tick, g->s_frac, g->o_tick, g->o_frac);
+                e->level = g->level;
+                return RD_EG_EDGE;
             }
-            g->logical = begin_symbol(g, p);
-            t = g->s_tick;
+        } else if (g->state == EG_START) {
+            g->sym = 0;
+            uint8_t logical = begin_symbol(g, p);
+            g->level = map_level(p, ch, logical);
+            if (!p->mask[ch])
+                g->state = EG_CONST;
+            e->tick = g->s_tick; /* every packet's first edge is returned, changed or not */
+            e->level = g->level;
+            return RD_EG_EDGE;
+        } else if (g->state == EG_CONST) { /* nothing changes inside the packet: to its end */
+            q16_add(&g->s_tick, &g->s_frac, p->pk_tick, p->pk_frac);
+            g->sym = 0;
+            g->state = EG_START;
+            return RD_EG_PACKET_END;
         }
-        uint8_t lvl = map_level(p, ch, g->logical);
+        /* the symbol is complete: S_{k+1} = S_k + P, exactly */
+        q16_add(&g->s_tick, &g->s_frac, p->p_tick, p->p_frac);
+        if (++g->sym == p->nsym) {
+            g->sym = 0;
+            g->state = EG_START;
+            return RD_EG_PACKET_END;
+        }
+        uint8_t lvl = map_level(p, ch, begin_symbol(g, p));
         if (lvl != g->level) {
             g->level = lvl;
-            e->tick = t;
+            e->tick = g->s_tick;
             e->level = lvl;
             return RD_EG_EDGE;
         }
+        /* same level at the symbol start: go on with the symbol's first inner event */
     }
 }

@@ -26,18 +26,18 @@
 #include "program.h"
 
 typedef struct rd_eg {
-    uint32_t s_tick;   /* S_k of the current symbol, whole ticks (wrapping) */
-    uint32_t o_tick;   /* offset of the next chip boundary, floor(i P / c), whole ticks */
-    uint32_t end_tick; /* HF symbols: floor(S_{k+1} / 65536) */
-    uint32_t hf_next;  /* HF symbols: tick of the next toggle */
-    uint16_t s_frac;   /* fraction of S_k (2^-16 tick) */
-    uint16_t o_frac;   /* fraction of the chip offset */
-    uint16_t acc;      /* i r mod c */
-    uint16_t chip;     /* index of the next chip boundary within the symbol */
-    uint8_t sym;       /* symbol index within the packet */
-    uint8_t state;     /* internal */
-    uint8_t level;     /* level of the channel after the last returned edge */
-    uint8_t logical;   /* logical level (before led_keys) after the last step */
+    uint32_t s_tick;     /* S_k of the current symbol, whole ticks (wrapping) */
+    uint32_t o_tick;     /* offset of the next chip boundary, floor(i P / c), whole ticks */
+    uint32_t end_tick;   /* HF symbols: floor(S_{k+1} / 65536) */
+    uint32_t hf_next;    /* HF symbols: tick of the next toggle */
+    uint16_t s_frac;     /* fraction of S_k (2^-16 tick) */
+    uint16_t o_frac;     /* fraction of the chip offset */
+    uint16_t acc;        /* i r mod c */
+    uint16_t chip;       /* index of the next chip boundary within the symbol */
+    const rd_symkind *k; /* kind of the current symbol */
+    uint8_t sym;         /* symbol index within the packet */
+    uint8_t state;       /* internal */
+    uint8_t level;       /* level of the channel after the last returned edge */
 } rd_eg;
 
 enum { RD_EG_PACKET_END = 0, RD_EG_EDGE = 1 };

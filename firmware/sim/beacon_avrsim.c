@@ -113,6 +113,7 @@ static uint8_t latch[2], shown[2];
 static int timer_running, program_started;
 static uint64_t timer_start_cycle, program_start_cycle;
 static unsigned resets, timer_starts;
+static uint64_t dbg_last_match[2]; /* AVRSIM_DEBUG_OCR: interrupt latency probe */
 
 static uint8_t com_mode(uint8_t ch) {
     return (avr->data[A_TCCR1A] >> com_shift[ch]) & 3u;
@@ -161,6 +162,7 @@ static void on_compare(struct avr_irq_t *irq, uint32_t value, void *param) {
         return;
     }
     latch[ch] = value & 1u;
+    dbg_last_match[ch] = avr->cycle - phase;
     update_pin(ch, avr->cycle - phase - 1u); /* minus one: the counter value at the match */
 }
 
@@ -243,6 +245,13 @@ static void hook_tccr1c(avr_t *a, avr_io_addr_t addr, uint8_t v, void *param) {
         }
         update_pin(ch, a->cycle);
     }
+}
+
+static wrapped w_ocr1al, w_ocr1bl;
+static void hook_ocr_dbg(avr_t *a, avr_io_addr_t addr, uint8_t v, void *param) {
+    call_orig(a, addr, v, param);
+    int ch = addr == A_OCR1BL;
+    fprintf(stderr, "ocr ch=%d at +%llu after match\n", ch, (unsigned long long)(a->cycle - dbg_last_match[ch]));
 }
 
 static void hook_eecr(avr_t *a, avr_io_addr_t addr, uint8_t v, void *param) {
@@ -745,6 +754,10 @@ int main(int argc, char **argv) {
     wrap_write(A_TCCR1A, hook_tccr1a, &w_tccr1a);
     wrap_write(A_TCCR1B, hook_tccr1b, &w_tccr1b);
     wrap_write(A_EECR, hook_eecr, &w_eecr);
+    if (getenv("AVRSIM_DEBUG_OCR")) {
+        wrap_write(A_OCR1AL, hook_ocr_dbg, &w_ocr1al);
+        wrap_write(A_OCR1BL, hook_ocr_dbg, &w_ocr1bl);
+    }
     avr_register_io_write(avr, A_TCCR1C, hook_tccr1c, NULL);
     avr_register_io_write(avr, A_GPIOR2, hook_gpior2, NULL);
     core_reset = avr->reset;

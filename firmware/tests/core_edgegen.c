@@ -186,8 +186,10 @@ static void test_restart(void) {
 
 int main(void) {
     test_against_reference();
+    CHECK_EQ_U64(rd_nonincreasing_edges, 0);
     test_million_symbols();
     test_packet_starts();
     test_restart();
+    CHECK_EQ_U64(rd_nonincreasing_edges, 0);
     TEST_DONE("core_edgegen");
 }

@@ -54,11 +54,15 @@ static inline void chev_push(rd_chev *c, uint64_t tick, uint8_t level) {
     c->n++;
 }
 
+/* Edges a generator returned at or before the tick of the previous one (must stay 0: a channel's
+ * edges are strictly increasing, the compare unit can make only one edge per tick). */
+static uint64_t rd_nonincreasing_edges __attribute__((unused));
+
 /* Runs channel ch of p from tick 0 over `packets` packets with the real generator. Records every
  * returned edge (no-op edges included, so the caller sees packet starts) and returns the 64-bit
- * end tick. `max_gap` (may be NULL) receives the largest tick distance between returned edges. */
+ * end tick. `packet_starts` (may be NULL) counts the edges returned first in a packet. */
 static inline uint64_t run_channel(const rd_program *p, uint8_t ch, uint64_t packets, rd_chev *out,
-                                   uint64_t *first_of_packet_ok) {
+                                   uint64_t *packet_starts) {
     rd_eg g;
     rd_edge e;
     uint64_t base = 0; /* 64-bit reconstruction of the wrapping 32-bit ticks */
@@ -72,10 +76,13 @@ static inline uint64_t run_channel(const rd_program *p, uint8_t ch, uint64_t pac
             expect_packet_start = 1;
             continue;
         }
-        base += (uint32_t)(e.tick - last);
+        uint32_t step = (uint32_t)(e.tick - last);
+        if (out->n && (step == 0 || step > 0x80000000u))
+            rd_nonincreasing_edges++;
+        base += step;
         last = e.tick;
-        if (expect_packet_start && first_of_packet_ok)
-            *first_of_packet_ok += 1;
+        if (expect_packet_start && packet_starts)
+            *packet_starts += 1;
         expect_packet_start = 0;
         chev_push(out, base, e.level);
     }

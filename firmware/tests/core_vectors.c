@@ -183,6 +183,11 @@ int main(int argc, char **argv) {
         free(names[i]);
     }
     free(names);
+    if (rd_nonincreasing_edges) {
+        fprintf(stderr, "core_vectors: %llu edges not after the previous edge of their channel\n",
+                (unsigned long long)rd_nonincreasing_edges);
+        failed++;
+    }
     if (failed) {
         fprintf(stderr, "core_vectors: %zu of %zu vector files failed\n", failed, n);
         return 1;

@@ -119,6 +119,23 @@ def test_random_phases_rates_exposures_noise_all_covered():
     assert misses == 0
 
 
+def test_threshold_off_the_middle_and_long_exposure():
+    # a user threshold at 30 % of the swing with 0.6 ms exposures: H reads shorter than L, the fit's
+    # free duty absorbs it; the counter only counts level changes and is unaffected
+    timing = _timing(9, "long", 3.6)
+    m = spb.packet_symbols(9, "long")
+    packet = encode("spb", 0, 9, led_keys="both")
+    x, _ = sampling.sample(
+        EdgeTrace.from_packet(packet, timing), 250, 29.97, exposure_s=600e-6, start_s=0.2,
+        low=40, high=160, noise_sigma=2.0, rng=4,
+    )  # fmt: skip
+    true_pattern, _ = _truth(timing, 29.97, m)
+    r = spb.measure(x, m_symbols=m, threshold=40 + 0.3 * 120)
+    assert abs(r.fit.spb - true_pattern) <= r.fit.uncertainty
+    assert abs(r.count.spb - true_pattern) <= r.count.uncertainty
+    assert r.fit.uncertainty < r.count.uncertainty
+
+
 def test_phase_fit_reaches_0_01_in_fewer_frames():
     for header, cam_fps in (("long", 29.97), ("short", 29.97), ("long", 30.02)):
         m = spb.packet_symbols(9, header)

@@ -180,3 +180,14 @@ def test_roi_detector_equals_full_frame_on_rendered_fisheye_frames() -> None:
             assert_same_blobs(ref, det.detect(img))
             total += len(ref)
         assert total >= 12 * len(frames)
+
+
+def test_min_area_drops_small_components_in_both_implementations() -> None:
+    rng = np.random.default_rng(21)
+    img = _scene(rng, 200, 260, 25)
+    img[rng.integers(0, 200, 40), rng.integers(0, 260, 40)] = 255  # isolated hot pixels
+    cfg = DetectorConfig(min_area=30)
+    ref = full_frame_blobs(img, cfg)
+    assert all(b.area >= 30 for b in ref)
+    assert len(ref) < len(full_frame_blobs(img, DetectorConfig()))
+    assert_same_blobs(ref, Detector(cfg).detect(img))

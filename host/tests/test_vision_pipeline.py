@@ -92,3 +92,22 @@ def test_track_survives_the_longest_dark_run_of_the_coding() -> None:
     assert dark_frames_bound([g("ufsook", "both", 9), g("rupsook", "ring")]) == 21
     pipe = Pipeline(groups=[g("ufsook", "both", 9)], decoder_factory=NullDecoder)
     assert pipe.tracker.config.n_invis_max == 21
+
+
+def test_annotation_draws_tracks_and_ids_on_a_colour_copy() -> None:
+    from ringdot.vision.annotate import draw_annotations
+    from ringdot.vision.detections import FrameDetections, TrackRecord
+
+    img = np.zeros((100, 140), np.uint16)
+    fd = FrameDetections(
+        3,
+        0.1,
+        [TrackRecord(0, 40.0, 50.0, 30, 900.0, 7, True), TrackRecord(1, 100.0, 20.0, 10, 5.0)],
+    )
+    out = draw_annotations(img, fd)
+    assert out.shape == (100, 140, 3) and out.dtype == np.uint8
+    assert img.max() == 0  # the input is not touched
+    green = (out[:, :, 1] > 200) & (out[:, :, 0] < 50) & (out[:, :, 2] < 50)
+    assert green[40:60, 30:50].any()  # confirmed ID: green circle around (40, 50)
+    orange = (out[:, :, 2] > 200) & (out[:, :, 0] < 50)
+    assert orange[10:30, 90:110].any()  # unidentified track

@@ -11,7 +11,7 @@ from ringdot.errors import RingdotError
 def register(reg: Any) -> None:
     p = reg.subcommand("sim", "montecarlo", "Monte Carlo error studies of RBL (§7.3.1) or HIAL (§6.1)", run)
     p.add_argument("study", choices=("rbl", "hial"), help="which study")
-    p.add_argument("--realisations", type=int, help="noise realisations per test point (rbl 20, hial 10)")
+    p.add_argument("--realisations", type=int, help="noise realisations per test point (default rbl 4, hial 10; the thesis used 20 and 800)")
     p.add_argument("--grid-half", type=int, default=11, help="rbl: test grid -N..N m (default 11: 23 x 23)")
     p.add_argument("--outliers", default="0,1,3,5", help="rbl: outlier counts, comma separated")
     p.add_argument("--mex-step", type=float, default=0.02, help="rbl: MEX grid resolution (m)")
@@ -39,7 +39,7 @@ def run(args: argparse.Namespace) -> int:
         methods = ("rbl", "lsq", "oracle") if args.no_mex else ("rbl", "mex", "lsq", "oracle")
         cfg = mc.RblStudyConfig(
             grid_half=args.grid_half,
-            realisations=args.realisations or 20,
+            realisations=args.realisations or 4,
             outliers=outliers,
             mex_step=args.mex_step,
             methods=methods,

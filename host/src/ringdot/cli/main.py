@@ -28,6 +28,15 @@ class _Parser(argparse.ArgumentParser):
         raise SystemExit(EXIT_BAD_INPUT)
 
 
+# One-line descriptions of the command groups whose members come from several modules.
+GROUP_HELP = {
+    "analyze": "predict link behaviour: RUPSOOK design, UPSOOK outages, UFSOOK bit error rate",
+    "protocol": "encode beacon IDs to symbols, decode per-frame sample files",
+    "sim": "simulations: PER maps, scene rendering, Monte Carlo positioning studies",
+    "spb": "samples-per-bit bench: measure SPB, calibrate a beacon's symbol clock",
+}
+
+
 class Registry:
     """Where command modules add their commands: top-level ones and members of groups (``sim per-map``)."""
 
@@ -49,7 +58,7 @@ class Registry:
     def subcommand(
         self, group: str, name: str, help: str, func: Callable[[argparse.Namespace], int | None]
     ) -> _Parser:
-        p = self.group(group, f"{group} commands").add_parser(name, help=help, description=help)
+        p = self.group(group, GROUP_HELP.get(group, f"{group} commands")).add_parser(name, help=help, description=help)
         p.set_defaults(func=func)
         return p
 

@@ -81,6 +81,8 @@ class FrameResult:
     detections: FrameDetections
     ids: list[int]
     """Beacon IDs of the observations handed to RBL (order of ``azimuth``)."""
+    tracks: list[int]
+    """Track number of each observation."""
     azimuth: np.ndarray
     elevation: np.ndarray
     uv: np.ndarray
@@ -271,7 +273,10 @@ class Localizer:
             if pose.z is None and raw.valid:
                 pose.z = raw.z
             self._history = (self._history + [(float(t), pose)])[-2:]
-        return FrameResult(index, float(t), fd, ids, az, el, uv, sorted(renamed), raw, pose)
+        tracks = [named[i].track for i in ids]
+        return FrameResult(
+            index, float(t), fd, ids, tracks, az, el, uv, sorted(renamed), raw, pose
+        )
 
     def summary(self) -> dict[str, Any]:
         """The vision pipeline's summary (frames, dropped, tracks, identified IDs, events)."""

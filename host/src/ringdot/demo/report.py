@@ -142,8 +142,8 @@ def identification(
                 continue
             if view.kind == "reflection":
                 reflection_frames += 1
-                if int(r.id) in res.ids:
-                    # was the mirror image (not the beacon) the observation handed to RBL?
+                if r.track in res.tracks:
+                    # the mirror image (not the beacon) was the observation handed to RBL
                     reflection_used += 1
                 continue
             first_id.setdefault(int(r.id), truth.t)
@@ -183,7 +183,12 @@ def outlier_counts(results: Sequence[FrameResult]) -> dict[str, int]:
     """Observations handed to RBL and how many it rejected as outliers (raw, per-frame poses)."""
     obs = sum(len(r.ids) for r in results)
     rejected = sum(len(r.raw.outliers) for r in results if r.raw.valid)
-    return {"observations": int(obs), "outliers_rejected": int(rejected)}
+    named = sum(len(r.backprojected) for r in results)
+    return {
+        "observations": int(obs),
+        "outliers_rejected": int(rejected),
+        "backprojected_observations": int(named),
+    }
 
 
 def demo_summary(run: Any) -> dict[str, Any]:
@@ -260,7 +265,8 @@ def summary_table(s: Mapping[str, Any]) -> str:
         f"({s['beacons_in_view']} came into view), wrong IDs {s['wrong_ids']}, "
         f"mirror-image frames with an ID {s['reflection_id_frames']} "
         f"(used for positioning {s['reflection_observations_used']}), "
-        f"RBL outliers rejected {s['outliers_rejected']}/{s['observations']}",
+        f"RBL outliers rejected {s['outliers_rejected']}/{s['observations']}, "
+        f"named by back-projection {s['backprojected_observations']}",
         f"  speed: {s['fps']:.1f} frames/s end to end (render {s['render_fps']:.1f}, "
         f"decode+locate {s['localize_fps']:.1f}); firmware traces "
         f"{s['seconds'].get('firmware', 0):.2f} s",

@@ -12,14 +12,16 @@ Two estimators are provided:
 * :func:`estimate_count` — the counter method of eq. 5.24: ``SPB = N_f/N_b ± 1/N_b`` (frames
   per full bit).
 * :func:`estimate_phase_fit` — ours: an equivalent-time phase-line fit. Each run of equal
-  binarized samples is one half period of the pattern, so after unwrapping (the half-period index
-  increases by one at every level change) each frame ``k`` of run ``n`` satisfies
-  ``n/2 ≤ p + k·u ≤ (n+1)/2``. These are linear constraints on ``(p, u)``; two tiny linear
-  programs give the exact interval of steps that explain every sample (a digital straight-line
-  recognition). Its width shrinks like ``1/K²`` in the number of frames ``K``, whereas the
-  counter's ``1/N_b`` shrinks like ``1/K``, so it reaches ±0.01 several times sooner. A small
-  slack (``edge_margin``) tolerates samples taken right at an edge that the threshold put on the
-  wrong side.
+  binarized samples is one half of a period of the pattern, so after unwrapping (the run index
+  increases by one at every level change) each frame ``k`` satisfies
+  ``j ≤ p + k·u ≤ j + d`` for an H run of period ``j`` and ``j + d ≤ p + k·u ≤ j + 1`` for an L
+  run (``d``: the share of a period read as H, ½ up to threshold offset and exposure blur). These
+  are linear constraints on ``(p, u, d)``; two tiny linear programs give the exact interval of
+  steps that explain every sample (a digital straight-line recognition). Its width shrinks like
+  ``1/K²`` in the number of frames ``K``, whereas the counter's ``1/N_b`` shrinks like ``1/K``, so
+  it reaches ±0.01 several times sooner. A slack, from a floor (``edge_margin``) and from the
+  noise and ramp width measured in the record itself (:func:`signal_stats`), tolerates samples
+  taken right at an edge that noise put on the wrong side of the threshold.
 
 The protocol SPB that a RUPSOOK packet of ``M`` symbols will see with the same ``T_B`` and camera
 follows from eq. 5.3/5.21: ``T_CAM = T_B (M + c)``, ``SPB = 2/c``. With even ``M`` the packet
@@ -319,11 +321,14 @@ def noise_margin(sigma: float, ramp: float, k: float = 4.0) -> float:
     return k * sigma * ramp
 
 
-def duty_tolerance(sigma: float, ramp: float) -> float:
-    """How far the H share of a period may be from ½: a threshold off the middle by up to
-    ``0.1 + 3σ`` of the swing moves both edges of a ramp of width ``r``; plus 1 % for LED rise/fall
-    asymmetry."""
-    return min(0.48, 2.0 * ramp * (0.1 + 3.0 * sigma) + 0.01)
+def duty_tolerance(sigma: float, ramp: float, offset: float = 0.0) -> float:
+    """How far the H share of a period may be from ½.
+
+    A threshold off the middle of the swing by ``offset`` (plus an allowance of ``0.1 + 3σ`` for the
+    level estimates) moves both edges of a ramp of width ``r``; 1 % more covers LED rise/fall
+    asymmetry.
+    """
+    return min(0.48, 2.0 * ramp * (abs(offset) + 0.1 + 3.0 * sigma) + 0.01)
 
 
 def estimate_phase_fit(
@@ -419,7 +424,12 @@ def fit_params(samples: np.ndarray, threshold: float | None = None) -> dict[str,
     x = np.asarray(samples, dtype=float).ravel()
     q = default_threshold(x) if threshold is None else float(threshold)
     sigma, ramp = signal_stats(x, q)
-    return {"noise_slack": noise_margin(sigma, ramp), "duty_tol": duty_tolerance(sigma, ramp)}
+    lo, hi = np.percentile(x, [1.0, 99.0])
+    offset = (q - 0.5 * (lo + hi)) / (hi - lo) if hi > lo else 0.0
+    return {
+        "noise_slack": noise_margin(sigma, ramp),
+        "duty_tol": duty_tolerance(sigma, ramp, float(offset)),
+    }
 
 
 def running_estimates(

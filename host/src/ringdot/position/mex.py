@@ -32,6 +32,34 @@ def _cost(xy: np.ndarray, az: np.ndarray, gx: np.ndarray, gy: np.ndarray) -> tup
     return np.mean(eps * eps, axis=1), phi
 
 
+class _GridCache:
+    """Directions beta_i from every point of a fixed grid to every beacon (independent of the
+    measurements, so repeated estimates with the same beacons and area reuse them)."""
+
+    def __init__(self) -> None:
+        self.key: tuple | None = None
+
+    def get(self, xy: np.ndarray, box: tuple, step: float):
+        key = (xy.tobytes(), box, step)
+        if key != self.key:
+            gx, gy = _grid(*box, step)
+            beta = np.arctan2(xy[None, :, 1] - gy[:, None], xy[None, :, 0] - gx[:, None])
+            self.key, self.val = key, (gx, gy, beta, np.cos(beta), np.sin(beta))
+        return self.val
+
+
+_COARSE = _GridCache()
+
+
+def _cost_cached(cache, az: np.ndarray):
+    """E_ref and heading on a cached grid: the circular mean needs only two matrix products."""
+    gx, gy, beta, cb, sb = cache
+    ca, sa = np.cos(az), np.sin(az)
+    phi = np.arctan2(sb @ ca - cb @ sa, cb @ ca + sb @ sa)  # sum of sin/cos(beta - alpha)
+    eps = (phi[:, None] - beta + az[None, :] + np.pi) % TWO_PI - np.pi
+    return np.mean(eps * eps, axis=1), phi
+
+
 def _grid(x0: float, x1: float, y0: float, y1: float, step: float) -> tuple[np.ndarray, np.ndarray]:
     xs = np.arange(x0, x1 + 0.5 * step, step)
     ys = np.arange(y0, y1 + 0.5 * step, step)
@@ -83,8 +111,9 @@ def locate_mex(
         while levels[-1] / 5.0 > step * 1.0001:
             levels.append(levels[-1] / 5.0)
         levels.append(float(step))
-        gx, gy = _grid(*b, levels[0])
-        e, phi = _cost(xy, az, gx, gy)
+        cache = _COARSE.get(xy, b, levels[0])
+        gx, gy = cache[0], cache[1]
+        e, phi = _cost_cached(cache, az)
         keep = np.argsort(e)[: max(1, candidates)]
         cand = [(float(e[k]), float(gx[k]), float(gy[k]), float(phi[k])) for k in keep]
         for prev, cur in zip(levels[:-1], levels[1:]):

@@ -63,7 +63,9 @@ class LookupDecoder:
     blinking of bit 1, which aliases to f_CAM/2 and alternates H, L, H, …). A segment of k bits
     lasts k·``samples_per_bit`` ± ``tolerance`` samples; anything else (or a non-alternating
     oscillation) clears the bit history. When the history ends with 1110 + ID + 111 and the
-    following constant segment is long enough to be a 0, the packet is complete.
+    following constant segment is long enough to be a 0, the packet is complete. A fixed
+    ``threshold`` replaces the middle of the range (the half-brightness level) in that rule;
+    ``samples_per_bit`` is f_CAM·P (25/5.5 at the default timing).
     """
 
     def __init__(

@@ -49,7 +49,7 @@ def rbl_beacons() -> np.ndarray:
 @dataclass
 class RblStudyConfig:
     grid_half: int = 11  # test grid -grid_half..grid_half m, 1 m steps (23 x 23)
-    realisations: int = 20
+    realisations: int = 4  # per test point (the thesis: 20; --realisations 20)
     outliers: tuple[int, ...] = (0, 1, 3, 5)
     delta_alpha_d_deg: float = 0.4
     beacon_width: float = 0.03
