@@ -1,11 +1,10 @@
-"""CLI round trips: bearings -> poses JSONL (null fields for invalid poses), Monte Carlo, errors exit 2."""
+"""CLI round trips: bearings -> poses JSONL (nulls when invalid), Monte Carlo, errors exit 2."""
 
 import json
 import math
 
 import numpy as np
 import pytest
-
 from ringdot.cli.main import main
 from ringdot.position import predict_bearings
 
@@ -94,7 +93,7 @@ def test_bearings_to_poses_round_trip(files, method, capsys):
 
 
 def test_filter_and_plot(files, capsys):
-    d, truth = files
+    d, _ = files
     rc = main(
         [
             "locate",
@@ -233,3 +232,42 @@ def test_detections_with_camera_model_and_gravity(tmp_path, capsys):
         math.hypot(rec["x"] - 1.2, rec["y"] - 1.6) < 1e-6 and abs(rec["z"] - 0.1) < 1e-6
     )
     assert abs(wrap_h(rec["heading"] - 0.8)) < 1e-6
+
+
+def test_unknown_ids_are_outliers_and_bad_options_exit_2(files, capsys):
+    d, truth = files
+    lines = (d / "b.jsonl").read_text().splitlines()
+    rec = json.loads(lines[0])
+    rec["obs"].append({"id": 77, "azimuth": 0.3})  # not in the site
+    (d / "u.jsonl").write_text(json.dumps(rec) + "\n")
+    rc = main(
+        [
+            "locate",
+            "--bearings",
+            str(d / "u.jsonl"),
+            "--site",
+            str(d / "site.yaml"),
+            "--out",
+            str(d / "u_out.jsonl"),
+        ]
+    )
+    assert rc == 0
+    out = json.loads((d / "u_out.jsonl").read_text())
+    assert (
+        out["outliers"] == [77]
+        and math.hypot(out["x"] - truth[0][0], out["y"] - truth[0][1]) < 1e-6
+    )
+    rc = main(
+        [
+            "locate",
+            "--bearings",
+            str(d / "b.jsonl"),
+            "--site",
+            str(d / "site.yaml"),
+            "--out",
+            str(d / "o.jsonl"),
+            "--beacon-width",
+            "-1",
+        ]
+    )
+    assert rc == 2 and "--beacon-width" in capsys.readouterr().err

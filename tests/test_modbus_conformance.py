@@ -272,13 +272,19 @@ def test_random_frames_no_hang_counters_consistent(sim: Sim) -> None:
 
 def test_ten_thousand_random_frames_then_commissioning(tmp_path: Path) -> None:
     """beacon-sim --bus-script (virtual time, as fast as possible): 10^4 random frames, some for
-    this server, with t3.5 of silence after each; then unlock, a new ID and save. The saved
-    EEPROM boots with that ID: the server neither hung nor lost requests after the noise."""
+    this server, with t3.5 of silence after each, and every 100 frames a valid marker write; then
+    unlock, a new ID (321) and save. The saved EEPROM boots with that ID and the last marker: the
+    server neither hung nor lost requests in or after the noise."""
     rng = random.Random(99)
     t_char = 11 / 19200
     t = 0.1
-    lines = []
+    unlock = write_single(1, HR["unlock"], UNLOCK_KEY)
+    lines = ["0.05 " + " ".join(f"{b:02x}" for b in unlock)]
     for i in range(10_000):
+        if i % 100 == 99:  # a marker write every 100 frames: fps_nominal = 100 + i
+            marker = write_single(1, HR["fps_nominal"], 100 + i)
+            lines.append(f"{t:.6f} " + " ".join(f"{b:02x}" for b in marker))
+            t += len(marker) * t_char + 0.004
         size = rng.randint(257, 258) if rng.random() < 0.02 else rng.randint(1, 16)
         body = bytearray(rng.randbytes(size))
         body[0] = rng.choice([0, 1, rng.randint(2, 247)])
@@ -294,7 +300,7 @@ def test_ten_thousand_random_frames_then_commissioning(tmp_path: Path) -> None:
     for f in (
         frame(1, 8, u16(0x01), u16(0)),  # leave listen-only mode, if the noise set it
         write_single(1, HR["unlock"], UNLOCK_KEY),
-        write_single(1, HR["beacon_id"], 4321),
+        write_single(1, HR["beacon_id"], 321),
         write_single(1, HR["command"], registers.COMMANDS["save"]),
     ):
         lines.append(f"{t:.6f} " + " ".join(f"{b:02x}" for b in f))
@@ -328,4 +334,14 @@ def test_ten_thousand_random_frames_then_commissioning(tmp_path: Path) -> None:
         timeout=60,
     )
     assert r.returncode == 0, r.stderr
-    assert " id=4321 " in trace.read_text()
+    header = dict(
+        kv.split("=", 1)
+        for line in trace.read_text().splitlines()
+        if line.startswith("#")
+        for kv in line[1:].split()
+        if "=" in kv
+    )
+    assert header["id"] == "321"
+    assert (
+        header["fps_nominal"] == "100.99"
+    )  # the last marker (10099 centi-fps) was processed

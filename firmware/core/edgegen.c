@@ -60,36 +60,52 @@ static uint8_t begin_symbol(rd_eg *g, const rd_program *p) {
     return d->first;
 }
 
-uint8_t rd_eg_next(rd_eg *g, const rd_program *p, uint8_t ch, rd_edge *e) {
+#if defined(__GNUC__)
+#define RD_NOINLINE __attribute__((noinline))
+#else
+#define RD_NOINLINE
+#endif
+
+/* Inside a symbol every event of a non-constant channel is a level change (an HF toggle or a chip
+ * boundary), so the level just toggles. Each step returns RD_EG_EDGE, or RD_EG_PACKET_END when the
+ * symbol has no event left (the caller then ends the symbol). */
+static inline uint8_t hf_step(rd_eg *g, const rd_program *p, rd_edge *e) {
+    uint32_t t = g->hf_next;
+    if ((int32_t)(g->end_tick - t) <= 0) /* HF edges only while t < floor(S_{k+1} / 65536) */
+        return RD_EG_PACKET_END;
+    g->hf_next = t + p->hf_half;
+    g->level ^= 1u;
+    e->tick = t;
+    e->level = g->level;
+    return RD_EG_EDGE;
+}
+
+static RD_NOINLINE uint8_t chip_step(rd_eg *g, rd_edge *e) {
+    const rd_symkind *d = g->k;
+    if (g->chip >= d->chips)
+        return RD_EG_PACKET_END;
+    /* chip i offset floor(i P / c) = previous + q + carry of (i r mod c) */
+    uint32_t f = (uint32_t)g->o_frac + d->q_frac;
+    uint16_t acc = (uint16_t)(g->acc + d->r);
+    if (acc >= d->chips) {
+        acc = (uint16_t)(acc - d->chips);
+        f++;
+    }
+    g->acc = acc;
+    g->o_tick += d->q_tick + (f >> 16);
+    g->o_frac = (uint16_t)f;
+    g->chip++;
+    g->level ^= 1u;
+    e->tick = q16_tick(g->s_tick, g->s_frac, g->o_tick, g->o_frac);
+    e->level = g->level;
+    return RD_EG_EDGE;
+}
+
+/* Packet start and end, symbol ends: out of line, so that the HF fast path of rd_eg_next() needs
+ * few registers (it runs in the AVR compare interrupt up to every H ticks). */
+static RD_NOINLINE uint8_t next_slow(rd_eg *g, const rd_program *p, uint8_t ch, rd_edge *e) {
     for (;;) {
-        /* Fast paths first: inside a symbol every event of a non-constant channel is a level
-         * change (an HF toggle or a chip boundary), so the level just toggles. */
-        if (g->state == EG_HF) {
-            uint32_t t = g->hf_next;
-            if ((int32_t)(g->end_tick - t) > 0) { /* t < floor(S_{k+1} / 65536) */
-                g->hf_next = t + p->hf_half;
-                g->level ^= 1u;
-                e->tick = t;
-                e->level = g->level;
-                return RD_EG_EDGE;
-            }
-        } else if (g->state == EG_CARRIER) {
-            const rd_symkind *d = g->k;
-            if (g->chip < d->chips) {
-                /* chip i offset floor(i P / c) = previous + q + carry of (i r mod c) */
-                q16_add(&g->o_tick, &g->o_frac, d->q_tick, d->q_frac);
-                g->acc = (uint16_t)(g->acc + d->r);
-                if (g->acc >= d->chips) {
-                    g->acc = (uint16_t)(g->acc - d->chips);
-                    q16_add(&g->o_tick, &g->o_frac, 0, 1);
-                }
-                g->chip++;
-                g->level ^= 1u;
-                e->tick = q16_tick(g->s_tick, g->s_frac, g->o_tick, g->o_frac);
-                e->level = g->level;
-                return RD_EG_EDGE;
-            }
-        } else if (g->state == EG_START) {
+        if (g->state == EG_START) {
             g->sym = 0;
             uint8_t logical = begin_symbol(g, p);
             g->level = map_level(p, ch, logical);
@@ -98,12 +114,18 @@ uint8_t rd_eg_next(rd_eg *g, const rd_program *p, uint8_t ch, rd_edge *e) {
             e->tick = g->s_tick; /* every packet's first edge is returned, changed or not */
             e->level = g->level;
             return RD_EG_EDGE;
-        } else if (g->state == EG_CONST) { /* nothing changes inside the packet: to its end */
+        }
+        if (g->state == EG_CONST) { /* nothing changes inside the packet: to its end */
             q16_add(&g->s_tick, &g->s_frac, p->pk_tick, p->pk_frac);
             g->sym = 0;
             g->state = EG_START;
             return RD_EG_PACKET_END;
         }
+        /* an inner event of the current symbol, if it has one left */
+        if (g->state == EG_HF && hf_step(g, p, e) == RD_EG_EDGE)
+            return RD_EG_EDGE;
+        if (g->state == EG_CARRIER && chip_step(g, e) == RD_EG_EDGE)
+            return RD_EG_EDGE;
         /* the symbol is complete: S_{k+1} = S_k + P, exactly */
         q16_add(&g->s_tick, &g->s_frac, p->p_tick, p->p_frac);
         if (++g->sym == p->nsym) {
@@ -118,6 +140,21 @@ uint8_t rd_eg_next(rd_eg *g, const rd_program *p, uint8_t ch, rd_edge *e) {
             e->level = lvl;
             return RD_EG_EDGE;
         }
-        /* same level at the symbol start: go on with the symbol's first inner event */
+        /* same level at the symbol start: next round takes its first inner event (or its end) */
     }
+}
+
+uint8_t rd_eg_next(rd_eg *g, const rd_program *p, uint8_t ch, rd_edge *e) {
+    if (g->state == EG_HF) { /* the fastest path: HF symbols toggle every H ticks */
+        uint32_t t = g->hf_next;
+        if ((int32_t)(g->end_tick - t) > 0) {
+            g->hf_next = t + p->hf_half;
+            g->level ^= 1u;
+            e->tick = t;
+            e->level = g->level;
+            return RD_EG_EDGE;
+        }
+    } else if (g->state == EG_CARRIER && chip_step(g, e) == RD_EG_EDGE)
+        return RD_EG_EDGE;
+    return next_slow(g, p, ch, e);
 }

@@ -33,7 +33,7 @@ enum {
     RD_PERR_SHORT_HEADER = 5, /* short header but the ID's least significant bit is 0 */
     RD_PERR_LOOKUP_ID = 6,    /* Lookup: header 1110 also appears elsewhere in the cyclic packet */
     RD_PERR_KEYS = 7,         /* led_keys value unknown or not allowed for the coding */
-    RD_PERR_PERIOD_SMALL = 8, /* symbol period zero or shorter than RD_MIN_EDGE_TICKS per chip */
+    RD_PERR_PERIOD_SMALL = 8, /* symbol or chip shorter than RD_MIN_CHIP_TICKS */
     RD_PERR_PERIOD_LARGE = 9, /* packet longer than RD_MAX_PACKET_TICKS */
     RD_PERR_CARRIER = 10,     /* carrier_n is 0 */
     RD_PERR_HF = 11           /* hf_half_period too short, or too long for the symbol period */

@@ -76,7 +76,7 @@ int rd_program_check(const rd_config *cfg) {
     if (uses_carrier(cfg->coding) && cfg->carrier_n == 0)
         return RD_PERR_CARRIER;
     uint64_t P = cfg->symbol_period;
-    const uint64_t min_edge = (uint64_t)RD_MIN_EDGE_TICKS << 16;
+    const uint64_t min_edge = (uint64_t)RD_MIN_CHIP_TICKS << 16;
     if (P < min_edge)
         return RD_PERR_PERIOD_SMALL;
     if (P > ((uint64_t)RD_MAX_PACKET_TICKS << 16) / (uint64_t)n)
@@ -88,8 +88,7 @@ int rd_program_check(const rd_config *cfg) {
             return RD_PERR_PERIOD_SMALL;
     if (uses_hf(cfg->coding)) {
         /* H at least the minimum edge spacing, and at least one full HF period per symbol. */
-        if (cfg->hf_half_period < RD_MIN_EDGE_TICKS ||
-            (P >> 16) < 2u * (uint64_t)cfg->hf_half_period)
+        if (cfg->hf_half_period < RD_MIN_HF_TICKS || (P >> 16) < 2u * (uint64_t)cfg->hf_half_period)
             return RD_PERR_HF;
     }
     return RD_PERR_OK;

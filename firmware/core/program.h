@@ -17,10 +17,13 @@
 #include "encoder.h"
 #include "registers.h"
 
-/* Shortest allowed time between two level changes of a channel inside a symbol: the chip length
- * floor(P / c) and the HF half period H must both be at least this many timer ticks (10 us at
- * 16 MHz). Leaves the edge ISR time to compute the next edge. */
-#define RD_MIN_EDGE_TICKS 160u
+/* Shortest allowed symbol or chip floor(P / c), in timer ticks (32 us at 16 MHz). Computing a
+ * chip or symbol edge takes up to ~900 CPU cycles on the ATmega328P (measured in simavr), so the
+ * edge interrupt keeps up with one edge per chip per channel. */
+#define RD_MIN_CHIP_TICKS 512u
+/* Shortest allowed HF half period H, in timer ticks (10 us at 16 MHz: HF up to 50 kHz). An HF
+ * toggle takes ~95 CPU cycles in rd_eg_next() on the ATmega328P. */
+#define RD_MIN_HF_TICKS 160u
 /* Longest allowed packet (M * P), in timer ticks: keeps every tick difference a positive int32. */
 #define RD_MAX_PACKET_TICKS 0x7FFFFFFFul
 

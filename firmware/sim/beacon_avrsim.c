@@ -37,6 +37,7 @@
 #include "sim_irq.h"
 
 #include "board.h"
+#include "edge_arm.h" /* RD_AVR_START_LEAD */
 
 /* ATmega328P data-space addresses (datasheet register summary). */
 enum {
@@ -48,6 +49,8 @@ enum {
     A_TCCR1A = 0x80,
     A_TCCR1B = 0x81,
     A_TCCR1C = 0x82,
+    A_TCNT1L = 0x84,
+    A_TCNT1H = 0x85,
     A_OCR1AL = 0x88,
     A_OCR1AH = 0x89,
     A_OCR1BL = 0x8A,
@@ -150,6 +153,7 @@ static uint16_t match_phase(uint8_t ch) {
  * leaves the pin alone). Only a raise within a few cycles after a true match is a compare. */
 #define MATCH_SLACK 64u
 unsigned long spurious_compares;
+static uint64_t last_match[2];
 
 static void on_compare(struct avr_irq_t *irq, uint32_t value, void *param) {
     (void)irq;
@@ -157,10 +161,14 @@ static void on_compare(struct avr_irq_t *irq, uint32_t value, void *param) {
     if (!timer_running)
         return;
     uint16_t phase = match_phase(ch);
-    if (phase > MATCH_SLACK) {
+    uint64_t match = avr->cycle - phase;
+    if (getenv("AVRSIM_DEBUG_OCR")) fprintf(stderr, "comp ch=%u v=%u el=%llu phase=%u\n", ch, value, (unsigned long long)(avr->cycle - timer_start_cycle), phase);
+    /* a spurious raise shortly after a true match dates back to that same match */
+    if (phase > MATCH_SLACK || match == last_match[ch]) {
         spurious_compares++;
         return;
     }
+    last_match[ch] = match;
     latch[ch] = value & 1u;
     dbg_last_match[ch] = avr->cycle - phase;
     update_pin(ch, avr->cycle - phase - 1u); /* minus one: the counter value at the match */
@@ -213,9 +221,9 @@ static void hook_tccr1b(avr_t *a, avr_io_addr_t addr, uint8_t v, void *param) {
         timer_starts++;
         if (!program_started) {
             program_started = 1;
-            program_start_cycle = a->cycle;
+            program_start_cycle = a->cycle + RD_AVR_START_LEAD; /* program tick 0 */
             for (uint8_t ch = 0; ch < 2; ch++)
-                push_event(0, ch, shown[ch]); /* levels at t = 0 */
+                push_event(0, ch, shown[ch]); /* levels at program tick 0 */
         }
     } else if (was && !now) {
         timer_running = 0;
@@ -227,6 +235,7 @@ static void hook_tccr1b(avr_t *a, avr_io_addr_t addr, uint8_t v, void *param) {
 static void hook_tccr1c(avr_t *a, avr_io_addr_t addr, uint8_t v, void *param) {
     (void)param;
     a->data[addr] = v & 0x3Fu; /* FOC bits read as zero */
+    if (getenv("AVRSIM_DEBUG_OCR")) fprintf(stderr, "foc v=%02x el=%llu\n", v, (unsigned long long)(a->cycle - timer_start_cycle));
     for (uint8_t ch = 0; ch < 2; ch++) {
         if (!(v & (0x80u >> ch)))
             continue;
@@ -799,6 +808,8 @@ int main(int argc, char **argv) {
             if (bus_log)
                 fprintf(bus_log, "%lld hang\n", (long long)ns_of_cycles(avr->cycle));
         }
+        if (getenv("AVRSIM_DEBUG_PC"))
+            fprintf(stderr, "pc %05x\n", (unsigned)avr->pc);
         service_pty();
         if (eeprom_dirty)
             save_eeprom();

@@ -2,7 +2,7 @@
 SIM_DIR    := $(FW)/sim
 SIM_OUT    := $(BUILD)/sim
 SIM_CFLAGS := -std=gnu99 -O2 -g -Wall -Wextra $(shell pkg-config --cflags simavr) \
-              -I$(FW)/port/gen -DBEACON_DEFAULT_ELF='"$(BUILD)/avr/beacon.elf"'
+              -I$(FW)/port/gen -I$(FW)/port/avr -I$(FW)/core -DBEACON_DEFAULT_ELF='"$(BUILD)/avr/beacon.elf"'
 SIM_LIBS   := $(shell pkg-config --libs simavr) -lelf
 
 all: $(SIM_OUT)/beacon-avrsim

@@ -34,8 +34,9 @@ static rd_config random_config(uint8_t coding) {
         c.header = (uint8_t)rd_rand_range(0, 1);
         c.led_keys = (uint8_t)rd_rand_range(0, 2);
         c.carrier_n = (uint8_t)rd_rand_range(1, 12);
-        c.hf_half_period = (uint16_t)rd_rand_range(RD_MIN_EDGE_TICKS, 900);
-        uint64_t min_ticks = coding == RD_CODING_RUPSOOK || coding == RD_CODING_SPB ? 160 : 8000;
+        c.hf_half_period = (uint16_t)rd_rand_range(RD_MIN_HF_TICKS, 900);
+        uint64_t min_ticks =
+            coding == RD_CODING_RUPSOOK || coding == RD_CODING_SPB ? RD_MIN_CHIP_TICKS : 8000;
         c.symbol_period = rd_rand_range(min_ticks << 16, 60000ull << 16);
         if (rd_rand() % 4 == 0) /* sometimes an exact whole number of ticks */
             c.symbol_period &= ~0xFFFFull;

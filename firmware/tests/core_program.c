@@ -115,9 +115,9 @@ static void test_validator(void) {
     expect_check(c, RD_PERR_OK, "short header, LSB 1");
     c.header = 2;
     expect_check(c, RD_PERR_HEADER, "header 2");
-    /* RUPSOOK symbol must be at least RD_MIN_EDGE_TICKS long */
+    /* RUPSOOK symbol must be at least RD_MIN_CHIP_TICKS long */
     c = base(RD_CODING_RUPSOOK, 1, 5);
-    c.symbol_period = ((uint64_t)RD_MIN_EDGE_TICKS << 16) - 1;
+    c.symbol_period = ((uint64_t)RD_MIN_CHIP_TICKS << 16) - 1;
     expect_check(c, RD_PERR_PERIOD_SMALL, "rupsook period below minimum");
     c.symbol_period += 1;
     expect_check(c, RD_PERR_OK, "rupsook period at minimum");
@@ -136,7 +136,7 @@ static void test_validator(void) {
         expect_check(c, RD_PERR_OK, "ring_dot keys");
         c.led_keys = RD_KEYS_RING;
         expect_check(c, RD_PERR_OK, "ring keys");
-        c.hf_half_period = RD_MIN_EDGE_TICKS - 1;
+        c.hf_half_period = RD_MIN_HF_TICKS - 1;
         expect_check(c, RD_PERR_HF, "HF too fast");
         c.hf_half_period = 0;
         expect_check(c, RD_PERR_HF, "HF 0");

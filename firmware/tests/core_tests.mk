@@ -24,3 +24,18 @@ core-test: $(addprefix $(CORE_TEST_BIN)/,$(CORE_EDGE_TESTS) $(CORE_APP_TESTS))
 	@$(CORE_TEST_BIN)/core_vectors $(ROOT)/protocol/vectors
 
 test: core-test
+
+# `make -C firmware core-cycles`: CPU cycles of rd_eg_next() on the ATmega328P, measured in simavr
+# (a figure, not a test; needs avr-gcc and libsimavr).
+CORE_CYC_ELF := $(BUILD)/avr/core_cycles_avr.elf
+CORE_CYC_SIM := $(BUILD)/host/tests/core_cycles_sim
+$(CORE_CYC_ELF): $(FW)/tests/core_cycles_avr.c $(CORE_EDGE_SRCS) $(CORE_HDRS)
+	@mkdir -p $(dir $@)
+	avr-gcc -mmcu=atmega328p -DF_CPU=16000000UL -std=c99 -Os -Wall -Wextra $(CORE_INC) -o $@ $< $(CORE_EDGE_SRCS)
+$(CORE_CYC_SIM): $(FW)/tests/core_cycles_sim.c
+	@mkdir -p $(dir $@)
+	$(CC) -O1 -o $@ $< -lsimavr -lelf
+.PHONY: core-cycles
+core-cycles: $(CORE_CYC_ELF) $(CORE_CYC_SIM)
+	@$(CORE_CYC_SIM) $< $$(avr-nm $< | awk '$$3=="res_done"{print $$1}') \
+	    $$(avr-nm $< | awk '$$3=="res_worst"{print $$1}') $$(avr-nm $< | awk '$$3=="res_mean"{print $$1}')

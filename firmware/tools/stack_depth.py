@@ -132,6 +132,8 @@ def analyse(elf: Path, su_dir: Path) -> tuple[int, int, str, int, str, list[str]
                     warnings.append(f"{name}: indirect call with no known targets")
                 callees += [(t, RETURN_ADDRESS) for t in sorted(icall_targets) if t != name]
             for callee, extra in callees:
+                if extra == 0 and callee in active:
+                    continue  # a tail jump back into a running function: its frame is already counted
                 d, p = depth(callee)
                 if d + extra > best:
                     best, best_path = d + extra, p

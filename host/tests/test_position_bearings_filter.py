@@ -9,8 +9,8 @@ import pytest
 from ringdot.errors import FormatError
 from ringdot.position import (
     FilterConfig,
-    PoseFilter,
     Pose,
+    PoseFilter,
     locate_rbl,
     predict_bearings,
     predict_pixels,
@@ -44,8 +44,13 @@ def test_tilt_compensation_restores_bearings(sign):
     rng = np.random.default_rng(4)
     b = np.column_stack([rng.uniform(-5, 5, (6, 2)), np.full(6, 3.0)])
     # level-frame -> tilted camera frame by a 4 deg tilt towards 30 deg
-    up = np.array([math.sin(math.radians(4)) * math.cos(0.5), math.sin(math.radians(4)) * math.sin(0.5),
-                   math.cos(math.radians(4))])
+    up = np.array(
+        [
+            math.sin(math.radians(4)) * math.cos(0.5),
+            math.sin(math.radians(4)) * math.sin(0.5),
+            math.cos(math.radians(4)),
+        ]
+    )
     t = tilt_matrix(up)  # maps the measured up vector to +z
     assert np.allclose(t @ up, [0, 0, 1])
     rays_tilted = predict_rays(b, 0.5, 0.5, 0.0, 1.0, tilt=t)
@@ -71,15 +76,25 @@ def test_backprojection_names_blobs():
 
 
 def test_bearings_jsonl_round_trip_and_errors(tmp_path):
-    f = BearingsFrame(frame=3, t=0.1, ids=[7, 9], azimuth=np.array([0.1, -2.0]),
-                      elevation=np.array([0.5, np.nan]), uv=np.array([[10.0, 20.0], [np.nan, np.nan]]),
-                      gravity=np.array([0.0, 0.1, -1.0]))
+    f = BearingsFrame(
+        frame=3,
+        t=0.1,
+        ids=[7, 9],
+        azimuth=np.array([0.1, -2.0]),
+        elevation=np.array([0.5, np.nan]),
+        uv=np.array([[10.0, 20.0], [np.nan, np.nan]]),
+        gravity=np.array([0.0, 0.1, -1.0]),
+    )
     p = tmp_path / "b.jsonl"
     write_bearings(p, [f])
     rec = json.loads(p.read_text())
     assert rec["obs"][1] == {"id": 9, "azimuth": -2.0} and rec["obs"][0]["u"] == 10.0
     back = read_bearings(p)[0]
-    assert back.ids == [7, 9] and np.isnan(back.elevation[1]) and np.allclose(back.gravity, [0, 0.1, -1])
+    assert (
+        back.ids == [7, 9]
+        and np.isnan(back.elevation[1])
+        and np.allclose(back.gravity, [0, 0.1, -1])
+    )
     p.write_text('{"frame": 1, "obs": [{"id": 1, "azimuth": "x"}]}\n')
     with pytest.raises(FormatError, match=r"b.jsonl:1.*azimuth"):
         read_bearings(p)
@@ -100,7 +115,9 @@ def test_filter_wraps_heading_and_coasts_over_gaps():
     for k in range(40):
         t = k / 30.0
         h = wrap(3.0 + 0.6 * t)  # turning through +-pi
-        pose = Pose(x=0.5 * t, y=0.0, z=0.1, heading=h) if not 20 <= k < 25 else Pose.invalid("lost")
+        pose = (
+            Pose(x=0.5 * t, y=0.0, z=0.1, heading=h) if not 20 <= k < 25 else Pose.invalid("lost")
+        )
         out.append(f.update(t, pose))
     assert all(p.valid for p in out)
     for k in range(26, 40):

@@ -1,4 +1,4 @@
-"""Exact inputs give exact poses; conventions; degenerate input gives invalid poses, never exceptions."""
+"""Exact inputs give exact poses; degenerate input gives invalid poses, never exceptions."""
 
 import math
 
@@ -175,3 +175,38 @@ def test_rbl_rejects_outliers_and_reports_them():
     p = locate_rbl(b, az, el)
     assert p.valid and set(p.outliers.tolist()) == {2, 7}
     assert math.hypot(p.x - cam[0], p.y - cam[1]) < 0.05
+
+
+def test_lm_and_nelder_mead_reach_the_same_optimum():
+    rng = np.random.default_rng(31)
+    for _ in range(5):
+        b, cam, heading, az, el = scene(rng, 9)
+        noisy = az + rng.uniform(-1, 1, 9) * math.radians(0.4)
+        lm = locate_rbl(b, noisy, el, refine="lm")
+        nm = locate_rbl(b, noisy, el, refine="nelder-mead")
+        assert lm.valid and nm.valid
+        assert math.hypot(lm.x - nm.x, lm.y - nm.y) < 1e-5
+        assert heading_error(lm.heading, nm.heading) < 1e-5
+        assert lm.residual_rms <= nm.residual_rms + 1e-12
+
+
+def test_trial_count_eq_7_6_and_random_triplets():
+    from ringdot.position.rbl import RblOptions, choose_triplets, trial_count
+
+    # eq. 7.6 by hand: C(9,3)/C(12,3) = 84/220, times P* = 0.9
+    p = 84 / 220 * 0.9
+    assert trial_count(12, 9, 0.999, 0.9) == pytest.approx(math.log(0.001) / math.log(1 - p))
+    assert trial_count(12, 2) == math.inf
+    t = choose_triplets(50, RblOptions())
+    assert 0 < len(t) < math.comb(50, 3)
+    assert np.all((t[:, 0] != t[:, 1]) & (t[:, 1] != t[:, 2]) & (t[:, 0] != t[:, 2]))
+    assert len(choose_triplets(5, RblOptions())) == 10  # N_Q >= C(5,3): all triplets
+    # 50 beacons, 8 of them outliers, sampled triplets still find the pose
+    rng = np.random.default_rng(12)
+    b, cam, heading, az, el = scene(rng, 50)
+    az = az + rng.uniform(-1, 1, 50) * math.radians(0.2)
+    bad = rng.choice(50, 8, replace=False)
+    az[bad] += rng.uniform(0.3, 2.5, 8)
+    pose = locate_rbl(b, az, el)
+    assert pose.valid and set(bad.tolist()) <= set(pose.outliers.tolist())
+    assert math.hypot(pose.x - cam[0], pose.y - cam[1]) < 0.05

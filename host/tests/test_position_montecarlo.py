@@ -1,4 +1,4 @@
-"""Reduced Monte Carlo studies: RBL matches MEX without outliers, resists outliers; HIAL ignores an outlier."""
+"""Reduced Monte Carlo studies: RBL matches MEX, resists outliers; HIAL ignores an outlier."""
 
 import numpy as np
 import pytest
@@ -57,7 +57,9 @@ def test_hial_with_exact_inputs_and_one_outlier_is_exact():
 
 
 def test_hial_tilt_error_is_about_5_cm_per_degree():
-    res = hial_study(HialStudyConfig(tilts_deg=(1.0, 2.0), tilt_directions=4, studies=("tilt",)))["tilt"]
+    res = hial_study(HialStudyConfig(tilts_deg=(1.0, 2.0), tilt_directions=4, studies=("tilt",)))[
+        "tilt"
+    ]
     for t, r in res.items():
         m = summarize(r["HIAL-4"]["2d"])["mean"]
         assert 0.03 * t < m < 0.08 * t

@@ -12,11 +12,12 @@
  * away than one counter period is armed only once it lies inside the window; the wake-ups every
  * 32768 ticks guarantee it is seen there with at least 16384 ticks to spare.
  */
+#include <avr/interrupt.h>
 #include <avr/io.h>
 
 #include "edge_arm.h"
 
-#define RD_ARM_MARGIN 48
+#define RD_ARM_MARGIN 64
 #define RD_ARM_WINDOW 49152L
 #define RD_WAKE_STEP 32768u
 
@@ -31,6 +32,27 @@ typedef struct chan {
 } chan;
 
 static chan chans[RD_CHANNELS];
+volatile uint32_t rd_avr_ovf_count; /* Timer1 overflows since start: tick bits 16..47 */
+
+ISR(TIMER1_OVF_vect) {
+    rd_avr_ovf_count++;
+}
+
+void rd_avr_now_parts(uint32_t *ovf, uint16_t *cnt) {
+    uint16_t c = TCNT1;
+    uint32_t o = rd_avr_ovf_count;
+    if ((TIFR1 & _BV(TOV1)) && c < 0x8000u) /* overflow happened but its ISR has not run yet */
+        o++;
+    *ovf = o;
+    *cnt = c;
+}
+
+uint32_t rd_avr_ticks_locked(void) {
+    uint32_t o;
+    uint16_t c;
+    rd_avr_now_parts(&o, &c);
+    return (o << 16) | c;
+}
 volatile uint16_t rd_avr_late_edges;
 
 /* Compare output mode bits in TCCR1A: 10 = clear on match, 11 = set on match. */
@@ -65,15 +87,16 @@ static void take_next(chan *c, uint8_t ch) {
     c->next_valid = 0;
 }
 
-static void evaluate(uint8_t ch, uint32_t now) {
+static void evaluate(uint8_t ch) {
     chan *c = &chans[ch];
+    uint32_t now = 0;
     for (uint8_t guard = 0; guard < 4; guard++) {
+        now = rd_avr_ticks_locked(); /* read just before deciding: RD_ARM_MARGIN covers the rest */
         int32_t d = (int32_t)(c->armed.tick - now);
         if (d < RD_ARM_MARGIN) {
             force_level(ch, c->armed.level);
             rd_avr_late_edges++;
             take_next(c, ch);
-            now = rd_avr_ticks_locked();
             continue;
         }
         if (d <= RD_ARM_WINDOW) {
@@ -93,17 +116,44 @@ static void evaluate(uint8_t ch, uint32_t now) {
     c->state = ST_WAIT;
 }
 
-void rd_edge_compare_isr(uint8_t ch, uint32_t now) {
+/* Compare-match interrupt of channel `ch` (a constant after inlining). Fast path: the armed edge
+ * has just been made, and the prefetched one is armed from the counter's 16-bit distance to it,
+ * without reading the 32-bit time; then the edge after it is fetched from the core. */
+static inline __attribute__((always_inline)) void compare_isr(const uint8_t ch) {
     chan *c = &chans[ch];
-    if (c->state == ST_ARMED && (int32_t)(now - c->armed.tick) >= 0) {
-        c->level = c->armed.level; /* the hardware made this edge at c->armed.tick */
-        take_next(c, ch);
+    if (c->state == ST_ARMED) {
+        uint16_t since = (uint16_t)(TCNT1 - (uint16_t)c->armed.tick);
+        if (since < 0x4000u) { /* the match happened `since` ticks ago (a stale flag is >= 16384) */
+            c->level = c->armed.level;
+            if (c->next_valid) {
+                uint32_t delta = c->next.tick - c->armed.tick;
+                if (delta <= (uint32_t)RD_ARM_WINDOW && delta >= (uint32_t)since + RD_ARM_MARGIN) {
+                    if (ch == RD_CH_RING)
+                        OCR1A = (uint16_t)c->next.tick;
+                    else
+                        OCR1B = (uint16_t)c->next.tick;
+                    set_mode(ch, c->next.level);
+                    c->armed = c->next;
+                    c->next = rd_avr_fetch_edge(ch);
+                    return;
+                }
+            }
+            take_next(c, ch);
+        }
     }
-    evaluate(ch, now);
+    evaluate(ch);
     if (!c->next_valid) {
         c->next = rd_avr_fetch_edge(ch);
         c->next_valid = 1;
     }
+}
+
+ISR(TIMER1_COMPA_vect) {
+    compare_isr(RD_CH_RING);
+}
+
+ISR(TIMER1_COMPB_vect) {
+    compare_isr(RD_CH_DOT);
 }
 
 void rd_edge_start(void) {
@@ -112,8 +162,8 @@ void rd_edge_start(void) {
         uint8_t level = 0;
         c->next_valid = 0;
         take_next(c, ch);
-        /* Edges at the program's first ticks set the initial level before the timer runs. */
-        for (uint8_t i = 0; i < 4 && (int32_t)c->armed.tick < RD_ARM_MARGIN; i++) {
+        /* The edges at program tick 0 set the initial level before the timer runs. */
+        for (uint8_t i = 0; i < 4 && c->armed.tick == RD_AVR_START_LEAD; i++) {
             level = c->armed.level;
             take_next(c, ch);
         }
@@ -121,8 +171,7 @@ void rd_edge_start(void) {
         c->next = rd_avr_fetch_edge(ch);
         c->next_valid = 1;
     }
-    TCCR1B = _BV(CS10); /* tick 0 */
-    uint32_t now = rd_avr_ticks_locked();
+    TCCR1B = _BV(CS10); /* timer tick 0; program tick 0 is timer tick RD_AVR_START_LEAD */
     for (uint8_t ch = 0; ch < RD_CHANNELS; ch++)
-        evaluate(ch, now);
+        evaluate(ch);
 }

@@ -6,17 +6,22 @@
 
 #include "port.h"
 
-/* Provided by main.c: the next edge of a channel (from the core) and the 32-bit tick count
- * (interrupts disabled). */
+/* Program tick 0 (the core's tick 0) is this timer tick: the time it leaves for arming both
+ * channels and enabling interrupts before the first edges are due. The simavr harness uses it to
+ * date the trace from program tick 0. */
+#define RD_AVR_START_LEAD 4096u
+
+/* Provided by main.c: the next edge of a channel (from the core). */
 rd_edge rd_avr_fetch_edge(uint8_t ch);
-uint32_t rd_avr_ticks_locked(void);
+
+/* Time base (Timer1 at clk/1, extended by its overflow interrupt); interrupts disabled. */
+uint32_t rd_avr_ticks_locked(void);                   /* 32-bit tick count */
+void rd_avr_now_parts(uint32_t *ovf, uint16_t *cnt); /* overflows and counter: 48-bit ticks */
 
 /* Sets the initial levels (edges at tick 0) and starts Timer1 at clk/1; call with interrupts
  * disabled and the timer stopped at TCNT1 = 0. */
 void rd_edge_start(void);
 
-/* Body of the compare-match interrupt of channel `ch`, `now` = rd_avr_ticks_locked(). */
-void rd_edge_compare_isr(uint8_t ch, uint32_t now);
 
 /* Edges that were already due when they could be armed and were made by a forced compare (late
  * by the interrupt latency). Zero in correct operation; the simulator tests read it. */

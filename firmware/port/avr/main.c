@@ -36,34 +36,11 @@ uint8_t rd_avr_reset_cause __attribute__((section(".noinit")));
 
 /* ---------------------------------------------------------------- time base */
 
-static volatile uint32_t ovf_count; /* Timer1 overflows since start: tick bits 16..47 */
-
-ISR(TIMER1_OVF_vect) {
-    ovf_count++;
-}
-
-/* 48-bit tick count split into overflows and counter; interrupts must be disabled. */
-static inline void now_parts(uint32_t *ovf, uint16_t *cnt) {
-    uint16_t c = TCNT1;
-    uint32_t o = ovf_count;
-    if ((TIFR1 & _BV(TOV1)) && c < 0x8000u) /* overflow happened but its ISR has not run yet */
-        o++;
-    *ovf = o;
-    *cnt = c;
-}
-
-uint32_t rd_avr_ticks_locked(void) {
-    uint32_t o;
-    uint16_t c;
-    now_parts(&o, &c);
-    return (o << 16) | c;
-}
-
 /* Microseconds since start, wrapping at 2^32 (the 48-bit tick count divided by 16). */
 static uint32_t now_us_locked(void) {
     uint32_t o;
     uint16_t c;
-    now_parts(&o, &c);
+    rd_avr_now_parts(&o, &c);
     return (o << 12) | (c >> 4);
 }
 
@@ -80,15 +57,9 @@ static uint32_t now_us(void) {
 static rd_app app;
 
 rd_edge rd_avr_fetch_edge(uint8_t ch) {
-    return rd_app_next_edge(&app, ch);
-}
-
-ISR(TIMER1_COMPA_vect) {
-    rd_edge_compare_isr(RD_CH_RING, rd_avr_ticks_locked());
-}
-
-ISR(TIMER1_COMPB_vect) {
-    rd_edge_compare_isr(RD_CH_DOT, rd_avr_ticks_locked());
+    rd_edge e = rd_app_next_edge(&app, ch);
+    e.tick += RD_AVR_START_LEAD; /* program tick -> timer tick */
+    return e;
 }
 
 /* ---------------------------------------------------------------- UART + RS-485 */
@@ -239,8 +210,10 @@ int main(void) {
 
     rd_app_init(&app, &avr_port);
     rd_avr_sim_note_config(&app);
-    rd_edge_start(); /* initial levels, then the timer starts at tick 0 */
+    /* Interrupt enables before the timer starts (global interrupts are still off): simavr 1.6
+     * queues a compare interrupt only if its enable bit is set at the match. */
     TIMSK1 = _BV(OCIE1A) | _BV(OCIE1B) | _BV(TOIE1);
+    rd_edge_start(); /* initial levels, then the timer starts at tick 0 */
     sei();
     wdt_enable(WDTO_30MS);
 

@@ -51,7 +51,8 @@ def _write_json(path: Path, obj: Any) -> None:
 
 
 def write_outputs(run: Any, out: Path) -> dict[str, Any]:
-    """Summary, poses, detections, ground truth, inputs (site, camera, trajectory), map and frame."""
+    """Summary, poses, detections, ground truth, the inputs (site, camera, trajectory), map and
+    annotated frame, all into ``out``."""
     from ringdot.camera import save_camera
     from ringdot.demo import report
     from ringdot.position.bearings import write_jsonl_atomic, write_poses

@@ -14,21 +14,41 @@ METHOD_NAMES = ("rbl", "hial", "lookup", "mex", "pnp")
 
 
 def register(reg: Any) -> None:
-    p = reg.command("locate", "estimate camera poses from beacon bearings (RBL, HIAL, Lookup, MEX, PnP)", run)
+    p = reg.command(
+        "locate", "estimate camera poses from beacon bearings (RBL, HIAL, Lookup, MEX, PnP)", run
+    )
     src = p.add_mutually_exclusive_group(required=True)
-    src.add_argument("--bearings", metavar="B.jsonl", help="bearings JSONL {frame, t, obs: [{id, azimuth, elevation?}]}")
-    src.add_argument("--detections", metavar="D.jsonl", help="detections JSONL (needs --camera-model)")
-    p.add_argument("--camera-model", metavar="C", help="camera.yaml for --detections (pixels -> rays)")
+    src.add_argument(
+        "--bearings",
+        metavar="B.jsonl",
+        help="bearings JSONL {frame, t, obs: [{id, azimuth, elevation?}]}",
+    )
+    src.add_argument(
+        "--detections", metavar="D.jsonl", help="detections JSONL (needs --camera-model)"
+    )
+    p.add_argument(
+        "--camera-model", metavar="C", help="camera.yaml for --detections (pixels -> rays)"
+    )
     p.add_argument("--site", required=True, metavar="S", help="site.yaml with the beacon positions")
-    p.add_argument("--method", choices=METHOD_NAMES, default="rbl", help="positioning method (default rbl)")
-    p.add_argument("--filter", action="store_true", help="smooth with the constant-velocity pose filter")
+    p.add_argument(
+        "--method", choices=METHOD_NAMES, default="rbl", help="positioning method (default rbl)"
+    )
+    p.add_argument(
+        "--filter", action="store_true", help="smooth with the constant-velocity pose filter"
+    )
     p.add_argument("--out", required=True, metavar="poses.jsonl", help="poses JSONL to write")
     p.add_argument("--plot", metavar="map.png", help="write a map of beacons and the trajectory")
     p.add_argument("--json", action="store_true", help="print a JSON summary")
-    p.add_argument("--angle-error-deg", type=float, default=0.4, help="RBL d_alpha_d (eq. 7.1), degrees")
-    p.add_argument("--beacon-width", type=float, default=0.03, help="RBL beacon width W (eq. 7.2), metres")
+    p.add_argument(
+        "--angle-error-deg", type=float, default=0.4, help="RBL d_alpha_d (eq. 7.1), degrees"
+    )
+    p.add_argument(
+        "--beacon-width", type=float, default=0.03, help="RBL beacon width W (eq. 7.2), metres"
+    )
     p.add_argument("--camera-z", type=float, default=0.0, help="Lookup: camera height (metres)")
-    p.add_argument("--compass-heading-deg", type=float, help="Lookup 1-beacon case: compass heading, degrees")
+    p.add_argument(
+        "--compass-heading-deg", type=float, help="Lookup 1-beacon case: compass heading, degrees"
+    )
     p.add_argument("--refine", choices=("lm", "nelder-mead"), default="lm", help="RBL refinement")
 
 
@@ -63,7 +83,9 @@ def _frames_from_detections(path: str, camera_path: str | None) -> list[dict[str
     out = []
     for lineno, rec in iter_jsonl(path):
         if not isinstance(rec, dict) or not isinstance(rec.get("tracks"), list):
-            raise FormatError(path, lineno, "expected {frame, t, tracks: [{track, u, v, area, intensity, id}]}")
+            raise FormatError(
+                path, lineno, "expected {frame, t, tracks: [{track, u, v, area, intensity, id}]}"
+            )
         frame = rec.get("frame")
         if isinstance(frame, bool) or not isinstance(frame, int):
             raise FormatError(path, lineno, f"field 'frame' must be an integer, got {frame!r}")
@@ -75,12 +97,18 @@ def _frames_from_detections(path: str, camera_path: str | None) -> list[dict[str
                 continue  # not identified yet: not usable for positioning
             for key in ("u", "v"):
                 if isinstance(tr[key], bool) or not isinstance(tr[key], (int, float)):
-                    raise FormatError(path, f"{lineno} tracks[{k}]", f"field {key!r} must be a number")
+                    raise FormatError(
+                        path, f"{lineno} tracks[{k}]", f"field {key!r} must be a number"
+                    )
             ids.append(tr["id"])
             uv.append([float(tr["u"]), float(tr["v"])])
         grav = rec.get("gravity")
         if grav is not None:
-            if not (isinstance(grav, list) and len(grav) == 3 and all(isinstance(g, (int, float)) for g in grav)):
+            if not (
+                isinstance(grav, list)
+                and len(grav) == 3
+                and all(isinstance(g, (int, float)) for g in grav)
+            ):
                 raise FormatError(path, lineno, "field 'gravity' must be [gx, gy, gz]")
             grav = np.array(grav, dtype=float)
             if not np.any(grav):
@@ -88,7 +116,16 @@ def _frames_from_detections(path: str, camera_path: str | None) -> list[dict[str
         uv_a = np.array(uv, dtype=float).reshape(-1, 2)
         rays = cam.pixel_to_ray(uv_a) if len(uv_a) else np.zeros((0, 3))
         az, el = rays_to_bearings(rays, grav) if len(uv_a) else (np.zeros(0), np.zeros(0))
-        out.append({"frame": frame, "t": rec.get("t"), "ids": ids, "azimuth": az, "elevation": el, "rays": rays})
+        out.append(
+            {
+                "frame": frame,
+                "t": rec.get("t"),
+                "ids": ids,
+                "azimuth": az,
+                "elevation": el,
+                "rays": rays,
+            }
+        )
     return out
 
 
@@ -182,6 +219,16 @@ def run(args: argparse.Namespace) -> int:
     from ringdot.position.filter import PoseFilter
     from ringdot.site import load_site
 
+    if not (args.angle_error_deg >= 0 and math.isfinite(args.angle_error_deg)):
+        raise RingdotError(
+            f"--angle-error-deg: expected a non-negative number, got {args.angle_error_deg}"
+        )
+    if not (args.beacon_width >= 0 and math.isfinite(args.beacon_width)):
+        raise RingdotError(
+            f"--beacon-width: expected a non-negative number, got {args.beacon_width}"
+        )
+    if not math.isfinite(args.camera_z):
+        raise RingdotError("--camera-z: expected a finite number")
     site = load_site(args.site)
     if args.bearings:
         frames = _frames_from_bearings(args.bearings)
@@ -205,7 +252,9 @@ def run(args: argparse.Namespace) -> int:
         "valid": len(valid),
         "method": args.method + ("+filter" if args.filter else ""),
         "out": args.out,
-        "mean_residual_rms": float(np.mean([p.residual_rms for p in valid if math.isfinite(p.residual_rms)]))
+        "mean_residual_rms": float(
+            np.mean([p.residual_rms for p in valid if math.isfinite(p.residual_rms)])
+        )
         if any(math.isfinite(p.residual_rms) for p in valid)
         else None,
     }
@@ -214,5 +263,8 @@ def run(args: argparse.Namespace) -> int:
 
         print_json(summary)
     else:
-        print(f"{summary['valid']}/{summary['frames']} frames located with {summary['method']} -> {args.out}")
+        print(
+            f"{summary['valid']}/{summary['frames']} frames located with {summary['method']}"
+            f" -> {args.out}"
+        )
     return 0

@@ -9,14 +9,24 @@ from ringdot.errors import RingdotError
 
 
 def register(reg: Any) -> None:
-    p = reg.subcommand("sim", "montecarlo", "Monte Carlo error studies of RBL (§7.3.1) or HIAL (§6.1)", run)
+    p = reg.subcommand(
+        "sim", "montecarlo", "Monte Carlo error studies of RBL (§7.3.1) or HIAL (§6.1)", run
+    )
     p.add_argument("study", choices=("rbl", "hial"), help="which study")
-    p.add_argument("--realisations", type=int, help="noise realisations per test point (default rbl 4, hial 10; the thesis used 20 and 800)")
-    p.add_argument("--grid-half", type=int, default=11, help="rbl: test grid -N..N m (default 11: 23 x 23)")
+    p.add_argument(
+        "--realisations",
+        type=int,
+        help="noise realisations per test point (default rbl 4, hial 10; thesis 20 and 800)",
+    )
+    p.add_argument(
+        "--grid-half", type=int, default=11, help="rbl: test grid -N..N m (default 11: 23 x 23)"
+    )
     p.add_argument("--outliers", default="0,1,3,5", help="rbl: outlier counts, comma separated")
     p.add_argument("--mex-step", type=float, default=0.02, help="rbl: MEX grid resolution (m)")
     p.add_argument("--no-mex", action="store_true", help="rbl: skip the (slow) MEX reference")
-    p.add_argument("--tilt-directions", type=int, default=12, help="hial: tilt directions swept round")
+    p.add_argument(
+        "--tilt-directions", type=int, default=12, help="hial: tilt directions swept round"
+    )
     p.add_argument("--seed", type=int, default=1)
     p.add_argument("--plot", metavar="PNG", help="write error histograms")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
@@ -31,7 +41,9 @@ def run(args: argparse.Namespace) -> int:
         try:
             outliers = tuple(int(v) for v in args.outliers.split(",") if v.strip())
         except ValueError:
-            raise RingdotError(f"--outliers: expected comma-separated integers, got {args.outliers!r}") from None
+            raise RingdotError(
+                f"--outliers: expected comma-separated integers, got {args.outliers!r}"
+            ) from None
         if any(k < 0 or k > 9 for k in outliers) or not outliers:
             raise RingdotError("--outliers: counts must be between 0 and 9")
         if args.grid_half < 0 or args.mex_step <= 0:
@@ -48,15 +60,14 @@ def run(args: argparse.Namespace) -> int:
         res = mc.rbl_study(cfg)
         text = mc.rbl_table(res)
         summary = mc.summary_json(res, "rbl")
-        specs = [
-            mc.HistogramSpec(f"{k} outlier(s)", {m.upper(): e for m, e in errs.items()})
-            for k, errs in res["errors"].items()
-        ]
+        specs = mc.rbl_histograms(res)
     else:
         if args.tilt_directions < 1:
             raise RingdotError("--tilt-directions: expected a positive integer")
         cfg = mc.HialStudyConfig(
-            realisations=args.realisations or 10, tilt_directions=args.tilt_directions, seed=args.seed
+            realisations=args.realisations or 10,
+            tilt_directions=args.tilt_directions,
+            seed=args.seed,
         )
         res = mc.hial_study(cfg)
         text = mc.hial_tables(res)
@@ -70,6 +81,8 @@ def run(args: argparse.Namespace) -> int:
                     {m: v["2d"] for m, v in levels[last].items()},
                     unit="mm",
                     scale=1000.0,
+                    bin_width=None,
+                    limit=None,
                 )
             )
     if args.plot:

@@ -112,9 +112,7 @@ class FrameResult:
         return rec
 
 
-def identified_observations(
-    records: list[TrackRecord], known: set[int]
-) -> dict[int, TrackRecord]:
+def identified_observations(records: list[TrackRecord], known: set[int]) -> dict[int, TrackRecord]:
     """ID -> track for the visible, identified tracks whose ID is a site beacon.
 
     The identifier already shows an ID on one track only; should two tracks still carry one ID,
@@ -274,9 +272,7 @@ class Localizer:
                 pose.z = raw.z
             self._history = (self._history + [(float(t), pose)])[-2:]
         tracks = [named[i].track for i in ids]
-        return FrameResult(
-            index, float(t), fd, ids, tracks, az, el, uv, sorted(renamed), raw, pose
-        )
+        return FrameResult(index, float(t), fd, ids, tracks, az, el, uv, sorted(renamed), raw, pose)
 
     def summary(self) -> dict[str, Any]:
         """The vision pipeline's summary (frames, dropped, tracks, identified IDs, events)."""

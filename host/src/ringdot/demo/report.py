@@ -132,7 +132,9 @@ def identification(
             if v.kind == "beacon" and v.in_image and not v.occluded and v.id in frames_seen:
                 frames_seen[v.id] += 1
                 first_seen.setdefault(int(v.id), truth.t)
-        inl = set(int(i) for i in (res.record().get("inliers") or []))
+        for i in res.record().get("inliers") or []:
+            if int(i) in frames_inlier:
+                frames_inlier[int(i)] += 1
         for r, view in match_tracks(res, truth):
             if r.id is None:
                 continue
@@ -147,8 +149,6 @@ def identification(
                     reflection_used += 1
                 continue
             first_id.setdefault(int(r.id), truth.t)
-            if int(r.id) in inl:
-                frames_inlier[int(r.id)] += 1
     per_beacon = []
     for i in beacon_ids:
         seen = first_seen.get(i)
@@ -271,11 +271,11 @@ def summary_table(s: Mapping[str, Any]) -> str:
         f"decode+locate {s['localize_fps']:.1f}); firmware traces "
         f"{s['seconds'].get('firmware', 0):.2f} s",
         "",
-        "    id  in view at  identified at   latency   frames in view  RBL inlier",
+        "    id  in view at  decoded at   latency   frames in view  RBL inlier",
     ]
     for b in s["per_beacon"]:
         lines.append(
-            f"  {b['id']:>4}  {_s(b['first_in_view_s']):>10}  {_s(b['identified_s']):>13}  "
+            f"  {b['id']:>4}  {_s(b['first_in_view_s']):>10}  {_s(b['identified_s']):>10}  "
             f"{_s(b['latency_s']):>8}  {b['frames_in_view']:>15}  {b['frames_inlier']:>10}"
         )
     return "\n".join(lines)
@@ -346,14 +346,18 @@ def plot_map(
     colors = ["tab:red" if b.id in hidden_ids else "k" for b in site.beacons]
     ax.scatter(pos[:, 0], pos[:, 1], marker="^", c=colors, s=60, label="beacons", zorder=3)
     for b in site.beacons:
-        label = f"{b.id}\n{b.position[2]:.1f} m" + (" (hidden)" if b.id in hidden_ids else "")
+        label = f"{b.id}\n{b.position[2]:.1f} m"
+        if scenario is not None:
+            for h in scenario.hidden:
+                if h.id == b.id:
+                    label += f" (hidden {h.t_start:.1f}-{h.t_end:.1f} s)"
         ax.annotate(label, b.position[:2], xytext=(5, 4), textcoords="offset points", fontsize=7)
     if truth:
         tt = np.array([truth[f] for f in sorted(truth)])
         ax.plot(tt[:, 0], tt[:, 1], "-", color="k", lw=1.2, label="true path", zorder=2)
-    est = [
-        (r["frame"], r["x"], r["y"]) for r in records if r.get("x") is not None and r.get("y")
-    ]
+        ax.plot(*tt[0, :2], "o", color="tab:green", ms=7, zorder=5, label="start")
+        ax.plot(*tt[-1, :2], "s", color="tab:red", ms=6, zorder=5, label="end")
+    est = [(r["frame"], r["x"], r["y"]) for r in records if r.get("x") is not None and r.get("y")]
     if est:
         e = np.array(est, dtype=float)
         if truth:
@@ -365,11 +369,21 @@ def plot_map(
                     for f, x, y in est
                 ]
             )
+            finite = err[np.isfinite(err)]
+            top = max(1.0, 100 * float(np.percentile(finite, 99))) if len(finite) else 1.0
             sc = ax.scatter(
-                e[:, 1], e[:, 2], c=100 * err, cmap="viridis", s=6, zorder=4, label="estimate"
+                e[:, 1],
+                e[:, 2],
+                c=100 * err,
+                cmap="viridis",
+                vmin=0.0,
+                vmax=top,
+                s=6,
+                zorder=4,
+                label="estimate",
             )
-            cb = fig.colorbar(sc, ax=ax, shrink=0.6, location="bottom", pad=0.08)
-            cb.set_label("2D error [cm]")
+            cb = fig.colorbar(sc, ax=ax, shrink=0.6, location="bottom", pad=0.08, extend="max")
+            cb.set_label("2D error [cm] (colour scale to the 99th percentile)")
         else:
             ax.plot(e[:, 1], e[:, 2], ".", ms=3, color="tab:blue", label="estimate", zorder=4)
     ax.set_aspect("equal")

@@ -13,6 +13,7 @@
 
 from __future__ import annotations
 
+import math
 import os
 import shutil
 import subprocess
@@ -25,6 +26,7 @@ import numpy as np
 from ringdot.demo.localizer import FrameResult, Localizer, LocalizerConfig
 from ringdot.demo.scenario import Scenario
 from ringdot.errors import RingdotError
+from ringdot.position.filter import FilterConfig
 from ringdot.progress import bar
 from ringdot.protocol.trace import EdgeTrace, read_trace
 from ringdot.sim.render import FrameTruth, Renderer
@@ -104,8 +106,12 @@ def firmware_traces(
 
 
 def demo_config(scenario: Scenario) -> LocalizerConfig:
-    """Localiser settings of the demo: the defaults, exactly what ``ringdot run`` uses."""
-    return LocalizerConfig()
+    """Localiser settings of the demo: the stage defaults (as ``ringdot run``), except a pose
+    filter whose measurement noise matches single-frame RBL at this resolution (millimetres, not
+    the generic 3 cm) and whose acceleration noise covers the AGV's stops and turn entries."""
+    return LocalizerConfig(
+        filter=FilterConfig(accel_std=2.0, position_std=0.01, heading_std=math.radians(0.3))
+    )
 
 
 def make_renderer(scenario: Scenario, sources: dict[int, EdgeTrace]) -> Renderer:
@@ -165,9 +171,7 @@ def run_demo(
     if video is not None:
         from ringdot.sim.frame_writer import FrameSink
 
-        sink = FrameSink(
-            video, scenario.camera.width, scenario.camera.height, renderer.fps, 8
-        )
+        sink = FrameSink(video, scenario.camera.width, scenario.camera.height, renderer.fps, 8)
     t_snap = snapshot_time(scenario)
     results: list[FrameResult] = []
     truths: list[FrameTruth] = []

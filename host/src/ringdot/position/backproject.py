@@ -50,10 +50,18 @@ def predict_rays(
 
 
 def predict_pixels(
-    camera: Any, points_xyz: Any, x: float, y: float, z: float, heading: float, tilt: np.ndarray | None = None
+    camera: Any,
+    points_xyz: Any,
+    x: float,
+    y: float,
+    z: float,
+    heading: float,
+    tilt: np.ndarray | None = None,
 ) -> np.ndarray:
     """Pixel positions (N, 2) of world points through ``camera.ray_to_pixel``."""
-    return np.asarray(camera.ray_to_pixel(predict_rays(points_xyz, x, y, z, heading, tilt)), dtype=float)
+    return np.asarray(
+        camera.ray_to_pixel(predict_rays(points_xyz, x, y, z, heading, tilt)), dtype=float
+    )
 
 
 def match_blobs(
@@ -73,4 +81,4 @@ def match_blobs(
     d = np.where(np.isfinite(d), d, 1e12)
     cost = np.where(d <= gate_px, d, 1e9)
     r, c = linear_sum_assignment(cost)
-    return [(int(i), int(j)) for i, j in zip(r, c) if d[i, j] <= gate_px]
+    return [(int(i), int(j)) for i, j in zip(r, c, strict=True) if d[i, j] <= gate_px]

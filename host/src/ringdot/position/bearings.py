@@ -71,7 +71,7 @@ def level_rays(rays: Any, gravity: Any = None) -> np.ndarray:
 
 
 def rays_to_bearings(rays: Any, gravity: Any = None) -> tuple[np.ndarray, np.ndarray]:
-    """Azimuths and elevations (radians) of camera-frame rays (N, 3), tilt-compensated if gravity given."""
+    """Azimuths, elevations (radians) of camera-frame rays (N, 3); tilt-compensated with gravity."""
     r = level_rays(rays, gravity)
     az = np.arctan2(r[:, 1], r[:, 0])
     el = np.arctan2(r[:, 2], np.hypot(r[:, 0], r[:, 1]))
@@ -79,7 +79,7 @@ def rays_to_bearings(rays: Any, gravity: Any = None) -> tuple[np.ndarray, np.nda
 
 
 def pixels_to_bearings(camera: Any, uv: Any, gravity: Any = None) -> tuple[np.ndarray, np.ndarray]:
-    """Pixels (N, 2) -> azimuths, elevations through ``camera.pixel_to_ray`` and tilt compensation."""
+    """Pixels (N, 2) -> azimuths, elevations via ``camera.pixel_to_ray`` and tilt compensation."""
     uv = np.asarray(uv, dtype=float).reshape(-1, 2)
     if len(uv) == 0:
         return np.zeros(0), np.zeros(0)

@@ -83,7 +83,12 @@ class PoseFilter:
     def update(self, t: float, pose: Pose) -> Pose:
         """Fold in the pose measured at time ``t`` (seconds) and return the filtered pose."""
         c = self.cfg
-        have = pose.valid and math.isfinite(pose.x) and math.isfinite(pose.y) and math.isfinite(pose.heading)
+        have = (
+            pose.valid
+            and math.isfinite(pose.x)
+            and math.isfinite(pose.y)
+            and math.isfinite(pose.heading)
+        )
         if self.t is None:
             if not have:
                 return self._output(pose, False, pose.reason or "no pose yet")
@@ -110,7 +115,9 @@ class PoseFilter:
                 self.xh[0] = wrap(self.xh[0])
                 self.ph = self.ph - np.outer(kh, self.ph[0, :])
                 if pose.z is not None and math.isfinite(pose.z):
-                    self.z = pose.z if self.z is None else (1 - c.z_alpha) * self.z + c.z_alpha * pose.z
+                    self.z = (
+                        pose.z if self.z is None else (1 - c.z_alpha) * self.z + c.z_alpha * pose.z
+                    )
                 self.last_fix = t
                 self.rejects = 0
                 return self._output(pose, True)
@@ -124,7 +131,9 @@ class PoseFilter:
         return self._output(pose, True, "predicted")
 
 
-def filter_poses(times: list[float], poses: list[Pose], config: FilterConfig | None = None) -> list[Pose]:
+def filter_poses(
+    times: list[float], poses: list[Pose], config: FilterConfig | None = None
+) -> list[Pose]:
     """Run :class:`PoseFilter` over a sequence."""
     f = PoseFilter(config)
-    return [f.update(t, p) for t, p in zip(times, poses)]
+    return [f.update(t, p) for t, p in zip(times, poses, strict=True)]

@@ -5,8 +5,9 @@ arc of a circle through P'_i and P'_j (inscribed angle theorem; centre and radiu
 eq. 18-20): the camera's horizontal position C' is on it. Every pair of arcs gives up to two
 intersections. An intersection scores +1 for each arc (not one of its own two) closer than eps1,
 and +1 for each other intersection closer than eps2 (Figure 6.4; ``scoring="sum"``; the default
-``"arcs-first"`` ranks by the arc count and breaks ties by the intersection count). The estimate is the mean of the
-top-scoring intersections (here their weighted median, see below); heading is beta_j - alpha_j and height z_j - D_j tan(e_j) over the
+``"arcs-first"`` ranks by the arc count and breaks ties by the intersection count). The
+estimate is the mean of the top-scoring intersections (here their weighted median, see below);
+heading is beta_j - alpha_j and height z_j - D_j tan(e_j) over the
 beacons of the arcs that made them.
 
 Arc convention: the arc [alpha, P_i, P_j] holds the points X with directed angle from (P_i - X) to
@@ -47,10 +48,14 @@ def arcs(xy: np.ndarray, az: np.ndarray, sin_eps: float = 1e-9) -> dict[str, np.
     return {"centre": centre, "radius": radius, "side": np.sign(s), "i": i, "j": j}
 
 
-def _on_arc_side(arc: dict[str, np.ndarray], k: np.ndarray, pts: np.ndarray, xy: np.ndarray, tol: float) -> np.ndarray:
+def _on_arc_side(
+    arc: dict[str, np.ndarray], k: np.ndarray, pts: np.ndarray, xy: np.ndarray, tol: float
+) -> np.ndarray:
     """True where points (K, 2) lie on the arc's side of its chord (arc index k per point)."""
     pi, pj = xy[arc["i"][k]], xy[arc["j"][k]]
-    cross = (pj[:, 0] - pi[:, 0]) * (pts[:, 1] - pi[:, 1]) - (pj[:, 1] - pi[:, 1]) * (pts[:, 0] - pi[:, 0])
+    cross = (pj[:, 0] - pi[:, 0]) * (pts[:, 1] - pi[:, 1]) - (pj[:, 1] - pi[:, 1]) * (
+        pts[:, 0] - pi[:, 0]
+    )
     return cross * arc["side"][k] > tol
 
 
@@ -84,12 +89,16 @@ def intersections(
     pts = np.concatenate([base + perp * h[:, None], base - perp * h[:, None]])
     src = np.concatenate([ab, ab])
     # sine of the crossing angle of the two circles: near-tangent arcs give imprecise points
-    crossing = np.concatenate([h * dist, h * dist]) / np.maximum(np.concatenate([r1 * r2, r1 * r2]), 1e-300)
+    crossing = np.concatenate([h * dist, h * dist]) / np.maximum(
+        np.concatenate([r1 * r2, r1 * r2]), 1e-300
+    )
     good = np.concatenate([ok, ok & (h > 1e-12 * scale)])  # a tangent point only once
     tol = 1e-9 * scale * scale
     good &= _on_arc_side(arc, src[:, 0], pts, xy, tol) & _on_arc_side(arc, src[:, 1], pts, xy, tol)
     # drop the common endpoints
-    ends = np.stack([arc["i"][src[:, 0]], arc["j"][src[:, 0]], arc["i"][src[:, 1]], arc["j"][src[:, 1]]], 1)
+    ends = np.stack(
+        [arc["i"][src[:, 0]], arc["j"][src[:, 0]], arc["i"][src[:, 1]], arc["j"][src[:, 1]]], 1
+    )
     for col in range(4):
         e = xy[ends[:, col]]
         good &= np.hypot(pts[:, 0] - e[:, 0], pts[:, 1] - e[:, 1]) > 1e-7 * scale
@@ -101,7 +110,9 @@ def distance_to_arcs(arc: dict[str, np.ndarray], xy: np.ndarray, pts: np.ndarray
     """Distance (K, M) from points to arcs: to the circle where the point is on the arc's side,
     otherwise to the nearer endpoint."""
     c, r = arc["centre"], arc["radius"]
-    to_circle = np.abs(np.hypot(pts[:, None, 0] - c[None, :, 0], pts[:, None, 1] - c[None, :, 1]) - r[None, :])
+    to_circle = np.abs(
+        np.hypot(pts[:, None, 0] - c[None, :, 0], pts[:, None, 1] - c[None, :, 1]) - r[None, :]
+    )
     pi, pj = xy[arc["i"]], xy[arc["j"]]
     cross = (pj[None, :, 0] - pi[None, :, 0]) * (pts[:, None, 1] - pi[None, :, 1]) - (
         pj[None, :, 1] - pi[None, :, 1]
@@ -129,8 +140,13 @@ def locate_hial(
     eps1: float = 0.02,
     eps2: float = 0.06,
     scoring: str = "arcs-first",
+    endpoint_exclusion: float = 0.15,
 ) -> Pose:
-    """Camera pose from at least 3 beacon azimuths with HIAL (§6); eps1/eps2 in metres (§6.2 values)."""
+    """Camera pose from >= 3 beacon azimuths with HIAL (§6); eps1/eps2 in metres (§6.2 values).
+
+    ``endpoint_exclusion`` (metres): within this distance of a beacon, the arcs through that beacon
+    do not score (an addition; 0 disables it).
+    """
     obs, reason = prepare(beacons_xyz, azimuths, elevations, ids, min_count=3)
     if obs is None:
         return Pose.invalid(reason, METHOD, len(np.asarray(azimuths).reshape(-1)))
@@ -140,12 +156,19 @@ def locate_hial(
     pts, src, crossing = intersections(arc, xy, scale)
     if len(pts) == 0:
         return Pose.invalid(
-            "arcs do not intersect (beacons on one line with the camera, or camera on their circle)",
+            "arcs do not intersect ("
+            "beacons on one line with the camera, or camera on their circle)",
             METHOD,
             obs.n_total,
         )
     # score 1: closeness to arcs that did not make the intersection (eps1)
     near_arc = distance_to_arcs(arc, xy, pts) < eps1
+    if endpoint_exclusion > 0:
+        # every arc through beacon j passes through P'_j, so closeness to arcs means nothing next
+        # to a beacon: there such arcs do not score (otherwise noise makes points near a beacon win)
+        d_end = np.hypot(pts[:, None, 0] - xy[None, :, 0], pts[:, None, 1] - xy[None, :, 1])
+        close = d_end < endpoint_exclusion  # (K, N)
+        near_arc &= ~(close[:, arc["i"]] | close[:, arc["j"]])
     k = np.arange(len(pts))
     near_arc[k, src[:, 0]] = False
     near_arc[k, src[:, 1]] = False
@@ -165,7 +188,9 @@ def locate_hial(
         raise ValueError(f"scoring must be 'arcs-first' or 'sum', got {scoring!r}")
     top = score == score.max()
     if score.max() < 1:
-        return Pose.invalid("no two measurements agree (all intersection scores are zero)", METHOD, obs.n_total)
+        return Pose.invalid(
+            "no two measurements agree (all intersection scores are zero)", METHOD, obs.n_total
+        )
     # The thesis averages the top-scoring intersections. An outlier's arc that passes within eps1
     # of the true point makes intersections there that score as high, so we take the weighted
     # coordinate-wise median of the top group instead (equal to the mean for a tight group),

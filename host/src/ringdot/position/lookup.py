@@ -14,7 +14,8 @@ P_C = D (cos alpha, sin alpha), D = (z_b - z_c) / tan(e). The camera height must
   alpha_ij (the union of arcs Omega_ij, eq. 21-25); pairs failing the scale consistency check
   |1 - r_ij| < q_lim (eq. 6-9, needs elevations) do not vote. The centroid of the grid points with
   the most votes (eq. 27-28) is the estimate (then, unless ``refine=False``, polished by least
-  squares over the consistent beacons, an addition to the paper). The grid is searched coarse-to-fine: a coarse pass
+  squares over the consistent beacons, an addition to the paper). The grid is searched
+  coarse-to-fine: a coarse pass
   with tolerances widened by the cell size finds the candidate area, a fine pass at ``grid_step``
   scores exactly.
 """
@@ -34,10 +35,13 @@ from .pose import Pose
 from .rbl import refine_lm
 
 METHOD = "lookup"
+DEFAULT_ANGLE_TOL = math.radians(0.5)  # per-beacon angle error bound (replaces eq. 21)
 
 
-def camera_plane_points(xyz: np.ndarray, az: np.ndarray, el: np.ndarray, camera_z: float) -> np.ndarray:
-    """Beacon positions in the camera-centred horizontal frame CC (Lookup eq. 1-2); NaN if unusable."""
+def camera_plane_points(
+    xyz: np.ndarray, az: np.ndarray, el: np.ndarray, camera_z: float
+) -> np.ndarray:
+    """Beacon positions in the camera-centred horizontal frame CC (Lookup eq. 1-2), NaN if not."""
     with np.errstate(divide="ignore", invalid="ignore"):
         d = (xyz[:, 2] - camera_z) / np.tan(el)
     d = np.where((el > 1e-9) & (el < math.pi / 2 - 1e-9) & (d > 0), d, np.nan)
@@ -58,7 +62,9 @@ def _one_beacon(obs, compass_heading: float, camera_z: float) -> Pose:
     pc = camera_plane_points(obs.xyz, obs.azimuth, obs.elevation, camera_z)[0]
     dist = float(np.hypot(*pc))  # eq. 10
     if not math.isfinite(dist):
-        return Pose.invalid("1-beacon Lookup needs the beacon's elevation above the camera", METHOD, obs.n_total)
+        return Pose.invalid(
+            "1-beacon Lookup needs the beacon's elevation above the camera", METHOD, obs.n_total
+        )
     world_dir = obs.azimuth[0] + compass_heading  # direction camera -> beacon in the world
     x = obs.xyz[0, 0] - dist * math.cos(world_dir)  # eq. 12 (gamma = pi + direction)
     y = obs.xyz[0, 1] - dist * math.sin(world_dir)
@@ -77,12 +83,16 @@ def _one_beacon(obs, compass_heading: float, camera_z: float) -> Pose:
 def _two_beacons(obs, camera_z: float) -> Pose:
     pc = camera_plane_points(obs.xyz, obs.azimuth, obs.elevation, camera_z)
     if not np.all(np.isfinite(pc)):
-        return Pose.invalid("2-beacon Lookup needs both beacons' elevations above the camera", METHOD, obs.n_total)
+        return Pose.invalid(
+            "2-beacon Lookup needs both beacons' elevations above the camera", METHOD, obs.n_total
+        )
     pr = obs.xyz[:, :2]
     dc, dr = pc[1] - pc[0], pr[1] - pr[0]
     lc, lr = float(np.hypot(*dc)), float(np.hypot(*dr))
     if lc < 1e-12 or lr < 1e-12:
-        return Pose.invalid("the two beacons coincide in the image or in the site", METHOD, obs.n_total)
+        return Pose.invalid(
+            "the two beacons coincide in the image or in the site", METHOD, obs.n_total
+        )
     r12 = lr / lc  # eq. 8, T1 (eq. 13)
     dphi = math.atan2(dr[1], dr[0]) - math.atan2(dc[1], dc[0])  # T2 (eq. 14)
     c, s = math.cos(dphi), math.sin(dphi)
@@ -180,7 +190,9 @@ def _consensus(
         # grid quantisation; kept only when it stays within the winning grid cells' area
         w = np.zeros((1, n))
         w[0, used] = 1.0
-        rx, ry, rh = refine_lm(xy, az[None, :], w, np.array([x]), np.array([y]), np.array([heading]))
+        rx, ry, rh = refine_lm(
+            xy, az[None, :], w, np.array([x]), np.array([y]), np.array([heading])
+        )
         reach = grid_step + float(np.max(np.hypot(gx[top] - x, gy[top] - y)))
         if np.isfinite(rx[0]) and math.hypot(rx[0] - x, ry[0] - y) <= 2 * reach:
             x, y, heading = float(rx[0]), float(ry[0]), float(rh[0])
@@ -208,7 +220,7 @@ def locate_lookup(
     ids: Any = None,
     compass_heading: float | None = None,
     camera_z: float = 0.0,
-    angle_tol: Any = math.radians(0.5),
+    angle_tol: Any = DEFAULT_ANGLE_TOL,
     q_lim: float = 0.1,
     grid_step: float = 0.02,
     coarse_step: float = 0.25,

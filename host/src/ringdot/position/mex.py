@@ -5,7 +5,8 @@ E_ref = mean_i eps_i^2 over *all* beacons (no outlier rejection). The grid minim
 
 A full 2 cm grid over a 22 m x 22 m site is 1.2 million points per estimate; by default the search
 is hierarchical: an exhaustive coarse grid (``coarse_step``) picks the best few cells, and each is
-searched exhaustively again on 5x finer grids within one cell around it, down to ``step``. ``coarse_step=None``
+searched exhaustively again on 5x finer grids within one cell around it, down to ``step``.
+``coarse_step=None``
 searches the whole area at ``step``.
 """
 
@@ -23,7 +24,9 @@ from .pose import Pose
 METHOD = "mex"
 
 
-def _cost(xy: np.ndarray, az: np.ndarray, gx: np.ndarray, gy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _cost(
+    xy: np.ndarray, az: np.ndarray, gx: np.ndarray, gy: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """E_ref (eq. 7.34) and the heading at grid points ``gx, gy`` (G,)."""
     beta = np.arctan2(xy[None, :, 1] - gy[:, None], xy[None, :, 0] - gx[:, None])  # (G, N)
     d = beta - az[None, :]
@@ -67,8 +70,10 @@ def _grid(x0: float, x1: float, y0: float, y1: float, step: float) -> tuple[np.n
     return gx.ravel(), gy.ravel()
 
 
-def default_bounds(xyz: np.ndarray, margin: float | None = None) -> tuple[float, float, float, float]:
-    """Search area: the beacons' bounding box grown by ``margin`` metres (default: half its size, >= 2 m)."""
+def default_bounds(
+    xyz: np.ndarray, margin: float | None = None
+) -> tuple[float, float, float, float]:
+    """Search area: beacon bounding box grown by ``margin`` m (default half its size, >= 2 m)."""
     if margin is None:
         margin = max(2.0, 0.5 * float(max(np.ptp(xyz[:, 0]), np.ptp(xyz[:, 1]))))
     return (
@@ -116,7 +121,7 @@ def locate_mex(
         e, phi = _cost_cached(cache, az)
         keep = np.argsort(e)[: max(1, candidates)]
         cand = [(float(e[k]), float(gx[k]), float(gy[k]), float(phi[k])) for k in keep]
-        for prev, cur in zip(levels[:-1], levels[1:]):
+        for prev, cur in zip(levels[:-1], levels[1:], strict=True):
             nxt = []
             for _, cx, cy, _ in cand:
                 fx, fy = _grid(cx - prev, cx + prev, cy - prev, cy + prev, cur)

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import math
 import statistics
-
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -22,7 +21,7 @@ import numpy as np
 
 @dataclass
 class Observations:
-    """Clean observations: ``keep`` maps row ``k`` of the arrays to the caller's index ``keep[k]``."""
+    """Clean observations: row ``k`` of the arrays is the caller's observation ``keep[k]``."""
 
     xyz: np.ndarray  # (M, 3)
     azimuth: np.ndarray  # (M,)
@@ -53,7 +52,9 @@ def prepare(
     xyz = np.asarray(beacons_xyz, dtype=float)
     az = np.asarray(azimuths, dtype=float).reshape(-1)
     if xyz.ndim != 2 or xyz.shape[1] not in (2, 3) or xyz.shape[0] != az.shape[0]:
-        raise ValueError(f"beacons_xyz must be (N, 3) matching azimuths (N,), got {xyz.shape} and {az.shape}")
+        raise ValueError(
+            f"beacons_xyz must be (N, 3) matching azimuths (N,), got {xyz.shape} and {az.shape}"
+        )
     if xyz.shape[1] == 2:
         xyz = np.column_stack([xyz, np.zeros(len(xyz))])
     el = None
@@ -75,7 +76,9 @@ def prepare(
     keep = np.flatnonzero(finite)
     dropped = np.flatnonzero(~finite)
     if keep.size < min_count:
-        extra = f" ({dropped.size} with non-finite angle or position dropped)" if dropped.size else ""
+        extra = (
+            f" ({dropped.size} with non-finite angle or position dropped)" if dropped.size else ""
+        )
         return None, f"{keep.size} usable beacon observation(s), at least {min_count} needed{extra}"
     obs = Observations(
         xyz=xyz[keep],
@@ -111,7 +114,9 @@ def height_from_elevations(
     return float(statistics.median(heights))
 
 
-def geometry_problem(xy: np.ndarray, rows: np.ndarray, x: float, y: float, max_std: float = 1.0) -> str:
+def geometry_problem(
+    xy: np.ndarray, rows: np.ndarray, x: float, y: float, max_std: float = 1.0
+) -> str:
     """Reason string when the angles of beacons ``rows`` do not pin down (x, y), else "".
 
     Uses the RBL information-matrix check (position std for 0.4 deg angle noise, see
@@ -125,5 +130,8 @@ def geometry_problem(xy: np.ndarray, rows: np.ndarray, x: float, y: float, max_s
         return "fewer than 3 consistent beacons"
     std = position_std(xy, rows, x, y, float(np.deg2rad(0.4)))
     if not std <= max_std:
-        return f"position not determined by the angles (beacons and camera on one line or circle; std {std:.3g} m)"
+        return (
+            "position not determined by the angles (beacons and camera on one line or circle;"
+            f" std {std:.3g} m)"
+        )
     return ""

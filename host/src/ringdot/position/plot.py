@@ -11,7 +11,9 @@ from typing import Any
 def save_figure_atomic(fig: Any, path: str | os.PathLike, dpi: int = 120) -> None:
     """Write ``fig`` to ``path`` as PNG through a temporary file and a rename."""
     path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".png", dir=path.parent if str(path.parent) else ".")
+    fd, tmp = tempfile.mkstemp(
+        prefix=f".{path.name}.", suffix=".png", dir=path.parent if str(path.parent) else "."
+    )
     os.close(fd)
     try:
         fig.savefig(tmp, dpi=dpi, format="png")

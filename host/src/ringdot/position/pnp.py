@@ -59,14 +59,21 @@ def locate_pnp(
         keep = obs.keep
     front = np.isfinite(r).all(axis=1) & (r[:, 2] > min_z * np.linalg.norm(r, axis=1))
     if front.sum() < 4:
-        return Pose.invalid(f"{int(front.sum())} ray(s) in front of the camera, PnP needs 4", METHOD, n)
+        return Pose.invalid(
+            f"{int(front.sum())} ray(s) in front of the camera, PnP needs 4", METHOD, n
+        )
     obj = np.ascontiguousarray(xyz[keep][front], dtype=np.float64)
     img = np.ascontiguousarray(r[front, :2] / r[front, 2:3], dtype=np.float64)
     cam = np.eye(3)
     try:
         if ransac:
             ok, rvec, tvec, inl = cv2.solvePnPRansac(
-                obj, img, cam, None, iterationsCount=iterations, reprojectionError=reprojection_error
+                obj,
+                img,
+                cam,
+                None,
+                iterationsCount=iterations,
+                reprojectionError=reprojection_error,
             )
             inl_rows = np.zeros(0, dtype=int) if inl is None else inl.ravel().astype(int)
         else:

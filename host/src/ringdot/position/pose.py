@@ -36,7 +36,7 @@ class Pose:
 
     @classmethod
     def invalid(cls, reason: str, method: str = "", n: int = 0) -> Pose:
-        """A pose that could not be had, with the reason; all ``n`` observations count as outliers."""
+        """A pose that could not be had, with the reason; all ``n`` observations are outliers."""
         return cls(
             x=math.nan,
             y=math.nan,
@@ -58,7 +58,7 @@ class Pose:
     def to_record(
         self, ids: Sequence[Any], frame: int | None = None, t: float | None = None
     ) -> dict[str, Any]:
-        """The poses JSONL object ``{frame, t, x, y, z?, heading, method, inliers, outliers, residual_rms}``.
+        """The poses JSONL object ``{frame, t, x, y, z?, heading, method, inliers, outliers, ...}``.
 
         ``ids[i]`` is the beacon ID of observation ``i``; fields that cannot be had are ``None``.
         """

@@ -56,7 +56,9 @@ class RblOptions:
     max_position_std: float = 1.0  # metres of position std for d_alpha_d noise; worse -> invalid
     seed: int | None = 0  # random triplets; fixed by default so results are reproducible
     max_iter: int = 30  # LM iterations
-    adaptive: bool = True  # single frame: stop once N_Q of eq. 7.6 for the inliers seen so far is reached
+    adaptive: bool = (
+        True  # single frame: stop once N_Q of eq. 7.6 for the inliers seen so far is reached
+    )
 
 
 def _options(options: dict[str, Any]) -> RblOptions:
@@ -67,7 +69,7 @@ def _options(options: dict[str, Any]) -> RblOptions:
 
 
 def trial_count(n_beacons: int, n_good: int, p_hit: float = 0.999, p_star: float = 0.9) -> float:
-    """Number of random triplets N_Q that contain a reliable one with probability ``p_hit`` (eq. 7.6)."""
+    """Random triplets N_Q needed for a reliable one with probability ``p_hit`` (eq. 7.6)."""
     if n_good < 3:
         return math.inf
     p = math.comb(n_good, 3) / math.comb(n_beacons, 3) * p_star  # eq. 7.4
@@ -82,7 +84,7 @@ def _all_triplets(n: int) -> np.ndarray:
 
 
 def _random_triplets(n: int, count: int, rng: np.random.Generator) -> np.ndarray:
-    """``count`` triplets of distinct indices in [0, n) (drawn without a per-triplet Python loop)."""
+    """``count`` triplets of distinct indices in [0, n) (drawn without a per-triplet loop)."""
     a = rng.integers(0, n, count)
     b = rng.integers(0, n - 1, count)
     b = b + (b >= a)
@@ -94,7 +96,7 @@ def _random_triplets(n: int, count: int, rng: np.random.Generator) -> np.ndarray
 
 
 def choose_triplets(n: int, opts: RblOptions, with_flag: bool = False):
-    """Triplets to try for ``n`` beacons: all of them (in a shuffled order), or N_Q random ones (eq. 7.6).
+    """Triplets to try for ``n`` beacons: all (in a shuffled order), or N_Q random ones (eq. 7.6).
 
     With ``with_flag`` also returns whether the caller forced the set (``trials`` or
     ``exhaustive_up_to``), in which case no early stopping is allowed.
@@ -135,7 +137,11 @@ def _seeded_triplets(n: int, count: int, seed: int) -> np.ndarray:
 
 
 def initial_estimates(
-    xy: np.ndarray, az: np.ndarray, triplets: np.ndarray, sin_eps: float = 1e-6, det_eps: float = 1e-12
+    xy: np.ndarray,
+    az: np.ndarray,
+    triplets: np.ndarray,
+    sin_eps: float = 1e-6,
+    det_eps: float = 1e-12,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Linear position (eq. 7.13-7.18) and heading (eq. 7.19-7.20) of every triplet in every frame.
 
@@ -193,8 +199,16 @@ def initial_estimates(
             v2 = v2 + ay * rb + lin * xi[m] * om[m]
         nbad = bad[0].astype(int) + bad[1] + bad[2]
         # the normal matrix has the squared determinant: compare like with like
-        a11, a12, b1 = np.where(anybad, m11, a11), np.where(anybad, m12, a12), np.where(anybad, v1, b1)
-        a21, a22, b2 = np.where(anybad, m12, a21), np.where(anybad, m22, a22), np.where(anybad, v2, b2)
+        a11, a12, b1 = (
+            np.where(anybad, m11, a11),
+            np.where(anybad, m12, a12),
+            np.where(anybad, v1, b1),
+        )
+        a21, a22, b2 = (
+            np.where(anybad, m12, a21),
+            np.where(anybad, m22, a22),
+            np.where(anybad, v2, b2),
+        )
         eps_rel = np.where(anybad, det_eps, math.sqrt(det_eps))
         okbad = nbad <= 1
     else:
@@ -202,7 +216,9 @@ def initial_estimates(
         okbad = True
     det = a11 * a22 - a12 * a21
     # relative determinant: ~0 when the camera is on the circle through the three beacons
-    ok = okbad & (np.abs(det) > eps_rel * (np.abs(a11 * a22) + np.abs(a12 * a21))) & np.isfinite(det)
+    ok = (
+        okbad & (np.abs(det) > eps_rel * (np.abs(a11 * a22) + np.abs(a12 * a21))) & np.isfinite(det)
+    )
     safe = np.where(ok, det, 1.0)
     x0 = (b1 * a22 - a12 * b2) / safe  # eq. 7.17 (Cramer's rule)
     y0 = (a11 * b2 - a21 * b1) / safe
@@ -232,7 +248,7 @@ def angle_errors(
 
 
 def inlier_tolerance(distance: np.ndarray, delta_alpha_d: float, beacon_width: float) -> np.ndarray:
-    """Inlier angle tolerance 2(d_alpha_d + d_alpha_c,i) with d_alpha_c,i = atan2(W/2, D_i) (eq. 7.25)."""
+    """Inlier tolerance 2(d_alpha_d + d_alpha_c,i), d_alpha_c,i = atan2(W/2, D_i) (eq. 7.25)."""
     return 2.0 * (delta_alpha_d + np.arctan2(0.5 * beacon_width, distance))
 
 
@@ -254,8 +270,13 @@ def refine_lm(
         rows = np.flatnonzero((weights[0] > 0) & np.isfinite(az[0]))
         if rows.size >= 2:
             rx, ry, rp = _refine_lm_one(
-                xy[rows, 0].tolist(), xy[rows, 1].tolist(), az[0, rows].tolist(),
-                float(x[0]), float(y[0]), float(phi[0]), max_iter,
+                xy[rows, 0].tolist(),
+                xy[rows, 1].tolist(),
+                az[0, rows].tolist(),
+                float(x[0]),
+                float(y[0]),
+                float(phi[0]),
+                max_iter,
             )
             return np.array([rx]), np.array([ry]), np.array([wrap(rp)])
     x, y, phi = x.astype(float).copy(), y.astype(float).copy(), phi.astype(float).copy()
@@ -286,7 +307,9 @@ def refine_lm(
         h[:, 1, 2] = h[:, 2, 1] = np.sum(wjy, 1)
         h[:, 2, 2] = np.sum(w, 1)
         g = np.stack([np.sum(wjx * r, 1), np.sum(wjy * r, 1), np.sum(w * r, 1)], axis=1)
-        damp = h + (lam[:, None, None] * np.maximum(np.diagonal(h, 0, 1, 2), 1e-12)[:, :, None]) * eye
+        damp = (
+            h + (lam[:, None, None] * np.maximum(np.diagonal(h, 0, 1, 2), 1e-12)[:, :, None]) * eye
+        )
         try:
             step = -np.linalg.solve(damp, g[..., None])[..., 0]
         except np.linalg.LinAlgError:
@@ -319,7 +342,7 @@ def _refine_lm_one(
     per-call overhead several times over. Same cost and steps as :func:`refine_lm`."""
     atan2, pi, tau = math.atan2, math.pi, TWO_PI
     n = float(len(xs))
-    obs = list(zip(xs, ys, az))
+    obs = list(zip(xs, ys, az, strict=True))
 
     def linearise(x: float, y: float, phi: float):
         hxx = hxy = hyy = sx = sy = gx = gy = gp = cost = 0.0
@@ -375,8 +398,10 @@ def _refine_lm_one(
     return x, y, phi
 
 
-def profiled_heading(xy: np.ndarray, az: np.ndarray, rows: np.ndarray, x: float, y: float, ref: float) -> float:
-    """Heading of eq. 7.29/7.33 at (x, y): mean of beta_i - alpha_i over ``rows`` (unwrapped around ``ref``)."""
+def profiled_heading(
+    xy: np.ndarray, az: np.ndarray, rows: np.ndarray, x: float, y: float, ref: float
+) -> float:
+    """Heading of eq. 7.29/7.33 at (x, y): mean of beta_i - alpha_i over ``rows`` (near ``ref``)."""
     beta = np.arctan2(xy[rows, 1] - y, xy[rows, 0] - x)
     return float(wrap(ref + np.mean(wrap(beta - az[rows] - ref))))
 
@@ -384,7 +409,7 @@ def profiled_heading(xy: np.ndarray, az: np.ndarray, rows: np.ndarray, x: float,
 def refine_nelder_mead(
     xy: np.ndarray, az: np.ndarray, rows: np.ndarray, x: float, y: float, phi: float
 ) -> tuple[float, float, float]:
-    """The thesis' refinement: downhill simplex on E(x, y) of eq. 7.31 with phi profiled (eq. 7.29)."""
+    """The thesis' refinement: downhill simplex on E(x, y) of eq. 7.31, phi profiled (eq. 7.29)."""
     from scipy.optimize import minimize
 
     def energy(p: np.ndarray) -> float:
@@ -485,10 +510,21 @@ def _rbl_frames(
         rx, ry, rphi = refine_lm(xy, az, w, bx, by, bphi, opts.max_iter)
         if opts.reclassify:
             eps2, dist2 = angle_errors(xy, az, rx, ry, rphi)
-            w2 = (np.abs(eps2) <= inlier_tolerance(dist2 * norm.s, opts.delta_alpha_d, opts.beacon_width)).astype(float)
+            w2 = (
+                np.abs(eps2)
+                <= inlier_tolerance(dist2 * norm.s, opts.delta_alpha_d, opts.beacon_width)
+            ).astype(float)
             changed = (w2.sum(1) >= 3) & np.any(w2 != w, axis=1)
             if np.any(changed):
-                sx, sy, sphi = refine_lm(xy, az[changed], w2[changed], rx[changed], ry[changed], rphi[changed], opts.max_iter)
+                sx, sy, sphi = refine_lm(
+                    xy,
+                    az[changed],
+                    w2[changed],
+                    rx[changed],
+                    ry[changed],
+                    rphi[changed],
+                    opts.max_iter,
+                )
                 rx, ry, rphi = rx.copy(), ry.copy(), rphi.copy()
                 rx[changed], ry[changed], rphi[changed] = sx, sy, sphi
                 w[changed] = w2[changed]
@@ -498,11 +534,15 @@ def _rbl_frames(
             rows = np.flatnonzero(w[k] > 0)
             rx[k], ry[k], rphi[k] = refine_nelder_mead(xy, az[k], rows, bx[k], by[k], bphi[k])
             if opts.reclassify:
-                eps2, dist2 = angle_errors(xy, az[k][None], rx[k : k + 1], ry[k : k + 1], rphi[k : k + 1])
+                eps2, dist2 = angle_errors(
+                    xy, az[k][None], rx[k : k + 1], ry[k : k + 1], rphi[k : k + 1]
+                )
                 tol2 = inlier_tolerance(dist2 * norm.s, opts.delta_alpha_d, opts.beacon_width)
                 rows2 = np.flatnonzero(np.abs(eps2[0]) <= tol2[0])
                 if rows2.size >= 3 and not np.array_equal(rows2, rows):
-                    rx[k], ry[k], rphi[k] = refine_nelder_mead(xy, az[k], rows2, rx[k], ry[k], rphi[k])
+                    rx[k], ry[k], rphi[k] = refine_nelder_mead(
+                        xy, az[k], rows2, rx[k], ry[k], rphi[k]
+                    )
                     w[k] = 0.0
                     w[k, rows2] = 1.0
     elif opts.refine != "none":
@@ -531,7 +571,8 @@ def _finish(
     n = obs.n_total
     if not res["any_triplet"][k]:
         return Pose.invalid(
-            "every beacon triplet is degenerate (beacons on one line with the camera, or camera on their circle)",
+            "every beacon triplet is degenerate"
+            " (beacons on one line with the camera, or camera on their circle)",
             method,
             n,
         )
@@ -544,7 +585,8 @@ def _finish(
     std = position_std(obs.xyz[:, :2], rows, x, y, max(opts.delta_alpha_d, 1e-6))
     if not std <= opts.max_position_std:
         return Pose.invalid(
-            f"position not determined by the angles (camera near the circle through the beacons; std {std:.3g} m)",
+            "position not determined by the angles"
+            f" (camera near the circle through the beacons; std {std:.3g} m)",
             method,
             n,
         )
@@ -563,9 +605,14 @@ def _finish(
 
 
 def _linear_triplet(
-    xs: list[float], ys: list[float], a: list[float], tri: tuple[int, int, int], sin_eps: float, det_eps: float
+    xs: list[float],
+    ys: list[float],
+    a: list[float],
+    tri: tuple[int, int, int],
+    sin_eps: float,
+    det_eps: float,
 ) -> tuple[float, float, float] | None:
-    """Scalar version of :func:`initial_estimates` for one triplet (eq. 7.13-7.20); None if degenerate."""
+    """Scalar :func:`initial_estimates` for one triplet (eq. 7.13-7.20); None if degenerate."""
     X = (xs[tri[0]], xs[tri[1]], xs[tri[2]])
     Y = (ys[tri[0]], ys[tri[1]], ys[tri[2]])
     A = (a[tri[0]], a[tri[1]], a[tri[2]])
@@ -616,7 +663,14 @@ def _linear_triplet(
 
 
 def _supporters(
-    xs: list[float], ys: list[float], a: list[float], x0: float, y0: float, phi: float, scale: float, opts: RblOptions
+    xs: list[float],
+    ys: list[float],
+    a: list[float],
+    x0: float,
+    y0: float,
+    phi: float,
+    scale: float,
+    opts: RblOptions,
 ) -> tuple[list[int], float]:
     """Beacons passing eq. 7.26 at (x0, y0, phi) and their mean squared error (eq. 7.27)."""
     atan2, hypot, pi = math.atan2, math.hypot, math.pi
@@ -635,12 +689,22 @@ def _rbl_one(
     xy_m: np.ndarray, az: np.ndarray, opts: RblOptions, triplets: np.ndarray, adaptive: bool
 ) -> dict[str, np.ndarray]:
     """Steps 1-6 for one frame in plain floats (no per-call numpy overhead); same output as
-    :func:`_rbl_frames` with F = 1. With ``adaptive`` the loop stops once the number of trials reaches
+    :func:`_rbl_frames` with F = 1. With ``adaptive`` the loop stops once the number of trials
+    reaches
     N_Q of eq. 7.6 for the best supporter count seen so far (all beacons supporting: at once)."""
-    norm = _Normaliser(xy_m)
-    xy = norm.fwd(xy_m)
-    xs, ys, a = xy[:, 0].tolist(), xy[:, 1].tolist(), az.tolist()
-    n = len(xs)
+    # centre and scale as _Normaliser does, in plain floats
+    px, py = xy_m[:, 0].tolist(), xy_m[:, 1].tolist()
+    n = len(px)
+    cx, cy = sum(px) / n, sum(py) / n
+    sc = (
+        math.sqrt(sum((u - cx) ** 2 + (v - cy) ** 2 for u, v in zip(px, py, strict=True)) / n)
+        or 1.0
+    )
+    xs = [(u - cx) / sc for u in px]
+    ys = [(v - cy) / sc for v in py]
+    a = az.tolist()
+    norm = _Normaliser.__new__(_Normaliser)
+    norm.c, norm.s = np.array([cx, cy]), sc
     best: tuple[int, float, float, float, float, list[int]] | None = None
     any_ok = False
     for t, tri in enumerate(triplets.tolist()):
@@ -656,22 +720,45 @@ def _rbl_one(
         if adaptive:
             if best[0] == n or t + 1 >= trial_count(n, best[0], opts.p_hit, opts.p_star):
                 break
-    out = {"any_triplet": np.array([any_ok]), "valid": np.array([best is not None and best[0] >= 3])}
+    out = {
+        "any_triplet": np.array([any_ok]),
+        "valid": np.array([best is not None and best[0] >= 3]),
+    }
     if best is None:
         out.update(
-            x=np.array([math.nan]), y=np.array([math.nan]), heading=np.array([math.nan]),
-            inliers=np.zeros((1, n), dtype=bool), residual_rms=np.array([math.nan]),
+            x=np.array([math.nan]),
+            y=np.array([math.nan]),
+            heading=np.array([math.nan]),
+            inliers=np.zeros((1, n), dtype=bool),
+            residual_rms=np.array([math.nan]),
         )
         return out
     _, _, x, y, phi, sup = best
     if opts.refine == "lm":
-        x, y, phi = _refine_lm_one([xs[i] for i in sup], [ys[i] for i in sup], [a[i] for i in sup], x, y, phi, opts.max_iter)
+        x, y, phi = _refine_lm_one(
+            [xs[i] for i in sup],
+            [ys[i] for i in sup],
+            [a[i] for i in sup],
+            x,
+            y,
+            phi,
+            opts.max_iter,
+        )
         if opts.reclassify:
             sup2, _ = _supporters(xs, ys, a, x, y, phi, norm.s, opts)
             if len(sup2) >= 3 and sup2 != sup:
                 sup = sup2
-                x, y, phi = _refine_lm_one([xs[i] for i in sup], [ys[i] for i in sup], [a[i] for i in sup], x, y, phi, opts.max_iter)
+                x, y, phi = _refine_lm_one(
+                    [xs[i] for i in sup],
+                    [ys[i] for i in sup],
+                    [a[i] for i in sup],
+                    x,
+                    y,
+                    phi,
+                    opts.max_iter,
+                )
     elif opts.refine == "nelder-mead":
+        xy = np.column_stack([xs, ys])
         rows = np.array(sup)
         x, y, phi = refine_nelder_mead(xy, az, rows, x, y, phi)
         if opts.reclassify:
@@ -682,9 +769,13 @@ def _rbl_one(
     elif opts.refine != "none":
         raise ValueError(f"refine must be 'lm', 'nelder-mead' or 'none', got {opts.refine!r}")
     # eq. 7.29/7.33: heading as the mean over the supporters at the refined position
-    res = [(a[i] - math.atan2(ys[i] - y, xs[i] - x) + phi + math.pi) % TWO_PI - math.pi for i in sup]
+    res = [
+        (a[i] - math.atan2(ys[i] - y, xs[i] - x) + phi + math.pi) % TWO_PI - math.pi for i in sup
+    ]
     phi = phi - sum(res) / len(res)
-    res = [(a[i] - math.atan2(ys[i] - y, xs[i] - x) + phi + math.pi) % TWO_PI - math.pi for i in sup]
+    res = [
+        (a[i] - math.atan2(ys[i] - y, xs[i] - x) + phi + math.pi) % TWO_PI - math.pi for i in sup
+    ]
     inl = np.zeros((1, n), dtype=bool)
     inl[0, sup] = True
     out.update(
@@ -746,7 +837,10 @@ def locate_rbl_batch(
             continue
         # results are indexed by the full beacon set; map to this frame's clean rows
         full_inl = res["inliers"][k]
-        sub = {key: (val[k : k + 1] if key != "inliers" else full_inl[obs.keep][None]) for key, val in res.items()}
+        sub = {
+            key: (val[k : k + 1] if key != "inliers" else full_inl[obs.keep][None])
+            for key, val in res.items()
+        }
         poses[k] = _finish(sub, 0, obs, opts)
     return poses  # type: ignore[return-value]
 

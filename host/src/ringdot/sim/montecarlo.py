@@ -1,12 +1,15 @@
 """Monte Carlo studies of the positioning methods (dissertation §7.3.1 and §6.1).
 
-``rbl_study``: 22 m x 22 m area, 12 beacons, 23 x 23 test grid, uniform +-0.4 deg detection error plus
+``rbl_study``: 22 m x 22 m area, 12 beacons, 23 x 23 test grid, uniform +-0.4 deg detection error
+plus
 the beacon-coverage error of a W = 3 cm beacon (eq. 7.2/7.3), 20 noise realisations per point, with
-0/1/3/5 outliers (1 outlier: one beacon's angle off by +-[10, 170] deg; K >= 2: the measurements of K
+0/1/3/5 outliers (1 outlier: one beacon's angle off by +-[10, 170] deg; K >= 2: the measurements
+of K
 beacons swapped among them, as with wrong identifications). RBL against MEX (2 cm grid) and plain
 least squares.
 
-``hial_study``: 6.5 m x 6 m room, 6 ceiling beacons at 3.04 m, 17 test points at 0.02 m in the central
+``hial_study``: 6.5 m x 6 m room, 6 ceiling beacons at 3.04 m, 17 test points at 0.02 m in the
+central
 3 m x 3 m; an equidistant fisheye camera model turns pixel errors into ray errors. Error sources:
 uncompensated tilt 1-5 deg (tilt direction swept round), detection error 1-3 px in a random
 direction, reference-position error 1-4 cm in a random 3D direction, and one outlier beacon B7
@@ -41,7 +44,10 @@ def rbl_beacons() -> np.ndarray:
     left after removing 3-5 outliers is poor at many grid points.)"""
     a8 = np.deg2rad(22.5 + 45.0 * np.arange(8))
     a4 = np.deg2rad(90.0 * np.arange(4) + 10.0)
-    pts = [np.column_stack([7.5 * np.cos(a8), 7.5 * np.sin(a8)]), np.column_stack([3.3 * np.cos(a4), 3.3 * np.sin(a4)])]
+    pts = [
+        np.column_stack([7.5 * np.cos(a8), 7.5 * np.sin(a8)]),
+        np.column_stack([3.3 * np.cos(a4), 3.3 * np.sin(a4)]),
+    ]
     xy = np.concatenate(pts)
     return np.column_stack([xy, np.full(len(xy), 4.0)])
 
@@ -59,7 +65,12 @@ class RblStudyConfig:
 
 
 def rbl_measurements(
-    beacons: np.ndarray, cam: np.ndarray, heading: float, n_outliers: int, cfg: RblStudyConfig, rng: np.random.Generator
+    beacons: np.ndarray,
+    cam: np.ndarray,
+    heading: float,
+    n_outliers: int,
+    cfg: RblStudyConfig,
+    rng: np.random.Generator,
 ) -> np.ndarray:
     """One noisy azimuth set (eq. 7.3) with ``n_outliers`` outliers."""
     az, _ = predict_bearings(beacons, cam[0], cam[1], 0.0, heading)
@@ -90,12 +101,22 @@ def rbl_study(cfg: RblStudyConfig | None = None) -> dict[str, Any]:
         "beacon_width": cfg.beacon_width,
         "exhaustive_up_to": 10**6,  # all C(12,3) = 220 triplets, as in the thesis
     }
-    results: dict[str, Any] = {"beacons": beacons.tolist(), "points": pts.tolist(), "errors": {}, "invalid": {}}
+    results: dict[str, Any] = {
+        "beacons": beacons.tolist(),
+        "points": pts.tolist(),
+        "errors": {},
+        "invalid": {},
+    }
     for k in cfg.outliers:
         errs = {m: np.full((len(pts), cfg.realisations), np.nan) for m in cfg.methods}
         for p, cam in enumerate(progress(pts, total=len(pts), desc=f"RBL study, {k} outliers")):
             heading = rng.uniform(-np.pi, np.pi)
-            az = np.array([rbl_measurements(beacons, cam, heading, k, cfg, rng) for _ in range(cfg.realisations)])
+            az = np.array(
+                [
+                    rbl_measurements(beacons, cam, heading, k, cfg, rng)
+                    for _ in range(cfg.realisations)
+                ]
+            )
             if "rbl" in cfg.methods:
                 for r, pose in enumerate(locate_rbl_batch(beacons, az, **rbl_opts)):
                     if pose.valid:
@@ -110,10 +131,14 @@ def rbl_study(cfg: RblStudyConfig | None = None) -> dict[str, Any]:
                     a0, _ = predict_bearings(beacons, cam[0], cam[1], 0.0, heading)
                     good = np.abs((az[r] - a0 + np.pi) % (2 * np.pi) - np.pi) < math.radians(3.0)
                     pose = locate_least_squares(beacons[good], az[r][good])
-                    errs["oracle"][p, r] = math.hypot(pose.x - cam[0], pose.y - cam[1]) if pose.valid else np.nan
+                    errs["oracle"][p, r] = (
+                        math.hypot(pose.x - cam[0], pose.y - cam[1]) if pose.valid else np.nan
+                    )
                 if "lsq" in cfg.methods:
                     pose = locate_least_squares(beacons, az[r])
-                    errs["lsq"][p, r] = math.hypot(pose.x - cam[0], pose.y - cam[1]) if pose.valid else np.nan
+                    errs["lsq"][p, r] = (
+                        math.hypot(pose.x - cam[0], pose.y - cam[1]) if pose.valid else np.nan
+                    )
         results["errors"][k] = errs
         results["invalid"][k] = {m: int(np.isnan(e).sum()) for m, e in errs.items()}
     return results
@@ -125,7 +150,18 @@ def summarize(errors: np.ndarray) -> dict[str, float]:
     f = e[np.isfinite(e)]
     if f.size == 0:
         return {"mean": math.nan, "max": math.nan, "std": math.nan, "invalid": int(e.size)}
-    return {"mean": float(f.mean()), "max": float(f.max()), "std": float(f.std()), "invalid": int(e.size - f.size)}
+    return {
+        "mean": float(f.mean()),
+        "max": float(f.max()),
+        "std": float(f.std()),
+        "invalid": int(e.size - f.size),
+    }
+
+
+def _num(v: float, width: int, decimals: int = 2) -> str:
+    """Fixed-point cell, switching to exponent form when the value would not fit (diverged fits)."""
+    text = f"{v:{width}.{decimals}f}"
+    return text if len(text) <= width else f"{v:{width}.1e}"
 
 
 def rbl_table(results: dict[str, Any]) -> str:
@@ -139,14 +175,21 @@ def rbl_table(results: dict[str, Any]) -> str:
         cells = []
         for m in methods:
             s = summarize(results["errors"][k][m])
-            cells.append(f"{100 * s['mean']:8.2f}{100 * s['max']:9.2f}{100 * s['std']:9.2f}")
+            cells.append(
+                _num(100 * s["mean"], 8) + _num(100 * s["max"], 9) + _num(100 * s["std"], 9)
+            )
         lines.append(f"{k:>8} | " + " | ".join(cells))
     return "\n".join(lines)
 
 
 # --------------------------------------------------------------------------- HIAL study (§6.1)
 
-HIAL_CONFIGS = {"HIAL-3": (0, 2, 3), "HIAL-4": (0, 1, 2, 3), "HIAL-5": (0, 1, 2, 3, 4), "HIAL-6": (0, 1, 2, 3, 4, 5)}
+HIAL_CONFIGS = {
+    "HIAL-3": (0, 2, 3),
+    "HIAL-4": (0, 1, 2, 3),
+    "HIAL-5": (0, 1, 2, 3, 4),
+    "HIAL-6": (0, 1, 2, 3, 4, 5),
+}
 
 
 def hial_room() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -165,7 +208,7 @@ def hial_room() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 @dataclass
 class EquidistantFisheye:
-    """r = f * theta fisheye with the principal point at (cx, cy): enough to turn pixels into rays."""
+    """r = f theta fisheye, principal point (cx, cy): enough to turn pixel errors into rays."""
 
     f: float = 300.0
     cx: float = 640.0
@@ -175,18 +218,22 @@ class EquidistantFisheye:
         r = np.asarray(rays, dtype=float).reshape(-1, 3)
         theta = np.arctan2(np.hypot(r[:, 0], r[:, 1]), r[:, 2])
         phi = np.arctan2(r[:, 1], r[:, 0])
-        return np.column_stack([self.cx + self.f * theta * np.cos(phi), self.cy + self.f * theta * np.sin(phi)])
+        return np.column_stack(
+            [self.cx + self.f * theta * np.cos(phi), self.cy + self.f * theta * np.sin(phi)]
+        )
 
     def pixel_to_ray(self, uv: np.ndarray) -> np.ndarray:
         p = np.asarray(uv, dtype=float).reshape(-1, 2)
         du, dv = p[:, 0] - self.cx, p[:, 1] - self.cy
         theta = np.hypot(du, dv) / self.f
         phi = np.arctan2(dv, du)
-        return np.column_stack([np.sin(theta) * np.cos(phi), np.sin(theta) * np.sin(phi), np.cos(theta)])
+        return np.column_stack(
+            [np.sin(theta) * np.cos(phi), np.sin(theta) * np.sin(phi), np.cos(theta)]
+        )
 
 
 def _tilt(tilt: float, direction: float) -> np.ndarray:
-    """Rotation taking level-frame vectors to the frame of a camera tilted by ``tilt`` towards ``direction``."""
+    """Level frame -> frame of a camera tilted by ``tilt`` towards azimuth ``direction``."""
     axis = np.array([-math.sin(direction), math.cos(direction), 0.0])
     k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
     rot = np.eye(3) + math.sin(tilt) * k + (1 - math.cos(tilt)) * (k @ k)  # Rodrigues
@@ -317,7 +364,9 @@ def hial_tables(results: dict[str, Any], dims: tuple[str, ...] = ("2d", "3d")) -
                 cells = []
                 for m in methods:
                     s = summarize(res[m][dim])
-                    cells.append(f"{1000 * s['mean']:7.1f}{1000 * s['max']:8.1f}{1000 * s['std']:7.1f}")
+                    cells.append(
+                        f"{1000 * s['mean']:7.1f}{1000 * s['max']:8.1f}{1000 * s['std']:7.1f}"
+                    )
                 lines.append(f"{level!s:>30} | " + " | ".join(cells))
             blocks.append("\n".join(lines))
     return "\n\n".join(blocks)
@@ -328,7 +377,10 @@ def summary_json(results: dict[str, Any], kind: str) -> dict[str, Any]:
     if kind == "rbl":
         return {
             "study": "rbl",
-            "outliers": {str(k): {m: summarize(e) for m, e in v.items()} for k, v in results["errors"].items()},
+            "outliers": {
+                str(k): {m: summarize(e) for m, e in v.items()}
+                for k, v in results["errors"].items()
+            },
         }
     return {
         "study": "hial",
@@ -344,14 +396,33 @@ def summary_json(results: dict[str, Any], kind: str) -> dict[str, Any]:
 
 @dataclass
 class HistogramSpec:
+    """One histogram panel: error series (metres), shown in ``unit`` (``scale`` per metre) with
+    bins of ``bin_width`` up to ``limit`` (larger errors are counted in the last bin)."""
+
     title: str
     series: dict[str, np.ndarray] = field(default_factory=dict)
     unit: str = "cm"
     scale: float = 100.0
+    bin_width: float | None = 1.0  # None: limit / 60
+    limit: float | None = 20.0  # None: 1.5x the largest series' 95th percentile
+
+
+def rbl_histograms(results: dict[str, Any]) -> list[HistogramSpec]:
+    """Figure 7.3/7.5 style: robust methods with 1 cm bins, non-robust ones with 20 cm bins."""
+    specs = []
+    for k, errs in results["errors"].items():
+        robust = {m.upper(): e for m, e in errs.items() if m in ("rbl", "oracle")}
+        other = {m.upper(): e for m, e in errs.items() if m not in ("rbl", "oracle")}
+        specs.append(HistogramSpec(f"{k} outlier(s): RBL", robust))
+        if other:
+            specs.append(
+                HistogramSpec(f"{k} outlier(s): references", other, bin_width=20.0, limit=1000.0)
+            )
+    return specs
 
 
 def plot_histograms(specs: list[HistogramSpec], path: str) -> None:
-    """One panel per spec, overlaid error histograms (PNG, Agg backend)."""
+    """Error histograms (empirical PDFs), two panels per row (PNG, Agg backend)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -359,15 +430,28 @@ def plot_histograms(specs: list[HistogramSpec], path: str) -> None:
 
     from ringdot.position.plot import save_figure_atomic
 
-    fig, axes = plt.subplots(len(specs), 1, figsize=(7, 2.6 * len(specs)), squeeze=False)
-    for ax, spec in zip(axes[:, 0], specs):
+    cols = 2 if len(specs) > 1 else 1
+    rows = (len(specs) + cols - 1) // cols
+    fig, axes = plt.subplots(rows, cols, figsize=(5.5 * cols, 2.6 * rows), squeeze=False)
+    for ax in axes.ravel()[len(specs) :]:
+        ax.set_visible(False)
+    for ax, spec in zip(axes.ravel(), specs, strict=False):
+        vals = {}
         for name, e in spec.series.items():
             v = np.asarray(e, dtype=float).ravel()
-            v = v[np.isfinite(v)] * spec.scale
+            vals[name] = v[np.isfinite(v)] * spec.scale
+        limit = spec.limit
+        if limit is None:
+            p95 = [np.percentile(v, 95) for v in vals.values() if v.size]
+            limit = float(1.5 * max(p95)) if p95 and max(p95) > 0 else 1.0
+        width = spec.bin_width if spec.bin_width is not None else limit / 60.0
+        bins = np.arange(0.0, limit + width, width)
+        for name, v in vals.items():
+            v = np.clip(v, 0.0, limit - 1e-9 * limit)
             if v.size:
-                ax.hist(v, bins=50, histtype="step", label=name, density=True)
+                ax.hist(v, bins=bins, histtype="step", label=name, density=True)
         ax.set_title(spec.title, fontsize=9)
-        ax.set_xlabel(f"error [{spec.unit}]")
+        ax.set_xlabel(f"error [{spec.unit}] (last bin: larger errors)")
         ax.legend(fontsize=8)
     fig.tight_layout()
     save_figure_atomic(fig, path)

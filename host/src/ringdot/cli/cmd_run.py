@@ -1,0 +1,172 @@
+"""``ringdot run``: video (file, image folder, GStreamer) or a live camera + camera model + site
+-> poses JSONL, with the demo's localisation pipeline (decode, identify, bearings, RBL, filter)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from typing import Any
+
+from ringdot.errors import RingdotError
+
+
+def register(reg: Any) -> None:
+    p = reg.command(
+        "run",
+        "decode beacon IDs and locate the camera (RBL + pose filter) from a video or camera",
+        run,
+    )
+    src = p.add_mutually_exclusive_group(required=True)
+    src.add_argument(
+        "--video", metavar="V", help="video file, folder of images or GStreamer pipeline string"
+    )
+    src.add_argument("--camera", metavar="INDEX", type=int, help="camera index (V4L2 / OpenCV)")
+    p.add_argument(
+        "--camera-model",
+        metavar="C",
+        required=True,
+        help="camera.yaml or OCamCalib calib_results.txt (pixels -> rays)",
+    )
+    p.add_argument("--site", metavar="S", required=True, help="site.yaml with the beacon positions")
+    p.add_argument("--out", metavar="poses.jsonl", required=True, help="poses JSONL to write")
+    p.add_argument("--plot", metavar="map.png", help="also write a map of beacons and poses")
+    p.add_argument("--detections", metavar="D.jsonl", help="also write the detections JSONL")
+    p.add_argument("--bearings", metavar="B.jsonl", help="also write the bearings JSONL")
+    p.add_argument(
+        "--truth",
+        metavar="GT.jsonl",
+        help="ground truth {frame, x, y, heading} (e.g. from `ringdot sim render --truth`): "
+        "adds the pose errors to the summary and the true path to the plot",
+    )
+    p.add_argument("--fps", type=float, help="frame rate when the source does not report one")
+    p.add_argument("--max-frames", type=int, help="stop after this many frames")
+    p.add_argument("--no-filter", action="store_true", help="write raw single-frame RBL poses")
+    p.add_argument(
+        "--angle-error-deg", type=float, default=0.4, help="RBL d_alpha_d (eq. 7.1), degrees"
+    )
+    p.add_argument("--json", action="store_true", help="print the summary as JSON")
+
+
+def _read_truth(path: str) -> dict[int, tuple[float, float, float]]:
+    from ringdot.demo.report import truth_table
+    from ringdot.errors import FormatError
+    from ringdot.position.bearings import iter_jsonl
+
+    recs = []
+    for lineno, rec in iter_jsonl(path):
+        if not isinstance(rec, dict):
+            raise FormatError(path, lineno, "expected an object {frame, t, x, y, heading}")
+        for key in ("frame", "x", "y", "heading"):
+            val = rec.get(key)
+            if isinstance(val, bool) or not isinstance(val, (int, float)):
+                raise FormatError(path, lineno, f"field {key!r} must be a number, got {val!r}")
+        recs.append(rec)
+    return truth_table(recs)
+
+
+def run(args: argparse.Namespace) -> int:
+    import math
+
+    from ringdot.camera import load as load_camera
+    from ringdot.cli.main import print_json
+    from ringdot.demo.localizer import Localizer, LocalizerConfig
+    from ringdot.demo.report import error_stats, plot_map, pose_errors
+    from ringdot.position.bearings import write_jsonl_atomic, write_poses
+    from ringdot.progress import bar
+    from ringdot.site import load_site
+    from ringdot.vision.detections import DetectionsWriter
+    from ringdot.vision.sources import open_source
+
+    if args.max_frames is not None and args.max_frames < 1:
+        raise RingdotError("--max-frames: expected a positive count")
+    if not (args.angle_error_deg > 0 and math.isfinite(args.angle_error_deg)):
+        raise RingdotError("--angle-error-deg: expected a positive number of degrees")
+    site = load_site(args.site)
+    camera = load_camera(args.camera_model)
+    truth = _read_truth(args.truth) if args.truth else None
+    source = open_source(video=args.video, camera=args.camera, fps=args.fps or camera.fps)
+    if source.fps is None:
+        source.fps = camera.fps
+    config = LocalizerConfig(angle_error_deg=args.angle_error_deg)
+    if args.no_filter:
+        config = LocalizerConfig(angle_error_deg=args.angle_error_deg, filter=None)
+    loc = Localizer(site, camera, config)
+    detections = DetectionsWriter(args.detections) if args.detections else None
+    records: list[dict] = []
+    bearings: list[dict] = []
+    total = source.length
+    if args.max_frames is not None:
+        total = min(total, args.max_frames) if total else args.max_frames
+    progress = bar(total, desc="decode + locate")
+    start = time.perf_counter()
+    interrupted = False
+    try:
+        for frame in source:
+            res = loc.process(frame.index, frame.t, frame.image, frame.dropped_before)
+            records.append(res.record())
+            if args.bearings:
+                bearings.append(res.bearings_record())
+            if detections is not None:
+                detections.write(res.detections)
+            progress.update(1)
+            if args.max_frames is not None and len(records) >= args.max_frames:
+                break
+    except KeyboardInterrupt:
+        interrupted = True  # a live camera is stopped with Ctrl-C: keep what was measured
+    except BaseException:
+        if detections is not None:
+            detections.abort()
+        raise
+    finally:
+        progress.close()
+        source.close()
+    elapsed = time.perf_counter() - start
+    if not records:
+        if detections is not None:
+            detections.abort()
+        what = args.video if args.video is not None else f"camera {args.camera}"
+        raise RingdotError(f"{what}: no frames could be read")
+    write_poses(args.out, records)
+    if detections is not None:
+        detections.close()
+    if args.bearings:
+        write_jsonl_atomic(args.bearings, bearings)
+    if args.plot:
+        plot_map(args.plot, site, records, truth)
+
+    vision = loc.summary()
+    valid = sum(1 for r in records if r.get("x") is not None)
+    summary: dict[str, Any] = {
+        "frames": len(records),
+        "poses": valid,
+        "method": next((r["method"] for r in records if r.get("method")), "rbl"),
+        "beacons": len(site.beacons),
+        "identified": len(vision["identified"]),
+        "identified_ids": sorted(int(i) for i in vision["identified"]),
+        "dropped_frames": vision["dropped"],
+        "backprojected_observations": loc.backprojected,
+        "fps": len(records) / elapsed if elapsed > 0 else None,
+        "out": args.out,
+        "interrupted": interrupted,
+    }
+    if truth is not None:
+        _, e2d, eh = pose_errors(records, truth)
+        summary.update(error_stats(e2d, eh, len(records)))
+    if args.json:
+        print_json(summary)
+        return 0
+    out = sys.stdout
+    out.write(
+        f"{valid}/{len(records)} frames located ({summary['method']}), "
+        f"{summary['identified']}/{summary['beacons']} beacons identified, "
+        f"{summary['fps']:.1f} frames/s -> {args.out}\n"
+    )
+    if truth is not None and summary["poses"]:
+        out.write(
+            f"2D error mean {100 * summary['mean_error_m']:.1f} cm, "
+            f"p90 {100 * summary['p90_error_m']:.1f} cm, "
+            f"max {100 * summary['max_error_m']:.1f} cm; "
+            f"heading error mean {summary['heading_error_deg']:.2f} deg\n"
+        )
+    return 0

@@ -1,0 +1,161 @@
+"""``ringdot run`` on a rendered video: the first 4 s of the demo warehouse rendered losslessly to an
+.mkv in a temporary folder, then decoded and located from the file.
+
+- the poses JSONL (DESIGN.md) is close to the renderer's ground truth (mean 2D error <= 5 cm);
+- it is the demo's pipeline: the single-frame poses from the file equal the in-process
+  :class:`ringdot.demo.localizer.Localizer` on the very same frames (FFV1 is lossless);
+- the optional outputs (detections, bearings, map) are written; bad input exits 2 with one line.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+from ringdot.camera import save_camera
+from ringdot.cli.main import main
+from ringdot.demo.localizer import Localizer, LocalizerConfig
+from ringdot.demo.run import make_renderer
+from ringdot.demo.scenario import warehouse
+from ringdot.sim.frame_writer import FrameSink, TruthSink
+from ringdot.sim.sources import encoder_sources
+from ringdot.site import save_site
+
+DURATION = 4.0
+
+
+@pytest.fixture(scope="module")
+def rendered(tmp_path_factory):
+    """(folder, in-process raw pose records) of a 4 s render of the demo scenario."""
+    tmp = tmp_path_factory.mktemp("run")
+    sc = warehouse(short=True, seed=5)
+    sc = dataclasses.replace(
+        sc, duration=DURATION, settings=dataclasses.replace(sc.settings, jitter_s=0.0)
+    )
+    renderer = make_renderer(sc, encoder_sources(sc.site))
+    save_site(sc.site, tmp / "site.yaml")
+    save_camera(sc.camera, tmp / "camera.yaml")
+    sink = FrameSink(tmp / "v.mkv", sc.camera.width, sc.camera.height, renderer.fps)
+    truth = TruthSink(tmp / "truth.jsonl")
+    loc = Localizer(sc.site, sc.camera, LocalizerConfig(filter=None))
+    records = []
+    for image, tr in renderer.frames_with_truth():
+        sink.write(image)
+        truth.write(tr.to_json())
+        records.append(loc.process(tr.frame, tr.t, image).record())
+    sink.close()
+    truth.close()
+    return tmp, records
+
+
+def _run(capsys, *args: str) -> dict:
+    assert main(["run", *args, "--json"]) == 0
+    return json.loads(capsys.readouterr().out)
+
+
+def test_run_on_a_rendered_video_is_close_to_the_truth(rendered, capsys):
+    tmp, _ = rendered
+    s = _run(
+        capsys,
+        "--video",
+        str(tmp / "v.mkv"),
+        "--camera-model",
+        str(tmp / "camera.yaml"),
+        "--site",
+        str(tmp / "site.yaml"),
+        "--out",
+        str(tmp / "poses.jsonl"),
+        "--truth",
+        str(tmp / "truth.jsonl"),
+        "--plot",
+        str(tmp / "map.png"),
+        "--detections",
+        str(tmp / "det.jsonl"),
+        "--bearings",
+        str(tmp / "b.jsonl"),
+    )
+    frames = int(DURATION * 30)
+    assert s["frames"] == frames and s["dropped_frames"] == 0
+    assert s["method"] == "rbl+filter"
+    assert s["poses"] > 0.6 * frames
+    assert s["mean_error_m"] <= 0.05 and s["max_error_m"] <= 0.15
+    poses = [json.loads(x) for x in (tmp / "poses.jsonl").read_text().splitlines()]
+    truth = [json.loads(x) for x in (tmp / "truth.jsonl").read_text().splitlines()]
+    assert [p["frame"] for p in poses] == [t["frame"] for t in truth]
+    err = [
+        np.hypot(p["x"] - t["x"], p["y"] - t["y"])
+        for p, t in zip(poses, truth, strict=True)
+        if p["x"] is not None
+    ]
+    assert np.mean(err) == pytest.approx(s["mean_error_m"])
+    assert len((tmp / "det.jsonl").read_text().splitlines()) == frames
+    bear = [json.loads(x) for x in (tmp / "b.jsonl").read_text().splitlines()]
+    assert len(bear) == frames and max(len(b["obs"]) for b in bear) >= 8
+    assert (tmp / "map.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_run_uses_the_demo_pipeline(rendered, capsys):
+    tmp, in_process = rendered
+    _run(
+        capsys,
+        "--video",
+        str(tmp / "v.mkv"),
+        "--camera-model",
+        str(tmp / "camera.yaml"),
+        "--site",
+        str(tmp / "site.yaml"),
+        "--out",
+        str(tmp / "raw.jsonl"),
+        "--no-filter",
+    )
+    from_file = [json.loads(x) for x in (tmp / "raw.jsonl").read_text().splitlines()]
+    assert len(from_file) == len(in_process)
+    assert sum(r["x"] is not None for r in in_process) > 60
+    for a, b in zip(from_file, in_process, strict=True):
+        assert a["frame"] == b["frame"] and a["method"] == b["method"] == "rbl"
+        assert a["inliers"] == b["inliers"] and a["outliers"] == b["outliers"]
+        if b["x"] is None:
+            assert a["x"] is None
+        else:
+            assert a["x"] == pytest.approx(b["x"], abs=1e-6)
+            assert a["y"] == pytest.approx(b["y"], abs=1e-6)
+            assert a["heading"] == pytest.approx(b["heading"], abs=1e-6)
+
+
+def test_run_reports_bad_input_in_one_line(rendered, tmp_path, capsys):
+    tmp, _ = rendered
+    bad_site = tmp_path / "site.yaml"
+    bad_site.write_text("beacons:\n  - {id: 1, position: [0, 0]}\n")
+    rc = main(
+        [
+            "run",
+            "--video",
+            str(tmp / "v.mkv"),
+            "--camera-model",
+            str(tmp / "camera.yaml"),
+            "--site",
+            str(bad_site),
+            "--out",
+            str(tmp_path / "p.jsonl"),
+        ]
+    )
+    err = capsys.readouterr().err
+    assert rc == 2 and err.count("\n") == 1 and "position" in err
+    rc = main(
+        [
+            "run",
+            "--video",
+            str(tmp_path / "missing.mkv"),
+            "--camera-model",
+            str(tmp / "camera.yaml"),
+            "--site",
+            str(tmp / "site.yaml"),
+            "--out",
+            str(tmp_path / "p.jsonl"),
+        ]
+    )
+    err = capsys.readouterr().err
+    assert rc == 2 and err.count("\n") == 1 and "missing.mkv" in err
+    assert not (tmp_path / "p.jsonl").exists()

@@ -1,0 +1,98 @@
+"""The reduced demo (``ringdot demo --short``: the first 9 s of the embedded warehouse scenario,
+same code path as the full demo and ``make demo DEMO_ARGS=--short`` in CI).
+
+End to end: beacon-sim traces for all 12 beacons -> rendered 185 deg fisheye frames with noise, a
+glossy wall's mirror images and a hidden beacon -> decode / track / identify -> bearings -> RBL ->
+pose filter. Checked against the renderer's ground truth: mean 2D error <= 5 cm, every beacon
+identified, no track ever shows a wrong ID; the scenario's outliers really reach RBL (the hidden
+beacon's mirror image carries its ID) and are rejected; the output files follow DESIGN.md.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+import pytest
+from ringdot.cli.main import main
+from ringdot.demo.scenario import HIDDEN_ID
+
+
+def test_short_demo_meets_the_accuracy_and_identification_targets(tmp_path, capsys):
+    out = tmp_path / "demo-out"
+    assert main(["demo", "--short", "--json", "--out", str(out)]) == 0
+    summary = json.loads(capsys.readouterr().out)
+
+    # the contract keys of `ringdot demo --json`
+    for key in (
+        "mean_error_m",
+        "p90_error_m",
+        "max_error_m",
+        "heading_error_deg",
+        "wrong_ids",
+        "beacons",
+        "identified",
+        "fps",
+    ):
+        assert key in summary, key
+    assert summary["mean_error_m"] <= 0.05
+    assert summary["p90_error_m"] <= 0.05
+    assert summary["heading_error_deg"] <= 0.5
+    assert summary["beacons"] == 12
+    assert summary["identified"] == summary["beacons"]
+    assert summary["wrong_ids"] == 0
+    assert summary["pose_fraction"] > 0.75  # a fix from about 1 s on
+    assert summary["fps"] > 0
+
+    # the hazards of the scenario were really there: the hidden beacon was out of view for a
+    # while, its mirror image carried its ID into RBL, and RBL rejected every such observation
+    hidden = next(b for b in summary["per_beacon"] if b["id"] == HIDDEN_ID)
+    assert hidden["frames_in_view"] < summary["frames"] - 30
+    assert summary["reflection_observations_used"] > 0
+    assert summary["outliers_rejected"] >= summary["reflection_observations_used"]
+    for b in summary["per_beacon"]:
+        assert b["latency_s"] is not None and b["latency_s"] < 6.0
+
+    # files: summary.json equals the printed summary; poses JSONL has one record per frame
+    assert json.loads((out / "summary.json").read_text())[
+        "mean_error_m"
+    ] == pytest.approx(summary["mean_error_m"])
+    poses = [
+        json.loads(line) for line in (out / "poses.jsonl").read_text().splitlines()
+    ]
+    assert len(poses) == summary["frames"]
+    keys = {
+        "frame",
+        "t",
+        "x",
+        "y",
+        "z",
+        "heading",
+        "method",
+        "inliers",
+        "outliers",
+        "residual_rms",
+    }
+    assert all(keys <= set(p) for p in poses)
+    located = [p for p in poses if p["x"] is not None]
+    assert len(located) == summary["poses"]
+    assert all(p["method"] == "rbl+filter" for p in located)
+    # while the beacon is hidden its ID comes only from the mirror image: never an RBL inlier
+    h = summary["hidden"]
+    during = [p for p in located if h["t_start"] <= p["t"] < h["t_end"]]
+    assert len(during) > 30
+    assert all(HIDDEN_ID not in p["inliers"] for p in during)
+    assert sum(HIDDEN_ID in p["outliers"] for p in during) > 10
+    truth = {
+        r["frame"]: r
+        for r in map(json.loads, (out / "truth.jsonl").read_text().splitlines())
+    }
+    errors = [
+        math.hypot(p["x"] - truth[p["frame"]]["x"], p["y"] - truth[p["frame"]]["y"])
+        for p in located
+    ]
+    assert sum(errors) / len(errors) == pytest.approx(summary["mean_error_m"], rel=1e-9)
+    for name in ("map.png", "frame.png"):
+        data = (out / name).read_bytes()
+        assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000
+    assert len(list((out / "traces").glob("beacon-*.trace"))) == 12
