@@ -42,17 +42,29 @@ def make_eeprom(path: Path, settings: dict[str, object]) -> Path:
     return path
 
 
-def run_avrsim(args: list[str], timeout: float = 120) -> subprocess.CompletedProcess[str]:
+def run_avrsim(
+    args: list[str], timeout: float = 120
+) -> subprocess.CompletedProcess[str]:
     require_builds(AVRSIM)
     return subprocess.run(
-        [str(AVRSIM), "--quiet", *args], check=True, capture_output=True, text=True, timeout=timeout
+        [str(AVRSIM), "--quiet", *args],
+        check=True,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
     )
 
 
-def run_beacon_sim(args: list[str], timeout: float = 120) -> subprocess.CompletedProcess[str]:
+def run_beacon_sim(
+    args: list[str], timeout: float = 120
+) -> subprocess.CompletedProcess[str]:
     require_builds(BEACON_SIM)
     return subprocess.run(
-        [str(BEACON_SIM), *args], check=True, capture_output=True, text=True, timeout=timeout
+        [str(BEACON_SIM), *args],
+        check=True,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
     )
 
 

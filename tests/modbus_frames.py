@@ -121,6 +121,8 @@ class Sim:
     def collect(
         self, timeout: float = 2.0, quiet: float = 0.15, request: bytes = b""
     ) -> bytes:
+        """Bytes until the reply is complete (with `request`), `quiet` s of silence after a byte,
+        `timeout` s without any, or the simulator's end (power cut)."""
         out = b""
         deadline = time.monotonic() + timeout
         fd = self.port.fileno()
@@ -128,13 +130,13 @@ class Sim:
             want = reply_length(request, out) if request else None
             if want is not None and len(out) >= want:
                 return out
-            wait = quiet if out else deadline - time.monotonic()
+            wait = deadline - time.monotonic()
             if wait <= 0:
                 return out
             r, _, _ = select.select([fd], [], [], min(wait, 0.05))
             if not r:
-                if self.proc.poll() is not None or wait <= 0.05:
-                    return out  # silence, or the simulator is gone (power cut)
+                if self.proc.poll() is not None:
+                    return out
                 continue
             try:
                 chunk = os.read(fd, 4096)
@@ -143,6 +145,7 @@ class Sim:
             if not chunk:  # end of file: the simulator is gone
                 return out
             out += chunk
+            deadline = time.monotonic() + quiet
 
     def expect_silence(self, data: bytes, wait: float = 0.3) -> bytes:
         """Send and return whatever came back within `wait` s (the tests expect b"")."""

@@ -9,7 +9,6 @@ within 1 ppm and every edge must lie within one tick of its ideal (real-valued) 
 from __future__ import annotations
 
 import numpy as np
-
 from avrsim_support import CLOCK_HZ, make_eeprom, run_avrsim, trace_ticks
 from ringdot.protocol import Timing, encode, packet_edges
 
@@ -21,18 +20,35 @@ ID, BITS = 0x16B, 9
 def test_rupsook_edges_on_the_exact_grid(tmp_path):
     eeprom = make_eeprom(
         tmp_path / "ee.bin",
-        {"coding": "rupsook", "id": ID, "bits": BITS, "symbol_period": P_Q16, "led_keys": "ring_dot"},
+        {
+            "coding": "rupsook",
+            "id": ID,
+            "bits": BITS,
+            "symbol_period": P_Q16,
+            "led_keys": "ring_dot",
+        },
     )
     trace = tmp_path / "avr.trace"
     symbols = 10_500
     duration = symbols * P_Q16 / 65536 / CLOCK_HZ + 0.01
-    run_avrsim(["--eeprom", str(eeprom), "--duration", f"{duration:.4f}", "--trace", str(trace)])
+    run_avrsim(
+        [
+            "--eeprom",
+            str(eeprom),
+            "--duration",
+            f"{duration:.4f}",
+            "--trace",
+            str(trace),
+        ]
+    )
     ticks, levels, header = trace_ticks(trace)
     assert header["id"] == str(ID) and header["symbol_period_q16"] == str(P_Q16)
 
     pkt = encode("rupsook", ID, BITS, header="long", led_keys="ring_dot")
     packets = symbols // pkt.length + 2
-    ideal_ticks, ideal_levels = packet_edges(pkt, Timing(symbol_period_q16=P_Q16), packets)
+    ideal_ticks, ideal_levels = packet_edges(
+        pkt, Timing(symbol_period_q16=P_Q16), packets
+    )
     n = len(ticks) - 1  # the last edge may be cut by the end of the run
     assert n > symbols // 2, "too few edges: the firmware lost edges"
     np.testing.assert_array_equal(ticks[:n], ideal_ticks[:n])

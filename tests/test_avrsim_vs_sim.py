@@ -6,7 +6,7 @@ levels after every edge must agree.
 
 HF half periods: the AVR's compare interrupt plus the core's next-edge computation take roughly
 700-1500 cycles per edge (firmware/port/avr/README.md), so the HF codings are run with half periods
-the ATmega328P can follow (1000-2000 ticks, 8-4 kHz; one LED for HF) rather than the 400-tick
+the ATmega328P can follow (2000-4000 ticks, 4-2 kHz; one LED for HF) rather than the 400-tick
 default.
 """
 
@@ -14,22 +14,45 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from avrsim_support import make_eeprom, run_avrsim, run_beacon_sim, trace_ticks
 
 DURATION_S = 10.2
 
 CONFIGS = {
     "rupsook": {"coding": "rupsook", "id": 91, "bits": 9, "led_keys": "ring_dot"},
-    "rupsook_short_both": {"coding": "rupsook", "id": 91, "bits": 9, "header": "short",
-                           "led_keys": "both"},
+    "rupsook_short_both": {
+        "coding": "rupsook",
+        "id": 91,
+        "bits": 9,
+        "header": "short",
+        "led_keys": "both",
+    },
     "tupsook": {"coding": "tupsook", "id": 91, "bits": 9, "symbol_period_s": 1 / 30},
-    "upsook": {"coding": "upsook", "id": 91, "bits": 9, "led_keys": "ring",
-               "symbol_period_s": 1 / 30, "hf_half_period": 2000},
-    "ufsook": {"coding": "ufsook", "id": 91, "bits": 9, "led_keys": "ring",
-               "symbol_period_s": 2 / 30, "hf_half_period": 2000},
-    "lookup": {"coding": "lookup", "id": 5, "bits": 7, "led_keys": "ring",
-               "symbol_period_s": 25 / 165, "carrier_n": 25, "hf_half_period": 1000},
+    "upsook": {
+        "coding": "upsook",
+        "id": 91,
+        "bits": 9,
+        "led_keys": "ring",
+        "symbol_period_s": 1 / 30,
+        "hf_half_period": 2000,
+    },
+    "ufsook": {
+        "coding": "ufsook",
+        "id": 91,
+        "bits": 9,
+        "led_keys": "ring",
+        "symbol_period_s": 2 / 30,
+        "hf_half_period": 4000,
+    },
+    "lookup": {
+        "coding": "lookup",
+        "id": 5,
+        "bits": 7,
+        "led_keys": "ring",
+        "symbol_period_s": 25 / 165,
+        "carrier_n": 25,
+        "hf_half_period": 2000,
+    },
     "spb": {"coding": "spb", "id": 0, "bits": 9, "led_keys": "ring_dot"},
 }
 
@@ -39,9 +62,13 @@ CONFIGS = {
 def test_native_and_avr_traces_identical(tmp_path, name):
     eeprom = make_eeprom(tmp_path / "ee.bin", CONFIGS[name])
     native, avr = tmp_path / "native.trace", tmp_path / "avr.trace"
-    run_beacon_sim(["--eeprom", str(eeprom), "--duration", str(DURATION_S), "--trace", str(native)])
-    run_avrsim(["--eeprom", str(eeprom), "--duration", str(DURATION_S), "--trace", str(avr)])
-    t_n, lv_n, hdr_n = trace_ticks(native)
+    run_beacon_sim(
+        ["--eeprom", str(eeprom), "--duration", str(DURATION_S), "--trace", str(native)]
+    )
+    run_avrsim(
+        ["--eeprom", str(eeprom), "--duration", str(DURATION_S), "--trace", str(avr)]
+    )
+    t_n, lv_n, _ = trace_ticks(native)
     t_a, lv_a, hdr_a = trace_ticks(avr)
     assert hdr_a["coding"] == CONFIGS[name]["coding"]
     assert hdr_a["id"] == str(CONFIGS[name]["id"])

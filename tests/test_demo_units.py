@@ -174,3 +174,10 @@ def test_identification_counts_wrong_ids_latency_and_mirror_images():
     assert out["reflection_id_frames"] == 1
     lat = {b["id"]: b["latency_s"] for b in out["per_beacon"]}
     assert lat == {5: pytest.approx(0.5), 7: pytest.approx(1.0)}
+
+
+def test_backprojection_skips_a_blob_two_predictions_could_claim():
+    a = _rec(1, 100, 100, None)
+    pred = {9: np.array([95.0, 100.0]), 10: np.array([106.0, 100.0])}
+    out, renamed = backproject_names({}, [a], pred, 12.0)
+    assert renamed == [] and out == {}

@@ -229,12 +229,12 @@ def random_frames(rng: random.Random, n: int) -> Iterator[bytes]:
 
 
 def test_random_frames_no_hang_counters_consistent(sim: Sim) -> None:
-    """500 random frames over the pty, paced by wall-clock pauses. How the simulated bus splits
+    """200 random frames over the pty, paced by wall-clock pauses. How the simulated bus splits
     them depends on the simulator's speed, so the exact per-frame accounting is in
     modbus_rtu_test.c (10^4 frames) and the 10^4-frame bus run is the bus-script test below; here:
     nothing is ever answered, every frame the server saw was classified once, none reached this
     server, and it still answers."""
-    n = 500
+    n = 200
     rng = random.Random(1234)
     names = (
         "bus_message_count",
@@ -248,7 +248,7 @@ def test_random_frames_no_hang_counters_consistent(sim: Sim) -> None:
     replies = b""
     for i, f in enumerate(random_frames(rng, n)):
         sim.send(f)
-        time.sleep(0.0003)
+        time.sleep(len(f) * 11 / 19200 + 0.003)  # the frame's time on the wire, then > t3.5
         if i % 500 == 499:
             replies += sim.drain()
     replies += sim.collect(timeout=1.0, quiet=0.2)

@@ -32,7 +32,8 @@ uint8_t rd_store_read_copy(const rd_port *port, uint16_t base, rd_config *out, u
         hdr[k] = port->eeprom_read(port->ctx, (uint16_t)(base + k));
         crc = rd_crc16_update(crc, hdr[k]);
     }
-    if (hdr[0] != RD_STORE_COMMIT || hdr[1] != RD_CONFIG_LAYOUT_VERSION || hdr[4] != RD_STORE_PAYLOAD)
+    if (hdr[0] != RD_STORE_COMMIT || hdr[1] != RD_CONFIG_LAYOUT_VERSION ||
+        hdr[4] != RD_STORE_PAYLOAD)
         return 0;
     rd_config c;
     rd_config_defaults(&c);

@@ -116,6 +116,7 @@ static uint8_t latch[2], shown[2];
 static int timer_running, program_started;
 static uint64_t timer_start_cycle, program_start_cycle;
 static unsigned resets, timer_starts;
+static int debug_ocr;              /* AVRSIM_DEBUG_OCR=1: print compare events and arming latency */
 static uint64_t dbg_last_match[2]; /* AVRSIM_DEBUG_OCR: interrupt latency probe */
 
 static uint8_t com_mode(uint8_t ch) {
@@ -162,7 +163,9 @@ static void on_compare(struct avr_irq_t *irq, uint32_t value, void *param) {
         return;
     uint16_t phase = match_phase(ch);
     uint64_t match = avr->cycle - phase;
-    if (getenv("AVRSIM_DEBUG_OCR")) fprintf(stderr, "comp ch=%u v=%u el=%llu phase=%u\n", ch, value, (unsigned long long)(avr->cycle - timer_start_cycle), phase);
+    if (debug_ocr)
+        fprintf(stderr, "comp ch=%u v=%u el=%llu phase=%u\n", ch, value,
+                (unsigned long long)(avr->cycle - timer_start_cycle), phase);
     /* a spurious raise shortly after a true match dates back to that same match */
     if (phase > MATCH_SLACK || match == last_match[ch]) {
         spurious_compares++;
@@ -235,7 +238,9 @@ static void hook_tccr1b(avr_t *a, avr_io_addr_t addr, uint8_t v, void *param) {
 static void hook_tccr1c(avr_t *a, avr_io_addr_t addr, uint8_t v, void *param) {
     (void)param;
     a->data[addr] = v & 0x3Fu; /* FOC bits read as zero */
-    if (getenv("AVRSIM_DEBUG_OCR")) fprintf(stderr, "foc v=%02x el=%llu\n", v, (unsigned long long)(a->cycle - timer_start_cycle));
+    if (debug_ocr)
+        fprintf(stderr, "foc v=%02x el=%llu\n", v,
+                (unsigned long long)(a->cycle - timer_start_cycle));
     for (uint8_t ch = 0; ch < 2; ch++) {
         if (!(v & (0x80u >> ch)))
             continue;
@@ -260,7 +265,8 @@ static wrapped w_ocr1al, w_ocr1bl;
 static void hook_ocr_dbg(avr_t *a, avr_io_addr_t addr, uint8_t v, void *param) {
     call_orig(a, addr, v, param);
     int ch = addr == A_OCR1BL;
-    fprintf(stderr, "ocr ch=%d at +%llu after match\n", ch, (unsigned long long)(a->cycle - dbg_last_match[ch]));
+    fprintf(stderr, "ocr ch=%d at +%llu after match\n", ch,
+            (unsigned long long)(a->cycle - dbg_last_match[ch]));
 }
 
 static void hook_eecr(avr_t *a, avr_io_addr_t addr, uint8_t v, void *param) {
@@ -534,8 +540,11 @@ static void write_trace(void) {
     for (char *tok = strtok(note, " "); tok; tok = strtok(NULL, " "))
         if (strchr(tok, '='))
             len += (size_t)snprintf(out + len, cap - len, "# %s\n", tok);
-    len += (size_t)snprintf(out + len, cap - len, "# resets=%u timer_starts=%u notes=%u\n",
-                            resets, timer_starts, notes);
+    len += (size_t)snprintf(out + len, cap - len, "# resets=%u timer_starts=%u notes=%u\n", resets,
+                            timer_starts, notes);
+    /* simulated time (since power-on, the time base of --bus-log) of program tick 0 */
+    len += (size_t)snprintf(out + len, cap - len, "# program_start_ns=%lld\n",
+                            (long long)ns_of_cycles(program_start_cycle));
     uint8_t lv[2] = {0, 0};
     for (size_t i = 0; i < n_events;) {
         int64_t t = events[i].tick;
@@ -544,7 +553,8 @@ static void write_trace(void) {
             i++;
         }
         /* t_ns = floor(tick * 1e9 / clock_hz + 1/2) (SPEC §5) */
-        long long tns = (long long)((t * 2000000000LL + (int64_t)CLOCK_HZ) / (2 * (int64_t)CLOCK_HZ));
+        long long tns =
+            (long long)((t * 2000000000LL + (int64_t)CLOCK_HZ) / (2 * (int64_t)CLOCK_HZ));
         len += (size_t)snprintf(out + len, cap - len, "%lld %u %u\n", tns, lv[0], lv[1]);
     }
     write_atomic(opt.trace, out, len);
@@ -640,7 +650,8 @@ static void on_signal(int sig) {
     stop_requested = 1;
 }
 
-/* simavr's messages go to stderr (stdout carries only the "pty:" line), errors and warnings only. */
+/* simavr's messages go to stderr (stdout carries only the "pty:" line), errors and warnings only.
+ */
 static void sim_logger(avr_t *a, const int level, const char *format, va_list ap) {
     (void)a;
     if (level == LOG_ERROR || level == LOG_WARNING) {
@@ -673,21 +684,33 @@ static void usage(void) {
 }
 
 int main(int argc, char **argv) {
-    static const struct option longopts[] = {
-        {"elf", required_argument, 0, 'e'},        {"trace", required_argument, 0, 't'},
-        {"eeprom", required_argument, 0, 'E'},     {"duration", required_argument, 0, 'd'},
-        {"realtime", no_argument, 0, 'r'},         {"uart-pty", no_argument, 0, 'p'},
-        {"bootloader", required_argument, 0, 'b'}, {"reset-on-open", no_argument, 0, 'R'},
-        {"flash-dump", required_argument, 0, 'f'}, {"bus-log", required_argument, 0, 'l'},
-        {"hang-at", required_argument, 0, 'H'},    {"quiet", no_argument, 0, 'q'},
-        {"help", no_argument, 0, 'h'},             {0, 0, 0, 0}};
+    static const struct option longopts[] = {{"elf", required_argument, 0, 'e'},
+                                             {"trace", required_argument, 0, 't'},
+                                             {"eeprom", required_argument, 0, 'E'},
+                                             {"duration", required_argument, 0, 'd'},
+                                             {"realtime", no_argument, 0, 'r'},
+                                             {"uart-pty", no_argument, 0, 'p'},
+                                             {"bootloader", required_argument, 0, 'b'},
+                                             {"reset-on-open", no_argument, 0, 'R'},
+                                             {"flash-dump", required_argument, 0, 'f'},
+                                             {"bus-log", required_argument, 0, 'l'},
+                                             {"hang-at", required_argument, 0, 'H'},
+                                             {"quiet", no_argument, 0, 'q'},
+                                             {"help", no_argument, 0, 'h'},
+                                             {0, 0, 0, 0}};
     int c;
     char *end;
     while ((c = getopt_long(argc, argv, "", longopts, NULL)) != -1) {
         switch (c) {
-        case 'e': opt.elf = optarg; break;
-        case 't': opt.trace = optarg; break;
-        case 'E': opt.eeprom = optarg; break;
+        case 'e':
+            opt.elf = optarg;
+            break;
+        case 't':
+            opt.trace = optarg;
+            break;
+        case 'E':
+            opt.eeprom = optarg;
+            break;
         case 'd':
             opt.duration = strtod(optarg, &end);
             if (*end || !(opt.duration > 0))
@@ -698,15 +721,33 @@ int main(int argc, char **argv) {
             if (*end || !(opt.hang_at >= 0))
                 die("--hang-at expects a number of seconds, got", optarg);
             break;
-        case 'r': opt.realtime = 1; break;
-        case 'p': opt.uart_pty = 1; break;
-        case 'b': opt.bootloader = optarg; break;
-        case 'R': opt.reset_on_open = 1; break;
-        case 'f': opt.flash_dump = optarg; break;
-        case 'l': opt.bus_log = optarg; break;
-        case 'q': opt.quiet = 1; break;
-        case 'h': usage(); return 0;
-        default: fprintf(stderr, "beacon-avrsim: error: bad option (see --help)\n"); return 2;
+        case 'r':
+            opt.realtime = 1;
+            break;
+        case 'p':
+            opt.uart_pty = 1;
+            break;
+        case 'b':
+            opt.bootloader = optarg;
+            break;
+        case 'R':
+            opt.reset_on_open = 1;
+            break;
+        case 'f':
+            opt.flash_dump = optarg;
+            break;
+        case 'l':
+            opt.bus_log = optarg;
+            break;
+        case 'q':
+            opt.quiet = 1;
+            break;
+        case 'h':
+            usage();
+            return 0;
+        default:
+            fprintf(stderr, "beacon-avrsim: error: bad option (see --help)\n");
+            return 2;
         }
     }
     if (optind < argc)
@@ -747,14 +788,14 @@ int main(int argc, char **argv) {
         bus_log = fopen(opt.bus_log, "w");
         if (!bus_log)
             die("cannot write the bus log", opt.bus_log);
+        setvbuf(bus_log, NULL, _IOLBF, 0); /* readable while the simulation runs */
     }
 
     /* hooks */
     avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_TIMER_GETIRQ('1'), TIMER_IRQ_OUT_COMP),
                             on_compare, (void *)(uintptr_t)0);
-    avr_irq_register_notify(
-        avr_io_getirq(avr, AVR_IOCTL_TIMER_GETIRQ('1'), TIMER_IRQ_OUT_COMP + 1), on_compare,
-        (void *)(uintptr_t)1);
+    avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_TIMER_GETIRQ('1'), TIMER_IRQ_OUT_COMP + 1),
+                            on_compare, (void *)(uintptr_t)1);
     avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_IOPORT_GETIRQ('B'), IOPORT_IRQ_REG_PORT),
                             on_portb, NULL);
     avr_irq_register_notify(
@@ -763,7 +804,8 @@ int main(int argc, char **argv) {
     wrap_write(A_TCCR1A, hook_tccr1a, &w_tccr1a);
     wrap_write(A_TCCR1B, hook_tccr1b, &w_tccr1b);
     wrap_write(A_EECR, hook_eecr, &w_eecr);
-    if (getenv("AVRSIM_DEBUG_OCR")) {
+    debug_ocr = getenv("AVRSIM_DEBUG_OCR") != NULL;
+    if (debug_ocr) {
         wrap_write(A_OCR1AL, hook_ocr_dbg, &w_ocr1al);
         wrap_write(A_OCR1BL, hook_ocr_dbg, &w_ocr1bl);
     }
@@ -808,15 +850,14 @@ int main(int argc, char **argv) {
             if (bus_log)
                 fprintf(bus_log, "%lld hang\n", (long long)ns_of_cycles(avr->cycle));
         }
-        if (getenv("AVRSIM_DEBUG_PC"))
-            fprintf(stderr, "pc %05x\n", (unsigned)avr->pc);
         service_pty();
         if (eeprom_dirty)
             save_eeprom();
         if (opt.realtime) {
             struct timespec now;
             clock_gettime(CLOCK_MONOTONIC, &now);
-            int64_t wall_ns = (now.tv_sec - wall0.tv_sec) * 1000000000LL + (now.tv_nsec - wall0.tv_nsec);
+            int64_t wall_ns =
+                (now.tv_sec - wall0.tv_sec) * 1000000000LL + (now.tv_nsec - wall0.tv_nsec);
             int64_t ahead = ns_of_cycles(avr->cycle) - wall_ns;
             if (ahead > 200000) {
                 struct timespec d = {ahead / 1000000000LL, ahead % 1000000000LL};

@@ -199,8 +199,9 @@ static void test_powercut_exhaustive(void) {
     }
     MT_CHECK(cases > 1000);
     MT_CHECK(max_writes <= RD_STORE_COPY_SIZE + 1u);
-    printf("modbus_config_store_test: %u power cuts, %u old, %u new, 0 corrupt, <= %u writes/save\n",
-           (unsigned)cases, (unsigned)olds, (unsigned)news, (unsigned)max_writes);
+    printf(
+        "modbus_config_store_test: %u power cuts, %u old, %u new, 0 corrupt, <= %u writes/save\n",
+        (unsigned)cases, (unsigned)olds, (unsigned)news, (unsigned)max_writes);
 }
 
 int main(void) {

@@ -434,9 +434,9 @@ static void test_identification(void) {
     /* 43/14 basic stream */
     uint8_t d[8] = {1, 0x2B, 0x0E, 0x01, 0x00};
     mt_req(&b, d, 5);
-    const uint8_t basic[] = {1,   0x2B, 0x0E, 0x01, 0x82, 0,   0,   3,   0,   7,   'r', 'i',
-                             'n', 'g',  'd',  'o',  't',  1,   6,   'b', 'e', 'a', 'c', 'o',
-                             'n', 2,    3,    '0',  '.',  '1'};
+    const uint8_t basic[] = {1,   0x2B, 0x0E, 0x01, 0x82, 0,   0,   3,   0,   7,
+                             'r', 'i',  'n',  'g',  'd',  'o', 't', 1,   6,   'b',
+                             'e', 'a',  'c',  'o',  'n',  2,   3,   '0', '.', '1'};
     MT_CHECK(mt_response_is(&b, basic, sizeof basic));
     /* regular stream from object 2: 2, 4, 5 */
     uint8_t r[8] = {1, 0x2B, 0x0E, 0x02, 0x02};
@@ -496,7 +496,8 @@ static void test_random_frames(void) {
         mt_xfer(&b, f, n);
     }
     const rd_mb_counters *c = &b.c.mb.cnt;
-    /* listen-only or restart requests may have cleared/blocked counting: restart, then count again */
+    /* listen-only or restart requests may have cleared/blocked counting: restart, then count again
+     */
     MT_CHECK(c->server_message <= c->bus_message);
     MT_CHECK(c->bus_exception <= c->server_message);
     uint8_t rs[8] = {1, 8, 0, 1, 0, 0};

@@ -18,13 +18,6 @@ def test_accelerometer_reading_or_gravity_give_the_same_rotation():
     np.testing.assert_allclose(tilt_rotation(g), tilt_rotation(-g), atol=1e-15)
 
 
-def test_agrees_with_the_positioning_module():
-    from ringdot.position.bearings import tilt_matrix
-
-    for g in ([0.1, -0.2, -0.97], [-0.3, 0.05, -0.9], [0.0, 0.0, -1.0]):
-        np.testing.assert_allclose(tilt_rotation(g), tilt_matrix(g), atol=1e-14)
-
-
 def test_eq3_by_hand_for_a_tilt_about_the_y_axis():
     # camera tilted so that "up" n = (sin b, 0, cos b): alpha = 0, T = Ry(-b) maps n to +z
     b = np.radians(10.0)

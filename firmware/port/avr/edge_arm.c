@@ -171,6 +171,7 @@ void rd_edge_start(void) {
         c->next = rd_avr_fetch_edge(ch);
         c->next_valid = 1;
     }
+    TIFR1 = _BV(TOV1) | _BV(OCF1A) | _BV(OCF1B); /* no stale flags (simavr: see main.c) */
     TCCR1B = _BV(CS10); /* timer tick 0; program tick 0 is timer tick RD_AVR_START_LEAD */
     for (uint8_t ch = 0; ch < RD_CHANNELS; ch++)
         evaluate(ch);

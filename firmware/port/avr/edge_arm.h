@@ -15,13 +15,12 @@
 rd_edge rd_avr_fetch_edge(uint8_t ch);
 
 /* Time base (Timer1 at clk/1, extended by its overflow interrupt); interrupts disabled. */
-uint32_t rd_avr_ticks_locked(void);                   /* 32-bit tick count */
+uint32_t rd_avr_ticks_locked(void);                  /* 32-bit tick count */
 void rd_avr_now_parts(uint32_t *ovf, uint16_t *cnt); /* overflows and counter: 48-bit ticks */
 
 /* Sets the initial levels (edges at tick 0) and starts Timer1 at clk/1; call with interrupts
  * disabled and the timer stopped at TCNT1 = 0. */
 void rd_edge_start(void);
-
 
 /* Edges that were already due when they could be armed and were made by a forced compare (late
  * by the interrupt latency). Zero in correct operation; the simulator tests read it. */

@@ -6,9 +6,9 @@
  * set to "set on match" or "clear on match", so the edge lands on its tick with zero jitter
  * whatever the interrupt latency. See README.md in this directory for the arming rules.
  *
- * USART0 receives into a ring buffer of (byte, microsecond timestamp) pairs drained by the main loop
- * into rd_app_rx(); frames are sent with RS-485 DE asserted before the first start bit and released
- * by the transmit-complete interrupt after the last stop bit.
+ * USART0 receives into a ring buffer of (byte, microsecond timestamp) pairs drained by the main
+ * loop into rd_app_rx(); frames are sent with RS-485 DE asserted before the first start bit and
+ * released by the transmit-complete interrupt after the last stop bit.
  */
 #include <avr/eeprom.h>
 #include <avr/interrupt.h>
@@ -119,7 +119,7 @@ static void port_uart_send(void *ctx, const uint8_t *data, uint16_t len) {
     wait_tx_idle();
     cli();
     tx_busy = 1;
-    de_on(); /* before the first start bit */
+    de_on();             /* before the first start bit */
     UCSR0A |= _BV(TXC0); /* clear a stale transmit-complete flag */
     sei();
     for (uint16_t i = 0; i < len; i++) {
@@ -203,10 +203,10 @@ int main(void) {
     RD_PIN_RS485_DE_DDR |= _BV(RD_PIN_RS485_DE_BIT);
     RD_PIN_UART_TX_PORT |= _BV(RD_PIN_UART_TX_BIT); /* idle-high TX before the USART takes it */
 
+    /* Timer1 is stopped with TCNT1 = 0 after any reset; it is not written here (simavr 1.6 restarts
+     * its internal counting on a TCNT1 write even with the clock stopped). */
     TCCR1A = 0;
-    TCCR1B = 0; /* stopped: program tick 0 is the instant the timer starts */
-    TCNT1 = 0;
-    TIFR1 = _BV(TOV1) | _BV(OCF1A) | _BV(OCF1B);
+    TCCR1B = 0;
 
     rd_app_init(&app, &avr_port);
     rd_avr_sim_note_config(&app);

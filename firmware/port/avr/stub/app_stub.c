@@ -12,7 +12,7 @@ void rd_app_init(rd_app *app, const rd_port *port) {
         app->pattern[n++] = header[i] == 'H';
     for (int8_t b = (int8_t)(app->id_bits - 1); b >= 0; b--) {
         uint8_t bit = (uint8_t)((app->beacon_id >> b) & 1u);
-        app->pattern[n++] = bit;      /* 1 -> HL, 0 -> LH */
+        app->pattern[n++] = bit; /* 1 -> HL, 0 -> LH */
         app->pattern[n++] = !bit;
     }
     app->nsym = n;

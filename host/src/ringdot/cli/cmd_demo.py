@@ -38,12 +38,14 @@ def register(reg: Any) -> None:
 
 def _write_json(path: Path, obj: Any) -> None:
     from ringdot.cli.main import _clean
+    from ringdot.demo.report import readable_mode
 
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
         with os.fdopen(fd, "w", encoding="utf-8") as fh:
             json.dump(_clean(obj), fh, indent=2)
             fh.write("\n")
+        readable_mode(tmp)
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)

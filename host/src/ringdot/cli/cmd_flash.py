@@ -33,16 +33,16 @@ def register(reg: Any) -> None:
     p.add_argument("--baud", type=int, default=115200, help="bootloader bit rate (default 115200)")
     p.add_argument("--part", default="m328p", help="avrdude part name (default m328p)")
     p.add_argument("--avrdude", default=None, help="avrdude program (default: from PATH)")
-    p.add_argument(
-        "--check-only", action="store_true", help="validate the hex file, write nothing"
-    )
+    p.add_argument("--check-only", action="store_true", help="validate the hex file, write nothing")
     p.add_argument(
         "--verify-info",
         action="store_true",
         help="after flashing, read the beacon's identification over Modbus to confirm the version",
     )
     p.add_argument("--modbus-baud", type=int, default=19200, help="Modbus bit rate (default 19200)")
-    p.add_argument("--parity", default="E", choices=("N", "E", "O"), help="Modbus parity (default E)")
+    p.add_argument(
+        "--parity", default="E", choices=("N", "E", "O"), help="Modbus parity (default E)"
+    )
     p.add_argument("--address", type=int, default=1, help="Modbus address (default 1)")
     p.add_argument(
         "--boot-wait", type=float, default=8.0, help="seconds to wait for the beacon to answer"
@@ -72,12 +72,20 @@ def run(args: argparse.Namespace) -> int:
     def on_progress(phase: str, percent: int) -> None:
         bar = bars.get(phase)
         if bar is None:
-            bar = bars[phase] = progress.bar(100, desc="writing" if phase == "write" else "verifying")
+            bar = bars[phase] = progress.bar(
+                100, desc="writing" if phase == "write" else "verifying"
+            )
         bar.update(percent - bar.n)
 
     try:
-        res = flash_firmware(args.port, firmware, args.baud, part=args.part,
-                             avrdude=args.avrdude, on_progress=on_progress)
+        res = flash_firmware(
+            args.port,
+            firmware,
+            args.baud,
+            part=args.part,
+            avrdude=args.avrdude,
+            on_progress=on_progress,
+        )
     finally:
         for bar in bars.values():
             bar.close()
@@ -87,12 +95,16 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print_json(out)
     else:
-        print(f"flashed {res.bytes_written} bytes to {res.port} "
-              f"({'verified' if res.verified else 'not verified'}, {res.seconds:.1f} s)")
+        print(
+            f"flashed {res.bytes_written} bytes to {res.port} "
+            f"({'verified' if res.verified else 'not verified'}, {res.seconds:.1f} s)"
+        )
         if args.verify_info:
             info = out["info"]
-            print(f"beacon {args.address}: {info.get('vendor')} {info.get('product')} "
-                  f"firmware {info.get('fw_version')}")
+            print(
+                f"beacon {args.address}: {info.get('vendor')} {info.get('product')} "
+                f"firmware {info.get('fw_version')}"
+            )
     return 0
 
 
@@ -105,8 +117,14 @@ def _read_info(args: argparse.Namespace) -> dict[str, Any]:
     # into the bootloader (about 1 s) before the application answers.
     deadline = time.monotonic() + args.boot_wait
     last: Exception | None = None
-    with BeaconClient(args.port, baud=args.modbus_baud, parity=args.parity,
-                      address=args.address, timeout=0.5, retries=0) as client:
+    with BeaconClient(
+        args.port,
+        baud=args.modbus_baud,
+        parity=args.parity,
+        address=args.address,
+        timeout=0.5,
+        retries=0,
+    ) as client:
         while time.monotonic() < deadline:
             try:
                 info = client.device_info().as_dict()
@@ -115,11 +133,16 @@ def _read_info(args: argparse.Namespace) -> dict[str, Any]:
                 last = exc
                 time.sleep(0.2)
         else:
-            raise DeviceError(f"{args.port}: flashed, but the beacon did not answer over Modbus "
-                              f"within {args.boot_wait:.0f} s ({last})")
+            raise DeviceError(
+                f"{args.port}: flashed, but the beacon did not answer over Modbus "
+                f"within {args.boot_wait:.0f} s ({last})"
+            )
     expected = f"{registers.FW_VERSION >> 8}.{registers.FW_VERSION & 0xFF}"
     info["expected_fw_version"] = expected
     if info.get("fw_version") != expected:
-        print(f"ringdot: warning: beacon reports firmware {info.get('fw_version')}, "
-              f"this host expects {expected}", file=sys.stderr)
+        print(
+            f"ringdot: warning: beacon reports firmware {info.get('fw_version')}, "
+            f"this host expects {expected}",
+            file=sys.stderr,
+        )
     return info

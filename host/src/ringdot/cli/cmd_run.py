@@ -45,6 +45,18 @@ def register(reg: Any) -> None:
     p.add_argument(
         "--angle-error-deg", type=float, default=0.4, help="RBL d_alpha_d (eq. 7.1), degrees"
     )
+    p.add_argument("--threshold", type=float, help="binarisation level Q (LSB), default 40")
+    p.add_argument(
+        "--min-prefix-bits",
+        type=int,
+        help="bits of a unique ID prefix for a provisional identification (default 2)",
+    )
+    p.add_argument(
+        "--min-beacons",
+        type=int,
+        default=3,
+        help="named beacons needed for a fix (default 3; 4 leaves RBL one to reject)",
+    )
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
 
 
@@ -66,6 +78,7 @@ def _read_truth(path: str) -> dict[int, tuple[float, float, float]]:
 
 
 def run(args: argparse.Namespace) -> int:
+    import dataclasses
     import math
 
     from ringdot.camera import load as load_camera
@@ -76,6 +89,8 @@ def run(args: argparse.Namespace) -> int:
     from ringdot.progress import bar
     from ringdot.site import load_site
     from ringdot.vision.detections import DetectionsWriter
+    from ringdot.vision.detector import DetectorConfig
+    from ringdot.vision.identifier import IdentifierConfig
     from ringdot.vision.sources import open_source
 
     if args.max_frames is not None and args.max_frames < 1:
@@ -88,9 +103,20 @@ def run(args: argparse.Namespace) -> int:
     source = open_source(video=args.video, camera=args.camera, fps=args.fps or camera.fps)
     if source.fps is None:
         source.fps = camera.fps
-    config = LocalizerConfig(angle_error_deg=args.angle_error_deg)
+    if args.min_beacons < 3:
+        raise RingdotError(f"--min-beacons: expected at least 3, got {args.min_beacons}")
+    config = LocalizerConfig(angle_error_deg=args.angle_error_deg, min_beacons=args.min_beacons)
+    if args.threshold is not None:
+        if not (args.threshold >= 0 and math.isfinite(args.threshold)):
+            raise RingdotError("--threshold: expected a non-negative level (LSB)")
+        config = dataclasses.replace(config, detector=DetectorConfig(threshold=args.threshold))
+    if args.min_prefix_bits is not None:
+        if args.min_prefix_bits < 1:
+            raise RingdotError("--min-prefix-bits: expected a positive number of bits")
+        ident = IdentifierConfig(min_prefix_bits=args.min_prefix_bits)
+        config = dataclasses.replace(config, identifier=ident)
     if args.no_filter:
-        config = LocalizerConfig(angle_error_deg=args.angle_error_deg, filter=None)
+        config = dataclasses.replace(config, filter=None)
     loc = Localizer(site, camera, config)
     detections = DetectionsWriter(args.detections) if args.detections else None
     records: list[dict] = []

@@ -25,7 +25,13 @@ PIN_ROLES = ("ring", "dot", "rs485_de", "uart_rx", "uart_tx", "status_led")
 # Functions the ATmega328P offers on the pins the firmware depends on (datasheet pin table).
 REQUIRED_FUNCTION = {"ring": ("PB1", "OC1A"), "dot": ("PB2", "OC1B")}
 LED_FIELDS = ("dot_diameter", "ring_inner_diameter", "ring_outer_diameter")
-DRIVER_TIMES = ("turn_on_delay_s", "rise_time_s", "turn_off_delay_s", "fall_time_s", "led_response_s")
+DRIVER_TIMES = (
+    "turn_on_delay_s",
+    "rise_time_s",
+    "turn_off_delay_s",
+    "fall_time_s",
+    "led_response_s",
+)
 
 
 @dataclass(frozen=True)
@@ -129,7 +135,9 @@ def parse_board(data: Any) -> Board:
         raise FormatError(SOURCE, "pins.uart_rx/uart_tx", "expected PD0/PD1 (USART0)")
     de_active = pins_in["rs485_de"].get("active", "high")
     if de_active not in ("high", "low"):
-        raise FormatError(SOURCE, "pins.rs485_de.active", f"expected high or low, got {de_active!r}")
+        raise FormatError(
+            SOURCE, "pins.rs485_de.active", f"expected high or low, got {de_active!r}"
+        )
     led_in = _need(data, "led", dict, "board")
     led = {k: _positive(led_in, k, "led") for k in LED_FIELDS}
     if not led["dot_diameter"] < led["ring_inner_diameter"] < led["ring_outer_diameter"]:

@@ -9,8 +9,8 @@ Per frame (DESIGN.md host data flow):
    last two output poses). A track whose decoded ID lies far from its beacon's prediction while an
    undecoded track sits on it (a mirror image that kept the ID of a beacon hidden for a while) gives
    the ID to the track on the prediction; a beacon without a decoded track is named by the only
-   undecoded track within the gate (a beacon coming back from an occlusion is used at once,
-   before its next packet). Decoded IDs on tracks near their prediction are never changed;
+   undecoded track within the gate, provided no other beacon's prediction is within the gate of
+   that track (a beacon coming back from an occlusion is used at once, before its next packet). Decoded IDs on tracks near their prediction are never changed;
 3. every named track becomes a bearing (camera model ``pixel_to_ray``, azimuth/elevation,
    tilt-compensated when a gravity vector is given, Lookup eq. 3-4);
 4. RBL (dissertation §7) estimates (x, y, heading) with RANSAC over beacon triplets, so mirror
@@ -149,20 +149,26 @@ def backproject_names(
     if not free:
         return named, []
     free_uv = np.array([[r.u, r.v] for r in free])
+    pred_ids = list(predicted)
+    pred_uv = np.array([predicted[i] for i in pred_ids], dtype=float).reshape(-1, 2)
+    # how many predictions lie within the gate of each free track
+    claims = (
+        np.hypot(
+            free_uv[:, None, 0] - pred_uv[None, :, 0], free_uv[:, None, 1] - pred_uv[None, :, 1]
+        )
+        <= gate_px
+    ).sum(axis=1)
     out = dict(named)
     renamed: list[int] = []
-    taken: set[int] = set()
-    for bid, p in predicted.items():
+    for bid, p in zip(pred_ids, pred_uv, strict=True):
         cur = out.get(bid)
         if cur is not None and math.hypot(cur.u - p[0], cur.v - p[1]) <= gate_px:
             continue  # the decoded track is where the beacon should be
         d = np.hypot(free_uv[:, 0] - p[0], free_uv[:, 1] - p[1])
         near = np.flatnonzero(d <= gate_px)
-        if len(near) != 1 or int(near[0]) in taken:
-            continue  # nothing there, or ambiguous
-        k = int(near[0])
-        taken.add(k)
-        out[bid] = free[k]
+        if len(near) != 1 or claims[int(near[0])] != 1:
+            continue  # nothing there, or ambiguous (two blobs, or two beacons' predictions)
+        out[bid] = free[int(near[0])]
         renamed.append(bid)
     return out, renamed
 

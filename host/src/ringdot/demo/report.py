@@ -282,6 +282,14 @@ def summary_table(s: Mapping[str, Any]) -> str:
 
 
 # ------------------------------------------------------------------------------------- pictures
+def readable_mode(tmp: str | os.PathLike) -> None:
+    """Give a temporary file (``mkstemp`` makes it 0600) the mode a plain ``open`` would: 0666
+    minus the umask."""
+    mask = os.umask(0)
+    os.umask(mask)
+    os.chmod(tmp, 0o666 & ~mask)
+
+
 def _atomic_png(path: Path, write) -> None:
     path = Path(path)
     parent = path.parent if str(path.parent) else Path(".")
@@ -289,6 +297,7 @@ def _atomic_png(path: Path, write) -> None:
     os.close(fd)
     try:
         write(tmp)
+        readable_mode(tmp)
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)

@@ -62,17 +62,24 @@ class FlashResult:
 # avrdude message -> what the user reads (first match wins)
 _ERRORS: list[tuple[re.Pattern[str], str]] = [
     (
-        re.compile(r"can(?:no|')t open (?:port|device)|No such file or directory|Permission denied", re.I),
+        re.compile(
+            r"can(?:no|')t open (?:port|device)|No such file or directory|Permission denied", re.I
+        ),
         "{port}: cannot open the serial port (unplugged, wrong name, or no permission)",
     ),
     (
-        re.compile(r"not in sync|programmer is not responding|stk500_recv\(\): .*not responding", re.I),
+        re.compile(
+            r"not in sync|programmer is not responding|stk500_recv\(\): .*not responding", re.I
+        ),
         "{port}: no sync with the bootloader (board not reset into optiboot, wrong port, or wrong "
         "--baud; optiboot on ATmega328P uses 115200)",
     ),
     (
-        re.compile(r"(?:expected|Expected) signature for .* is ([0-9A-F ]+)|signature.*(?:mismatch|invalid)", re.I),
-        "{port}: wrong device signature{signature}: this is not an ATmega328P board (check -p / the board)",
+        re.compile(
+            r"[Ee]xpected signature for .* is ([0-9A-F ]+)|signature.*(?:mismatch|invalid)",
+            re.I,
+        ),
+        "{port}: wrong device signature{signature}: not an ATmega328P (check the board / --part)",
     ),
     (
         re.compile(r"verification (?:error|mismatch)|mismatch at byte|verification error", re.I),
@@ -141,8 +148,19 @@ def flash_firmware(
     with tempfile.TemporaryDirectory(prefix="ringdot-flash-") as tmp:
         checked = Path(tmp) / "firmware.hex"
         checked.write_text(image.to_hex_text())
-        cmd = [exe, "-c", "arduino", "-p", part, "-P", port, "-b", str(int(baud)),
-               "-U", f"flash:w:{checked}:i"]
+        cmd = [
+            exe,
+            "-c",
+            "arduino",
+            "-p",
+            part,
+            "-P",
+            port,
+            "-b",
+            str(int(baud)),
+            "-U",
+            f"flash:w:{checked}:i",
+        ]
         output = _run_with_progress(cmd, on_progress, timeout_s)
     code, text = output
     if code != 0:
@@ -180,7 +198,9 @@ def _run_with_progress(
         if left <= 0:
             proc.kill()
             proc.wait()
-            raise DeviceError(f"avrdude did not finish within {timeout_s:.0f} s (board stopped answering?)")
+            raise DeviceError(
+                f"avrdude did not finish within {timeout_s:.0f} s (board stopped answering?)"
+            )
         ready, _, _ = select.select([fd], [], [], min(left, 1.0))
         if not ready:
             continue

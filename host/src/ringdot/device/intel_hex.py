@@ -12,8 +12,14 @@ from pathlib import Path
 
 from ringdot.errors import FormatError
 
-RECORD_TYPES = {0: "data", 1: "end of file", 2: "extended segment address",
-                3: "start segment address", 4: "extended linear address", 5: "start linear address"}
+RECORD_TYPES = {
+    0: "data",
+    1: "end of file",
+    2: "extended segment address",
+    3: "start segment address",
+    4: "extended linear address",
+    5: "start linear address",
+}
 
 
 @dataclass
@@ -100,12 +106,16 @@ def parse_hex(text: str, source: str = "<hex>") -> HexImage:
         count, addr, rtype = rec[0], (rec[1] << 8) | rec[2], rec[3]
         if len(rec) != count + 5:
             raise FormatError(
-                source, lineno, f"byte count {count} does not match the record length {len(rec) - 5}"
+                source,
+                lineno,
+                f"byte count {count} does not match the record length {len(rec) - 5}",
             )
         if sum(rec) & 0xFF:
             expected = (-sum(rec[:-1])) & 0xFF
             raise FormatError(
-                source, lineno, f"checksum error (record has 0x{rec[-1]:02X}, expected 0x{expected:02X})"
+                source,
+                lineno,
+                f"checksum error (record has 0x{rec[-1]:02X}, expected 0x{expected:02X})",
             )
         data = rec[4:-1]
         if rtype not in RECORD_TYPES:
@@ -122,12 +132,16 @@ def parse_hex(text: str, source: str = "<hex>") -> HexImage:
             seen_eof = True
         elif rtype in (2, 4):
             if count != 2:
-                raise FormatError(source, lineno, f"{RECORD_TYPES[rtype]} record needs 2 data bytes")
+                raise FormatError(
+                    source, lineno, f"{RECORD_TYPES[rtype]} record needs 2 data bytes"
+                )
             value = (data[0] << 8) | data[1]
             base = value << 4 if rtype == 2 else value << 16
         else:
             if count != 4:
-                raise FormatError(source, lineno, f"{RECORD_TYPES[rtype]} record needs 4 data bytes")
+                raise FormatError(
+                    source, lineno, f"{RECORD_TYPES[rtype]} record needs 4 data bytes"
+                )
             image.start_address = int.from_bytes(data, "big")
     if not seen_eof:
         raise FormatError(source, None, "missing end-of-file record (:00000001FF): truncated file?")
@@ -150,7 +164,9 @@ def check_application(image: HexImage, app_limit: int) -> None:
     """An application image must start at 0 (reset vector) and end below the bootloader."""
     if image.lowest != 0:
         raise FormatError(
-            image.source, None, f"application must start at address 0, starts at 0x{image.lowest:05X}"
+            image.source,
+            None,
+            f"application must start at address 0, starts at 0x{image.lowest:05X}",
         )
     if image.end > app_limit:
         raise FormatError(

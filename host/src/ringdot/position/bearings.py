@@ -36,6 +36,7 @@ from typing import Any
 
 import numpy as np
 
+from ringdot.camera.tilt import tilt_rotation
 from ringdot.errors import FormatError
 
 from .angles import wrap
@@ -44,30 +45,16 @@ from .angles import wrap
 def tilt_matrix(gravity: Any) -> np.ndarray:
     """Rotation T_inc (Lookup eq. 3) taking tilted-camera coordinates to the level frame.
 
-    T = Rz(a) Ry(-b) Rz(-a) with a = atan2(n_y, n_x), b = atan2(hypot(n_x, n_y), n_z) for the unit
-    up vector n measured in the camera frame; T n = (0, 0, 1).
+    One implementation serves the whole package: :func:`ringdot.camera.tilt.tilt_rotation`
+    (either sign of the gravity reading is accepted; T maps the up vector to +z).
     """
-    g = np.asarray(gravity, dtype=float).reshape(3)
-    norm = float(np.linalg.norm(g))
-    if not math.isfinite(norm) or norm == 0.0:
-        raise ValueError("gravity vector must be finite and non-zero")
-    n = g / norm
-    if n[2] < 0:
-        n = -n
-    a = math.atan2(n[1], n[0])
-    b = math.atan2(math.hypot(n[0], n[1]), n[2])
-    ca, sa, cb, sb = math.cos(a), math.sin(a), math.cos(b), math.sin(b)
-    rz = np.array([[ca, -sa, 0.0], [sa, ca, 0.0], [0.0, 0.0, 1.0]])
-    ry = np.array([[cb, 0.0, -sb], [0.0, 1.0, 0.0], [sb, 0.0, cb]])
-    return rz @ ry @ rz.T
+    return tilt_rotation(gravity)
 
 
 def level_rays(rays: Any, gravity: Any = None) -> np.ndarray:
     """Apply tilt compensation (Lookup eq. 4) to unit rays (N, 3); unchanged without gravity."""
     r = np.asarray(rays, dtype=float).reshape(-1, 3)
-    if gravity is None:
-        return r
-    return r @ tilt_matrix(gravity).T
+    return r if gravity is None else r @ tilt_rotation(gravity).T
 
 
 def rays_to_bearings(rays: Any, gravity: Any = None) -> tuple[np.ndarray, np.ndarray]:

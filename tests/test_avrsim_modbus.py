@@ -1,0 +1,136 @@
+"""Commissioning the real binary over its simulated RS-485 bus: ``ringdot beacon`` (pymodbus) unlocks,
+sets ID and coding, applies, saves and reboots; the values survive the reboot, mbpoll (libmodbus) reads
+them independently, the EEPROM file holds them, and the LED trace after the reboot decodes to the new ID.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+from avrsim_support import AVRSIM, read_bus_log, require_builds
+from ringdot.protocol import decode_samples, read_trace
+
+RINGDOT = [sys.executable, "-m", "ringdot.cli.main"]
+NEW_ID = 0x4D
+
+
+def _ringdot(*args: str) -> dict:
+    r = subprocess.run(
+        [*RINGDOT, *args], capture_output=True, text=True, timeout=60, check=False
+    )
+    assert r.returncode == 0, r.stderr
+    return json.loads(r.stdout) if r.stdout.strip().startswith("{") else {}
+
+
+@pytest.mark.slow
+def test_commission_save_reboot_read_back(tmp_path):
+    require_builds(AVRSIM)
+    assert shutil.which("mbpoll"), "mbpoll (Debian package) is needed"
+    eeprom, trace_path, bus = (
+        tmp_path / "ee.bin",
+        tmp_path / "t.trace",
+        tmp_path / "bus.log",
+    )
+    sim = subprocess.Popen(
+        [
+            str(AVRSIM),
+            "--uart-pty",
+            "--realtime",
+            "--eeprom",
+            str(eeprom),
+            "--trace",
+            str(trace_path),
+            "--bus-log",
+            str(bus),
+            "--duration",
+            "60",
+            "--quiet",
+        ],
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        port = sim.stdout.readline().split()[1]
+        time.sleep(0.3)  # boot
+        out = _ringdot(
+            "beacon",
+            "--port",
+            port,
+            "set",
+            f"beacon_id={NEW_ID}",
+            "coding=rupsook",
+            "--apply",
+            "--save",
+            "--json",
+        )
+        assert out["applied"] and out["saved"]
+        _ringdot("beacon", "--port", port, "reboot")
+        time.sleep(0.5)
+        got = _ringdot("beacon", "--port", port, "get", "beacon_id", "coding", "--json")
+        assert got == {"beacon_id": NEW_ID, "coding": "rupsook"}
+        r = subprocess.run(
+            [
+                "mbpoll",
+                "-m",
+                "rtu",
+                "-a",
+                "1",
+                "-b",
+                "19200",
+                "-P",
+                "even",
+                "-t",
+                "4",
+                "-r",
+                "1",
+                "-c",
+                "3",
+                "-1",
+                port,
+            ],
+            capture_output=True,
+            text=True,
+            timeout=30,
+            check=False,
+        )
+        assert r.returncode == 0, r.stdout + r.stderr
+        assert f"[1]: \t{NEW_ID}" in r.stdout and "[3]: \t2" in r.stdout
+        time.sleep(5.5)  # LED trace of the rebooted beacon
+    finally:
+        sim.send_signal(signal.SIGTERM)
+        sim.wait(timeout=30)
+    assert sim.returncode == 0
+
+    resets = [t for t, kind, _ in read_bus_log(bus) if kind == "reset"]
+    assert len(resets) == 1  # the commanded reboot
+    trace = read_trace(trace_path)
+    start = (resets[-1] - int(trace.header["program_start_ns"])) / 1e9 + 0.05
+    t0 = np.arange(start, float(trace.t[-1]) - 1e-3, 1 / 30)
+    on = trace.on_time(t0, t0 + 200e-6)
+    ids = [d.id for d in decode_samples("rupsook", 9, 3.0 * on[:, 0] + on[:, 1])]
+    assert ids and all(i == NEW_ID for i in ids), ids
+
+    # a second run from the same EEPROM file transmits the saved ID from power-on
+    trace2 = tmp_path / "t2.trace"
+    subprocess.run(
+        [
+            str(AVRSIM),
+            "--eeprom",
+            str(eeprom),
+            "--duration",
+            "0.2",
+            "--trace",
+            str(trace2),
+            "--quiet",
+        ],
+        check=True,
+        timeout=60,
+    )
+    assert read_trace(trace2).header["id"] == str(NEW_ID)

@@ -1,0 +1,141 @@
+"""Flashing through optiboot: beacon-avrsim runs the bootloader on a pty, ``ringdot flash`` writes
+the real beacon.hex with avrdude, the beacon boots it, answers over Modbus and transmits its ID.
+
+The board starts with a different application (beacon-faults.elf); opening the pty resets the MCU
+into optiboot (--reset-on-open, the DTR auto-reset). The flash image after the session must equal
+beacon.hex, and the LED trace after the last reset must decode (host RUPSOOK decoder, simulated
+camera) to the ID saved in the EEPROM. A corrupted hex file is refused before the port is touched.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+from avrsim_support import (
+    AVRSIM,
+    FAULTS_ELF,
+    HEX,
+    OPTIBOOT,
+    make_eeprom,
+    read_bus_log,
+    require_builds,
+)
+from ringdot.device.intel_hex import read_hex
+from ringdot.protocol import decode_samples, read_trace
+
+ID, BITS = 0x2D, 9
+RINGDOT = [sys.executable, "-m", "ringdot.cli.main"]
+
+
+def _camera_samples(
+    trace, t_start: float, t_end: float, fps: float = 30.0
+) -> np.ndarray:
+    """Per-frame blob brightness of a ring/dot beacon: the ring (outer, larger) counts 3x the dot."""
+    t0 = np.arange(t_start, t_end - 1e-3, 1 / fps)
+    on = trace.on_time(t0, t0 + 200e-6)
+    return 3.0 * on[:, 0] + 1.0 * on[:, 1]
+
+
+@pytest.mark.slow
+def test_flash_real_hex_through_optiboot(tmp_path):
+    require_builds(AVRSIM, FAULTS_ELF, HEX, OPTIBOOT)
+    assert shutil.which("avrdude"), "avrdude (Debian package) is needed"
+    eeprom = make_eeprom(
+        tmp_path / "ee.bin", {"coding": "rupsook", "id": ID, "bits": BITS}
+    )
+    trace_path, bus, dump = (
+        tmp_path / "t.trace",
+        tmp_path / "bus.log",
+        tmp_path / "flash.bin",
+    )
+    sim = subprocess.Popen(
+        [
+            str(AVRSIM),
+            "--bootloader",
+            str(OPTIBOOT),
+            "--elf",
+            str(FAULTS_ELF),
+            "--uart-pty",
+            "--reset-on-open",
+            "--realtime",
+            "--eeprom",
+            str(eeprom),
+            "--trace",
+            str(trace_path),
+            "--bus-log",
+            str(bus),
+            "--flash-dump",
+            str(dump),
+            "--duration",
+            "60",
+            "--quiet",
+        ],
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        port = sim.stdout.readline().split()[1]
+
+        # a corrupted file is refused and nothing reaches the board
+        bad = tmp_path / "bad.hex"
+        lines = HEX.read_text().splitlines()
+        lines[5] = lines[5][:-2] + ("00" if lines[5][-2:] != "00" else "01")
+        bad.write_text("\n".join(lines) + "\n")
+        r = subprocess.run(
+            [*RINGDOT, "flash", "--port", port, "--firmware", str(bad)],
+            capture_output=True,
+            text=True,
+            timeout=60,
+            check=False,
+        )
+        assert r.returncode == 2
+        assert "checksum" in r.stderr and "Traceback" not in r.stderr
+        time.sleep(0.2)
+        assert not [e for e in read_bus_log(bus) if e[1] in ("rx", "reset")]
+
+        r = subprocess.run(
+            [
+                *RINGDOT,
+                "flash",
+                "--port",
+                port,
+                "--firmware",
+                str(HEX),
+                "--verify-info",
+                "--json",
+            ],
+            capture_output=True,
+            text=True,
+            timeout=120,
+            check=False,
+        )
+        assert r.returncode == 0, r.stderr
+        out = json.loads(r.stdout)
+        assert out["verified"] is True and out["signature"] == "0x1e950f"
+        assert out["info"]["vendor"] == "ringdot" and out["info"]["product"] == "beacon"
+        assert out["info"]["fw_version"] == out["info"]["expected_fw_version"]
+        time.sleep(6.5)  # LED trace of the new application
+    finally:
+        sim.send_signal(signal.SIGTERM)
+        sim.wait(timeout=30)
+    assert sim.returncode == 0
+
+    app = read_hex(HEX).to_bytes()
+    image = dump.read_bytes()
+    assert image[: len(app)] == app, "flash after the session differs from beacon.hex"
+
+    # the trace after the last reset (optiboot -> new application) decodes to the saved ID
+    resets = [t for t, kind, _ in read_bus_log(bus) if kind == "reset"]
+    trace = read_trace(trace_path)
+    start = (resets[-1] - int(trace.header["program_start_ns"])) / 1e9 + 0.05
+    samples = _camera_samples(trace, start, float(trace.t[-1]))
+    assert samples.size > 150
+    ids = [d.id for d in decode_samples("rupsook", BITS, samples)]
+    assert ids and all(i == ID for i in ids), ids
