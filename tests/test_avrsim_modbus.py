@@ -102,7 +102,7 @@ def test_commission_save_reboot_read_back(tmp_path):
         )
         assert r.returncode == 0, r.stdout + r.stderr
         assert f"[1]: \t{NEW_ID}" in r.stdout and "[3]: \t2" in r.stdout
-        time.sleep(5.5)  # LED trace of the rebooted beacon
+        time.sleep(4.5)  # LED trace of the rebooted beacon
     finally:
         sim.send_signal(signal.SIGTERM)
         sim.wait(timeout=30)

@@ -19,7 +19,7 @@ from avrsim_support import make_eeprom, run_avrsim, run_beacon_sim, trace_ticks
 DURATION_S = 10.2
 
 CONFIGS = {
-    "rupsook": {"coding": "rupsook", "id": 91, "bits": 9, "led_keys": "ring_dot"},
+    # long header with ring/dot keys: tests/test_avrsim_timing.py (against SPEC §4)
     "rupsook_short_both": {
         "coding": "rupsook",
         "id": 91,

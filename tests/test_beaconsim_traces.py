@@ -130,3 +130,30 @@ def test_bad_arguments_exit_2_with_one_line(tmp_path):
     )
     assert res.returncode == 2 and "1024" in res.stderr
     assert run_sim("--help").stdout.startswith("usage: beacon-sim")
+
+
+def test_count_continues_after_the_saved_address_of_beacon_1(tmp_path):
+    eep = tmp_path / "bus.eep"
+    run_sim(
+        "--eeprom",
+        str(tmp_path / "bus.eep.1"),
+        "--duration",
+        "0.01",
+        "--set",
+        "address=20",
+    )
+    run_sim(
+        "--count",
+        "3",
+        "--eeprom",
+        str(eep),
+        "--trace",
+        str(tmp_path / "t{n}"),
+        "--duration",
+        "0.01",
+    )
+    assert [trace_ticks(tmp_path / f"t{k}")[0]["address"] for k in (1, 2, 3)] == [
+        "20",
+        "21",
+        "22",
+    ]

@@ -28,7 +28,7 @@ DURATION = 4.0
 
 @pytest.fixture(scope="module")
 def rendered(tmp_path_factory):
-    """(folder, in-process raw pose records) of a 4 s render of the demo scenario."""
+    """(folder, video path, in-process raw pose records) of a 4 s render of the demo scenario."""
     tmp = tmp_path_factory.mktemp("run")
     sc = warehouse(short=True, seed=5)
     sc = dataclasses.replace(
@@ -45,9 +45,9 @@ def rendered(tmp_path_factory):
         sink.write(image)
         truth.write(tr.to_json())
         records.append(loc.process(tr.frame, tr.t, image).record())
-    sink.close()
+    video = sink.close()  # a PNG folder where this OpenCV cannot write FFV1 losslessly
     truth.close()
-    return tmp, records
+    return tmp, video, records
 
 
 def _run(capsys, *args: str) -> dict:
@@ -56,11 +56,11 @@ def _run(capsys, *args: str) -> dict:
 
 
 def test_run_on_a_rendered_video_is_close_to_the_truth(rendered, capsys):
-    tmp, _ = rendered
+    tmp, video, _ = rendered
     s = _run(
         capsys,
         "--video",
-        str(tmp / "v.mkv"),
+        str(video),
         "--camera-model",
         str(tmp / "camera.yaml"),
         "--site",
@@ -97,11 +97,11 @@ def test_run_on_a_rendered_video_is_close_to_the_truth(rendered, capsys):
 
 
 def test_run_uses_the_demo_pipeline(rendered, capsys):
-    tmp, in_process = rendered
+    tmp, video, in_process = rendered
     _run(
         capsys,
         "--video",
-        str(tmp / "v.mkv"),
+        str(video),
         "--camera-model",
         str(tmp / "camera.yaml"),
         "--site",
@@ -125,14 +125,14 @@ def test_run_uses_the_demo_pipeline(rendered, capsys):
 
 
 def test_run_reports_bad_input_in_one_line(rendered, tmp_path, capsys):
-    tmp, _ = rendered
+    tmp, video, _ = rendered
     bad_site = tmp_path / "site.yaml"
     bad_site.write_text("beacons:\n  - {id: 1, position: [0, 0]}\n")
     rc = main(
         [
             "run",
             "--video",
-            str(tmp / "v.mkv"),
+            str(video),
             "--camera-model",
             str(tmp / "camera.yaml"),
             "--site",

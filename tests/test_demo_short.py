@@ -15,6 +15,7 @@ import math
 
 import pytest
 from ringdot.cli.main import main
+from ringdot.demo.report import summary_table
 from ringdot.demo.scenario import HIDDEN_ID
 
 
@@ -96,3 +97,16 @@ def test_short_demo_meets_the_accuracy_and_identification_targets(tmp_path, caps
         data = (out / name).read_bytes()
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000
     assert len(list((out / "traces").glob("beacon-*.trace"))) == 12
+
+    # the terminal table shows the same figures, one row per beacon
+    table = summary_table(summary).splitlines()
+    assert any("wrong IDs 0" in line for line in table)
+    assert (
+        sum(
+            line.split()[0] == str(b["id"])
+            for line in table[1:]
+            if line.split()
+            for b in summary["per_beacon"]
+        )
+        == 12
+    )

@@ -181,3 +181,10 @@ def test_backprojection_skips_a_blob_two_predictions_could_claim():
     pred = {9: np.array([95.0, 100.0]), 10: np.array([106.0, 100.0])}
     out, renamed = backproject_names({}, [a], pred, 12.0)
     assert renamed == [] and out == {}
+
+
+def test_a_bad_beacon_sim_override_is_a_one_line_error(tmp_path, monkeypatch, capsys):
+    monkeypatch.setenv("RINGDOT_BEACON_SIM", str(tmp_path / "no-such-sim"))
+    assert main(["demo", "--short", "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "RINGDOT_BEACON_SIM" in err and "no-such-sim" in err

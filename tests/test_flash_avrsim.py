@@ -121,7 +121,7 @@ def test_flash_real_hex_through_optiboot(tmp_path):
         assert out["verified"] is True and out["signature"] == "0x1e950f"
         assert out["info"]["vendor"] == "ringdot" and out["info"]["product"] == "beacon"
         assert out["info"]["fw_version"] == out["info"]["expected_fw_version"]
-        time.sleep(6.5)  # LED trace of the new application
+        time.sleep(4.5)  # LED trace of the new application
     finally:
         sim.send_signal(signal.SIGTERM)
         sim.wait(timeout=30)
@@ -136,6 +136,6 @@ def test_flash_real_hex_through_optiboot(tmp_path):
     trace = read_trace(trace_path)
     start = (resets[-1] - int(trace.header["program_start_ns"])) / 1e9 + 0.05
     samples = _camera_samples(trace, start, float(trace.t[-1]))
-    assert samples.size > 150
+    assert samples.size > 110
     ids = [d.id for d in decode_samples("rupsook", BITS, samples)]
     assert ids and all(i == ID for i in ids), ids

@@ -248,8 +248,9 @@ def test_random_frames_no_hang_counters_consistent(sim: Sim) -> None:
     replies = b""
     for i, f in enumerate(random_frames(rng, n)):
         sim.send(f)
-        time.sleep(len(f) * 11 / 19200 + 0.003)  # the frame's time on the wire, then > t3.5
-        if i % 500 == 499:
+        # the frame's time on the wire, then more than t3.5 of silence
+        time.sleep(len(f) * 11 / 19200 + 0.003)
+        if i % 50 == 49:
             replies += sim.drain()
     replies += sim.collect(timeout=1.0, quiet=0.2)
     assert replies == b""
@@ -345,3 +346,108 @@ def test_ten_thousand_random_frames_then_commissioning(tmp_path: Path) -> None:
     assert (
         header["fps_nominal"] == "100.99"
     )  # the last marker (10099 centi-fps) was processed
+
+
+def hexs(data: bytes) -> str:
+    """Bytes as a --bus-script line writes them."""
+    return " ".join(f"{x:02x}" for x in data)
+
+
+def test_intra_frame_gap_exact_timing_on_the_virtual_bus(tmp_path: Path) -> None:
+    """beacon-sim --bus-script puts bytes on the bus at exact virtual times, so the t1.5 rule is
+    tested end to end: writes split by a silence of 0.5 ms (< t1.5 = 0.86 ms at 19200 Bd) are
+    applied, those split by 1.2 ms or 1.9 ms (between t1.5 and t3.5 = 2.0 ms) are discarded; a save
+    at the end makes the outcome visible in the next boot's trace header."""
+    t_char = 11 / 19200
+    hexs = lambda b: " ".join(f"{x:02x}" for x in b)
+    lines = [f"0.05 {hexs(write_single(1, HR['unlock'], UNLOCK_KEY))}"]
+    cases = [  # (register, value, silence in s)
+        ("fps_nominal", 2222, 0.0005),
+        ("beacon_id", 77, 0.0012),
+        ("hf_half_period", 500, 0.0019),
+        ("carrier_n", 9, 0.0002),
+    ]
+    t = 0.1
+    for name, value, gap in cases:
+        f = write_single(1, HR[name], value)
+        lines.append(f"{t:.7f} {hexs(f[:3])}")
+        lines.append(f"{t + 3 * t_char + gap:.7f} {hexs(f[3:])}")
+        t += 0.1
+    lines.append(
+        f"{t:.3f} {hexs(write_single(1, HR['command'], registers.COMMANDS['save']))}"
+    )
+    script = tmp_path / "gaps.bus"
+    script.write_text("\n".join(lines) + "\n")
+    eeprom = tmp_path / "e.eep"
+    exe = str(simulator("beacon-sim"))
+    r = subprocess.run(
+        [
+            exe,
+            "--eeprom",
+            str(eeprom),
+            "--bus-script",
+            str(script),
+            "--duration",
+            f"{t + 0.2}",
+        ],
+        check=False,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert r.returncode == 0, r.stderr
+    trace = tmp_path / "boot.trace"
+    r = subprocess.run(
+        [exe, "--eeprom", str(eeprom), "--trace", str(trace), "--duration", "0.01"],
+        check=False,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert r.returncode == 0, r.stderr
+    header = dict(
+        kv.split("=", 1)
+        for line in trace.read_text().splitlines()
+        if line.startswith("#")
+        for kv in line[1:].split()
+        if "=" in kv
+    )
+    assert header["fps_nominal"] == "22.22"  # 0.5 ms: applied
+    assert header["id"] == str(
+        registers.HOLDING["beacon_id"].default
+    )  # 1.2 ms: discarded
+    assert header["hf_half_period"] == "400"  # 1.9 ms: discarded
+    assert header["carrier_n"] == "9"  # 0.2 ms: applied
+
+
+def test_reply_waits_t35_on_the_real_binary(tmp_path: Path) -> None:
+    """The real AVR binary (beacon-avrsim --bus-log) starts every reply at least t3.5 (2.005 ms at
+    19200 Bd) after the last byte of the request (the end-of-frame detection), and soon after it."""
+    log = tmp_path / "bus.log"
+    sim = start_sim("beacon-avrsim", tmp_path / "e.eep", ["--bus-log", str(log)])
+    try:
+        wait_ready(sim)
+        for start in range(5):
+            assert sim.transact(read_req(1, 3, start, 2))[:3] == bytes([1, 3, 4])
+    finally:
+        sim.close()
+    events = []  # (t_ns, kind, start_ns)
+    for line in log.read_text().splitlines():
+        parts = line.split()
+        if len(parts) >= 3 and parts[1] == "rx":
+            events.append((int(parts[0]), "rx", int(parts[0])))
+        elif len(parts) >= 5 and parts[1] == "tx":
+            events.append((int(parts[3]), "tx", int(parts[3])))
+    events.sort()
+    silences = []
+    last_rx = None
+    for t, kind, _ in events:
+        if kind == "rx":
+            last_rx = t
+        elif last_rx is not None:  # first byte of a reply after a request
+            silences.append(t - last_rx)
+            last_rx = None
+    assert len(silences) >= 5
+    t35_ns = 3.5 * 11 / 19200 * 1e9
+    assert min(silences) >= t35_ns, silences
+    assert max(silences) < 20e6, silences  # and the reply follows within 20 ms

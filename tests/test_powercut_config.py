@@ -15,6 +15,7 @@ from modbus_frames import (
     HR,
     UNLOCK_KEY,
     Sim,
+    crc16,
     simulator,
     start_sim,
     wait_ready,
@@ -172,3 +173,38 @@ def test_interrupted_then_repeated_save_keeps_working(tmp_path: Path) -> None:
     over_bus, header, _ = boot_and_read(eep, tmp_path / "t.trace")
     assert over_bus == NEW
     assert (header["id"], header["bits"], header["coding"]) == as_trace_header(NEW)
+
+
+def test_eeprom_layout_is_the_one_spec_describes(tmp_path: Path) -> None:
+    """Parse the EEPROM file after two saves as SPEC.md §8.6 describes it (independently of the
+    firmware): two copies at 0 and 64, commit byte, layout version, sequence, length, payload of
+    big-endian register words, CRC-16 low byte first."""
+    eep = tmp_path / "e.eep"
+    sim = start_sim("beacon-sim", eep)
+    try:
+        wait_ready(sim)
+        for _ in range(2):
+            assert save_new(sim) == write_single(
+                1, HR["command"], registers.COMMANDS["save"]
+            )
+    finally:
+        sim.close()
+    image = eep.read_bytes()
+    words = registers.CONFIG_WORDS
+    seqs = {}
+    for base in (0, 64):
+        copy = image[base : base + 5 + 2 * words + 2]
+        assert (
+            copy[0] == 0xA5
+            and copy[1] == registers.LAYOUT_VERSION
+            and copy[4] == 2 * words
+        )
+        crc = crc16(copy[: 5 + 2 * words])
+        assert copy[5 + 2 * words :] == bytes([crc & 0xFF, crc >> 8])
+        payload = [
+            int.from_bytes(copy[5 + 2 * i : 7 + 2 * i], "big") for i in range(words)
+        ]
+        for name in FIELDS:
+            assert payload[HR[name]] == NEW[name]
+        seqs[base] = int.from_bytes(copy[2:4], "big")
+    assert seqs == {0: 1, 64: 2}

@@ -35,39 +35,35 @@ uint8_t rd_store_read_copy(const rd_port *port, uint16_t base, rd_config *out, u
     if (hdr[0] != RD_STORE_COMMIT || hdr[1] != RD_CONFIG_LAYOUT_VERSION ||
         hdr[4] != RD_STORE_PAYLOAD)
         return 0;
-    rd_config c;
-    rd_config_defaults(&c);
+    rd_config_defaults(out); /* every field is then overwritten from the payload */
     for (uint16_t i = 0; i < RD_CONFIG_WORDS; i++) {
         uint8_t hi = port->eeprom_read(port->ctx, (uint16_t)(base + 5u + 2u * i));
         uint8_t lo = port->eeprom_read(port->ctx, (uint16_t)(base + 6u + 2u * i));
         crc = rd_crc16_update(rd_crc16_update(crc, hi), lo);
-        rd_config_set_word(&c, i, (uint16_t)(((uint16_t)hi << 8) | lo));
+        rd_config_set_word(out, i, (uint16_t)(((uint16_t)hi << 8) | lo));
     }
     uint8_t c0 = port->eeprom_read(port->ctx, (uint16_t)(base + 5u + RD_STORE_PAYLOAD));
     uint8_t c1 = port->eeprom_read(port->ctx, (uint16_t)(base + 6u + RD_STORE_PAYLOAD));
-    if (crc != (uint16_t)(((uint16_t)c1 << 8) | c0) || !rd_config_fields_ok(&c))
+    if (crc != (uint16_t)(((uint16_t)c1 << 8) | c0) || !rd_config_fields_ok(out))
         return 0;
-    *out = c;
     *seq = (uint16_t)(((uint16_t)hdr[2] << 8) | hdr[3]);
     return 1;
 }
 
 uint8_t rd_store_load(rd_store *s, const rd_port *port, rd_config *out) {
-    rd_config a, b;
+    rd_config b; /* one config on the stack: A is read straight into *out */
     uint16_t sa = 0, sb = 0;
-    uint8_t va = rd_store_read_copy(port, RD_STORE_COPY_A, &a, &sa);
+    uint8_t va = rd_store_read_copy(port, RD_STORE_COPY_A, out, &sa);
     uint8_t vb = rd_store_read_copy(port, RD_STORE_COPY_B, &b, &sb);
     s->port = port;
-    if (va && vb) /* serial-number arithmetic: B is newer when (int16)(sb - sa) > 0 */
-        va = (uint8_t)((uint16_t)(sb - sa) == 0 || (uint16_t)(sb - sa) >= 0x8000u);
-    if (va) {
-        *out = a;
-        s->seq = sa;
-        s->slot = RD_STORE_SLOT_A;
-    } else if (vb) {
+    /* serial-number arithmetic: B is newer than A when (int16)(sb - sa) > 0 */
+    if (vb && (!va || (uint16_t)(sb - sa) - 1u < 0x7FFFu)) {
         *out = b;
         s->seq = sb;
         s->slot = RD_STORE_SLOT_B;
+    } else if (va) {
+        s->seq = sa;
+        s->slot = RD_STORE_SLOT_A;
     } else {
         rd_config_defaults(out);
         s->seq = 0;

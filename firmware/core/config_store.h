@@ -37,7 +37,8 @@ uint8_t rd_store_load(rd_store *s, const rd_port *port, rd_config *out);
  * the read-back differs (then the previous newest copy is still the one that loads). */
 uint8_t rd_store_save(rd_store *s, const rd_config *cfg);
 
-/* Check one copy at EEPROM offset `base`: 1 if valid (then *out and *seq are set), else 0. */
+/* Check one copy at EEPROM offset `base`: 1 if valid (then *out and *seq hold it), else 0 (then
+ * *out may hold anything: it is used as the work area). */
 uint8_t rd_store_read_copy(const rd_port *port, uint16_t base, rd_config *out, uint16_t *seq);
 
 #endif

@@ -71,7 +71,8 @@ static uint8_t begin_symbol(rd_eg *g, const rd_program *p) {
  * symbol has no event left (the caller then ends the symbol). */
 static inline uint8_t hf_step(rd_eg *g, const rd_program *p, rd_edge *e) {
     uint32_t t = g->hf_next;
-    if ((int32_t)(g->end_tick - t) <= 0) /* HF edges only while t < floor(S_{k+1} / 65536) */
+    /* HF edges only while t + H <= floor(S_{k+1} / 65536): the last half period is whole */
+    if ((int32_t)(g->end_tick - t) < (int32_t)p->hf_half)
         return RD_EG_PACKET_END;
     g->hf_next = t + p->hf_half;
     g->level ^= 1u;
@@ -147,7 +148,7 @@ static RD_NOINLINE uint8_t next_slow(rd_eg *g, const rd_program *p, uint8_t ch, 
 uint8_t rd_eg_next(rd_eg *g, const rd_program *p, uint8_t ch, rd_edge *e) {
     if (g->state == EG_HF) { /* the fastest path: HF symbols toggle every H ticks */
         uint32_t t = g->hf_next;
-        if ((int32_t)(g->end_tick - t) > 0) {
+        if ((int32_t)(g->end_tick - t) >= (int32_t)p->hf_half) {
             g->hf_next = t + p->hf_half;
             g->level ^= 1u;
             e->tick = t;

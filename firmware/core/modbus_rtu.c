@@ -300,6 +300,8 @@ static uint16_t fc_device_id(rd_mb *m, uint16_t dlen) {
 }
 
 uint16_t rd_mb_process(rd_mb *m, uint16_t len) {
+    if (len < 4 || len > RD_MB_MAX_ADU)
+        return 0;
     m->cnt.bus_message++;
     uint8_t addr = m->buf[0];
     if (addr != 0 && addr != m->address)

@@ -17,10 +17,11 @@
 #include "encoder.h"
 #include "registers.h"
 
-/* Shortest allowed symbol or chip floor(P / c), in timer ticks (32 us at 16 MHz). Computing a
- * chip or symbol edge takes up to ~900 CPU cycles on the ATmega328P (measured in simavr), so the
- * edge interrupt keeps up with one edge per chip per channel. */
-#define RD_MIN_CHIP_TICKS 512u
+/* Shortest allowed symbol or chip floor(P / c), in timer ticks (16 us at 16 MHz; also the
+ * `symbol_period` register minimum). On the ATmega328P a chip edge takes ~150-300 CPU cycles and a
+ * symbol boundary up to ~850 (measured in simavr); the AVR port computes one edge ahead, so it
+ * has about two chips for each. */
+#define RD_MIN_CHIP_TICKS 256u
 /* Shortest allowed HF half period H, in timer ticks (10 us at 16 MHz: HF up to 50 kHz). An HF
  * toggle takes ~95 CPU cycles in rd_eg_next() on the ATmega328P. */
 #define RD_MIN_HF_TICKS 160u

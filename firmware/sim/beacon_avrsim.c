@@ -546,6 +546,8 @@ static void write_trace(void) {
     len += (size_t)snprintf(out + len, cap - len, "# program_start_ns=%lld\n",
                             (long long)ns_of_cycles(program_start_cycle));
     uint8_t lv[2] = {0, 0};
+    if (n_events == 0) /* the application never started: both LEDs stayed off */
+        len += (size_t)snprintf(out + len, cap - len, "0 0 0\n");
     for (size_t i = 0; i < n_events;) {
         int64_t t = events[i].tick;
         while (i < n_events && events[i].tick == t) {

@@ -159,7 +159,7 @@ static inline uint64_t reference_rows(const rd_program *p, uint64_t packets, rd_
         if (kd->type == RD_KIND_HF) {
             uint64_t t0 = S >> 16, t1 = S1 >> 16;
             uint8_t logical = 1;
-            for (uint64_t t = t0 + p->hf_half; t < t1; t += p->hf_half) {
+            for (uint64_t t = t0 + p->hf_half; t + p->hf_half <= t1; t += p->hf_half) {
                 logical ^= 1;
                 uint8_t nr = (uint8_t)((logical & p->mask[0]) ^ p->inv[0]);
                 uint8_t nd = (uint8_t)((logical & p->mask[1]) ^ p->inv[1]);

@@ -347,6 +347,27 @@ static void test_commands(void) {
     MT_EQ(mt_read(&b, 1, 4, RD_IR_CONFIG_SEQ), 2);
 }
 
+/* An EEPROM that does not keep what is written: save answers 04, the old copy still loads. */
+static void test_save_failure_is_exception_04(void) {
+    mt_bench b;
+    mt_bench_init(&b);
+    MT_EQ(mt_write(&b, 1, RD_HR_UNLOCK, RD_UNLOCK_KEY), 0);
+    MT_EQ(mt_write(&b, 1, RD_HR_BEACON_ID, 5), 0);
+    MT_EQ(mt_write(&b, 1, RD_HR_COMMAND, RD_CMD_SAVE), 0);
+    MT_EQ(mt_write(&b, 1, RD_HR_UNLOCK, RD_UNLOCK_KEY), 0);
+    MT_EQ(mt_write(&b, 1, RD_HR_BEACON_ID, 6), 0);
+    b.p.dead = 1; /* writes are lost from now on */
+    MT_EQ(mt_write(&b, 1, RD_HR_COMMAND, RD_CMD_SAVE), -4);
+    const uint8_t e04[] = {1, 0x86, 4};
+    MT_CHECK(mt_response_is(&b, e04, 3));
+    MT_EQ(mt_read(&b, 1, 4, RD_IR_LAST_ERROR), RD_ERR_EEPROM);
+    MT_EQ(mt_read(&b, 1, 3, RD_HR_UNLOCK), 1); /* a failed save does not lock */
+    MT_EQ(mt_read(&b, 1, 4, RD_IR_CONFIG_SEQ), 1);
+    b.p.dead = 0;
+    mt_boot(&b);
+    MT_EQ(b.live.beacon_id, 5);
+}
+
 static void test_broadcast(void) {
     mt_bench b;
     mt_bench_init(&b);
@@ -541,6 +562,7 @@ int main(void) {
     test_exceptions_exact_bytes();
     test_lock_and_staging();
     test_commands();
+    test_save_failure_is_exception_04();
     test_broadcast();
     test_diagnostics();
     test_identification();

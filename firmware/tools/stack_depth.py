@@ -24,9 +24,7 @@ from pathlib import Path
 FUNC_RE = re.compile(r"^([0-9a-f]+) <([^>]+)>:$")
 INSN_RE = re.compile(r"^\s*([0-9a-f]+):\s+(?:[0-9a-f]{2} )+\s*(\S+)\s*(.*)$")
 TARGET_RE = re.compile(r"<([^>+]+)(\+0x[0-9a-f]+)?>")
-FRAME_RE = re.compile(
-    r"(?:sbiw\s+r28,\s*0x([0-9a-f]+))|(?:subi\s+r28,\s*0x([0-9a-f]+))"
-)
+FRAME_RE = re.compile(r"(?:sbiw\s+r28,\s*0x([0-9a-f]+))|(?:subi\s+r28,\s*0x([0-9a-f]+))")
 RETURN_ADDRESS = 2  # bytes pushed by call/rcall and by an interrupt on a 32 KB part
 
 
@@ -75,11 +73,7 @@ def function_addresses(elf: Path) -> dict[int, str]:
 
 def pointer_targets(elf: Path, addrs: dict[int, str]) -> set[str]:
     """Functions whose word address appears as a 16-bit little-endian value in .data/.rodata."""
-    text = (
-        run(["avr-objdump", "-s", "-j", ".data", str(elf)])
-        if _has(elf, ".data")
-        else ""
-    )
+    text = run(["avr-objdump", "-s", "-j", ".data", str(elf)]) if _has(elf, ".data") else ""
     data = bytearray()
     for line in text.splitlines():
         m = re.match(r"^\s*[0-9a-f]+ ((?:[0-9a-f]{2,8} ?){1,4})", line)
@@ -131,21 +125,15 @@ def analyse(elf: Path, su_dir: Path) -> tuple[int, int, str, int, str, list[str]
             callees: list[tuple[str, int]] = []
             if mnem in ("call", "rcall", "jmp", "rjmp"):
                 m = TARGET_RE.search(ops)
-                if (
-                    m
-                    and m.group(2) is None
-                    and m.group(1) != name
-                    and m.group(1) in funcs
-                ):
-                    callees.append(
-                        (m.group(1), RETURN_ADDRESS if mnem.endswith("call") else 0)
-                    )
+                if m and m.group(2) is None and m.group(1) in funcs:
+                    is_call = mnem.endswith("call")
+                    if m.group(1) == name and not is_call:
+                        continue  # a jump to its own start is a loop
+                    callees.append((m.group(1), RETURN_ADDRESS if is_call else 0))
             elif mnem in ("icall", "eicall"):
                 if not icall_targets:
                     warnings.append(f"{name}: indirect call with no known targets")
-                callees += [
-                    (t, RETURN_ADDRESS) for t in sorted(icall_targets) if t != name
-                ]
+                callees += [(t, RETURN_ADDRESS) for t in sorted(icall_targets) if t != name]
             for callee, extra in callees:
                 if extra == 0 and callee in active:
                     continue  # a tail jump back into a running function: its frame is already counted
@@ -187,23 +175,17 @@ def main() -> int:
     args = ap.parse_args()
     flash, ram = sizes(args.elf)
     try:
-        main_depth, main_path, isr_depth, isr_name, warnings = analyse(
-            args.elf, args.su_dir
-        )
+        main_depth, main_path, isr_depth, isr_name, warnings = analyse(args.elf, args.su_dir)
     except RecursionError as exc:
         print(f"stack: unbounded (recursion through {exc})", file=sys.stderr)
         return 1
     worst = main_depth + isr_depth + RETURN_ADDRESS
-    print(
-        f"avr: flash {flash} / {args.flash_limit} bytes ({100 * flash / args.flash_limit:.1f} %)"
-    )
+    print(f"avr: flash {flash} / {args.flash_limit} bytes ({100 * flash / args.flash_limit:.1f} %)")
     print(
         f"avr: static RAM {ram} / {args.ram} bytes; stack worst case {worst} bytes "
         f"(main {main_depth}: {' > '.join(main_path)}; + ISR {isr_name} {isr_depth} + 2)"
     )
-    print(
-        f"avr: RAM left after static data and worst-case stack: {args.ram - ram - worst} bytes"
-    )
+    print(f"avr: RAM left after static data and worst-case stack: {args.ram - ram - worst} bytes")
     for w in sorted(set(warnings)):
         print(f"avr: warning: {w}")
     if flash > args.flash_limit:

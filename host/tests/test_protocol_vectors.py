@@ -61,7 +61,7 @@ def reference_edges(coding, bid, bits, header, keys, timing, packets):
                 applied.append((start, (0, 0)))
             elif w.kind == "hf":
                 level, t = 1, start
-                while t < stop:
+                while t == start or t + timing.hf_half_period <= stop:
                     applied.append((t, key_levels(pkt.led_keys, level)))
                     level ^= 1
                     t += timing.hf_half_period
@@ -138,3 +138,22 @@ def test_vector_matches_literal_spec(case):
         case.packets,
     )
     assert np.all(np.diff(ticks) > 0) and ticks[-1] < end
+
+
+@pytest.mark.parametrize("path", sorted(VEC_DIR.glob("*.vec")), ids=lambda p: p.stem)
+def test_edges_of_one_led_are_never_closer_than_a_chip_or_an_hf_half_period(path: Path) -> None:
+    """A compare-unit port re-arms after each edge: SPEC §4 guarantees a minimum spacing per LED."""
+    head, edges, _ = parse_vec(path)
+    p = int(head["symbol_period_q16"])
+    chips = max(
+        (symbol_wave(head["coding"], s, int(head["carrier_n"])).chips or 1)
+        for s in set(head["symbols"])
+    )
+    shortest_chip = (p // chips) >> 16
+    floor_gap = min(int(head["hf_half_period"]), shortest_chip)
+    ticks = np.array([e[0] for e in edges])
+    for ch in (1, 2):
+        levels = np.array([e[ch] for e in edges])
+        change = ticks[1:][levels[1:] != levels[:-1]]
+        if len(change) > 1:
+            assert np.diff(change).min() >= floor_gap, f"{path.name}: channel {ch}"

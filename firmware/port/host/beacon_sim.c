@@ -45,8 +45,10 @@ static const char USAGE[] =
     "  --realtime             pace the virtual clock to the wall clock (implied by --uart-pty)\n"
     "  --count N              N beacons on one bus (1..247). Beacon k (1..N) uses FILE.k for\n"
     "                         --eeprom and --trace unless the name contains {n} (k) or, for the\n"
-    "                         trace, {address} (its Modbus address at start). Beacons with an\n"
-    "                         empty EEPROM get consecutive addresses from the factory address.\n"
+    "                         trace, {address} (its Modbus address at start). Beacons 2..N with "
+    "an\n"
+    "                         empty EEPROM get consecutive addresses after beacon 1's (saved or\n"
+    "                         factory) address.\n"
     "  --powercut-after-writes N\n"
     "                         lose power right after the N-th EEPROM byte write (counted over all\n"
     "                         beacons): the EEPROM file keeps exactly the bytes written, the\n"
@@ -68,6 +70,10 @@ static const char USAGE[] =
     "  --clock-hz HZ          timer tick rate of the simulated beacons (default 16000000, the\n"
     "                         board; register values in ticks keep their meaning in ticks)\n"
     "  --help                 this text\n"
+    "\n"
+    "The simulated bus does not model parity: a host may open the pty 8N1 (pyserial must, as this\n"
+    "pty driver drops PARENB and then refuses pyserial's second tcsetattr) and talk to an 8E1 "
+    "beacon.\n"
     "\n"
     "Exit status: 0 done (duration over, SIGTERM or SIGINT; traces flushed), 2 bad arguments,\n"
     "3 simulated power cut, 1 runtime error.\n";
@@ -479,6 +485,13 @@ int main(int argc, char **argv) {
         free(path);
         if (eeprom_blank(&b[i]) && (nsets || count > 1))
             seed_eeprom(&b[i], &factory, i + 1);
+        else if (i == 0 && count > 1) {
+            /* a saved first beacon sets where the consecutive addresses of the others start */
+            hb_boot(&b[0], 0);
+            factory.modbus_address = b[0].app.live.modbus_address;
+            if ((int)factory.modbus_address + count - 1 > 247)
+                usage_error("--count: addresses would exceed 247", NULL);
+        }
     }
     hb_on_eeprom_write = on_eeprom_write; /* from here on writes count towards a power cut */
     for (int i = 0; i < count; i++) {

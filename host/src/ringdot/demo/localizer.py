@@ -10,7 +10,8 @@ Per frame (DESIGN.md host data flow):
    undecoded track sits on it (a mirror image that kept the ID of a beacon hidden for a while) gives
    the ID to the track on the prediction; a beacon without a decoded track is named by the only
    undecoded track within the gate, provided no other beacon's prediction is within the gate of
-   that track (a beacon coming back from an occlusion is used at once, before its next packet). Decoded IDs on tracks near their prediction are never changed;
+   that track (a beacon coming back from an occlusion is used at once, before its next packet).
+   Decoded IDs on tracks near their prediction are never changed;
 3. every named track becomes a bearing (camera model ``pixel_to_ray``, azimuth/elevation,
    tilt-compensated when a gravity vector is given, Lookup eq. 3-4);
 4. RBL (dissertation §7) estimates (x, y, heading) with RANSAC over beacon triplets, so mirror

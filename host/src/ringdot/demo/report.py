@@ -10,10 +10,13 @@
 - :func:`plot_map`: bay, racks, glossy wall, beacons, true path, estimated path coloured by error.
 - :func:`annotated_frame`: one frame with blobs, track numbers, decoded IDs, RBL outliers, the
   mirror images and the hidden beacon marked.
+- :func:`write_report`: all of it into the output folder (plus detections, ground truth and the
+  scenario's inputs), returning the summary.
 """
 
 from __future__ import annotations
 
+import json
 import math
 import os
 import tempfile
@@ -282,6 +285,37 @@ def summary_table(s: Mapping[str, Any]) -> str:
 
 
 # ------------------------------------------------------------------------------------- pictures
+def jsonable(obj: Any) -> Any:
+    """``obj`` with numpy scalars/arrays as Python numbers/lists and NaN/inf as None."""
+    if isinstance(obj, Mapping):
+        return {str(k): jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return jsonable(obj.tolist())
+    if isinstance(obj, np.generic):
+        obj = obj.item()
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    return obj
+
+
+def write_json(path: Path, obj: Any) -> None:
+    """Write ``obj`` as indented JSON atomically (temp file in the same folder, then rename)."""
+    path = Path(path)
+    parent = path.parent if str(path.parent) else Path(".")
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=parent)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            json.dump(jsonable(obj), fh, indent=2)
+            fh.write("\n")
+        readable_mode(tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
 def readable_mode(tmp: str | os.PathLike) -> None:
     """Give a temporary file (``mkstemp`` makes it 0600) the mode a plain ``open`` would: 0666
     minus the umask."""
@@ -446,7 +480,7 @@ def annotated_frame(
                 cv2.putText(
                     out,
                     f"{v.id} occluded",
-                    (c[0] - 30, c[1] + 22),
+                    (c[0] - 30, c[1] - 14),
                     cv2.FONT_HERSHEY_SIMPLEX,
                     0.4,
                     (0, 0, 255),
@@ -463,7 +497,66 @@ def annotated_frame(
     cv2.putText(out, text, (5, 34), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (230, 230, 230), 1, cv2.LINE_AA)
 
     def write(tmp: str) -> None:
-        if not cv2.imwrite(tmp, out):
+        if not cv2.imwrite(tmp, out, [cv2.IMWRITE_PNG_COMPRESSION, 6]):
             raise OSError(f"{path}: cannot write PNG")
 
     _atomic_png(Path(path), write)
+
+
+# ---------------------------------------------------------------------------------- all files
+def write_report(run: Any, out: Path) -> dict[str, Any]:
+    """Summary, poses, detections, ground truth, the inputs (site, camera, trajectory), map and
+    annotated frame, all into ``out``."""
+    from ringdot.camera import save_camera
+    from ringdot.position.bearings import write_jsonl_atomic, write_poses
+    from ringdot.sim.trajectory import save_trajectory
+    from ringdot.site import save_site
+    from ringdot.vision.detections import write_detections
+
+    sc = run.scenario
+    summary = demo_summary(run)
+    records = [r.record() for r in run.results]
+    write_poses(out / "poses.jsonl", records)
+    write_detections(out / "detections.jsonl", (r.detections for r in run.results))
+    write_jsonl_atomic(out / "truth.jsonl", (t.to_json() for t in run.truths))
+    save_site(sc.site, out / "site.yaml")
+    save_camera(sc.camera, out / "camera.yaml")
+    save_trajectory(sc.trajectory, out / "trajectory.csv")
+    for name in (
+        "poses.jsonl",
+        "detections.jsonl",
+        "truth.jsonl",
+        "site.yaml",
+        "camera.yaml",
+        "trajectory.csv",
+    ):
+        readable_mode(out / name)  # those writers leave mkstemp's mode 0600
+    plot_map(
+        out / "map.png",
+        sc.site,
+        records,
+        truth_table(run.truths),
+        sc,
+        title=(
+            f"{sc.name}: mean 2D error {100 * summary['mean_error_m']:.1f} cm, "
+            f"p90 {100 * summary['p90_error_m']:.1f} cm, max {100 * summary['max_error_m']:.1f} cm"
+        ),
+    )
+    if run.snapshot is not None:
+        image, res, truth = run.snapshot
+        annotated_frame(out / "frame.png", image, res, truth)
+    summary["files"] = {
+        "summary": str(out / "summary.json"),
+        "poses": str(out / "poses.jsonl"),
+        "detections": str(out / "detections.jsonl"),
+        "truth": str(out / "truth.jsonl"),
+        "map": str(out / "map.png"),
+        "frame": str(out / "frame.png") if run.snapshot is not None else None,
+        "site": str(out / "site.yaml"),
+        "camera": str(out / "camera.yaml"),
+        "trajectory": str(out / "trajectory.csv"),
+        "traces": str(out / "traces"),
+        "video": str(run.video) if run.video is not None else None,
+    }
+    write_json(out / "summary.json", summary)
+    return summary

@@ -26,7 +26,7 @@
   station, then 8 m west: 36.5 s.
 - Camera: equidistant 185 deg fisheye, 1280 x 1024 px (image circle 1024 px), 30 fps, 100 us
   global-shutter exposure, 8-bit, read noise 2.5 DN, shot noise, black level 6 DN, 50 us frame
-  jitter, +-20 ppm beacon clocks with random phases.
+  jitter, beacon clocks with random phases and 20 ppm rms frequency error.
 
 ``--short`` keeps everything but the duration (the first 9 s of the same path; the hidden interval
 is scaled into it), so the test and CI run the same code path on fewer frames.
@@ -82,7 +82,6 @@ RACKS: tuple[tuple[float, float, float, float, float], ...] = (
 
 HIDDEN_ID = 57
 HIDDEN_FRACTION = (0.40, 0.60)  # of the run's duration
-FULL_DURATION = None  # the whole path
 SHORT_DURATION = 9.0
 MIRROR_REFLECTANCE = 0.35
 

@@ -75,7 +75,9 @@ def packet_edges(packet: Packet, timing: Timing, packets: int) -> tuple[np.ndarr
         k_hf = (rep + np.asarray(hf_sym, dtype=np.int64)[None, :]).ravel()
         start = (k_hf * p_q16) >> 16
         stop = ((k_hf + 1) * p_q16) >> 16
-        count = (stop - start - 1) // h  # toggles j = 1..count satisfy start + j·H < stop
+        # toggles j = 1..count satisfy start + (j + 1)·H <= stop: the last HF half period is whole,
+        # so the next symbol's edge is never closer than H ticks (SPEC §4)
+        count = np.maximum((stop - start) // h - 1, 0)
         jmax = int(count.max()) if count.size else 0
         if jmax > 0:
             j = np.arange(1, jmax + 1, dtype=np.int64)[None, :]

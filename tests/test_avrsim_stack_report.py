@@ -1,0 +1,125 @@
+"""firmware/tools/stack_depth.py: the worst-case stack figure ``make firmware`` prints.
+
+Small AVR programs with known frames: the deepest path must be found through direct calls, tail
+jumps, function pointers and interrupt handlers; recursion must be reported as unbounded; the flash
+limit must fail the build.
+"""
+
+from __future__ import annotations
+
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+from avrsim_support import ELF, ROOT, require_builds
+
+TOOL = ROOT / "firmware" / "tools" / "stack_depth.py"
+
+PROGRAM = r"""
+#include <avr/interrupt.h>
+#include <stdint.h>
+volatile uint8_t sink;
+__attribute__((noinline)) void leaf(void) { volatile uint8_t b[40]; b[0] = 1; sink = b[0]; }
+__attribute__((noinline)) void middle(void) { volatile uint8_t b[60]; b[0] = 2; leaf(); sink = b[0]; }
+__attribute__((noinline)) void via_pointer(void) { volatile uint8_t b[150]; b[0] = 3; sink = b[0]; }
+void (*volatile hook)(void) = via_pointer;
+ISR(TIMER1_COMPA_vect) { volatile uint8_t b[10]; b[0] = 4; sink = b[0]; }
+int main(void) { middle(); hook(); for (;;) {} }
+"""
+
+RECURSIVE = r"""
+#include <stdint.h>
+volatile uint8_t sink;
+__attribute__((noinline)) uint8_t down(uint8_t n) { volatile uint8_t b[8]; b[0] = n;
+    return n ? (uint8_t)(down((uint8_t)(n - 1)) + b[0]) : 0; }
+int main(void) { sink = down(sink); for (;;) {} }
+"""
+
+
+def _build(tmp: Path, source: str) -> Path:
+    c = tmp / "prog.c"
+    c.write_text(source)
+    elf = tmp / "prog.elf"
+    subprocess.run(
+        ["avr-gcc", "-mmcu=atmega328p", "-Os", "-fstack-usage", "-o", str(elf), str(c)],
+        check=True,
+        cwd=tmp,
+        capture_output=True,
+    )
+    return elf
+
+
+def _report(
+    elf: Path, su_dir: Path, limit: int = 32256
+) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [
+            sys.executable,
+            str(TOOL),
+            "--elf",
+            str(elf),
+            "--su-dir",
+            str(su_dir),
+            "--flash-limit",
+            str(limit),
+        ],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+
+
+def _frames(su_dir: Path) -> dict[str, int]:
+    out = {}
+    for line in next(su_dir.glob("*.su")).read_text().splitlines():
+        name, size = line.split("\t")[:2]
+        out[name.rsplit(":", 1)[-1]] = int(size)
+    return out
+
+
+def test_deepest_path_through_calls_pointers_and_isr(tmp_path):
+    elf = _build(tmp_path, PROGRAM)
+    r = _report(elf, tmp_path)
+    assert r.returncode == 0, r.stderr
+    f = _frames(tmp_path)
+    m = re.search(
+        r"stack worst case (\d+) bytes \(main (\d+): ([^;]+); \+ ISR (\S+) (\d+)",
+        r.stdout,
+    )
+    assert m, r.stdout
+    worst, main_depth, path, isr, isr_depth = m.groups()
+    # main -> via_pointer (150-byte frame, reached only through the function pointer) is deeper
+    # than main -> middle -> leaf (60 + 40 bytes plus one more return address)
+    assert path.strip() == "main > via_pointer"
+    assert int(main_depth) == f["main"] + 2 + f["via_pointer"]
+    assert isr == "__vector_11" and int(isr_depth) >= f["__vector_11"]
+    assert int(worst) == int(main_depth) + int(isr_depth) + 2
+
+
+def test_recursion_is_unbounded_and_flash_limit_fails(tmp_path):
+    elf = _build(tmp_path, RECURSIVE)
+    r = _report(elf, tmp_path)
+    assert r.returncode == 1 and "unbounded" in r.stderr and "down" in r.stderr
+    require_builds(ELF)
+    r = _report(ELF, ELF.parent / "app", limit=4096)
+    assert r.returncode == 1 and "exceeds 4096" in r.stderr
+
+
+def test_the_beacon_fits_and_reports(tmp_path):
+    require_builds(ELF)
+    r = _report(ELF, ELF.parent / "app")
+    assert r.returncode == 0, r.stderr
+    flash = int(re.search(r"flash (\d+) / 32256", r.stdout).group(1))
+    size = subprocess.run(
+        ["avr-size", "-A", str(ELF)], capture_output=True, text=True, check=True
+    )
+    sec = {
+        p[0]: int(p[1])
+        for p in (ln.split() for ln in size.stdout.splitlines())
+        if len(p) >= 2 and p[1].isdigit()
+    }
+    assert flash == sec[".text"] + sec[".data"] <= 32256
+    assert re.search(
+        r"ISR __vector_1[12] \d+", r.stdout
+    )  # the LED compare interrupts are the deepest
