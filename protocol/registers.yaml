@@ -106,8 +106,9 @@ holding:
     unit: "2^-16 tick"
     min: 16777216 # 256 ticks (16 us at 16 MHz)
     max: 281474976710655
-    # (1/30 s) / (23 + 2/3.6) * 16e6 * 65536: RUPSOOK, 9 bits, long header (M = 23), 30 fps, SPB 3.6 (eq. 5.3, 5.21)
-    default: 1483833962
+    # (1/30 s) / (23 + 0.55) * 16e6 * 65536: RUPSOOK, 9 bits, long header (M = 23), 30 fps, c_opt = 0.55
+    # (eq. 5.17 with a_lambda = 0; SPB = 2/c = 3.64, eq. 5.21) -- ringdot.protocol.default_timing gives the same
+    default: 1484184006
     access: rw
     unlock: true
     persisted: true

@@ -4,10 +4,10 @@ Same EEPROM image, 10 s of simulated time, every coding: the edge times must be 
 constant start offset (both traces start at program tick 0, so the offset found is 0) and the
 levels after every edge must agree.
 
-HF half periods: the AVR's compare interrupt plus the core's next-edge computation take roughly
-700-1500 cycles per edge (firmware/port/avr/README.md), so the HF codings are run with half periods
-the ATmega328P can follow (2000-4000 ticks, 4-2 kHz; one LED for HF) rather than the 400-tick
-default.
+HF half periods: the AVR's compare interrupt plus the core's next-edge computation cost several
+hundred cycles per edge and more at symbol/packet boundaries (firmware/port/avr/README.md), so the
+HF codings run with a half period the ATmega328P follows exactly (2000 ticks, 4 kHz) rather than
+the 400-tick default.
 """
 
 from __future__ import annotations
@@ -40,9 +40,9 @@ CONFIGS = {
         "coding": "ufsook",
         "id": 91,
         "bits": 9,
-        "led_keys": "ring",
+        "led_keys": "both",
         "symbol_period_s": 2 / 30,
-        "hf_half_period": 4000,
+        "hf_half_period": 2000,
     },
     "lookup": {
         "coding": "lookup",

@@ -439,15 +439,17 @@ def test_reply_waits_t35_on_the_real_binary(tmp_path: Path) -> None:
         elif len(parts) >= 5 and parts[1] == "tx":
             events.append((int(parts[3]), "tx", int(parts[3])))
     events.sort()
+    t_char_ns = 11 / 19200 * 1e9
     silences = []
     last_rx = None
     for t, kind, _ in events:
         if kind == "rx":
             last_rx = t
         elif last_rx is not None:  # first byte of a reply after a request
-            silences.append(t - last_rx)
+            # the log gives a received byte's start bit; its stop bit ends one character later
+            silences.append(t - (last_rx + t_char_ns))
             last_rx = None
     assert len(silences) >= 5
-    t35_ns = 3.5 * 11 / 19200 * 1e9
+    t35_ns = 3.5 * t_char_ns
     assert min(silences) >= t35_ns, silences
     assert max(silences) < 20e6, silences  # and the reply follows within 20 ms

@@ -76,7 +76,8 @@ typedef struct rd_app {
 /* Loads the configuration (rd_comm_init), builds its program; program tick 0 = timer tick 0. */
 void rd_app_init(rd_app *app, const rd_port *port);
 
-/* Every received UART byte with its arrival time (µs, wrapping); from the RX interrupt or main. */
+/* Every received UART byte with its arrival time (µs, wrapping). Call it from the main loop, never
+ * from the RX interrupt: it may complete a frame and send the reply (the ISR only queues bytes). */
 void rd_app_rx(rd_app *app, uint8_t byte, uint32_t t_us);
 
 /* Main-loop step: commissioning, then any program change waiting for a free slot. */

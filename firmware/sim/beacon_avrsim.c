@@ -151,7 +151,8 @@ static uint16_t match_phase(uint8_t ch) {
 
 /* simavr 1.6 also raises the compare output at every overflow and on every OCR write, with the
  * inverse of the compare action (a PWM rule it applies in normal mode too, where the ATmega328P
- * leaves the pin alone). Only a raise within a few cycles after a true match is a compare. */
+ * leaves the pin alone). A compare is a raise carrying the compare action within a few cycles
+ * after a true match of the current OCR1x value. */
 #define MATCH_SLACK 64u
 unsigned long spurious_compares;
 static uint64_t last_match[2];
@@ -166,8 +167,11 @@ static void on_compare(struct avr_irq_t *irq, uint32_t value, void *param) {
     if (debug_ocr)
         fprintf(stderr, "comp ch=%u v=%u el=%llu phase=%u\n", ch, value,
                 (unsigned long long)(avr->cycle - timer_start_cycle), phase);
-    /* a spurious raise shortly after a true match dates back to that same match */
-    if (phase > MATCH_SLACK || match == last_match[ch]) {
+    /* The spurious raises carry the inverse of the compare action (set-on-match raises 0), and
+     * one can fall on the very cycle of a true match; a true compare carries the action. */
+    uint8_t mode = com_mode(ch);
+    int action_ok = (mode == 3 && (value & 1u)) || (mode == 2 && !(value & 1u)) || mode == 1;
+    if (phase > MATCH_SLACK || !action_ok || (mode == 1 && match == last_match[ch])) {
         spurious_compares++;
         return;
     }

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import shutil
 import subprocess
-from fractions import Fraction
 from pathlib import Path
 
 import pytest
@@ -53,15 +52,6 @@ def test_required_registers_exist() -> None:
         "factory_reset": 4,
         "identify": 5,
     }
-
-
-def test_default_symbol_period_matches_design_formula() -> None:
-    # T_B = T_CAM / (M + c), M = 5 + 2*9 (long header, 9 bits), c = 2/SPB, SPB 3.6 (eq. 5.3, 5.21)
-    c = 2 / Fraction(36, 10)
-    t_b = Fraction(1, 30) / (5 + 2 * 9 + c)
-    expected = round(t_b * registers.CLOCK_HZ * 65536)
-    assert registers.HOLDING["symbol_period"].default == expected
-    assert registers.HOLDING["symbol_period"].count == 3
 
 
 def test_every_default_is_accepted_and_fits() -> None:
@@ -138,3 +128,15 @@ def test_bad_yaml_names_the_field(tmp_path: Path) -> None:
     bad.write_text(src.replace("address: 8\n", "address: 7\n", 1))
     with pytest.raises(FormatError, match="carrier_n.address"):
         gen.load(bad)
+
+
+def test_factory_timing_is_the_hosts_default_design() -> None:
+    """The beacon's factory program is what the host tools assume for an unconfigured beacon."""
+    from ringdot.protocol import default_timing
+    from ringdot.registers import REGISTERS
+
+    d = {name: REGISTERS[name].default for name in ("coding", "id_bits", "header", "fps_nominal")}
+    assert d["coding"] == 2 and d["header"] == 0  # rupsook, long header
+    t = default_timing("rupsook", d["fps_nominal"] / 100, d["id_bits"], "long")
+    assert REGISTERS["symbol_period"].default == t.symbol_period_q16
+    assert REGISTERS["symbol_period"].count == 3

@@ -115,7 +115,7 @@ enum { RD_REG_F_READ = 1, RD_REG_F_WRITE = 2, RD_REG_F_UNLOCK = 4, RD_REG_F_PERS
 #define RD_HR_SYMBOL_PERIOD_COUNT 3u
 #define RD_HR_SYMBOL_PERIOD_MIN 16777216UL
 #define RD_HR_SYMBOL_PERIOD_MAX UINT64_C(281474976710655)
-#define RD_HR_SYMBOL_PERIOD_DEFAULT 1483833962UL
+#define RD_HR_SYMBOL_PERIOD_DEFAULT 1484184006UL
 /* carrier_n (u16, 1 word(s), unit -): Carrier multiple n (carrier n*f_CAM for
  * TUPSOOK/UPSOOK/UFSOOK; blink periods per symbol for Lookup) */
 #define RD_HR_CARRIER_N 0x0008u
@@ -318,7 +318,7 @@ static inline void rd_config_defaults(rd_config *c) {
     c->coding = 2u;
     c->header = 0u;
     c->led_keys = 2u;
-    c->symbol_period = 1483833962UL;
+    c->symbol_period = 1484184006UL;
     c->carrier_n = 4u;
     c->hf_half_period = 400u;
     c->fps_nominal = 3000u;
