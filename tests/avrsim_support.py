@@ -95,3 +95,24 @@ def read_bus_log(path: Path) -> list[tuple[int, str, list[str]]]:
         if len(parts) >= 2:
             out.append((int(parts[0]), parts[1], parts[2:]))
     return out
+
+
+def wait_simulated(
+    bus_log: Path, after_last_reset_s: float, timeout_s: float = 60.0
+) -> None:
+    """Wait (wall clock) until a running simulator's bus log shows ``after_last_reset_s`` simulated
+    seconds after its last reset (its once-per-second heartbeat lines), however fast it runs."""
+    import time
+
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        events = read_bus_log(bus_log) if bus_log.exists() else []
+        resets = [t for t, kind, _ in events if kind == "reset"]
+        seconds = [t for t, kind, _ in events if kind == "second"]
+        start = resets[-1] if resets else 0
+        if seconds and seconds[-1] - start >= after_last_reset_s * 1e9:
+            return
+        time.sleep(0.2)
+    raise AssertionError(
+        f"the simulator did not reach {after_last_reset_s} s after its last reset"
+    )

@@ -14,7 +14,7 @@ import time
 
 import numpy as np
 import pytest
-from avrsim_support import AVRSIM, read_bus_log, require_builds
+from avrsim_support import AVRSIM, read_bus_log, require_builds, wait_simulated
 from ringdot.protocol import decode_samples, read_trace
 
 RINGDOT = [sys.executable, "-m", "ringdot.cli.main"]
@@ -102,7 +102,7 @@ def test_commission_save_reboot_read_back(tmp_path):
         )
         assert r.returncode == 0, r.stdout + r.stderr
         assert f"[1]: \t{NEW_ID}" in r.stdout and "[3]: \t2" in r.stdout
-        time.sleep(4.5)  # LED trace of the rebooted beacon
+        wait_simulated(bus, after_last_reset_s=5.0)  # LED trace of the rebooted beacon
     finally:
         sim.send_signal(signal.SIGTERM)
         sim.wait(timeout=30)

@@ -26,6 +26,7 @@ from avrsim_support import (
     make_eeprom,
     read_bus_log,
     require_builds,
+    wait_simulated,
 )
 from ringdot.device.intel_hex import read_hex
 from ringdot.protocol import decode_samples, read_trace
@@ -121,7 +122,7 @@ def test_flash_real_hex_through_optiboot(tmp_path):
         assert out["verified"] is True and out["signature"] == "0x1e950f"
         assert out["info"]["vendor"] == "ringdot" and out["info"]["product"] == "beacon"
         assert out["info"]["fw_version"] == out["info"]["expected_fw_version"]
-        time.sleep(4.5)  # LED trace of the new application
+        wait_simulated(bus, after_last_reset_s=5.0)  # LED trace of the new application
     finally:
         sim.send_signal(signal.SIGTERM)
         sim.wait(timeout=30)

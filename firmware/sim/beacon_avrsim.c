@@ -154,7 +154,7 @@ static uint16_t match_phase(uint8_t ch) {
  * leaves the pin alone). A compare is a raise carrying the compare action within a few cycles
  * after a true match of the current OCR1x value. */
 #define MATCH_SLACK 64u
-unsigned long spurious_compares;
+unsigned long spurious_compares, missed_compares;
 static uint64_t last_match[2];
 
 static void on_compare(struct avr_irq_t *irq, uint32_t value, void *param) {
@@ -179,6 +179,54 @@ static void on_compare(struct avr_irq_t *irq, uint32_t value, void *param) {
     latch[ch] = value & 1u;
     dbg_last_match[ch] = avr->cycle - phase;
     update_pin(ch, avr->cycle - phase - 1u); /* minus one: the counter value at the match */
+}
+
+/* simavr 1.6 re-arms the compares of a new counter period in its overflow callback and skips a
+ * compare whose match lies in the cycles by which that callback ran late (it runs after the
+ * instruction in progress): an OCR1x of 0..3 can be missed for a whole period. A watcher a few
+ * cycles after every overflow makes such a missed compare as the hardware would: latch, edge
+ * (dated exactly) and interrupt flag. */
+#define OVF_WATCH_DELAY 12u
+
+static avr_int_vector_t *compare_vector[2];
+
+static avr_int_vector_t *find_vector(uint8_t number) {
+    for (int i = 0; i < avr->interrupts.vector_count; i++)
+        if (avr->interrupts.vector[i] && avr->interrupts.vector[i]->vector == number)
+            return avr->interrupts.vector[i];
+    return NULL;
+}
+
+static avr_cycle_count_t overflow_watch(avr_t *a, avr_cycle_count_t when, void *param) {
+    (void)param;
+    if (!timer_running)
+        return 0;
+    uint64_t period_start = when - OVF_WATCH_DELAY; /* the counter read 0 at this cycle */
+    for (uint8_t ch = 0; ch < 2; ch++) {
+        uint16_t ocr = ch == 0 ? (uint16_t)(a->data[A_OCR1AL] | a->data[A_OCR1AH] << 8)
+                               : (uint16_t)(a->data[A_OCR1BL] | a->data[A_OCR1BH] << 8);
+        uint64_t match = period_start + ocr + 1u;
+        if (ocr >= OVF_WATCH_DELAY - 1u || match == last_match[ch])
+            continue;
+        uint8_t mode = com_mode(ch);
+        last_match[ch] = match;
+        missed_compares++;
+        if (mode == 2)
+            latch[ch] = 0;
+        else if (mode == 3)
+            latch[ch] = 1;
+        else if (mode == 1)
+            latch[ch] ^= 1u;
+        update_pin(ch, match - 1u);
+        if (compare_vector[ch])
+            avr_raise_interrupt(a, compare_vector[ch]);
+    }
+    return when + 65536u;
+}
+
+static void start_overflow_watch(avr_t *a) {
+    avr_cycle_timer_cancel(a, overflow_watch, NULL);
+    avr_cycle_timer_register(a, 65536u + OVF_WATCH_DELAY, overflow_watch, NULL);
 }
 
 static void on_portb(struct avr_irq_t *irq, uint32_t value, void *param) {
@@ -226,6 +274,7 @@ static void hook_tccr1b(avr_t *a, avr_io_addr_t addr, uint8_t v, void *param) {
         timer_running = 1;
         timer_start_cycle = a->cycle;
         timer_starts++;
+        start_overflow_watch(a);
         if (!program_started) {
             program_started = 1;
             program_start_cycle = a->cycle + RD_AVR_START_LEAD; /* program tick 0 */
@@ -544,8 +593,9 @@ static void write_trace(void) {
     for (char *tok = strtok(note, " "); tok; tok = strtok(NULL, " "))
         if (strchr(tok, '='))
             len += (size_t)snprintf(out + len, cap - len, "# %s\n", tok);
-    len += (size_t)snprintf(out + len, cap - len, "# resets=%u timer_starts=%u notes=%u\n", resets,
-                            timer_starts, notes);
+    len += (size_t)snprintf(out + len, cap - len,
+                            "# resets=%u timer_starts=%u notes=%u simavr_missed_compares=%lu\n",
+                            resets, timer_starts, notes, missed_compares);
     /* simulated time (since power-on, the time base of --bus-log) of program tick 0 */
     len += (size_t)snprintf(out + len, cap - len, "# program_start_ns=%lld\n",
                             (long long)ns_of_cycles(program_start_cycle));
@@ -683,7 +733,7 @@ static void usage(void) {
          "  --duration S        simulated seconds, then exit (default: until SIGINT/SIGTERM)\n"
          "  --realtime          pace the simulation to the wall clock\n"
          "  --bus-log FILE      RS-485 log: 't_ns de L', 't_ns tx 0xBB start_ns end_ns',\n"
-         "                      't_ns rx 0xBB', 't_ns reset N'\n"
+         "                      't_ns rx 0xBB', 't_ns reset N', 't_ns hang', 't_ns second N'\n"
          "  --hang-at S         write the hang key to GPIOR2 at S seconds (beacon-faults.elf)\n"
          "  --flash-dump FILE   write the 32 KB flash image on exit\n"
          "  --quiet             no summary on stderr");
@@ -817,6 +867,8 @@ int main(int argc, char **argv) {
     }
     avr_register_io_write(avr, A_TCCR1C, hook_tccr1c, NULL);
     avr_register_io_write(avr, A_GPIOR2, hook_gpior2, NULL);
+    compare_vector[0] = find_vector(11); /* TIMER1_COMPA */
+    compare_vector[1] = find_vector(12); /* TIMER1_COMPB */
     core_reset = avr->reset;
     avr->reset = on_reset;
 
@@ -837,6 +889,7 @@ int main(int argc, char **argv) {
     struct timespec wall0;
     clock_gettime(CLOCK_MONOTONIC, &wall0);
     int crashed = 0;
+    uint64_t next_second = CLOCK_HZ;
     while (!stop_requested && avr->cycle < limit) {
         uint64_t slice_end = avr->cycle + SLICE_CYCLES;
         while (avr->cycle < slice_end) {
@@ -855,6 +908,11 @@ int main(int argc, char **argv) {
             hang_cycle = UINT64_MAX;
             if (bus_log)
                 fprintf(bus_log, "%lld hang\n", (long long)ns_of_cycles(avr->cycle));
+        }
+        if (bus_log && avr->cycle >= next_second) { /* heartbeat: simulated time for live readers */
+            fprintf(bus_log, "%lld second %llu\n", (long long)ns_of_cycles(avr->cycle),
+                    (unsigned long long)(avr->cycle / CLOCK_HZ));
+            next_second += CLOCK_HZ;
         }
         service_pty();
         if (eeprom_dirty)

@@ -23,10 +23,18 @@ $(SIM_OUT)/optiboot_atmega328.elf: $(OPTIBOOT_SRC)/optiboot.c
 	avr-gcc -g -Os -fno-inline-small-functions -fno-split-wide-types -mrelax -mmcu=atmega328p \
 	    -DF_CPU=16000000L -DBAUD_RATE=115200 -DLED_START_FLASHES=0 -I$(OPTIBOOT_SRC) \
 	    -Wl,--section-start=.text=0x7e00 -Wl,--section-start=.version=0x7ffe -Wl,--relax \
-	    -nostartfiles -nostdlib -o $@ $< 2>/dev/null || \
-	  (echo "sim: cannot build optiboot from $(OPTIBOOT_SRC) (Debian package arduino-core-avr)" >&2; exit 1)
+	    -nostartfiles -nostdlib -o $@ $< 2>/dev/null
 
+# Without the optiboot source (Debian arduino-core-avr) the rest still builds; the flashing tests
+# then report the missing hex.
+ifeq ($(wildcard $(OPTIBOOT_SRC)/optiboot.c),)
+$(SIM_OUT)/optiboot_atmega328.hex:
+	@echo "sim: warning: $(OPTIBOOT_SRC)/optiboot.c not found (install arduino-core-avr)" >&2
+endif
+
+ifneq ($(wildcard $(OPTIBOOT_SRC)/optiboot.c),)
 $(SIM_OUT)/optiboot_atmega328.hex: $(SIM_OUT)/optiboot_atmega328.elf
 	avr-objcopy -O ihex -j .text -j .version $< $@.tmp && mv $@.tmp $@
 	@size=$$(avr-size -A $< | awk '$$1==".text"{print $$2}'); \
 	  if [ "$$size" -gt 510 ]; then echo "sim: optiboot is $$size bytes, > 510" >&2; rm -f $@; exit 1; fi
+endif

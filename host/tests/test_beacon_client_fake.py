@@ -207,8 +207,9 @@ def test_commission_saves_all_and_reports(fake, tmp_path, capsys):
 def test_commission_interrupted_leaves_saved_config(fake, tmp_path):
     site, amap = _site(tmp_path, "1,11\n")
     saved_before = dict(fake.saved[1])
-    # the beacon stops answering after the 3rd accepted write (unlock + two registers): mid-sequence
-    fake.fail_after_writes = fake.writes + 3
+    # the beacon stops answering after the 2nd accepted write (unlock + the first changed register):
+    # mid-sequence, before any apply, whatever the number of registers that differ
+    fake.fail_after_writes = fake.writes + 2
     targets = com.build_targets(_load(site), com.load_address_map(amap))
     with BeaconClient(fake.port) as c:
         reports = com.commission(c, targets)

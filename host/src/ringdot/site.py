@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import math
 import os
-import tempfile
 from collections.abc import Iterable
 from dataclasses import dataclass, field, replace
 from functools import cached_property
@@ -30,6 +29,7 @@ import numpy as np
 import yaml
 
 from ringdot.errors import FormatError, RingdotError
+from ringdot.fileio import write_text
 
 CODINGS = ("rupsook", "tupsook", "upsook", "ufsook", "lookup")
 HEADERS = ("long", "short")
@@ -396,14 +396,4 @@ def load_site(path: str | os.PathLike) -> Site:
 
 def save_site(site: Site, path: str | os.PathLike) -> None:
     """Write ``site`` as YAML atomically (temp file in the same directory, then rename)."""
-    path = str(path)
-    directory = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(prefix=".site-", suffix=".yaml", dir=directory)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            yaml.safe_dump(site.to_dict(), fh, sort_keys=False, default_flow_style=None)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    write_text(path, yaml.safe_dump(site.to_dict(), sort_keys=False, default_flow_style=None))

@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import math
 import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
@@ -29,6 +28,7 @@ from ringdot.camera.model import DEFAULT_EXPOSURE_S, DEFAULT_FPS, CameraModel
 from ringdot.camera.ocam import OcamModel, read_calib_results
 from ringdot.camera.opencv_fisheye import read_opencv_fisheye
 from ringdot.errors import FormatError
+from ringdot.fileio import write_text
 
 MODELS = ("ocam", "kannala_brandt", "equidistant", "opencv_fisheye")
 _COMMON_KEYS = {"model", "width", "height", "fps", "exposure_s"}
@@ -195,14 +195,4 @@ def camera_from_dict(doc: dict[str, Any], path: str = "camera.yaml") -> CameraMo
 
 def save_camera(camera: CameraModel, path: str | os.PathLike) -> None:
     """Write ``camera`` as an inline ``camera.yaml`` (atomically: temp file then rename)."""
-    path = str(path)
-    directory = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(prefix=".camera-", suffix=".yaml", dir=directory)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            yaml.safe_dump(camera.to_dict(), fh, sort_keys=False)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    write_text(path, yaml.safe_dump(camera.to_dict(), sort_keys=False))

@@ -3,14 +3,13 @@
 from __future__ import annotations
 
 import argparse
-import os
-import tempfile
 from typing import Any
 
 import numpy as np
 
 from ringdot.device import spb
 from ringdot.errors import RingdotError
+from ringdot.fileio import save_figure
 
 MEASURE_EPILOG = """\
 output (--json keys):
@@ -215,16 +214,10 @@ def _plot(path: str, x: np.ndarray, result: spb.SpbMeasurement) -> None:
     ax.legend(loc="upper right")
     ax.set_title("estimate ± stated uncertainty vs record length")
     fig.tight_layout()
-    directory = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(prefix=".spb-", suffix=".png", dir=directory)
-    os.close(fd)
     try:
-        fig.savefig(tmp, format="png", dpi=90)
-        os.replace(tmp, path)
+        save_figure(fig, path, dpi=90)
     finally:
         plt.close(fig)
-        if os.path.exists(tmp):
-            os.unlink(tmp)
 
 
 # --------------------------------------------------------------------------------------------

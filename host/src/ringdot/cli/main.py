@@ -38,13 +38,15 @@ GROUP_HELP = {
 
 
 class Registry:
-    """Where command modules add their commands: top-level ones and members of groups (``sim per-map``)."""
+    """Where command modules add commands: top-level ones and group members (``sim per-map``)."""
 
     def __init__(self, subparsers: argparse._SubParsersAction) -> None:
         self._sub = subparsers
         self._groups: dict[str, argparse._SubParsersAction] = {}
 
-    def command(self, name: str, help: str, func: Callable[[argparse.Namespace], int | None]) -> _Parser:
+    def command(
+        self, name: str, help: str, func: Callable[[argparse.Namespace], int | None]
+    ) -> _Parser:
         p = self._sub.add_parser(name, help=help, description=help)
         p.set_defaults(func=func)
         return p
@@ -52,13 +54,17 @@ class Registry:
     def group(self, name: str, help: str) -> argparse._SubParsersAction:
         if name not in self._groups:
             gp = self._sub.add_parser(name, help=help, description=help)
-            self._groups[name] = gp.add_subparsers(dest=f"{name}_command", required=True, metavar="COMMAND")
+            self._groups[name] = gp.add_subparsers(
+                dest=f"{name}_command", required=True, metavar="COMMAND"
+            )
         return self._groups[name]
 
     def subcommand(
         self, group: str, name: str, help: str, func: Callable[[argparse.Namespace], int | None]
     ) -> _Parser:
-        p = self.group(group, GROUP_HELP.get(group, f"{group} commands")).add_parser(name, help=help, description=help)
+        p = self.group(group, GROUP_HELP.get(group, f"{group} commands")).add_parser(
+            name, help=help, description=help
+        )
         p.set_defaults(func=func)
         return p
 
@@ -66,7 +72,9 @@ class Registry:
 def build_parser() -> _Parser:
     parser = _Parser(prog="ringdot", description="ringdot visible-light positioning tools")
     parser.add_argument("--version", action="version", version=f"ringdot {__version__}")
-    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND", parser_class=_Parser)
+    sub = parser.add_subparsers(
+        dest="command", required=True, metavar="COMMAND", parser_class=_Parser
+    )
     reg = Registry(sub)
     import ringdot.cli as pkg
 

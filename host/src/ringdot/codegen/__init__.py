@@ -1,7 +1,8 @@
 """Generators for files derived from a single source (registers.yaml, board.yaml).
 
-Every module here defines ``outputs(root: Path) -> list[tuple[Path, str]]``: the files it generates and their
-exact content. ``python -m ringdot.codegen`` writes them; ``--check`` fails when any is stale.
+Every module here defines ``outputs(root: Path) -> list[tuple[Path, str]]``: the files it generates
+and their exact content. ``python -m ringdot.codegen`` writes them; ``--check`` fails when one
+is stale.
 """
 
 from __future__ import annotations

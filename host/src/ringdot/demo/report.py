@@ -18,8 +18,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
 from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -27,6 +25,7 @@ from typing import Any
 import numpy as np
 
 from ringdot.demo.localizer import FrameResult
+from ringdot.fileio import atomic_output, write_text
 from ringdot.sim.render import FrameTruth
 
 MATCH_PX = 15.0
@@ -301,41 +300,13 @@ def jsonable(obj: Any) -> Any:
 
 
 def write_json(path: Path, obj: Any) -> None:
-    """Write ``obj`` as indented JSON atomically (temp file in the same folder, then rename)."""
-    path = Path(path)
-    parent = path.parent if str(path.parent) else Path(".")
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            json.dump(jsonable(obj), fh, indent=2)
-            fh.write("\n")
-        readable_mode(tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
-def readable_mode(tmp: str | os.PathLike) -> None:
-    """Give a temporary file (``mkstemp`` makes it 0600) the mode a plain ``open`` would: 0666
-    minus the umask."""
-    mask = os.umask(0)
-    os.umask(mask)
-    os.chmod(tmp, 0o666 & ~mask)
+    """Write ``obj`` as indented JSON atomically."""
+    write_text(path, json.dumps(jsonable(obj), indent=2) + "\n")
 
 
 def _atomic_png(path: Path, write) -> None:
-    path = Path(path)
-    parent = path.parent if str(path.parent) else Path(".")
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}-", suffix=".png", dir=parent)
-    os.close(fd)
-    try:
-        write(tmp)
-        readable_mode(tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with atomic_output(path, ".png") as tmp:
+        write(str(tmp))
 
 
 def plot_map(
@@ -522,15 +493,6 @@ def write_report(run: Any, out: Path) -> dict[str, Any]:
     save_site(sc.site, out / "site.yaml")
     save_camera(sc.camera, out / "camera.yaml")
     save_trajectory(sc.trajectory, out / "trajectory.csv")
-    for name in (
-        "poses.jsonl",
-        "detections.jsonl",
-        "truth.jsonl",
-        "site.yaml",
-        "camera.yaml",
-        "trajectory.csv",
-    ):
-        readable_mode(out / name)  # those writers leave mkstemp's mode 0600
     plot_map(
         out / "map.png",
         sc.site,

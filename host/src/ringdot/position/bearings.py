@@ -27,8 +27,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -38,6 +36,7 @@ import numpy as np
 
 from ringdot.camera.tilt import tilt_rotation
 from ringdot.errors import FormatError
+from ringdot.fileio import atomic_output
 
 from .angles import wrap
 
@@ -165,20 +164,9 @@ def read_bearings(path: str | Path) -> list[BearingsFrame]:
 
 def write_jsonl_atomic(path: str | Path, records: Iterable[dict[str, Any]]) -> None:
     """Write JSON lines to ``path`` via a temporary file in the same directory and a rename."""
-    path = Path(path)
-    d = path.parent if str(path.parent) else Path(".")
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=d)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            for rec in records:
-                fh.write(json.dumps(_clean(rec), separators=(",", ":")) + "\n")
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
+    with atomic_output(path) as tmp, open(tmp, "w", encoding="utf-8") as fh:
+        for rec in records:
+            fh.write(json.dumps(_clean(rec), separators=(",", ":")) + "\n")
 
 
 def write_bearings(path: str | Path, frames: Iterable[BearingsFrame]) -> None:

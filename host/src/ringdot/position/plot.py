@@ -1,26 +1,5 @@
-"""Small plotting helper: save a matplotlib figure (Agg backend) as PNG atomically."""
+"""Plots of the positioning tools are saved through the package's one atomic writer."""
 
-from __future__ import annotations
+from ringdot.fileio import save_figure as save_figure_atomic
 
-import os
-import tempfile
-from pathlib import Path
-from typing import Any
-
-
-def save_figure_atomic(fig: Any, path: str | os.PathLike, dpi: int = 120) -> None:
-    """Write ``fig`` to ``path`` as PNG through a temporary file and a rename."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(
-        prefix=f".{path.name}.", suffix=".png", dir=path.parent if str(path.parent) else "."
-    )
-    os.close(fd)
-    try:
-        fig.savefig(tmp, dpi=dpi, format="png")
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
+__all__ = ["save_figure_atomic"]

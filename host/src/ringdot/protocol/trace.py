@@ -9,13 +9,12 @@ from __future__ import annotations
 
 import math
 import os
-import tempfile
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
 from ringdot.errors import FormatError, RingdotError
+from ringdot.fileio import write_text
 from ringdot.protocol.edges import packet_edges
 from ringdot.protocol.packet import Packet
 from ringdot.protocol.timing import Timing
@@ -154,17 +153,7 @@ def _fmt_num(x: float) -> str:
     return str(int(x)) if float(x).is_integer() else repr(float(x))
 
 
-def _atomic_write(path: str | os.PathLike, text: str) -> None:
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent or ".")
-    try:
-        with os.fdopen(fd, "w") as f:
-            f.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+_atomic_write = write_text
 
 
 def _t_ns(tick: int, clock_hz: float) -> int:

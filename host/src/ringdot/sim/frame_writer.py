@@ -16,6 +16,7 @@ import cv2
 import numpy as np
 
 from ringdot.errors import RingdotError
+from ringdot.fileio import commit, temp_beside
 from ringdot.progress import bar
 from ringdot.sim.render import Renderer
 
@@ -92,9 +93,7 @@ class FrameSink:
         if not parent.is_dir():
             raise RingdotError(f"{self.path}: directory {parent} does not exist")
         if self.is_video:
-            fd, tmp = tempfile.mkstemp(prefix=f".{self.path.stem}-", suffix=".mkv", dir=parent)
-            os.close(fd)
-            self._tmp = Path(tmp)
+            self._tmp = temp_beside(self.path, ".mkv")
             self._writer = cv2.VideoWriter(
                 str(self._tmp),
                 cv2.VideoWriter_fourcc(*"FFV1"),
@@ -122,11 +121,9 @@ class FrameSink:
         """Finish and move the output into place; returns the final path."""
         if self.is_video:
             self._writer.release()
-            os.replace(self._tmp, self.path)
-        else:
-            if self.path.exists():
-                self.path.rmdir()
-            os.replace(self._tmp, self.path)
+        elif self.path.exists():
+            self.path.rmdir()
+        commit(self._tmp, self.path)
         return self.path
 
     def abort(self) -> None:
@@ -143,17 +140,15 @@ class TruthSink:
 
     def __init__(self, path: str | os.PathLike) -> None:
         self.path = Path(path)
-        parent = self.path.parent if str(self.path.parent) else Path(".")
-        fd, tmp = tempfile.mkstemp(prefix=f".{self.path.name}-", suffix=".tmp", dir=parent)
-        self._tmp = Path(tmp)
-        self._fh = os.fdopen(fd, "w", encoding="utf-8")
+        self._tmp = temp_beside(self.path)
+        self._fh = open(self._tmp, "w", encoding="utf-8")
 
     def write(self, record: dict) -> None:
         self._fh.write(json.dumps(record, separators=(",", ":")) + "\n")
 
     def close(self) -> None:
         self._fh.close()
-        os.replace(self._tmp, self.path)
+        commit(self._tmp, self.path)
 
     def abort(self) -> None:
         self._fh.close()

@@ -14,12 +14,12 @@ from __future__ import annotations
 
 import math
 import os
-import tempfile
 from dataclasses import dataclass
 
 import numpy as np
 
 from ringdot.errors import FormatError
+from ringdot.fileio import write_text
 
 COLUMNS = ("t", "x", "y", "z", "heading")
 TILT_COLUMNS = ("tilt_x", "tilt_y")
@@ -167,19 +167,8 @@ def save_trajectory(traj: Trajectory, path: str | os.PathLike) -> None:
     data = np.column_stack(
         [traj.t, traj.xyz, traj.heading] + ([traj.tilt] if traj.tilt is not None else [])
     )
-    fd, tmp = tempfile.mkstemp(
-        prefix=".traj-", suffix=".csv", dir=os.path.dirname(os.path.abspath(path))
-    )
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(",".join(cols) + "\n")
-            for row in data:
-                fh.write(",".join(f"{v:.9g}" for v in row) + "\n")
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    lines = [",".join(cols)] + [",".join(f"{v:.9g}" for v in row) for row in data]
+    write_text(path, "\n".join(lines) + "\n")
 
 
 class PathBuilder:

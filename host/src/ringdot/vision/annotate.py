@@ -7,14 +7,13 @@ under the final name.
 
 from __future__ import annotations
 
-import os
-import tempfile
 from pathlib import Path
 
 import cv2
 import numpy as np
 
 from ringdot.errors import RingdotError
+from ringdot.fileio import commit, temp_beside
 from ringdot.vision.detections import FrameDetections
 
 
@@ -69,11 +68,7 @@ class AnnotatedVideoWriter:
         self._writer: cv2.VideoWriter | None = None
         directory = self.path.parent if str(self.path.parent) else Path(".")
         directory.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(
-            prefix=f".{self.path.stem}.", suffix=self.path.suffix or ".mkv", dir=directory
-        )
-        os.close(fd)
-        self._tmp = Path(tmp)
+        self._tmp = temp_beside(self.path, self.path.suffix or ".mkv")
 
     def _open(self, shape: tuple[int, int]) -> cv2.VideoWriter:
         h, w = shape
@@ -97,7 +92,7 @@ class AnnotatedVideoWriter:
         if self._writer is not None:
             self._writer.release()
             self._writer = None
-            os.replace(self._tmp, self.path)
+            commit(self._tmp, self.path)
         else:
             self._tmp.unlink(missing_ok=True)
 

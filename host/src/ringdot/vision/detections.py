@@ -14,13 +14,13 @@ from __future__ import annotations
 import json
 import math
 import os
-import tempfile
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from ringdot.errors import FormatError
+from ringdot.fileio import commit, temp_beside
 
 
 @dataclass
@@ -90,9 +90,8 @@ class DetectionsWriter:
         self.path = Path(path)
         directory = self.path.parent if str(self.path.parent) else Path(".")
         directory.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{self.path.name}.", suffix=".tmp", dir=directory)
-        self._tmp = Path(tmp)
-        self._f = os.fdopen(fd, "w", encoding="utf-8")
+        self._tmp = temp_beside(self.path)
+        self._f = open(self._tmp, "w", encoding="utf-8")
 
     def write(self, frame: FrameDetections) -> None:
         self._f.write(json.dumps(frame.to_json(), separators=(",", ":")) + "\n")
@@ -104,7 +103,7 @@ class DetectionsWriter:
         self._f.flush()
         os.fsync(self._f.fileno())
         self._f.close()
-        os.replace(self._tmp, self.path)
+        commit(self._tmp, self.path)
 
     def abort(self) -> None:
         """Discard the partial file."""
