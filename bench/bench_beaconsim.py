@@ -47,13 +47,9 @@ def run(report) -> None:
         ("rupsook", 37, 9, "ring_dot", 60.0),
         ("lookup", 37, 9, "both", 10.0),
     ):
-        timing = default_timing(
-            coding, 30.0, bits, spb=3.6 if coding == "rupsook" else None
-        )
+        timing = default_timing(coding, 30.0, bits, spb=3.6 if coding == "rupsook" else None)
         pkt = encode(coding, bid, bits, led_keys=keys)
-        packets = int(
-            seconds * CLOCK_HZ * 65536 // (pkt.length * timing.symbol_period_q16)
-        )
+        packets = int(seconds * CLOCK_HZ * 65536 // (pkt.length * timing.symbol_period_q16))
         ticks, _ = packet_edges(pkt, timing, packets)
         with tempfile.TemporaryDirectory() as tmp:
             trace = Path(tmp) / "b.trace"
@@ -77,9 +73,7 @@ def run(report) -> None:
                 per="edge",
                 work=len(ticks),
             )
-            report.figure(
-                f"beacon-sim {coding} virtual s per wall s", dur / ours, "x real time"
-            )
+            report.figure(f"beacon-sim {coding} virtual s per wall s", dur / ours, "x real time")
     # real-time mode: CPU use of an idle 8-beacon bus on a pty for 2 s (vs the wall time)
     cmd = [str(SIM), "--uart-pty", "--count", "8", "--duration", "2"]
     res = subprocess.run(

@@ -59,9 +59,7 @@ def run(report) -> None:
 
     ours = best_time(localise, repeat=3, min_time=0.0)
     base = best_time(vision_only, repeat=3, min_time=0.0)
-    report.compare(
-        "demo localiser (vision + RBL + filter)", ours, base, "vision only", "frame", n
-    )
+    report.compare("demo localiser (vision + RBL + filter)", ours, base, "vision only", "frame", n)
     report.compare(
         "demo localiser vs real time at 30 fps",
         ours,

@@ -70,10 +70,7 @@ def run(report) -> None:
             per="estimate",
         )
         many = az[None, :] + rng.uniform(-1, 1, (frames, n)) * math.radians(0.2)
-        t_batch = (
-            best_time(lambda b=b, many=many: locate_rbl_batch(b, many), repeat=3)
-            / frames
-        )
+        t_batch = best_time(lambda b=b, many=many: locate_rbl_batch(b, many), repeat=3) / frames
         report.compare(
             f"RBL batched ({frames} frames), {n} beacons",
             t_batch,

@@ -30,9 +30,7 @@ def _timer():
     return best_time
 
 
-def naive_sample(
-    trace: EdgeTrace, n: int, fps: float, exposure_s: float, dt: float
-) -> np.ndarray:
+def naive_sample(trace: EdgeTrace, n: int, fps: float, exposure_s: float, dt: float) -> np.ndarray:
     """Reference camera: the exposure integral by fine time stepping (midpoint rule, step ``dt``)."""
     steps = round(exposure_s / dt)
     t_end = np.arange(n) / fps

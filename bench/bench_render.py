@@ -17,17 +17,10 @@ SUPERSAMPLE = 2  # kept small so the naive baseline stays within memory and time
 def _scene():
     cam = equidistant(1280, 1024, 185.0, fps=60.0, exposure_s=1e-3)
     beacons = [
-        {"id": 4 * i + j, "position": [1.5 * i, 1.5 * j, 3.0]}
-        for i in range(3)
-        for j in range(4)
+        {"id": 4 * i + j, "position": [1.5 * i, 1.5 * j, 3.0]} for i in range(3) for j in range(4)
     ]
     site = site_from_dict({"beacons": beacons})
-    traj = (
-        PathBuilder(0.5, 0.5, z=0.4)
-        .straight(2.0, speed=1.0)
-        .turn(np.pi / 2, radius=1.0)
-        .build()
-    )
+    traj = PathBuilder(0.5, 0.5, z=0.4).straight(2.0, speed=1.0).turn(np.pi / 2, radius=1.0).build()
     return cam, site, traj
 
 
@@ -45,9 +38,7 @@ def _naive_frame(cam, site, pose, rays_cam: np.ndarray, gain: float) -> np.ndarr
             n = g.normal
             denom = d @ n
             with np.errstate(divide="ignore", invalid="ignore"):
-                t = np.where(
-                    denom < 0, float(np.dot(b.position - origin, n)) / denom, np.nan
-                )
+                t = np.where(denom < 0, float(np.dot(b.position - origin, n)) / denom, np.nan)
             rho = np.linalg.norm(origin + t[:, None] * d - b.position, axis=1)
             ring = (rho >= g.ring_inner / 2) & (rho <= g.ring_outer / 2)
             dot = rho <= g.dot_diameter / 2
@@ -80,9 +71,7 @@ def run(report) -> None:
     us = (np.arange(cam.width * s) + 0.5) / s - 0.5
     vs = (np.arange(cam.height * s) + 0.5) / s - 0.5
     uu, vv = np.meshgrid(us, vs)
-    rays_cam = cam.pixel_to_ray(
-        np.stack([uu.ravel(), vv.ravel()], axis=1)
-    )  # intrinsics: once
+    rays_cam = cam.pixel_to_ray(np.stack([uu.ravel(), vv.ravel()], axis=1))  # intrinsics: once
     frames = 2
     t0 = time.perf_counter()
     for i in range(frames):
@@ -96,9 +85,7 @@ def run(report) -> None:
         per="frame",
     )
     report.figure("render 1280x1024, 12 beacons: frames/s", 1.0 / ours, "frames/s")
-    r4 = Renderer(
-        site, cam, traj, sources, read_noise=2.0, black_level=4.0, duration=2.0
-    )
+    r4 = Renderer(site, cam, traj, sources, read_noise=2.0, black_level=4.0, duration=2.0)
     r4.render(0)
     t0 = time.perf_counter()
     for i in range(n):

@@ -20,9 +20,7 @@ from ringdot.vision.identifier import CodingGroup
 from ringdot.vision.pipeline import Pipeline
 
 
-def best_time(
-    fn: Callable[[], object], repeat: int = 5, min_time: float = 0.2
-) -> float:
+def best_time(fn: Callable[[], object], repeat: int = 5, min_time: float = 0.2) -> float:
     """bench/run.py's timer (imported lazily: bench modules are loaded from their file)."""
     sys.path.insert(0, str(Path(__file__).resolve().parent))
     from run import best_time as timer
@@ -45,9 +43,7 @@ def _beacon_layout(w: int, h: int, n: int, rng: np.random.Generator) -> np.ndarr
     return np.array(pts) + rng.uniform(-20, 20, (n, 2))
 
 
-def make_frames(
-    w: int, h: int, n_frames: int, seed: int = 1
-) -> tuple[list[np.ndarray], list[int]]:
+def make_frames(w: int, h: int, n_frames: int, seed: int = 1) -> tuple[list[np.ndarray], list[int]]:
     """Frames of N_BEACONS RUPSOOK ring/dot beacons (X = ring on, Y = dot on), drifting slowly."""
     from ringdot.analysis.rupsook import design
     from ringdot.protocol.rupsook import encode_symbols
@@ -83,9 +79,7 @@ def _bench_detector(report, w: int, h: int) -> None:
     assert len(det.detect(img)) == len(full_frame_blobs(img, cfg)) == N_BEACONS
     ours = best_time(lambda: det.detect(img))
     base = best_time(lambda: full_frame_blobs(img, cfg))
-    report.compare(
-        f"detector {w}x{h}, {N_BEACONS} beacons", ours, base, "full-frame", per="frame"
-    )
+    report.compare(f"detector {w}x{h}, {N_BEACONS} beacons", ours, base, "full-frame", per="frame")
     report.figure(f"detector {w}x{h} frames/s", 1.0 / ours, "fps")
 
 

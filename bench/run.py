@@ -33,7 +33,13 @@ class Report:
         self.rows: list[tuple[str, str]] = []
 
     def compare(
-        self, name: str, ours_s: float, baseline_s: float, baseline: str, per: str = "call", work: float = 1.0
+        self,
+        name: str,
+        ours_s: float,
+        baseline_s: float,
+        baseline: str,
+        per: str = "call",
+        work: float = 1.0,
     ) -> None:
         """Print ours vs baseline: time per ``per``, and the speed-up ratio baseline/ours."""
         ratio = baseline_s / ours_s if ours_s > 0 else float("inf")

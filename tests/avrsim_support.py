@@ -42,9 +42,7 @@ def make_eeprom(path: Path, settings: dict[str, object]) -> Path:
     return path
 
 
-def run_avrsim(
-    args: list[str], timeout: float = 120
-) -> subprocess.CompletedProcess[str]:
+def run_avrsim(args: list[str], timeout: float = 120) -> subprocess.CompletedProcess[str]:
     require_builds(AVRSIM)
     return subprocess.run(
         [str(AVRSIM), "--quiet", *args],
@@ -55,9 +53,7 @@ def run_avrsim(
     )
 
 
-def run_beacon_sim(
-    args: list[str], timeout: float = 120
-) -> subprocess.CompletedProcess[str]:
+def run_beacon_sim(args: list[str], timeout: float = 120) -> subprocess.CompletedProcess[str]:
     require_builds(BEACON_SIM)
     return subprocess.run(
         [str(BEACON_SIM), *args],
@@ -97,9 +93,7 @@ def read_bus_log(path: Path) -> list[tuple[int, str, list[str]]]:
     return out
 
 
-def wait_simulated(
-    bus_log: Path, after_last_reset_s: float, timeout_s: float = 60.0
-) -> None:
+def wait_simulated(bus_log: Path, after_last_reset_s: float, timeout_s: float = 60.0) -> None:
     """Wait (wall clock) until a running simulator's bus log shows ``after_last_reset_s`` simulated
     seconds after its last reset (its once-per-second heartbeat lines), however fast it runs."""
     import time
@@ -113,6 +107,4 @@ def wait_simulated(
         if seconds and seconds[-1] - start >= after_last_reset_s * 1e9:
             return
         time.sleep(0.2)
-    raise AssertionError(
-        f"the simulator did not reach {after_last_reset_s} s after its last reset"
-    )
+    raise AssertionError(f"the simulator did not reach {after_last_reset_s} s after its last reset")

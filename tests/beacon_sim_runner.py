@@ -71,9 +71,7 @@ class Simulator:
             cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL
         )
         self.port = self._read_pty_line()
-        threading.Thread(
-            target=self._drain, args=(self.proc.stdout,), daemon=True
-        ).start()
+        threading.Thread(target=self._drain, args=(self.proc.stdout,), daemon=True).start()
         time.sleep(0.3)  # let the firmware boot (config load) before the first request
 
     def _read_pty_line(self) -> str:
@@ -88,9 +86,7 @@ class Simulator:
                 if not chunk:
                     break
                 buf += chunk
-                for line in buf.decode(errors="replace").split("\n")[
-                    :-1
-                ]:  # complete lines only
+                for line in buf.decode(errors="replace").split("\n")[:-1]:  # complete lines only
                     if line.startswith("pty: "):
                         name = line[5:].strip()
                         if os.path.exists(name):
@@ -98,9 +94,7 @@ class Simulator:
             elif self.proc.poll() is not None:
                 break
         self.stop()
-        raise AssertionError(
-            f"{self.kind} printed no 'pty: ' line; stdout was {buf[:300]!r}"
-        )
+        raise AssertionError(f"{self.kind} printed no 'pty: ' line; stdout was {buf[:300]!r}")
 
     @staticmethod
     def _drain(
@@ -159,14 +153,10 @@ def ringdot(*args: str, timeout: float = 120.0) -> subprocess.CompletedProcess[s
             code = main(list(args))
         except SystemExit as exc:  # argparse usage errors
             code = int(exc.code or 0)
-    return subprocess.CompletedProcess(
-        ["ringdot", *args], code, out.getvalue(), err.getvalue()
-    )
+    return subprocess.CompletedProcess(["ringdot", *args], code, out.getvalue(), err.getvalue())
 
 
-def ringdot_process(
-    *args: str, timeout: float = 120.0
-) -> subprocess.CompletedProcess[str]:
+def ringdot_process(*args: str, timeout: float = 120.0) -> subprocess.CompletedProcess[str]:
     """Run the installed ``ringdot`` console script as a separate process (as a user would)."""
     return subprocess.run(
         [str(PYTHON_BIN / "ringdot"), *args],

@@ -65,9 +65,7 @@ class Beacon:
     def __post_init__(self) -> None:
         if self.timing is None:
             spb = 3.6 if self.coding in ("rupsook", "spb") else None
-            self.timing = default_timing(
-                self.coding, FPS, self.bits, self.header, spb=spb
-            )
+            self.timing = default_timing(self.coding, FPS, self.bits, self.header, spb=spb)
 
     def set_args(self) -> list[str]:
         t = self.timing
@@ -113,9 +111,7 @@ def run_sim(
         check=False,
     )
     if check and res.returncode != 0:
-        raise AssertionError(
-            f"beacon-sim {' '.join(args)} exited {res.returncode}: {res.stderr}"
-        )
+        raise AssertionError(f"beacon-sim {' '.join(args)} exited {res.returncode}: {res.stderr}")
     return res
 
 
@@ -146,14 +142,12 @@ def merge_rows(
     ticks: list[int] = []
     levels: list[tuple[int, int]] = []
     for tk, lv in segments:
-        for t, (r, d) in zip(tk.tolist(), lv.tolist()):
+        for t, (r, d) in zip(tk.tolist(), lv.tolist(), strict=True):
             if levels and levels[-1] == (r, d):
                 continue
             ticks.append(t)
             levels.append((r, d))
-    return np.array(ticks, dtype=np.int64), np.array(levels, dtype=np.uint8).reshape(
-        -1, 2
-    )
+    return np.array(ticks, dtype=np.int64), np.array(levels, dtype=np.uint8).reshape(-1, 2)
 
 
 def ideal_start(
@@ -176,9 +170,7 @@ def ideal_start(
     raise AssertionError("no ideal sampling phase found")
 
 
-def decode_trace(
-    path: Path, beacon: Beacon, t0: float, t1: float, fps: float = FPS
-) -> list[int]:
+def decode_trace(path: Path, beacon: Beacon, t0: float, t1: float, fps: float = FPS) -> list[int]:
     """IDs the host decoder finds in camera samples of the trace between t0 and t1 (seconds)."""
     trace = read_trace(path)
     keys = "ring_dot" if beacon.coding == "tupsook" else beacon.led_keys
@@ -186,13 +178,8 @@ def decode_trace(
     low, high = levels_for_keys(keys, 40.0, 160.0, w)
     n = int((t1 - t0) * fps) - 1
     start = t0 if beacon.coding == "rupsook" else ideal_start(trace, t0, n / fps, fps)
-    x, _ = sample(
-        trace, n, fps, exposure_s=100e-6, low=low, high=high, weights=w, start_s=start
-    )
-    return [
-        d.id
-        for d in decode_samples(beacon.coding, beacon.bits, x, header=beacon.header)
-    ]
+    x, _ = sample(trace, n, fps, exposure_s=100e-6, low=low, high=high, weights=w, start_s=start)
+    return [d.id for d in decode_samples(beacon.coding, beacon.bits, x, header=beacon.header)]
 
 
 def modbus_frame(*pdu: int) -> str:

@@ -118,9 +118,7 @@ class Sim:
         self.send(data)
         return self.collect(timeout, quiet, request=data)
 
-    def collect(
-        self, timeout: float = 2.0, quiet: float = 0.15, request: bytes = b""
-    ) -> bytes:
+    def collect(self, timeout: float = 2.0, quiet: float = 0.15, request: bytes = b"") -> bytes:
         """Bytes until the reply is complete (with `request`), `quiet` s of silence after a byte,
         `timeout` s without any, or the simulator's end (power cut)."""
         out = b""
@@ -229,9 +227,7 @@ def start_sim(
     if not line.startswith("pty: "):
         proc.kill()
         err = proc.stderr.read() if proc.stderr else ""
-        raise AssertionError(
-            f"{kind}: expected 'pty: ...' first, got {line!r}; stderr: {err}"
-        )
+        raise AssertionError(f"{kind}: expected 'pty: ...' first, got {line!r}; stderr: {err}")
     pty = line.split(": ", 1)[1]
     port = serial.Serial(pty, baud, parity=parity, timeout=0.5)
     sim = Sim(kind, proc, pty, port, eeprom, list(extra or []))

@@ -15,9 +15,7 @@ import pytest
 import serial
 from avrsim_support import AVRSIM, make_eeprom, read_bus_log, require_builds
 
-REQUEST = bytes.fromhex(
-    "01 04 00 00 00 02 71 CB"
-)  # FC 04, input registers 0..1, address 1
+REQUEST = bytes.fromhex("01 04 00 00 00 02 71 CB")  # FC 04, input registers 0..1, address 1
 # (baud, parity register value, bits per character: start + 8 data + parity + stop bits)
 LINES = [
     (9600, "even", 11),
@@ -64,19 +62,13 @@ def test_driver_enable_brackets_every_reply(tmp_path, baud, parity, char_bits):
         # PARENB on a pty); the simulated USART frames the bytes as the firmware configured it
         with serial.Serial(port, baud, timeout=3) as s:
             reply = b""
-            for _ in range(
-                3
-            ):  # the first request may arrive while the beacon is still booting
+            for _ in range(3):  # the first request may arrive while the beacon is still booting
                 s.reset_input_buffer()
                 s.write(REQUEST)
                 reply = s.read(9)
                 if len(reply) == 9:
                     break
-        assert (
-            len(reply) == 9
-            and reply[:3] == bytes([1, 4, 4])
-            and _crc(reply[:-2]) == reply[-2:]
-        )
+        assert len(reply) == 9 and reply[:3] == bytes([1, 4, 4]) and _crc(reply[:-2]) == reply[-2:]
     finally:
         sim.send_signal(signal.SIGTERM)
         sim.wait(timeout=30)

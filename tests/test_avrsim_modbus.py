@@ -22,9 +22,7 @@ NEW_ID = 0x4D
 
 
 def _ringdot(*args: str) -> dict:
-    r = subprocess.run(
-        [*RINGDOT, *args], capture_output=True, text=True, timeout=60, check=False
-    )
+    r = subprocess.run([*RINGDOT, *args], capture_output=True, text=True, timeout=60, check=False)
     assert r.returncode == 0, r.stderr
     return json.loads(r.stdout) if r.stdout.strip().startswith("{") else {}
 

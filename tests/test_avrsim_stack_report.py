@@ -50,9 +50,7 @@ def _build(tmp: Path, source: str) -> Path:
     return elf
 
 
-def _report(
-    elf: Path, su_dir: Path, limit: int = 32256
-) -> subprocess.CompletedProcess[str]:
+def _report(elf: Path, su_dir: Path, limit: int = 32256) -> subprocess.CompletedProcess[str]:
     return subprocess.run(
         [
             sys.executable,
@@ -111,9 +109,7 @@ def test_the_beacon_fits_and_reports(tmp_path):
     r = _report(ELF, ELF.parent / "app")
     assert r.returncode == 0, r.stderr
     flash = int(re.search(r"flash (\d+) / 32256", r.stdout).group(1))
-    size = subprocess.run(
-        ["avr-size", "-A", str(ELF)], capture_output=True, text=True, check=True
-    )
+    size = subprocess.run(["avr-size", "-A", str(ELF)], capture_output=True, text=True, check=True)
     sec = {
         p[0]: int(p[1])
         for p in (ln.split() for ln in size.stdout.splitlines())

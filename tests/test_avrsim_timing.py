@@ -46,9 +46,7 @@ def test_rupsook_edges_on_the_exact_grid(tmp_path):
 
     pkt = encode("rupsook", ID, BITS, header="long", led_keys="ring_dot")
     packets = symbols // pkt.length + 2
-    ideal_ticks, ideal_levels = packet_edges(
-        pkt, Timing(symbol_period_q16=P_Q16), packets
-    )
+    ideal_ticks, ideal_levels = packet_edges(pkt, Timing(symbol_period_q16=P_Q16), packets)
     n = len(ticks) - 1  # the last edge may be cut by the end of the run
     assert n > symbols // 2, "too few edges: the firmware lost edges"
     np.testing.assert_array_equal(ticks[:n], ideal_ticks[:n])

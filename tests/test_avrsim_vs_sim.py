@@ -62,12 +62,8 @@ CONFIGS = {
 def test_native_and_avr_traces_identical(tmp_path, name):
     eeprom = make_eeprom(tmp_path / "ee.bin", CONFIGS[name])
     native, avr = tmp_path / "native.trace", tmp_path / "avr.trace"
-    run_beacon_sim(
-        ["--eeprom", str(eeprom), "--duration", str(DURATION_S), "--trace", str(native)]
-    )
-    run_avrsim(
-        ["--eeprom", str(eeprom), "--duration", str(DURATION_S), "--trace", str(avr)]
-    )
+    run_beacon_sim(["--eeprom", str(eeprom), "--duration", str(DURATION_S), "--trace", str(native)])
+    run_avrsim(["--eeprom", str(eeprom), "--duration", str(DURATION_S), "--trace", str(avr)])
     t_n, lv_n, _ = trace_ticks(native)
     t_a, lv_a, hdr_a = trace_ticks(avr)
     assert hdr_a["coding"] == CONFIGS[name]["coding"]

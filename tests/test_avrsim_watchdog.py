@@ -25,9 +25,7 @@ HANG_S = 0.4
 
 def test_watchdog_recovers_hung_main_loop(tmp_path):
     require_builds(FAULTS_ELF)
-    eeprom = make_eeprom(
-        tmp_path / "ee.bin", {"coding": "rupsook", "id": ID, "bits": BITS}
-    )
+    eeprom = make_eeprom(tmp_path / "ee.bin", {"coding": "rupsook", "id": ID, "bits": BITS})
     trace, bus = tmp_path / "t.trace", tmp_path / "bus.log"
     run_avrsim(
         [
@@ -46,9 +44,7 @@ def test_watchdog_recovers_hung_main_loop(tmp_path):
         ]
     )
     ticks, levels, header = trace_ticks(trace)
-    assert header["resets"] == "1", (
-        "expected exactly one watchdog reset (no reset loop)"
-    )
+    assert header["resets"] == "1", "expected exactly one watchdog reset (no reset loop)"
     assert header["timer_starts"] == "2"
 
     events = read_bus_log(bus)
@@ -57,9 +53,7 @@ def test_watchdog_recovers_hung_main_loop(tmp_path):
     assert 0 < reset_ns - hang_ns < 100e6
 
     # after the reset the saved program starts again from its tick 0
-    t_reset = (
-        (reset_ns - int(header["program_start_ns"])) * 16e6 / 1e9
-    )  # trace time base
+    t_reset = (reset_ns - int(header["program_start_ns"])) * 16e6 / 1e9  # trace time base
     after = np.nonzero(ticks > t_reset)[0]
     assert after.size > 10
     pkt = encode("rupsook", ID, BITS)

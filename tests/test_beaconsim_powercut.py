@@ -45,9 +45,7 @@ def test_power_cut_after_every_write_of_a_save(tmp_path):
         run_sim("--eeprom", str(eep), "--trace", str(trace), "--duration", "0.3")
         header, ticks, _ = trace_ticks(trace)
         got = (header["id"], header["led_keys"])
-        assert got in (("37", "ring_dot"), ("300", "ring")), (
-            f"cut after write {n}: booted {got}"
-        )
+        assert got in (("37", "ring_dot"), ("300", "ring")), f"cut after write {n}: booted {got}"
         assert header["program_error"] == "0"
         assert len(ticks) > 10  # it transmits
         outcomes[got[0]] = outcomes.get(got[0], 0) + 1
@@ -57,9 +55,7 @@ def test_power_cut_after_every_write_of_a_save(tmp_path):
     assert outcomes.get("37", 0) >= 1 and outcomes.get("300", 0) >= 1
     # the last boot (no cut) transmits the new config, and the host decoder reads it
     run_sim("--eeprom", str(eep), "--trace", str(trace), "--duration", "6.5")
-    assert set(
-        decode_trace(trace, Beacon("rupsook", 300, 9, led_keys="ring"), 0.0, 6.5)
-    ) == {300}
+    assert set(decode_trace(trace, Beacon("rupsook", 300, 9, led_keys="ring"), 0.0, 6.5)) == {300}
 
 
 def test_sigterm_ends_a_realtime_run_with_a_complete_trace(tmp_path):

@@ -52,11 +52,7 @@ def find_switch(
     """The candidate boundary B for which the trace is `before` up to B and `after` (tick 0 = B) from B."""
     for b in candidates:
         want_t, want_l = merge_rows([before.reference_edges(b), shifted(after, b, end)])
-        if (
-            len(want_t) == len(ticks)
-            and (want_t == ticks).all()
-            and (want_l == levels).all()
-        ):
+        if len(want_t) == len(ticks) and (want_t == ticks).all() and (want_l == levels).all():
             return b
     return None
 
@@ -77,34 +73,26 @@ SWITCHES = [
 
 
 @pytest.mark.parametrize("seed", [1, 2, 3])
-@pytest.mark.parametrize(
-    "pair", SWITCHES, ids=lambda p: f"{p[0].coding}->{p[1].coding}"
-)
+@pytest.mark.parametrize("pair", SWITCHES, ids=lambda p: f"{p[0].coding}->{p[1].coding}")
 def test_apply_switches_at_a_packet_boundary(tmp_path, pair, seed):
     old, new = pair
     rng = np.random.default_rng(seed)
     pk_old = old.packet_ticks_q16() >> 16
-    t0 = (
-        float(rng.uniform(1.0, 3.0)) * pk_old / CLOCK_HZ + 0.005
-    )  # somewhere in packets 1..3
+    t0 = float(rng.uniform(1.0, 3.0)) * pk_old / CLOCK_HZ + 0.005  # somewhere in packets 1..3
     script = tmp_path / "apply.txt"
     script.write_text(
         f"{t0:.6f} {write_register(1, UNLOCK, regmap.UNLOCK_KEY)}\n"
         f"{t0 + 0.01:.6f} {write_config_block(1, config_words(new))}\n"
         f"{t0 + 0.04:.6f} {write_register(1, COMMAND, CMD['apply'])}\n"
     )  # the 37-byte FC 16 frame takes 21 ms at 19200 Bd
-    apply_done = int(
-        (t0 + 0.04 + 0.007) * CLOCK_HZ
-    )  # 8 characters at 19200 Bd, plus t3.5
+    apply_done = int((t0 + 0.04 + 0.007) * CLOCK_HZ)  # 8 characters at 19200 Bd, plus t3.5
     duration = t0 + 0.05 + 3 * (pk_old + (new.packet_ticks_q16() >> 16)) / CLOCK_HZ
     trace = tmp_path / "s.trace"
     run_sim("--trace", str(trace), "--duration", f"{duration:.6f}", "--bus-script", str(script),
             *old.set_args())  # fmt: skip
     _, ticks, levels = trace_ticks(trace)
     end = int(duration * CLOCK_HZ)
-    b = find_switch(
-        ticks, levels, old, new, boundaries(old, apply_done - 16000, 3), end
-    )
+    b = find_switch(ticks, levels, old, new, boundaries(old, apply_done - 16000, 3), end)
     assert b is not None, (
         "the trace is not old-program edges up to a packet boundary, then the new one"
     )
@@ -158,9 +146,7 @@ def test_identify_blinks_2hz_then_resumes_at_a_boundary(tmp_path):
         led_keys="both",
         timing=Timing(symbol_period_q16=(CLOCK_HZ // 4) << 16),
     )
-    blink_ticks, blink_levels = packet_edges(
-        encode("spb", 0, 1, led_keys="both"), blink.timing, 4
-    )
+    blink_ticks, blink_levels = packet_edges(encode("spb", 0, 1, led_keys="both"), blink.timing, 4)
     ok = None
     for b in boundaries(cfg, int(0.526 * CLOCK_HZ), 2):
         e = b + 2 * CLOCK_HZ  # 2 s = 4 blink periods of 1/2 s
@@ -171,19 +157,13 @@ def test_identify_blinks_2hz_then_resumes_at_a_boundary(tmp_path):
                 shifted(cfg, e, end),
             ]
         )
-        if (
-            len(want_t) == len(ticks)
-            and (want_t == ticks).all()
-            and (want_l == levels).all()
-        ):
+        if len(want_t) == len(ticks) and (want_t == ticks).all() and (want_l == levels).all():
             ok = b
     assert ok is not None, (
         "identify is not: config up to a boundary, 2 s of 2 Hz blink, config again"
     )
     on = levels[(ticks >= ok) & (ticks < ok + 2 * CLOCK_HZ)]
-    assert (on[:, 0] == on[:, 1]).all() and len(
-        on
-    ) == 8  # both LEDs together, 4 on + 4 off
+    assert (on[:, 0] == on[:, 1]).all() and len(on) == 8  # both LEDs together, 4 on + 4 off
 
 
 def test_save_and_reboot_transmit_the_saved_config(tmp_path):
@@ -213,9 +193,7 @@ def test_pymodbus_and_mbpoll_on_the_pty(tmp_path):
     bus is indifferent to parity.)"""
     from pymodbus.client import ModbusSerialClient
 
-    fast = default_timing(
-        "rupsook", 120.0, 9, spb=3.6
-    )  # a 120 fps design keeps the wait short
+    fast = default_timing("rupsook", 120.0, 9, spb=3.6)  # a 120 fps design keeps the wait short
     cfg = Beacon("rupsook", 37, 9, timing=fast)
     trace = tmp_path / "p.trace"
     proc = subprocess.Popen(
@@ -227,9 +205,7 @@ def test_pymodbus_and_mbpoll_on_the_pty(tmp_path):
         line = proc.stdout.readline().strip()
         assert line.startswith("pty: /dev/pts/"), line
         port = line[5:]
-        client = ModbusSerialClient(
-            port=port, baudrate=19200, parity="N", stopbits=1, timeout=2
-        )
+        client = ModbusSerialClient(port=port, baudrate=19200, parity="N", stopbits=1, timeout=2)
         assert client.connect()
         try:
             r = client.read_holding_registers(0, count=3, device_id=1)
@@ -238,13 +214,9 @@ def test_pymodbus_and_mbpoll_on_the_pty(tmp_path):
                 9,
                 regmap.ENUMS["coding"]["rupsook"],
             ]
-            assert not client.write_register(
-                UNLOCK, regmap.UNLOCK_KEY, device_id=1
-            ).isError()
+            assert not client.write_register(UNLOCK, regmap.UNLOCK_KEY, device_id=1).isError()
             assert not client.write_register(0, 222, device_id=1).isError()
-            assert not client.write_register(
-                COMMAND, CMD["apply"], device_id=1
-            ).isError()
+            assert not client.write_register(COMMAND, CMD["apply"], device_id=1).isError()
             applied_at = time.monotonic()
         finally:
             client.close()
@@ -255,9 +227,7 @@ def test_pymodbus_and_mbpoll_on_the_pty(tmp_path):
         )  # fmt: skip
         assert res.returncode == 0, res.stdout + res.stderr
         values = [
-            ln.split(":", 1)[1].split()
-            for ln in res.stdout.splitlines()
-            if ln.startswith("[0]:")
+            ln.split(":", 1)[1].split() for ln in res.stdout.splitlines() if ln.startswith("[0]:")
         ]
         assert values == [["222"]], res.stdout
         time.sleep(max(0.0, 2.3 - (time.monotonic() - applied_at)))
@@ -287,9 +257,7 @@ def test_broadcast_apply_switches_every_beacon_of_a_bus(tmp_path):
     for k in (1, 2, 3):
         header, ticks, levels = trace_ticks(tmp_path / f"b{k}.trace")
         assert header["address"] == str(k)
-        b = find_switch(
-            ticks, levels, old, new, boundaries(old, int(0.075 * CLOCK_HZ), 3), end
-        )
+        b = find_switch(ticks, levels, old, new, boundaries(old, int(0.075 * CLOCK_HZ), 3), end)
         assert b is not None, f"beacon {k} did not switch at a packet boundary"
         switched.add(b)
     assert len(switched) == 1  # same program, same clock: all at the same boundary

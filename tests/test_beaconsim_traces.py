@@ -77,9 +77,7 @@ def test_count_8_writes_eight_traces_at_consecutive_addresses(tmp_path):
         assert len(ticks) > 100
         assert (tmp_path / f"bus.eep.{address}").stat().st_size == 1024
     # without a placeholder the files get the suffix .k
-    run_sim(
-        "--count", "3", "--trace", str(tmp_path / "plain.trace"), "--duration", "0.1"
-    )
+    run_sim("--count", "3", "--trace", str(tmp_path / "plain.trace"), "--duration", "0.1")
     for k in (1, 2, 3):
         header, _, _ = trace_ticks(tmp_path / f"plain.trace.{k}")
         assert header["address"] == str(k)
@@ -125,9 +123,7 @@ def test_bad_arguments_exit_2_with_one_line(tmp_path):
         assert res.returncode == 2, args
         assert len(res.stderr.strip().splitlines()) == 1, res.stderr
     (tmp_path / "short.eep").write_bytes(b"\xff" * 100)
-    res = run_sim(
-        "--duration", "1", "--eeprom", str(tmp_path / "short.eep"), check=False
-    )
+    res = run_sim("--duration", "1", "--eeprom", str(tmp_path / "short.eep"), check=False)
     assert res.returncode == 2 and "1024" in res.stderr
     assert run_sim("--help").stdout.startswith("usage: beacon-sim")
 

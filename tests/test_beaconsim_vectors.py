@@ -58,9 +58,7 @@ def test_beacon_sim_reproduces_vector(tmp_path, path):
     for k, v in sets.items():
         args += ["--set", f"{k}={v}"]
     trace = tmp_path / "v.trace"
-    duration = (
-        end + 10
-    ) / clock  # a little past the end; rows at or after `end` are dropped below
+    duration = (end + 10) / clock  # a little past the end; rows at or after `end` are dropped below
     run_sim(
         "--clock-hz",
         str(clock),

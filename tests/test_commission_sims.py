@@ -58,9 +58,7 @@ def test_commission_bus_of_three_and_restart(tmp_path):
             (2, 22, "tupsook"),
             (3, 23, "lookup"),
         ):
-            words = mbpoll_holding(
-                sim.port, address, regmap.HOLDING["beacon_id"].address, 3
-            )
+            words = mbpoll_holding(sim.port, address, regmap.HOLDING["beacon_id"].address, 3)
             assert words[0] == bid
             assert words[2] == regmap.ENUMS["coding"][coding]
 
@@ -69,9 +67,7 @@ def test_commission_bus_of_three_and_restart(tmp_path):
 def test_commission_one_beacon(kind, tmp_path):
     site, amap = _files(tmp_path, "1,23\n")
     with Simulator(kind, tmp_path / "one.eep") as sim:
-        res = ringdot(
-            "beacon", "--port", sim.port, "commission", "--site", site, "--map", amap
-        )
+        res = ringdot("beacon", "--port", sim.port, "commission", "--site", site, "--map", amap)
         assert res.returncode == 0, res.stderr
         assert "1 of 1" in res.stdout
         sim.restart()

@@ -38,9 +38,7 @@ def scene(tmp_path_factory):
             "geometry": {"dot_diameter": 0.10, "ring_inner": 0.16, "ring_outer": 0.30},
             "beacons": [
                 {"id": i, "position": [x, y, 3.0]}
-                for i, (x, y) in zip(
-                    IDS, [(-1, -1), (1, -1), (-1, 1), (1, 1)], strict=True
-                )
+                for i, (x, y) in zip(IDS, [(-1, -1), (1, -1), (-1, 1), (1, 1)], strict=True)
             ],
         }
     )
@@ -49,8 +47,7 @@ def scene(tmp_path_factory):
     save_camera(camera, d / "camera.yaml")
     timing = default_timing("rupsook", FPS, 6, "long")
     sources = {
-        i: EdgeTrace.from_packet(encode("rupsook", i, 6, led_keys="ring_dot"), timing)
-        for i in IDS
+        i: EdgeTrace.from_packet(encode("rupsook", i, 6, led_keys="ring_dot"), timing) for i in IDS
     }
     r = Renderer(
         site,
@@ -71,14 +68,10 @@ def _run(*args: str) -> subprocess.CompletedProcess:
     )
 
 
-def test_decode_video_file_writes_detections_annotation_and_summary(
-    scene, tmp_path: Path
-) -> None:
+def test_decode_video_file_writes_detections_annotation_and_summary(scene, tmp_path: Path) -> None:
     d, frames = scene
     video = tmp_path / "in.mkv"
-    wr = cv2.VideoWriter(
-        str(video), cv2.VideoWriter_fourcc(*"FFV1"), FPS, (320, 240), False
-    )
+    wr = cv2.VideoWriter(str(video), cv2.VideoWriter_fourcc(*"FFV1"), FPS, (320, 240), False)
     for _, _, img in frames:
         wr.write(img)
     wr.release()
@@ -98,10 +91,7 @@ def test_decode_video_file_writes_detections_annotation_and_summary(
     # Each line follows the contract keys.
     first = json.loads(out.read_text().splitlines()[0])
     assert set(first) >= {"frame", "t", "tracks"}
-    assert all(
-        set(t) >= {"track", "u", "v", "area", "intensity", "id"}
-        for t in first["tracks"]
-    )
+    assert all(set(t) >= {"track", "u", "v", "area", "intensity", "id"} for t in first["tracks"])
     cap = cv2.VideoCapture(str(ann))
     n = 0
     while cap.read()[0]:
@@ -159,9 +149,7 @@ def test_decode_image_folder_reports_a_missing_frame(scene, tmp_path: Path) -> N
         (["--camera", "63"], "camera 63"),
     ],
 )
-def test_decode_bad_input_is_one_line_and_exit_2(
-    scene, tmp_path: Path, args, message
-) -> None:
+def test_decode_bad_input_is_one_line_and_exit_2(scene, tmp_path: Path, args, message) -> None:
     d, _ = scene
     args = [a.replace("{d}", str(d)) for a in args]
     if "--site" not in args:

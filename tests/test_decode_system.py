@@ -143,12 +143,8 @@ def make_traces(
 ) -> dict[int, EdgeTrace]:
     """beacon-sim traces of every beacon (built with ``make -C firmware`` when missing)."""
     if not _beacon_sim_available():
-        pytest.fail(
-            f"{BEACON_SIM} is missing and could not be built (make -C firmware all)"
-        )
-    return {
-        i: _beacon_sim_trace(coding, i, led_keys, timing, duration, tmp) for i in IDS
-    }
+        pytest.fail(f"{BEACON_SIM} is missing and could not be built (make -C firmware all)")
+    return {i: _beacon_sim_trace(coding, i, led_keys, timing, duration, tmp) for i in IDS}
 
 
 def test_beacon_sim_traces_match_the_python_encoder(tmp_path: Path) -> None:
@@ -167,10 +163,7 @@ def test_beacon_sim_traces_match_the_python_encoder(tmp_path: Path) -> None:
                 encode(coding, i, BITS, header="long", led_keys=keys), timing
             )
             # t_ns rounding: at most one 62.5 ns tick per edge in a 200 µs exposure.
-            assert (
-                np.abs(fw[i].on_time(t0, t0 + 2e-4) - py.on_time(t0, t0 + 2e-4)).max()
-                < 1e-3
-            )
+            assert np.abs(fw[i].on_time(t0, t0 + 2e-4) - py.on_time(t0, t0 + 2e-4)).max() < 1e-3
 
 
 # ------------------------------------------------------------------------------------- scenarios
@@ -205,10 +198,7 @@ def _tupsook_phases(timing) -> dict[int, float]:
     """
     chip = timing.symbol_period_s / (2 * timing.carrier_n)
     rng = np.random.default_rng(4)
-    return {
-        i: float((rng.integers(0, 8) + 0.5 + rng.uniform(-0.2, 0.2)) * chip)
-        for i in IDS
-    }
+    return {i: float((rng.integers(0, 8) + 0.5 + rng.uniform(-0.2, 0.2)) * chip) for i in IDS}
 
 
 def render(scn: Scenario):
@@ -222,18 +212,12 @@ def render(scn: Scenario):
     with tempfile.TemporaryDirectory() as tmp:
         for coding in sorted(set(codings.values())):
             timing = default_timing(coding, FPS, BITS, "long")
-            traces = make_traces(
-                coding, scn.led_keys, timing, DURATION + 1.0, Path(tmp)
-            )
+            traces = make_traces(coding, scn.led_keys, timing, DURATION + 1.0, Path(tmp))
             sources.update({i: traces[i] for i in IDS if codings[i] == coding})
             if scn.safe_phases and coding == "tupsook":
                 tp = _tupsook_phases(timing)
                 phases.update({i: tp[i] for i in IDS if codings[i] == coding})
-    traj = (
-        moving_path()
-        if scn.moving
-        else Trajectory.static(0.0, 0.0, 0.5, 0.3, duration=DURATION)
-    )
+    traj = moving_path() if scn.moving else Trajectory.static(0.0, 0.0, 0.5, 0.3, duration=DURATION)
     settings = {"gain": 200.0, "read_noise": 2.0, "black_level": 8.0, "seed": 11}
     settings.update(dict(scn.settings))
     if phases:
@@ -271,9 +255,7 @@ def evaluate(fds, truths) -> dict:
     t0 = truths[0].t
     for fd, truth in zip(fds, truths, strict=True):
         assert fd.frame == truth.frame
-        views = [
-            v for v in truth.views if v.in_image and v.kind in ("beacon", "reflection")
-        ]
+        views = [v for v in truth.views if v.in_image and v.kind in ("beacon", "reflection")]
         if not views:
             continue
         pts = np.array([(v.u, v.v) for v in views])
@@ -299,11 +281,7 @@ def in_view_throughout(truths) -> set[int]:
     """Beacons whose direct image is on the sensor and unoccluded in every frame."""
     ids = set(IDS)
     for truth in truths:
-        seen = {
-            v.id
-            for v in truth.views
-            if v.kind == "beacon" and v.in_image and not v.occluded
-        }
+        seen = {v.id for v in truth.views if v.kind == "beacon" and v.in_image and not v.occluded}
         ids &= seen
     return ids
 
@@ -334,18 +312,14 @@ def test_every_beacon_identified_correctly_within_the_response_time(
     rendered = render(scn)
     fds, truths, pipe = decode(scn, rendered)
     if scn.moving:  # the beacons really move through the image (1 m/s and the turn)
-        paths = np.array(
-            [[truth.centre_of(i) for i in IDS] for truth in truths], dtype=float
-        )
+        paths = np.array([[truth.centre_of(i) for i in IDS] for truth in truths], dtype=float)
         travelled = np.hypot(*np.diff(paths, axis=0).transpose(2, 0, 1)).sum(axis=0)
         assert travelled.min() > 60.0
     ev = evaluate(fds, truths)
     assert ev["wrong"] == []
     expected = in_view_throughout(truths)
     assert len(expected) >= 8
-    assert expected <= set(ev["first"]), (
-        f"not identified: {sorted(expected - set(ev['first']))}"
-    )
+    assert expected <= set(ev["first"]), f"not identified: {sorted(expected - set(ev['first']))}"
     bound = latency_bound(scn)
     lat = {i: ev["first"][i] for i in expected}
     assert max(lat.values()) <= bound, lat
@@ -412,9 +386,7 @@ OTHER_CODINGS = [
 ]
 
 
-@pytest.mark.parametrize(
-    "coding, fps, bits, duration", OTHER_CODINGS, ids=lambda v: str(v)
-)
+@pytest.mark.parametrize("coding, fps, bits, duration", OTHER_CODINGS, ids=lambda v: str(v))
 def test_other_single_led_codings_identify_without_wrong_ids(
     coding: str, fps: float, bits: int, duration: float, tmp_path: Path
 ) -> None:
@@ -432,9 +404,7 @@ def test_other_single_led_codings_identify_without_wrong_ids(
                 "led_keys": "both",
             },
             "geometry": GEOMETRY,
-            "beacons": [
-                {"id": i, "position": p} for i, p in zip(ids, _positions(), strict=True)
-            ],
+            "beacons": [{"id": i, "position": p} for i, p in zip(ids, _positions(), strict=True)],
         }
     )
     camera = equidistant(WIDTH, HEIGHT, 185.0, fps=fps, exposure_s=2e-4)
@@ -442,18 +412,13 @@ def test_other_single_led_codings_identify_without_wrong_ids(
     if not _beacon_sim_available():
         pytest.fail(f"{BEACON_SIM} is missing and could not be built")
     sources = {
-        i: _beacon_sim_trace(
-            coding, i, "both", timing, duration + 1.0, tmp_path, bits=bits
-        )
+        i: _beacon_sim_trace(coding, i, "both", timing, duration + 1.0, tmp_path, bits=bits)
         for i in ids
     }
     chips = 4 * timing.carrier_n if coding == "ufsook" else 2 * timing.carrier_n
     chip = timing.symbol_period_s / chips
     rng = np.random.default_rng(4)
-    phases = {
-        i: float((rng.integers(0, 8) + 0.5 + rng.uniform(-0.2, 0.2)) * chip)
-        for i in ids
-    }
+    phases = {i: float((rng.integers(0, 8) + 0.5 + rng.uniform(-0.2, 0.2)) * chip) for i in ids}
     r = Renderer(
         site,
         camera,
@@ -475,17 +440,11 @@ def test_other_single_led_codings_identify_without_wrong_ids(
     ev = evaluate(fds, truths)
     assert ev["wrong"] == []
     assert set(ids) <= set(ev["first"]), sorted(set(ids) - set(ev["first"]))
-    assert pipe.summary()["tracks"] == len(
-        ids
-    )  # dark frames bridged (N_INVIS from the coding)
-    print(
-        f"\n{coding}: first identification s {sorted(round(v, 3) for v in ev['first'].values())}"
-    )
+    assert pipe.summary()["tracks"] == len(ids)  # dark frames bridged (N_INVIS from the coding)
+    print(f"\n{coding}: first identification s {sorted(round(v, 3) for v in ev['first'].values())}")
 
 
-MIXED = Scenario(
-    "mixed-rupsook-tupsook-moving", coding="mixed", moving=True, safe_phases=True
-)
+MIXED = Scenario("mixed-rupsook-tupsook-moving", coding="mixed", moving=True, safe_phases=True)
 
 
 def test_site_with_mixed_codings_has_no_wrong_ids() -> None:
@@ -524,9 +483,7 @@ def test_no_wrong_ids_under_noise_jitter_frequency_error_and_drops(
     ev = evaluate(fds, truths)
     assert ev["wrong"] == []
     expected = in_view_throughout(truths)
-    assert expected <= set(ev["first"]), (
-        f"not identified: {sorted(expected - set(ev['first']))}"
-    )
+    assert expected <= set(ev["first"]), f"not identified: {sorted(expected - set(ev['first']))}"
     print(
         f"\n{scn.name}: first identification s {sorted(round(v, 3) for v in ev['first'].values())}"
     )
@@ -545,6 +502,4 @@ def test_no_wrong_ids_with_partial_occlusion_and_a_reflection() -> None:
     s = pipe.summary()
     # The reflection decoded its beacon's ID too; the duplicate went to the real beacon.
     assert s["events"]["duplicate"] >= 1
-    print(
-        f"\nocclusion/reflection: events {s['events']}, first {sorted(ev['first'].items())}"
-    )
+    print(f"\nocclusion/reflection: events {s['events']}, first {sorted(ev['first'].items())}")

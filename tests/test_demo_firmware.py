@@ -33,9 +33,7 @@ def _avrsim() -> Path:
             check=False,
         )
     if not (AVRSIM.exists() and ELF.exists()):
-        pytest.fail(
-            f"{AVRSIM} or {ELF} missing and could not be built (make -C firmware all)"
-        )
+        pytest.fail(f"{AVRSIM} or {ELF} missing and could not be built (make -C firmware all)")
     return AVRSIM
 
 
@@ -66,9 +64,7 @@ def test_every_demo_beacon_traces_the_same_on_beacon_sim_and_beacon_avrsim(tmp_p
         eeprom = tmp_path / f"ee-{b.id}.bin"
         trace = tmp_path / f"sim-{b.id}.trace"
         cmd = beacon_sim_command(sim, scenario, b.id, trace, DURATION_S)
-        subprocess.run(
-            cmd + ["--eeprom", str(eeprom)], check=True, capture_output=True, timeout=60
-        )
+        subprocess.run(cmd + ["--eeprom", str(eeprom)], check=True, capture_output=True, timeout=60)
         shutil.copy(eeprom, tmp_path / f"avr-ee-{b.id}.bin")
         native[b.id] = trace
     # the AVR runs two at a time (the machine has two cores)
@@ -103,10 +99,7 @@ def test_every_demo_beacon_traces_the_same_on_beacon_sim_and_beacon_avrsim(tmp_p
         opts = scenario.set_options(b.id)
         for h in (hs, ha):
             assert int(h["id"]) == b.id
-            assert (
-                h["coding"] == "rupsook"
-                and int(h["bits"]) == scenario.site.protocol.bits
-            )
+            assert h["coding"] == "rupsook" and int(h["bits"]) == scenario.site.protocol.bits
             assert int(h["symbol_period_q16"]) == int(opts["symbol_period"])
             assert h["led_keys"] == "ring_dot" and h["header"] == "long"
         # ring/dot keys: the beacon is never dark, the dot is the ring's complement

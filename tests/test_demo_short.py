@@ -55,12 +55,10 @@ def test_short_demo_meets_the_accuracy_and_identification_targets(tmp_path, caps
         assert b["latency_s"] is not None and b["latency_s"] < 6.0
 
     # files: summary.json equals the printed summary; poses JSONL has one record per frame
-    assert json.loads((out / "summary.json").read_text())[
-        "mean_error_m"
-    ] == pytest.approx(summary["mean_error_m"])
-    poses = [
-        json.loads(line) for line in (out / "poses.jsonl").read_text().splitlines()
-    ]
+    assert json.loads((out / "summary.json").read_text())["mean_error_m"] == pytest.approx(
+        summary["mean_error_m"]
+    )
+    poses = [json.loads(line) for line in (out / "poses.jsonl").read_text().splitlines()]
     assert len(poses) == summary["frames"]
     keys = {
         "frame",
@@ -84,10 +82,7 @@ def test_short_demo_meets_the_accuracy_and_identification_targets(tmp_path, caps
     assert len(during) > 30
     assert all(HIDDEN_ID not in p["inliers"] for p in during)
     assert sum(HIDDEN_ID in p["outliers"] for p in during) > 10
-    truth = {
-        r["frame"]: r
-        for r in map(json.loads, (out / "truth.jsonl").read_text().splitlines())
-    }
+    truth = {r["frame"]: r for r in map(json.loads, (out / "truth.jsonl").read_text().splitlines())}
     errors = [
         math.hypot(p["x"] - truth[p["frame"]]["x"], p["y"] - truth[p["frame"]]["y"])
         for p in located

@@ -50,9 +50,7 @@ def test_backprojection_never_overrides_a_decoded_track_near_its_prediction():
     decoded = _rec(1, 100, 100, 57)
     near = _rec(2, 104, 100, None)
     named = identified_observations([decoded, near], {57})
-    out, renamed = backproject_names(
-        named, [decoded, near], {57: np.array([102.0, 100.0])}, 12.0
-    )
+    out, renamed = backproject_names(named, [decoded, near], {57: np.array([102.0, 100.0])}, 12.0)
     assert renamed == [] and out[57].track == 1
 
 
@@ -82,9 +80,7 @@ def test_pose_errors_match_frames_and_wrap_heading():
     assert frames.tolist() == [0]
     assert e2d[0] == pytest.approx(0.05) and eh[0] == pytest.approx(0.02)
     s = error_stats(e2d, eh, 3)
-    assert s["mean_error_m"] == pytest.approx(0.05) and s[
-        "pose_fraction"
-    ] == pytest.approx(1 / 3)
+    assert s["mean_error_m"] == pytest.approx(0.05) and s["pose_fraction"] == pytest.approx(1 / 3)
 
 
 def test_scenario_has_the_required_shape_and_every_beacon_its_own_firmware_config(
@@ -94,30 +90,17 @@ def test_scenario_has_the_required_shape_and_every_beacon_its_own_firmware_confi
     assert 10 <= len(sc.site.beacons) <= 12
     pos = sc.site.positions()
     assert pos[:, 2].min() >= 6.0 and pos[:, 2].max() <= 9.0
-    assert (
-        sc.duration >= 30.0
-        and sc.camera.fps == 30.0
-        and sc.camera.field_of_view_deg == 185.0
-    )
+    assert sc.duration >= 30.0 and sc.camera.fps == 30.0 and sc.camera.field_of_view_deg == 185.0
     assert sc.mirrors and sc.occluders and sc.hidden[0].id == HIDDEN_ID
-    speeds = np.hypot(*np.diff(sc.trajectory.xyz[:, :2], axis=0).T) / np.diff(
-        sc.trajectory.t
-    )
-    assert (
-        np.isclose(speeds.max(), 1.0, atol=1e-6) and (speeds < 1e-9).sum() > 50
-    )  # a stop
+    speeds = np.hypot(*np.diff(sc.trajectory.xyz[:, :2], axis=0).T) / np.diff(sc.trajectory.t)
+    assert np.isclose(speeds.max(), 1.0, atol=1e-6) and (speeds < 1e-9).sum() > 50  # a stop
     short = warehouse(short=True)
     assert short.duration < sc.duration and short.site.ids == sc.site.ids
     cmds = [
-        beacon_sim_command(tmp_path / "sim", sc, bid, tmp_path / "t", 2.0)
-        for bid, _ in BEACONS
+        beacon_sim_command(tmp_path / "sim", sc, bid, tmp_path / "t", 2.0) for bid, _ in BEACONS
     ]
     for (bid, _), cmd in zip(BEACONS, cmds, strict=True):
-        assert (
-            f"beacon_id={bid}" in cmd
-            and "coding=rupsook" in cmd
-            and "--duration" in cmd
-        )
+        assert f"beacon_id={bid}" in cmd and "coding=rupsook" in cmd and "--duration" in cmd
     assert len({" ".join(c) for c in cmds}) == len(cmds)
 
 
@@ -145,9 +128,7 @@ def _frame(tracks, views, t=0.0, frame=0):
     fd = FrameDetections(frame, t, tracks)
     raw = Pose.invalid("test", "rbl")
     empty = np.zeros(0)
-    res = FrameResult(
-        frame, t, fd, [], [], empty, empty, np.zeros((0, 2)), [], raw, raw
-    )
+    res = FrameResult(frame, t, fd, [], [], empty, empty, np.zeros((0, 2)), [], raw, raw)
     return res, truth
 
 
@@ -159,9 +140,7 @@ def test_identification_counts_wrong_ids_latency_and_mirror_images():
         (7, 300.0, 300.0, "beacon"),
         (5, 100.0, 400.0, "reflection"),
     ]
-    f0 = _frame(
-        [_rec(1, 100, 101, None), _rec(2, 301, 300, None)], views, t=0.0, frame=0
-    )
+    f0 = _frame([_rec(1, 100, 101, None), _rec(2, 301, 300, None)], views, t=0.0, frame=0)
     f1 = _frame(
         [_rec(1, 100, 101, 5), _rec(2, 301, 300, 5), _rec(3, 100, 399, 5)],
         views,

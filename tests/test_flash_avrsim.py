@@ -35,9 +35,7 @@ ID, BITS = 0x2D, 9
 RINGDOT = [sys.executable, "-m", "ringdot.cli.main"]
 
 
-def _camera_samples(
-    trace, t_start: float, t_end: float, fps: float = 30.0
-) -> np.ndarray:
+def _camera_samples(trace, t_start: float, t_end: float, fps: float = 30.0) -> np.ndarray:
     """Per-frame blob brightness of a ring/dot beacon: the ring (outer, larger) counts 3x the dot."""
     t0 = np.arange(t_start, t_end - 1e-3, 1 / fps)
     on = trace.on_time(t0, t0 + 200e-6)
@@ -48,9 +46,7 @@ def _camera_samples(
 def test_flash_real_hex_through_optiboot(tmp_path):
     require_builds(AVRSIM, FAULTS_ELF, HEX, OPTIBOOT)
     assert shutil.which("avrdude"), "avrdude (Debian package) is needed"
-    eeprom = make_eeprom(
-        tmp_path / "ee.bin", {"coding": "rupsook", "id": ID, "bits": BITS}
-    )
+    eeprom = make_eeprom(tmp_path / "ee.bin", {"coding": "rupsook", "id": ID, "bits": BITS})
     trace_path, bus, dump = (
         tmp_path / "t.trace",
         tmp_path / "bus.log",

@@ -29,7 +29,7 @@ def files(tmp_path):
             az, el = predict_bearings(B, x, y, 0.1, h)
             obs = [
                 {"id": i + 1, "azimuth": float(a), "elevation": float(e)}
-                for i, (a, e) in enumerate(zip(az, el))
+                for i, (a, e) in enumerate(zip(az, el, strict=True))
             ]
             if k == 3:
                 obs = obs[:2]  # too few: invalid pose
@@ -66,9 +66,7 @@ def test_bearings_to_poses_round_trip(files, method, capsys):
     )
     assert rc == 0
     summary = json.loads(capsys.readouterr().out)
-    invalid = (
-        (4,) if method == "lookup" else (3, 4)
-    )  # Lookup also works from 2 beacons (eq. 13-17)
+    invalid = (4,) if method == "lookup" else (3, 4)  # Lookup also works from 2 beacons (eq. 13-17)
     assert summary["frames"] == 6 and summary["valid"] == 6 - len(invalid)
     recs = [json.loads(line) for line in out.read_text().splitlines()]
     assert [r["frame"] for r in recs] == list(range(6))
@@ -130,9 +128,7 @@ def test_cli_errors_exit_2_with_one_line(files, capsys):
         ]
     )
     err = capsys.readouterr().err
-    assert (
-        rc == 2 and err.count("\n") == 1 and "bad.jsonl:1" in err and "azimuth" in err
-    )
+    assert rc == 2 and err.count("\n") == 1 and "bad.jsonl:1" in err and "azimuth" in err
     assert not (d / "o.jsonl").exists()
     rc = main(
         [
@@ -206,12 +202,9 @@ def test_detections_with_camera_model_and_gravity(tmp_path, capsys):
         }
         for k, (u, v) in enumerate(uv)
     ]
-    tracks.append(
-        {"track": 9, "u": 10.0, "v": 10.0, "area": 3, "intensity": 50, "id": None}
-    )
+    tracks.append({"track": 9, "u": 10.0, "v": 10.0, "area": 3, "intensity": 50, "id": None})
     (tmp_path / "d.jsonl").write_text(
-        json.dumps({"frame": 0, "t": 0.0, "tracks": tracks, "gravity": list(-up)})
-        + "\n"
+        json.dumps({"frame": 0, "t": 0.0, "tracks": tracks, "gravity": list(-up)}) + "\n"
     )
     rc = main(
         [
@@ -228,9 +221,7 @@ def test_detections_with_camera_model_and_gravity(tmp_path, capsys):
     )
     assert rc == 0
     rec = json.loads((tmp_path / "p.jsonl").read_text())
-    assert (
-        math.hypot(rec["x"] - 1.2, rec["y"] - 1.6) < 1e-6 and abs(rec["z"] - 0.1) < 1e-6
-    )
+    assert math.hypot(rec["x"] - 1.2, rec["y"] - 1.6) < 1e-6 and abs(rec["z"] - 0.1) < 1e-6
     assert abs(wrap_h(rec["heading"] - 0.8)) < 1e-6
 
 

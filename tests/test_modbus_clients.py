@@ -75,22 +75,14 @@ def test_pymodbus_commissioning_round_trip(sim: Sim) -> None:
         assert not c.write_registers(HR["beacon_id"], values, device_id=dev).isError()
         st = c.read_input_registers(IR["status"], count=1, device_id=dev).registers[0]
         assert st & STATUS["staged_dirty"] and st & STATUS["unlocked"]
-        assert not c.write_register(
-            HR["command"], CMD["apply"], device_id=dev
-        ).isError()
+        assert not c.write_register(HR["command"], CMD["apply"], device_id=dev).isError()
         st = c.read_input_registers(IR["status"], count=1, device_id=dev).registers[0]
         assert not st & STATUS["staged_dirty"]
-        assert c.read_input_registers(
-            IR["apply_count"], count=1, device_id=dev
-        ).registers == [1]
+        assert c.read_input_registers(IR["apply_count"], count=1, device_id=dev).registers == [1]
         # save (re-locks), reboot needs the unlock again
         assert not c.write_register(HR["command"], CMD["save"], device_id=dev).isError()
-        assert c.read_holding_registers(
-            HR["unlock"], count=1, device_id=dev
-        ).registers == [0]
-        assert c.read_input_registers(
-            IR["config_seq"], count=1, device_id=dev
-        ).registers == [1]
+        assert c.read_holding_registers(HR["unlock"], count=1, device_id=dev).registers == [0]
+        assert c.read_input_registers(IR["config_seq"], count=1, device_id=dev).registers == [1]
         assert not c.write_register(HR["unlock"], UNLOCK_KEY, device_id=dev).isError()
         r = c.write_register(HR["command"], CMD["reboot"], device_id=dev)
         assert not r.isError()  # answered before the reboot
@@ -156,10 +148,7 @@ def mbpoll_read(sim: Sim, table: str, ref: int, count: int) -> list[int]:
     cmd = mbpoll_cmd() + ["-t", table, "-r", str(ref), "-c", str(count), sim.pty]
     r = subprocess.run(cmd, check=False, capture_output=True, text=True, timeout=30)
     assert r.returncode == 0, f"{' '.join(cmd)}: {r.stdout}{r.stderr}"
-    got = {
-        int(a): int(b)
-        for a, b in re.findall(r"^\[(\d+)\]:\s+(-?\d+)", r.stdout, re.MULTILINE)
-    }
+    got = {int(a): int(b) for a, b in re.findall(r"^\[(\d+)\]:\s+(-?\d+)", r.stdout, re.MULTILINE)}
     assert sorted(got) == list(range(ref, ref + count)), r.stdout
     return [got[k] & 0xFFFF for k in sorted(got)]
 

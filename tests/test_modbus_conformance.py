@@ -32,9 +32,7 @@ KINDS = ["beacon-sim", "beacon-avrsim"]
 
 
 @pytest.fixture(scope="module", params=KINDS)
-def sim(
-    request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory
-) -> Iterator[Sim]:
+def sim(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory) -> Iterator[Sim]:
     eeprom = tmp_path_factory.mktemp(request.param) / "eeprom.bin"
     s = start_sim(request.param, eeprom)
     try:
@@ -74,21 +72,15 @@ def test_unknown_function_is_exception_01(sim: Sim) -> None:
 def test_address_outside_the_map_is_exception_02(sim: Sim) -> None:
     end_cfg = registers.CONFIG_WORDS
     assert sim.transact(read_req(1, 3, end_cfg, 1)) == exception_frame(1, 3, 2)
-    assert sim.transact(read_req(1, 3, end_cfg - 1, 2)) == exception_frame(
-        1, 3, 2
-    )  # partly
+    assert sim.transact(read_req(1, 3, end_cfg - 1, 2)) == exception_frame(1, 3, 2)  # partly
     assert sim.transact(read_req(1, 3, 0x9000, 1)) == exception_frame(1, 3, 2)
     last_in = max(r.address + r.count for r in registers.INPUT.values())
     assert sim.transact(read_req(1, 4, last_in, 1)) == exception_frame(1, 4, 2)
     assert sim.transact(read_req(1, 4, last_in - 1, 2)) == exception_frame(1, 4, 2)
     assert sim.transact(write_single(1, 0x0050, 1)) == exception_frame(1, 6, 2)
-    assert sim.transact(write_multiple(1, end_cfg - 1, [1, 2])) == exception_frame(
-        1, 16, 2
-    )
+    assert sim.transact(write_multiple(1, end_cfg - 1, [1, 2])) == exception_frame(1, 16, 2)
     # half of the 3-register symbol_period
-    assert sim.transact(write_single(1, HR["symbol_period"] + 2, 0)) == exception_frame(
-        1, 6, 2
-    )
+    assert sim.transact(write_single(1, HR["symbol_period"] + 2, 0)) == exception_frame(1, 6, 2)
 
 
 def test_bad_quantity_or_byte_count_is_exception_03(sim: Sim) -> None:
@@ -99,15 +91,11 @@ def test_bad_quantity_or_byte_count_is_exception_03(sim: Sim) -> None:
     assert sim.transact(read_req(1, 3, 0xFFF0, 0)) == exception_frame(1, 3, 3)
     # FC 16: quantity 0, quantity 124 (> 123), byte count != 2 * quantity, data shorter than said
     assert sim.transact(frame(1, 16, u16(0), u16(0), 0)) == exception_frame(1, 16, 3)
-    assert sim.transact(frame(1, 16, u16(0), u16(124), 248, u16(1))) == exception_frame(
+    assert sim.transact(frame(1, 16, u16(0), u16(124), 248, u16(1))) == exception_frame(1, 16, 3)
+    assert sim.transact(frame(1, 16, u16(0), u16(1), 4, u16(5), u16(6))) == exception_frame(
         1, 16, 3
     )
-    assert sim.transact(
-        frame(1, 16, u16(0), u16(1), 4, u16(5), u16(6))
-    ) == exception_frame(1, 16, 3)
-    assert sim.transact(frame(1, 16, u16(0), u16(2), 4, u16(5))) == exception_frame(
-        1, 16, 3
-    )
+    assert sim.transact(frame(1, 16, u16(0), u16(2), 4, u16(5))) == exception_frame(1, 16, 3)
 
 
 def test_locked_commissioning_write_is_exception_01_and_changes_nothing(
@@ -115,19 +103,13 @@ def test_locked_commissioning_write_is_exception_01_and_changes_nothing(
 ) -> None:
     sim.transact(write_single(1, HR["unlock"], 0))  # make sure it is locked
     before = sim.read_hr("beacon_id")
-    assert sim.transact(write_single(1, HR["beacon_id"], 321)) == exception_frame(
-        1, 6, 1
-    )
-    assert sim.transact(
-        write_multiple(1, HR["beacon_id"], [321, 9])
-    ) == exception_frame(1, 16, 1)
+    assert sim.transact(write_single(1, HR["beacon_id"], 321)) == exception_frame(1, 6, 1)
+    assert sim.transact(write_multiple(1, HR["beacon_id"], [321, 9])) == exception_frame(1, 16, 1)
     assert sim.transact(write_single(1, HR["command"], 1)) == exception_frame(1, 6, 1)
     assert sim.read_hr("beacon_id") == before
     assert sim.read_ir("last_error") == registers.ENUMS["error"]["locked"]
     # wrong key: 03, still locked
-    assert sim.transact(
-        write_single(1, HR["unlock"], UNLOCK_KEY ^ 1)
-    ) == exception_frame(1, 6, 3)
+    assert sim.transact(write_single(1, HR["unlock"], UNLOCK_KEY ^ 1)) == exception_frame(1, 6, 3)
     assert sim.read_hr("unlock") == 0
 
 
@@ -136,9 +118,9 @@ def test_out_of_range_write_is_exception_03_and_stages_nothing(sim: Sim) -> None
     assert sim.transact(req) == req  # FC 06 response echoes the request
     good = sim.read_hr("beacon_id")
     # beacon_id ok, id_bits 17 out of range: the whole FC 16 is refused
-    assert sim.transact(
-        write_multiple(1, HR["beacon_id"], [good + 1, 17])
-    ) == exception_frame(1, 16, 3)
+    assert sim.transact(write_multiple(1, HR["beacon_id"], [good + 1, 17])) == exception_frame(
+        1, 16, 3
+    )
     assert sim.read_hr("beacon_id") == good
     assert sim.transact(write_single(1, HR["baud"], 193)) == exception_frame(1, 6, 3)
     assert sim.transact(write_single(1, HR["coding"], 8)) == exception_frame(1, 6, 3)
@@ -163,9 +145,7 @@ def test_intra_frame_gap_discards_the_frame(sim: Sim) -> None:
     below t3.5 it is one frame with a gap (frame_gap_count), above it two broken fragments
     (bus_comm_error_count). The exact t1.5/t3.5 boundaries are tested in modbus_rtu_test.c."""
     req = read_req(1, 3, 0, 1)
-    assert sim.transact(req)[:3] == bytes(
-        [1, 3, 2]
-    )  # control: in one piece it is answered
+    assert sim.transact(req)[:3] == bytes([1, 3, 2])  # control: in one piece it is answered
     for split, pause in ((1, 0.005), (3, 0.01), (6, 0.05)):
         before = sim.read_ir("frame_gap_count") + sim.read_ir("bus_comm_error_count")
         sim.drain()
@@ -189,14 +169,7 @@ def test_diagnostics_and_identification(sim: Sim) -> None:
     assert r == frame(1, 0x11, 2 + len(text), 0x52, 0xFF, text)
     r = sim.transact(frame(1, 0x2B, 0x0E, 0x01, 0x00))
     ver = b"%d.%d" % (registers.FW_VERSION_MAJOR, registers.FW_VERSION_MINOR)
-    objs = (
-        bytes([0, 7])
-        + b"ringdot"
-        + bytes([1, 6])
-        + b"beacon"
-        + bytes([2, len(ver)])
-        + ver
-    )
+    objs = bytes([0, 7]) + b"ringdot" + bytes([1, 6]) + b"beacon" + bytes([2, len(ver)]) + ver
     assert r == frame(1, 0x2B, 0x0E, 0x01, 0x82, 0x00, 0x00, 3, objs)
     # counters: 0x0B bus message count equals the input register (read after, +1 for the read)
     r = sim.transact(frame(1, 8, u16(0x0B), u16(0)))
@@ -207,9 +180,7 @@ def test_diagnostics_and_identification(sim: Sim) -> None:
 def test_listen_only_and_restart(sim: Sim) -> None:
     assert sim.expect_silence(frame(1, 8, u16(0x04), u16(0))) == b""
     assert sim.expect_silence(read_req(1, 3, 0, 1)) == b""
-    assert (
-        sim.expect_silence(frame(1, 8, u16(0x01), u16(0))) == b""
-    )  # restart: silent here
+    assert sim.expect_silence(frame(1, 8, u16(0x01), u16(0))) == b""  # restart: silent here
     r = sim.transact(read_req(1, 3, 0, 1))
     assert r[:3] == bytes([1, 3, 2])
     # the restart cleared the counters: 1 message before this read (the read itself)
@@ -259,12 +230,8 @@ def test_random_frames_no_hang_counters_consistent(sim: Sim) -> None:
     after = {k: sim.read_ir(k) for k in names}
     d = {k: (after[k] - before[k]) % 65536 for k in names}
     own = polls + len(names)  # requests of ours since `before` (at most)
-    assert (
-        len(names) <= d["server_message_count"] <= own
-    )  # no random frame reached this server
-    seen = (
-        d["bus_message_count"] - d["server_message_count"] + d["bus_comm_error_count"]
-    )
+    assert len(names) <= d["server_message_count"] <= own  # no random frame reached this server
+    seen = d["bus_message_count"] - d["server_message_count"] + d["bus_comm_error_count"]
     seen += d["bus_char_overrun_count"] + d["frame_gap_count"]
     assert 0 < seen <= n + own  # each frame the server saw is classified once
     assert d["bus_exception_count"] == 0
@@ -290,9 +257,7 @@ def test_ten_thousand_random_frames_then_commissioning(tmp_path: Path) -> None:
         body = bytearray(rng.randbytes(size))
         body[0] = rng.choice([0, 1, rng.randint(2, 247)])
         if body[0] in (0, 1) and size >= 4:
-            body[1] = rng.choice(
-                [3, 4, 8, 0x11, 0x2B, 0x41]
-            )  # read-like functions only
+            body[1] = rng.choice([3, 4, 8, 0x11, 0x2B, 0x41])  # read-like functions only
         if 4 <= size <= 256 and rng.random() < 0.5:
             c = crc16(bytes(body[:-2]))
             body[-2:] = bytes([c & 0xFF, c >> 8])
@@ -343,9 +308,7 @@ def test_ten_thousand_random_frames_then_commissioning(tmp_path: Path) -> None:
         if "=" in kv
     )
     assert header["id"] == "321"
-    assert (
-        header["fps_nominal"] == "100.99"
-    )  # the last marker (10099 centi-fps) was processed
+    assert header["fps_nominal"] == "100.99"  # the last marker (10099 centi-fps) was processed
 
 
 def hexs(data: bytes) -> str:
@@ -359,7 +322,10 @@ def test_intra_frame_gap_exact_timing_on_the_virtual_bus(tmp_path: Path) -> None
     applied, those split by 1.2 ms or 1.9 ms (between t1.5 and t3.5 = 2.0 ms) are discarded; a save
     at the end makes the outcome visible in the next boot's trace header."""
     t_char = 11 / 19200
-    hexs = lambda b: " ".join(f"{x:02x}" for x in b)
+
+    def hexs(b: bytes) -> str:
+        return " ".join(f"{x:02x}" for x in b)
+
     lines = [f"0.05 {hexs(write_single(1, HR['unlock'], UNLOCK_KEY))}"]
     cases = [  # (register, value, silence in s)
         ("fps_nominal", 2222, 0.0005),
@@ -373,9 +339,7 @@ def test_intra_frame_gap_exact_timing_on_the_virtual_bus(tmp_path: Path) -> None
         lines.append(f"{t:.7f} {hexs(f[:3])}")
         lines.append(f"{t + 3 * t_char + gap:.7f} {hexs(f[3:])}")
         t += 0.1
-    lines.append(
-        f"{t:.3f} {hexs(write_single(1, HR['command'], registers.COMMANDS['save']))}"
-    )
+    lines.append(f"{t:.3f} {hexs(write_single(1, HR['command'], registers.COMMANDS['save']))}")
     script = tmp_path / "gaps.bus"
     script.write_text("\n".join(lines) + "\n")
     eeprom = tmp_path / "e.eep"
@@ -413,9 +377,7 @@ def test_intra_frame_gap_exact_timing_on_the_virtual_bus(tmp_path: Path) -> None
         if "=" in kv
     )
     assert header["fps_nominal"] == "22.22"  # 0.5 ms: applied
-    assert header["id"] == str(
-        registers.HOLDING["beacon_id"].default
-    )  # 1.2 ms: discarded
+    assert header["id"] == str(registers.HOLDING["beacon_id"].default)  # 1.2 ms: discarded
     assert header["hf_half_period"] == "400"  # 1.9 ms: discarded
     assert header["carrier_n"] == "9"  # 0.2 ms: applied
 

@@ -55,20 +55,14 @@ def save_new(sim: Sim) -> bytes:
     """Unlock, stage NEW, save. Returns the reply to the save ('' if the power went)."""
     assert sim.transact(write_single(1, HR["unlock"], UNLOCK_KEY))[:2] == bytes([1, 6])
     values = [NEW[f] for f in FIELDS]
-    assert sim.transact(write_multiple(1, HR["beacon_id"], values))[:2] == bytes(
-        [1, 16]
-    )
+    assert sim.transact(write_multiple(1, HR["beacon_id"], values))[:2] == bytes([1, 16])
     try:
-        return sim.transact(
-            write_single(1, HR["command"], registers.COMMANDS["save"]), timeout=1
-        )
+        return sim.transact(write_single(1, HR["command"], registers.COMMANDS["save"]), timeout=1)
     except OSError:  # the pty went away with the process
         return b""
 
 
-def boot_and_read(
-    eeprom: Path, trace: Path
-) -> tuple[dict[str, int], dict[str, str], int]:
+def boot_and_read(eeprom: Path, trace: Path) -> tuple[dict[str, int], dict[str, str], int]:
     """Boot a copy of `eeprom`: the config read over Modbus, the trace header, the edge count."""
     sim = start_sim("beacon-sim", eeprom, ["--trace", str(trace)])
     try:
@@ -98,9 +92,7 @@ def as_trace_header(cfg: dict[str, int]) -> tuple[str, str, str]:
 def test_powercut_after_every_write_of_a_save(tmp_path: Path, start: str) -> None:
     base = tmp_path / "base.eep"
     seed(base, OLD)
-    if (
-        start == "two_copies"
-    ):  # save OLD once more: now the save overwrites an older valid copy
+    if start == "two_copies":  # save OLD once more: now the save overwrites an older valid copy
         sim = start_sim("beacon-sim", base)
         try:
             wait_ready(sim)
@@ -120,9 +112,7 @@ def test_powercut_after_every_write_of_a_save(tmp_path: Path, start: str) -> Non
         try:
             wait_ready(sim)
             reply = save_new(sim)
-            completed = reply == write_single(
-                1, HR["command"], registers.COMMANDS["save"]
-            )
+            completed = reply == write_single(1, HR["command"], registers.COMMANDS["save"])
             if not completed:
                 sim.proc.wait(timeout=10)
                 assert sim.proc.returncode == POWERCUT_EXIT, reply.hex()
@@ -164,9 +154,7 @@ def test_interrupted_then_repeated_save_keeps_working(tmp_path: Path) -> None:
     try:
         wait_ready(sim)
         assert {f: sim.read_hr(f) for f in FIELDS} == OLD
-        assert save_new(sim) == write_single(
-            1, HR["command"], registers.COMMANDS["save"]
-        )
+        assert save_new(sim) == write_single(1, HR["command"], registers.COMMANDS["save"])
         assert sim.read_ir("config_seq") == 2
     finally:
         sim.close()
@@ -184,9 +172,7 @@ def test_eeprom_layout_is_the_one_spec_describes(tmp_path: Path) -> None:
     try:
         wait_ready(sim)
         for _ in range(2):
-            assert save_new(sim) == write_single(
-                1, HR["command"], registers.COMMANDS["save"]
-            )
+            assert save_new(sim) == write_single(1, HR["command"], registers.COMMANDS["save"])
     finally:
         sim.close()
     image = eep.read_bytes()
@@ -194,16 +180,10 @@ def test_eeprom_layout_is_the_one_spec_describes(tmp_path: Path) -> None:
     seqs = {}
     for base in (0, 64):
         copy = image[base : base + 5 + 2 * words + 2]
-        assert (
-            copy[0] == 0xA5
-            and copy[1] == registers.LAYOUT_VERSION
-            and copy[4] == 2 * words
-        )
+        assert copy[0] == 0xA5 and copy[1] == registers.LAYOUT_VERSION and copy[4] == 2 * words
         crc = crc16(copy[: 5 + 2 * words])
         assert copy[5 + 2 * words :] == bytes([crc & 0xFF, crc >> 8])
-        payload = [
-            int.from_bytes(copy[5 + 2 * i : 7 + 2 * i], "big") for i in range(words)
-        ]
+        payload = [int.from_bytes(copy[5 + 2 * i : 7 + 2 * i], "big") for i in range(words)]
         for name in FIELDS:
             assert payload[HR[name]] == NEW[name]
         seqs[base] = int.from_bytes(copy[2:4], "big")

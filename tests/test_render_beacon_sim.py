@@ -33,9 +33,7 @@ def _beacon_sim() -> Path:
             check=False,
         )
     if not (BEACON_SIM.exists() and os.access(BEACON_SIM, os.X_OK)):
-        pytest.fail(
-            f"{BEACON_SIM} is missing and could not be built (make -C firmware)"
-        )
+        pytest.fail(f"{BEACON_SIM} is missing and could not be built (make -C firmware)")
     return BEACON_SIM
 
 
@@ -79,12 +77,7 @@ def test_beacon_sim_traces_render_like_the_python_encoders(tmp_path):
             cmd += ["--set", f"{key}={val}"]
         subprocess.run(cmd, check=True, capture_output=True, timeout=60)
     cam = equidistant(320, 256, 185.0, fps=30.0, exposure_s=5e-4)
-    traj = (
-        PathBuilder(0.0, 0.0, z=0.3)
-        .straight(0.5, speed=1.0)
-        .turn(0.6, radius=0.5)
-        .build()
-    )
+    traj = PathBuilder(0.0, 0.0, z=0.3).straight(0.5, speed=1.0).turn(0.6, radius=0.5).build()
     save_site(site, tmp_path / "site.yaml")
     save_camera(cam, tmp_path / "camera.yaml")
     save_trajectory(traj, tmp_path / "traj.csv")
@@ -109,18 +102,11 @@ def test_beacon_sim_traces_render_like_the_python_encoders(tmp_path):
     video = read_video(tmp_path / "v.mkv")
     assert len(video) == 30
 
-    r = Renderer(
-        site, cam, traj, encoder_sources(site), gain=400.0, seed=9, duration=1.0
-    )
+    r = Renderer(site, cam, traj, encoder_sources(site), gain=400.0, seed=9, duration=1.0)
     expected = [img for _, _, img in r.frames()]
     diff = np.array(
-        [
-            np.abs(a.astype(int) - b.astype(int)).max()
-            for a, b in zip(video, expected, strict=True)
-        ]
+        [np.abs(a.astype(int) - b.astype(int)).max() for a, b in zip(video, expected, strict=True)]
     )
-    assert (
-        diff.max() <= 1
-    )  # identical edges; only float rounding at a pixel's .5 may differ
+    assert diff.max() <= 1  # identical edges; only float rounding at a pixel's .5 may differ
     sums = np.array([float(img.sum()) for img in video])
     assert sums.max() > 1.2 * sums.min()  # the beacons really blink

@@ -26,9 +26,7 @@ def test_calibrate_realtime_trace_camera_2997_fps(tmp_path):
     with Simulator("beacon-sim", tmp_path / "cal.eep", trace=trace) as sim:
         with BeaconClient(sim.port) as c:
             before = c.read_many_raw(["coding", "symbol_period", "id_bits", "header"])
-        m = spb.packet_symbols(
-            before["id_bits"], "long" if before["header"] == 0 else "short"
-        )
+        m = spb.packet_symbols(before["id_bits"], "long" if before["header"] == 0 else "short")
         t_b = before["symbol_period"] / 65536.0 / regmap.CLOCK_HZ
         assert (
             abs(spb.expected_protocol_spb(1 / cam_fps, t_b, m) - target) > tol
@@ -70,8 +68,5 @@ def test_calibrate_realtime_trace_camera_2997_fps(tmp_path):
             weights=(7.0, 1.0), noise_sigma=2.0, rng=1,
         )  # fmt: skip
         header = str(config["header"])
-        ids = {
-            d.id
-            for d in decode_samples("rupsook", int(config["id_bits"]), x, header=header)
-        }
+        ids = {d.id for d in decode_samples("rupsook", int(config["id_bits"]), x, header=header)}
         assert ids == {int(config["beacon_id"])}

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from ringdot.analysis.rupsook import (
     design,
     pattern_spb_from_protocol,

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from ringdot.analysis.ufsook import ber_table, ber_with_noise, closed_form
 from ringdot.errors import RingdotError
 

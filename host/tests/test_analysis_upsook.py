@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from ringdot.analysis.upsook import outage, unsafe_widths
 from ringdot.errors import RingdotError
 from ringdot.protocol import EdgeTrace, Timing, decode_samples, encode

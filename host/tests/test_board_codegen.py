@@ -6,7 +6,6 @@ import copy
 
 import pytest
 import yaml
-
 from ringdot.codegen import repo_root
 from ringdot.codegen.board import SOURCE, TARGET, load_board, outputs, parse_board, render_header
 from ringdot.errors import FormatError

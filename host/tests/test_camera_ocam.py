@@ -6,7 +6,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from ringdot.camera import OcamModel, load, read_calib_results
 from ringdot.errors import FormatError
 

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from ringdot.camera import level_rays, tilt_rotation
 from ringdot.sim.trajectory import Pose
 

@@ -6,7 +6,6 @@ import os
 import stat
 
 import pytest
-
 from ringdot.fileio import atomic_output, commit, temp_beside, write_text
 
 

@@ -9,7 +9,6 @@ import sys
 from pathlib import Path
 
 import pytest
-
 from ringdot.device.flash import flash_firmware, load_firmware
 from ringdot.device.intel_hex import HexImage, check_application, parse_hex
 from ringdot.errors import DeviceError, FormatError

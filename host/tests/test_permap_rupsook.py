@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from ringdot.analysis.rupsook import design
 from ringdot.errors import RingdotError
 from ringdot.sim.permap import parse_range, per_map

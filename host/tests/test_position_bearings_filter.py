@@ -5,7 +5,6 @@ import math
 
 import numpy as np
 import pytest
-
 from ringdot.errors import FormatError
 from ringdot.position import (
     FilterConfig,

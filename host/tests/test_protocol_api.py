@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import numpy as np
-
 import ringdot.protocol as P
 from ringdot.analysis.rupsook import design, timing_for
 from ringdot.sampling import sample

@@ -6,7 +6,6 @@ import json
 
 import numpy as np
 import pytest
-
 from ringdot.analysis.rupsook import timing_for
 from ringdot.cli.main import main
 from ringdot.protocol import EdgeTrace, encode, read_trace, write_samples

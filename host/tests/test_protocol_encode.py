@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from ringdot.analysis.rupsook import timing_for
 from ringdot.errors import RingdotError
 from ringdot.protocol import (

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from ringdot.protocol import decode_samples
 
 N = 100_000

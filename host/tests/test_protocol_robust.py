@@ -4,9 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from test_protocol_roundtrip import simulate  # same directory (pytest rootdir import)
-
 from ringdot.protocol import decode_samples
+from test_protocol_roundtrip import simulate  # same directory (pytest rootdir import)
 
 CODINGS = ["rupsook", "tupsook", "upsook", "ufsook", "lookup"]
 

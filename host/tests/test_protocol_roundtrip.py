@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from ringdot.analysis.rupsook import timing_for
 from ringdot.protocol import EdgeTrace, decode_samples, default_timing, encode, make_decoder
 from ringdot.protocol.lookup import is_valid_id

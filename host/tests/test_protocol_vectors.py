@@ -6,7 +6,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from ringdot.codegen import repo_root
 from ringdot.codegen.vectors import cases, outputs
 from ringdot.protocol import Timing, encode, packet_edges

@@ -7,7 +7,6 @@ import subprocess
 from pathlib import Path
 
 import pytest
-
 from ringdot import registers
 from ringdot.codegen import registers as gen
 from ringdot.codegen import repo_root

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from ringdot.camera import equidistant
 from ringdot.sim.render import Renderer, SteadySource
 from ringdot.sim.scene import Hidden, Mirror, Occluder

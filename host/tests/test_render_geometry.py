@@ -6,7 +6,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from ringdot.camera import equidistant, load
 from ringdot.sim.render import Renderer, SteadySource
 from ringdot.sim.trajectory import PathBuilder, Trajectory, rotation_world_from_camera

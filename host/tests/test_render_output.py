@@ -7,7 +7,6 @@ import os
 
 import numpy as np
 import pytest
-
 from ringdot.camera import equidistant, save_camera
 from ringdot.cli.main import main
 from ringdot.errors import RingdotError

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from ringdot.camera import equidistant
 from ringdot.protocol import default_timing, encode
 from ringdot.protocol.trace import EdgeTrace

@@ -6,7 +6,6 @@ import math
 
 import numpy as np
 import pytest
-
 from ringdot.errors import FormatError
 from ringdot.sim.trajectory import (
     PathBuilder,

@@ -8,7 +8,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-
 from ringdot.errors import FormatError, RingdotError
 from ringdot.site import Geometry, load_site, save_site, site_from_dict
 

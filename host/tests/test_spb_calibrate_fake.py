@@ -15,7 +15,6 @@ import pytest
 sys.path.insert(0, str(Path(__file__).parent))
 
 from beacon_fake import FakeBeacon  # noqa: E402
-
 from ringdot import registers as regmap  # noqa: E402
 from ringdot.cli.main import main  # noqa: E402
 from ringdot.device import spb  # noqa: E402

@@ -13,7 +13,6 @@ import math
 
 import numpy as np
 import pytest
-
 from ringdot import sampling
 from ringdot.device import spb
 from ringdot.protocol import encode

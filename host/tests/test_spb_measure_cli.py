@@ -8,7 +8,6 @@ import math
 import cv2
 import numpy as np
 import pytest
-
 from ringdot import sampling
 from ringdot.cli.main import main
 from ringdot.device import spb

@@ -12,7 +12,6 @@ from dataclasses import dataclass
 from types import SimpleNamespace
 
 import pytest
-
 from ringdot.vision.detector import Blob
 from ringdot.vision.identifier import CodingGroup, Identifier, IdentifierConfig, PrefixDatabase
 from ringdot.vision.pipeline import groups_from_site
@@ -189,7 +188,6 @@ def test_inconsistent_track_loses_a_shared_id() -> None:
 
 def test_dropped_frame_resets_decoders_but_keeps_ids() -> None:
     import numpy as np
-
     from ringdot.vision.pipeline import Pipeline
 
     g = CodingGroup("rupsook", 4, "long", "ring", frozenset([0b1010, 0b0110]))

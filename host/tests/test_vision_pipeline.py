@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import cv2
 import numpy as np
-
 from ringdot.vision.detector import DetectorConfig
 from ringdot.vision.identifier import CodingGroup, IdentifierConfig
 from ringdot.vision.pipeline import Pipeline

@@ -7,7 +7,6 @@ import json
 import cv2
 import numpy as np
 import pytest
-
 from ringdot.errors import FormatError, RingdotError
 from ringdot.vision.detections import (
     DetectionsWriter,

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from ringdot.vision.detector import Blob
 from ringdot.vision.kalman import ConstantVelocityKalman
 from ringdot.vision.tracker import Tracker, TrackerConfig
