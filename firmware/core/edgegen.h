@@ -2,7 +2,7 @@
  *
  * For symbol k with c_k chips, in Q16 ticks (P = symbol period):
  *     S_k = k P,   t(k, i) = S_k + floor(i P / c_k),   tick(k, i) = floor(t(k, i) / 65536)
- * HF symbols toggle at floor(S_k / 65536) + j H while that is below floor(S_{k+1} / 65536).
+ * HF symbols toggle at floor(S_k / 65536) + j H while that plus H is at most floor(S_{k+1} / 65536).
  *
  * The generator keeps S_k as whole ticks (uint32, wrapping like the timer) plus a 16-bit fraction,
  * and adds P to it exactly at each symbol, so nothing is rounded and nothing accumulates. Chip
