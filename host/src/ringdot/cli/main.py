@@ -16,6 +16,7 @@ from typing import Any
 
 from ringdot import __version__
 from ringdot.errors import RingdotError
+from ringdot.jsonable import jsonable
 
 EXIT_BAD_INPUT = 2
 
@@ -86,25 +87,7 @@ def build_parser() -> _Parser:
 
 def print_json(obj: Any) -> None:
     """Machine output for ``--json``: one JSON document on stdout (NaN becomes null)."""
-    print(json.dumps(_clean(obj), indent=None, separators=(",", ":")))
-
-
-def _clean(obj: Any) -> Any:
-    import math
-
-    import numpy as np
-
-    if isinstance(obj, dict):
-        return {str(k): _clean(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_clean(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return _clean(obj.tolist())
-    if isinstance(obj, np.generic):
-        obj = obj.item()
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    return obj
+    print(json.dumps(jsonable(obj), indent=None, separators=(",", ":")))
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -26,6 +26,7 @@ import numpy as np
 
 from ringdot.demo.localizer import FrameResult
 from ringdot.fileio import atomic_output, write_text
+from ringdot.jsonable import jsonable
 from ringdot.sim.render import FrameTruth
 
 MATCH_PX = 15.0
@@ -284,21 +285,6 @@ def summary_table(s: Mapping[str, Any]) -> str:
 
 
 # ------------------------------------------------------------------------------------- pictures
-def jsonable(obj: Any) -> Any:
-    """``obj`` with numpy scalars/arrays as Python numbers/lists and NaN/inf as None."""
-    if isinstance(obj, Mapping):
-        return {str(k): jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [jsonable(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return jsonable(obj.tolist())
-    if isinstance(obj, np.generic):
-        obj = obj.item()
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    return obj
-
-
 def write_json(path: Path, obj: Any) -> None:
     """Write ``obj`` as indented JSON atomically."""
     write_text(path, json.dumps(jsonable(obj), indent=2) + "\n")

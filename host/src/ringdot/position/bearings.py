@@ -37,6 +37,7 @@ import numpy as np
 from ringdot.camera.tilt import tilt_rotation
 from ringdot.errors import FormatError
 from ringdot.fileio import atomic_output
+from ringdot.jsonable import jsonable
 
 from .angles import wrap
 
@@ -166,7 +167,7 @@ def write_jsonl_atomic(path: str | Path, records: Iterable[dict[str, Any]]) -> N
     """Write JSON lines to ``path`` via a temporary file in the same directory and a rename."""
     with atomic_output(path) as tmp, open(tmp, "w", encoding="utf-8") as fh:
         for rec in records:
-            fh.write(json.dumps(_clean(rec), separators=(",", ":")) + "\n")
+            fh.write(json.dumps(jsonable(rec), separators=(",", ":")) + "\n")
 
 
 def write_bearings(path: str | Path, frames: Iterable[BearingsFrame]) -> None:
@@ -177,17 +178,3 @@ def write_bearings(path: str | Path, frames: Iterable[BearingsFrame]) -> None:
 def write_poses(path: str | Path, records: Iterable[dict[str, Any]]) -> None:
     """Write poses JSONL records (from :meth:`Pose.to_record`) atomically; NaN becomes null."""
     write_jsonl_atomic(path, records)
-
-
-def _clean(obj: Any) -> Any:
-    if isinstance(obj, dict):
-        return {str(k): _clean(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_clean(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return _clean(obj.tolist())
-    if isinstance(obj, np.generic):
-        obj = obj.item()
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    return obj
