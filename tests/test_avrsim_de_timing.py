@@ -86,13 +86,16 @@ def test_driver_enable_brackets_every_reply(tmp_path, baud, parity, char_bits):
             current = []
         current.append(cur)
     frames.append(current)
+    # Modbus serial line spec: t1.5 is 1.5 characters, fixed at 750 us above 19200 Bd
+    t15 = 750_000 if baud > 19200 else 1.5 * char_bits * bit_ns
     for frame in frames:
         first_start, last_end = frame[0][0], frame[-1][1]
         # UBRR rounding makes the real rate up to 2.1 % fast (117647 Bd for 115200)
         assert last_end - first_start >= len(frame) * char_bits * bit_ns * 0.978
-        # inside a frame the characters follow each other without a gap of 1.5 characters
+        # inside a frame the characters follow each other without a gap of t1.5 (the TX
+        # interrupt can wait behind an LED compare interrupt at a packet boundary)
         for a, b in pairwise(frame):
-            assert b[0] - a[1] < 1.5 * char_bits * bit_ns
+            assert b[0] - a[1] < t15
         rises = [t for t, v in de if v == 1 and t <= first_start]
         assert rises, "DE not asserted before the first start bit"
         rise = rises[-1]
@@ -104,6 +107,5 @@ def test_driver_enable_brackets_every_reply(tmp_path, baud, parity, char_bits):
         # 750 us above 19200 Bd), so a master that keeps the required t3.5 silence never meets a
         # driving beacon (the release waits for the transmit-complete interrupt, which the LED
         # compare interrupts can delay by up to ~1500 cycles)
-        t15 = 750_000 if baud > 19200 else 1.5 * char_bits * bit_ns
         assert fall - last_end < t15
         assert first_start - rise < 100_000  # and asserted just before sending
