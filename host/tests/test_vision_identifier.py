@@ -275,3 +275,121 @@ def test_config_errors() -> None:
         IdentifierConfig(confirm_packets=0)
     with pytest.raises(RingdotError):
         Identifier([], decoder_factory=ScriptedDecoder)
+
+
+# -- prefix rule (2^k >= N * 2^margin) and decoder warm-up ----------------------------------------
+
+DEMO_IDS = [23, 57, 88, 121, 150, 199, 236, 271, 310, 347, 402, 466]  # the demo site, 9 bits
+
+
+def test_prefix_bits_needed_follows_the_site_size() -> None:
+    from ringdot.errors import RingdotError
+    from ringdot.vision.identifier import prefix_bits_needed
+
+    assert prefix_bits_needed(12, 3) == 7  # 2^7 = 128 >= 12 * 8 = 96 > 2^6
+    assert prefix_bits_needed(12, 2) == 6 and prefix_bits_needed(12) == 6
+    assert prefix_bits_needed(16, 3) == 7  # 2^7 == 16 * 8 exactly is enough
+    assert prefix_bits_needed(17, 3) == 8
+    assert prefix_bits_needed(8, 2) == 5 and prefix_bits_needed(1, 2) == 2
+    assert prefix_bits_needed(1, 0) == 1
+    with pytest.raises(RingdotError):
+        prefix_bits_needed(0)
+    with pytest.raises(RingdotError):
+        IdentifierConfig(prefix_margin_bits=-1)
+
+
+def test_derived_prefix_length_with_twelve_ids_and_margin_three() -> None:
+    ident = make(DEMO_IDS, bits=9, prefix_margin_bits=3)
+    assert list(ident.prefix_bits.values()) == [7]
+    # 271 = 100001111: "1000" is already unique among the 12 IDs, but only 7 bits may name it.
+    n = feed(ident, symbols(271, 9)[:7])  # header + 6 bits
+    assert PrefixDatabase(DEMO_IDS, 9).unique([1, 0, 0, 0]) == 271
+    assert ident.id_of(0) is None
+    feed(ident, symbols(271, 9)[7:8], start=n)  # 7th bit
+    assert ident.id_of(0) == 271 and ident.states[0].source == "prefix"
+    assert list(make(DEMO_IDS, bits=9).prefix_bits.values()) == [6]  # default margin 2
+
+
+def test_explicit_min_prefix_bits_replaces_the_derived_value() -> None:
+    ident = make(DEMO_IDS, bits=9, min_prefix_bits=4, prefix_margin_bits=3)
+    assert list(ident.prefix_bits.values()) == [4]
+    feed(ident, symbols(271, 9)[:5])
+    assert ident.id_of(0) == 271
+
+
+def test_a_dense_site_identifies_from_full_packets_only() -> None:
+    ids = list(range(0, 16, 1))[:12]  # 12 of 16 4-bit IDs: 2^4 < 12 * 4
+    ident = make(ids, bits=4)
+    assert list(ident.prefix_bits.values()) == [6]
+    n = feed(ident, symbols(0b1010, 4)[:-1])  # every bit but the last
+    assert ident.id_of(0) is None
+    feed(ident, symbols(0b1010, 4)[-1:], start=n)
+    assert ident.id_of(0) == 0b1010 and ident.states[0].source == "packet"
+
+
+class WarmingDecoder(ScriptedDecoder):
+    """A scripted decoder that reports its own warm-up and header position, as RUPSOOK does."""
+
+    warmup_samples = 4
+
+    def push(self, x: float) -> list[Det]:
+        if x == 500:
+            self.head = self.n
+        return super().push(x)
+
+    def header_start(self) -> int | None:
+        return None if self.partial is None else self.head
+
+    def reset(self) -> None:
+        super().reset()
+        self.n = 0
+
+
+def test_warm_up_default_depends_on_the_decoder_and_an_explicit_one_counts_the_header_run() -> None:
+    from ringdot.errors import RingdotError
+    from ringdot.vision.identifier import DEFAULT_WARMUP_SAMPLES
+
+    g = CodingGroup("rupsook", 4, "long", "ring", frozenset([0b1010, 0b0110, 0b0111]))
+
+    def ident_with(factory, **cfg) -> Identifier:
+        return Identifier([g], IdentifierConfig(min_prefix_bits=2, **cfg), decoder_factory=factory)
+
+    # A decoder that handles its own warm-up reports no header before it: nothing is added.
+    ident = ident_with(WarmingDecoder)
+    feed(ident, symbols(0b1010, 4)[:3])
+    assert ident.id_of(0) == 0b1010 and ident.states[0].source == "prefix"
+    # Other decoders: a packet must start DEFAULT_WARMUP_SAMPLES samples after creation.
+    ident = ident_with(ScriptedDecoder)
+    n = feed(ident, [0] * (DEFAULT_WARMUP_SAMPLES - 1) + symbols(0b1010, 4)[:3])
+    assert ident.id_of(0) is None
+    feed(ident, [0] + symbols(0b1010, 4)[:3], start=n)
+    assert ident.id_of(0) == 0b1010
+    # Explicit: the header run itself must start at sample n or later (decoder.header_start()).
+    ident = ident_with(WarmingDecoder, warmup_samples=4)
+    n = feed(ident, [0, 0, 0] + symbols(0b1010, 4)[:3])  # header at index 3
+    assert ident.id_of(0) is None
+    feed(ident, symbols(0b1010, 4)[3:] + symbols(0b1010, 4)[:1], start=n)  # the full packet
+    assert ident.id_of(0) == 0b1010 and ident.states[0].source == "packet"
+    ident = ident_with(WarmingDecoder, warmup_samples=4)
+    feed(ident, [0, 0, 0, 0] + symbols(0b1010, 4)[:3])  # header at index 4
+    assert ident.id_of(0) == 0b1010 and ident.states[0].source == "prefix"
+    with pytest.raises(RingdotError):
+        IdentifierConfig(warmup_samples=-1)
+
+
+def test_mirror_track_start_gives_no_provisional_id_with_the_real_decoder() -> None:
+    """The demo's track 31 (mirror image of beacon 88): its first intensities made RUPSOOK report a
+    false header before its threshold window was full, and the bits after it (1000) were unique to
+    271. Even with the lax rules of the time (2 bits, no warm-up) no ID may follow."""
+    from ringdot.protocol import make_decoder
+
+    samples = [754, 1081, 926, 951, 2766, 2562, 2761, 2625, 991, 1024, 2819]
+    g = CodingGroup("rupsook", 9, "long", "ring_dot", frozenset(DEMO_IDS))
+    for cfg in (IdentifierConfig(min_prefix_bits=2, warmup_samples=0), IdentifierConfig()):
+        ident = Identifier([g], cfg, decoder_factory=make_decoder)
+        for f, x in enumerate(samples):
+            tr = SimpleNamespace(track_id=31, blob=blob_of(x))
+            ident.update(138 + f, (138 + f) / 30, [tr])
+            assert ident.id_of(31) is None
+        assert ident.states[31].decoders[g.key].decoder.partial_bits() is None
+        assert ident.counts()["prefix"] == 0

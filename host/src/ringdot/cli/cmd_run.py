@@ -49,7 +49,8 @@ def register(reg: Any) -> None:
     p.add_argument(
         "--min-prefix-bits",
         type=int,
-        help="bits of a unique ID prefix for a provisional identification (default 2)",
+        help="bits of a unique ID prefix for a provisional identification (default: "
+        "derived from the site, 2^k >= 4 * number of IDs)",
     )
     p.add_argument(
         "--min-beacons",

@@ -31,7 +31,6 @@ from ringdot.progress import bar
 from ringdot.protocol.trace import EdgeTrace, read_trace
 from ringdot.sim.render import FrameTruth, Renderer
 from ringdot.vision.detector import DetectorConfig
-from ringdot.vision.identifier import IdentifierConfig
 
 REPO_ROOT = Path(__file__).resolve().parents[4]
 BEACON_SIM_ENV = "RINGDOT_BEACON_SIM"
@@ -113,10 +112,6 @@ def demo_config(scenario: Scenario) -> LocalizerConfig:
     - binarisation level Q = 30 DN (default 40): 24 DN above the black level is still > 10 sigma
       of the blurred read noise, and it keeps the dot-only (Y) frames of the far beacons near the
       horizon above the threshold, so their tracks and decoders do not restart;
-    - a provisional (prefix) identification needs 5 bits (default 2): with 12 of 512 IDs in use
-      a 3-4 bit prefix is already unique, and a false header in the first packet of a new track
-      (the track of a mirror image that starts mid-packet, say) would then name it at once;
-      5 bits cost about 0.15 s of latency on average;
     - a fix needs 4 named beacons, so that RBL always has one to spare for outlier rejection
       (with 3 every observation is an inlier, whatever its error);
     - a pose filter whose measurement noise matches single-frame RBL at this resolution
@@ -125,7 +120,6 @@ def demo_config(scenario: Scenario) -> LocalizerConfig:
     """
     return LocalizerConfig(
         detector=DetectorConfig(threshold=30.0),
-        identifier=IdentifierConfig(min_prefix_bits=5),
         min_beacons=4,
         filter=FilterConfig(accel_std=2.0, position_std=0.01, heading_std=math.radians(0.3)),
     )

@@ -165,10 +165,15 @@ class RupsookDecoder:
 
     Threshold: fixed ``threshold`` Q, or adaptive Q0(k) = (max + min)/2 over the last ``window``
     samples (eq. 5.18–5.20); a sample is H when x ≥ Q (and the window's max − min exceeds
-    ``min_swing``). Runs: 1–2 → one symbol, 3–4 → two, ≥ 5 H → header (reported at the fifth
-    sample), ≥ 5 L → break (R1–R3). Framing: header, L, B Manchester pairs (eq. 5.1), [L], next
-    header; ``confirm`` consecutive identical packets whose sample lengths differ by at most
-    ``max_length_jitter``.
+    ``min_swing``). Warm-up: W is chosen so that a full window holds both an L and an H sample
+    (§5.2); a window of fewer samples may hold one level only, and its midpoint then splits that
+    level's noise (the first samples of a new track could chain into a false ≥ 5 H header). So the
+    first W − 1 samples after creation or :meth:`reset` are held back and classified together with
+    sample W − 1, all against Q0(W − 1), the threshold of the first full window (which contains
+    them); nothing is decided before. Runs: 1–2 → one symbol, 3–4 → two, ≥ 5 H → header
+    (reported at the fifth sample), ≥ 5 L → break (R1–R3). Framing: header, L, B Manchester pairs
+    (eq. 5.1), [L], next header; ``confirm`` consecutive identical packets whose sample lengths
+    differ by at most ``max_length_jitter``.
     """
 
     def __init__(
@@ -198,23 +203,44 @@ class RupsookDecoder:
     def reset(self) -> None:
         self.index = 0
         self.window.clear()
+        self.held: list[float] = []
+        """Warm-up samples not classified yet (the window is not full)."""
         self.run_level = -1
         self.run_len = 0
         self.framer.reset()
 
-    def level(self, x: float) -> int:
-        if self.threshold is not None:
-            return 1 if x >= self.threshold else 0
-        self.window.push(x)
-        lo, hi = self.window.range()
+    @property
+    def warmup_samples(self) -> int:
+        """Samples after creation or :meth:`reset` before the first level decision: W − 1 with the
+        adaptive threshold, 0 with a fixed one. A header is reported no earlier than this."""
+        return 0 if self.threshold is not None else self.window.size - 1
+
+    def _is_high(self, x: float, lo: float, hi: float) -> int:
         if hi - lo <= self.min_swing:
             return 0
-        return 1 if x >= (hi + lo) / 2 else 0
+        return 1 if x >= (hi + lo) / 2 else 0  # eq. 5.20
 
     def push(self, x: float) -> list[Detection]:
+        if self.threshold is not None:
+            return self._step(1 if x >= self.threshold else 0)
+        win = self.window
+        win.push(x)
+        if len(win.buf) < win.size:  # warm-up: no valid Q0 yet (eq. 5.18–5.19 need W samples)
+            self.held.append(x)
+            return []
+        lo, hi = win.range()
+        out: list[Detection] = []
+        if self.held:
+            for h in self.held:
+                out += self._step(self._is_high(h, lo, hi))
+            self.held = []
+        out += self._step(self._is_high(x, lo, hi))
+        return out
+
+    def _step(self, lev: int) -> list[Detection]:
+        """Advance the run machine (R1–R3) by one classified sample."""
         i = self.index
         self.index += 1
-        lev = self.level(x)
         out: list[Detection] = []
         fr = self.framer
         if lev == self.run_level:
@@ -233,6 +259,13 @@ class RupsookDecoder:
 
     def partial_bits(self) -> list[int] | None:
         return self.framer.partial_bits()
+
+    def header_start(self) -> int | None:
+        """Index of the first sample of the ≥ 5 H run (the header) that began the packet now being
+        received, or None before the first header."""
+        if self.framer.seg is None:
+            return None
+        return self.framer.head_at - (_HEAD_RUN - 1)
 
 
 def decode_rupsook_batch(
@@ -272,11 +305,13 @@ def decode_rupsook_batch(
         w = int(window)
         if w < 1:
             raise RingdotError(f"window must be a positive integer, got {window!r}")
-        padded = np.concatenate([np.full(w - 1, x[0]), x])
-        view = sliding_window_view(padded, w)
-        hi = view.max(axis=1)
-        lo = view.min(axis=1)
-        lev = (x >= (hi + lo) / 2) & ((hi - lo) > min_swing)
+        if n < w:  # still in the warm-up: nothing is classified (see RupsookDecoder)
+            return ([], []) if with_segments else []
+        view = sliding_window_view(x, w)
+        # the first W − 1 samples use the first full window's range (warm-up)
+        hi = np.concatenate([np.full(w - 1, view[0].max()), view.max(axis=1)])
+        lo = np.concatenate([np.full(w - 1, view[0].min()), view.min(axis=1)])
+        lev = (x >= (hi + lo) / 2) & ((hi - lo) > min_swing)  # eq. 5.18–5.20
     lev = lev.astype(np.int8)
     # runs
     starts = np.flatnonzero(np.concatenate([[1], np.diff(lev) != 0]))

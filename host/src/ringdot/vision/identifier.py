@@ -20,10 +20,26 @@ Identification:
 
 - **full packet**: the decoder reports an ID; IDs that are not in the site are counted and ignored.
 - **prefix**: as soon as the bits received after a header (``decoder.partial_bits()``) are the
-  leading bits of exactly one known ID (and at least ``min_prefix_bits`` long), the track is
-  identified provisionally; the prefix database is a table per prefix length of prefix value -> IDs,
-  built once from the site. Prefixes of a packet that began while the decoder was warming up
-  (``warmup_samples``) are not used, nor (by default) any prefix when the site mixes codings.
+  leading bits of exactly one known ID, and there are enough of them that the match is unlikely to
+  be a coincidence, the track is identified provisionally; the prefix database is a table per
+  prefix length of prefix value -> IDs, built once from the site. A prefix has no framing check:
+  after a false header (noise, a reflection, a track that starts mid-packet) its bits are random,
+  and k random bits are the prefix of one of N known IDs with probability ≤ N · 2^-k. So a prefix
+  names an ID only when 2^k ≥ N · 2^margin, i.e. k ≥ ⌈log2 N + margin⌉ (N: IDs of that coding
+  group in the site; margin ``prefix_margin_bits``, default 2: at most 1 in 4 false headers
+  becomes a false provisional ID, which the next full packet corrects, whatever the site size).
+  Examples with margin 2: 12 IDs → k ≥ 6 (margin 3: 7), 8 IDs → 5, 1 ID → 2, 200 IDs → 10,
+  more than 9-bit IDs have: such a site identifies from full packets only. (Margin 3 would need
+  all 6 bits of the 8-ID site of tests/test_decode_system.py, which then misses beacons within
+  its 2 s with two dropped frames.) ``min_prefix_bits`` replaces the derived value when given.
+  Moreover the header must have been seen after the decoder's warm-up. A decoder that handles
+  its own warm-up (it has ``warmup_samples``: adaptive RUPSOOK decides no level before its window
+  of W samples, eq. 5.18–5.20, is full, and then classifies the first W − 1 samples against that
+  window) reports no header before it, so nothing is added by default; for other decoders a
+  packet must start ``DEFAULT_WARMUP_SAMPLES`` = 10 samples after creation or a reset. An
+  explicit ``warmup_samples`` = n requires the whole header run to start at sample n or later
+  (RUPSOOK: ``decoder.header_start()``). No prefix is used (by default) when the site mixes
+  codings.
 - **confirmation**: an ID counts as confirmed after ``confirm_packets`` full packets agreeing with
   it.
 - **conflicts on one track**: every full packet is a vote; the track's ID is the one with most votes
@@ -41,6 +57,7 @@ Identification:
 
 from __future__ import annotations
 
+import math
 from collections import Counter
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
@@ -51,6 +68,8 @@ from ringdot.vision.tracker import Track
 
 ALWAYS_VISIBLE_CODINGS = frozenset({"tupsook"})
 AREA_CODINGS = frozenset({"tupsook"})
+DEFAULT_WARMUP_SAMPLES = 10
+"""Warm-up for decoders that do not report their own (``warmup_samples``), about one window W."""
 
 
 class Decoder(Protocol):
@@ -61,6 +80,15 @@ class Decoder(Protocol):
     def partial_bits(self) -> list[int] | None: ...
 
     def reset(self) -> None: ...
+
+
+def prefix_bits_needed(n_ids: int, margin_bits: float = 2.0) -> int:
+    """Shortest prefix k with 2^k ≥ ``n_ids`` · 2^``margin_bits``: k random bits then match the
+    prefix of one of the ``n_ids`` known IDs with probability ≤ 2^-margin (union bound)."""
+    if n_ids < 1:
+        raise RingdotError("prefix rule: expected at least one known ID")
+    # round away float noise of log2 (2^k exactly equal to the bound is enough)
+    return max(1, math.ceil(round(math.log2(n_ids) + margin_bits, 9)))
 
 
 DecoderFactory = Callable[..., Decoder]
@@ -127,20 +155,26 @@ class IdentifierConfig:
     confirm_packets: int = 2
     """k: full packets agreeing with an ID before it counts as confirmed."""
     use_prefix: bool = True
+    """Identify from a unique prefix before the full packet (known-ID database)."""
     prefix_with_mixed_codings: bool = False
     """Allow prefix identification when the site uses more than one coding. Off by default:
     every track runs every coding's decoder, and a decoder fed another coding's signal finds false
     headers now and then; a prefix has no framing check to catch that (a full packet has header,
     footer, length and Manchester checks), so with mixed codings only full packets identify."""
-    """Identify from a unique prefix before the full packet (known-ID database)."""
-    min_prefix_bits: int = 2
-    """Shortest prefix accepted for a provisional identification."""
-    warmup_samples: int = 10
-    """A prefix counts only for a packet that started more than this many samples after the decoder
-    was
-    created or reset: until its window (W ≈ 10, eq. 5.18–5.20) has seen both levels, the adaptive
-    threshold can turn the first samples into a false header. Full packets are not affected (their
-    framing is checked)."""
+    min_prefix_bits: int | None = None
+    """Shortest prefix accepted for a provisional identification. None: derived per coding group
+    from the site, ``prefix_bits_needed(len(ids), prefix_margin_bits)`` (12 IDs → 6 bits)."""
+    prefix_margin_bits: float = 2.0
+    """Margin of the derived prefix rule 2^k ≥ N · 2^margin: at most 2^-margin of the false headers
+    yield a false provisional ID."""
+    warmup_samples: int | None = None
+    """A prefix counts only for a packet whose header run started at least this many samples after
+    the decoder was created or reset. None: 0 for a decoder that handles its own warm-up (has a
+    ``warmup_samples`` attribute, as adaptive RUPSOOK: W − 1 samples during which it decides
+    nothing), else ``DEFAULT_WARMUP_SAMPLES``. Full packets are not affected (their framing is
+    checked). (Requiring RUPSOOK headers to start after its W − 1 = 9 warm-up samples delays the
+    first fix of the 4 s demo render of tests/test_demo_run_cli.py by 8 frames and showed no false
+    ID it would have prevented.)"""
     decoder_confirm: int = 1
     """Consecutive packets the protocol decoder itself needs before it reports an ID. The identifier
     confirms IDs on its own (``confirm_packets``) and shows an ID from the first valid packet, so 1.
@@ -151,8 +185,12 @@ class IdentifierConfig:
     def __post_init__(self) -> None:
         if self.confirm_packets < 1:
             raise RingdotError("identifier confirm_packets: expected >= 1")
-        if self.min_prefix_bits < 1:
+        if self.min_prefix_bits is not None and self.min_prefix_bits < 1:
             raise RingdotError("identifier min_prefix_bits: expected >= 1")
+        if not (math.isfinite(self.prefix_margin_bits) and self.prefix_margin_bits >= 0):
+            raise RingdotError("identifier prefix_margin_bits: expected a number >= 0")
+        if self.warmup_samples is not None and self.warmup_samples < 0:
+            raise RingdotError("identifier warmup_samples: expected >= 0")
 
 
 @dataclass
@@ -246,6 +284,16 @@ class Identifier:
         self.config = config or IdentifierConfig()
         self._factory = decoder_factory or _default_factory()
         self._prefix = {g.key: PrefixDatabase(g.ids, g.bits) for g in self.groups}
+        self.prefix_bits: dict[tuple, int] = {
+            g.key: (
+                self.config.min_prefix_bits
+                if self.config.min_prefix_bits is not None
+                else prefix_bits_needed(max(1, len(g.ids)), self.config.prefix_margin_bits)
+            )
+            for g in self.groups
+        }
+        """Coding group key -> shortest prefix that may name an ID (more than the group's bits:
+        prefixes are never used for it)."""
         self._all_ids = frozenset().union(*(g.ids for g in self.groups))
         self._prefix_enabled = self.config.use_prefix and (
             len(self.groups) == 1 or self.config.prefix_with_mixed_codings
@@ -330,15 +378,20 @@ class Identifier:
         if n >= 0 and (ch.partial_len < 0 or n < ch.partial_len):
             ch.header_at = ch.samples  # a new packet started
         ch.partial_len = n
-        if (
-            st.id is None
-            and n >= self.config.min_prefix_bits
-            and ch.header_at > self.config.warmup_samples
-        ):
+        if st.id is None and n >= self.prefix_bits[g.key] and self._after_warmup(ch):
             pid = self._prefix[g.key].unique(list(bits))
             if pid is not None:
                 st.id, st.source = pid, "prefix"
                 self._identified(frame, t, st, "prefix")
+
+    def _after_warmup(self, ch: DecoderChannel) -> bool:
+        """The header of the packet now being received started after the decoder's warm-up."""
+        warm = self.config.warmup_samples
+        if warm is None:
+            warm = 0 if hasattr(ch.decoder, "warmup_samples") else DEFAULT_WARMUP_SAMPLES
+        header_start = getattr(ch.decoder, "header_start", None)
+        start = header_start() if header_start is not None else ch.header_at - 1
+        return start is not None and start >= warm
 
     def _identified(self, frame: int, t: float, st: TrackIdentity, kind: str) -> None:
         if st.first_frame is None:
