@@ -27,7 +27,7 @@ unlock_timeout_s: 60 # the unlock lapses this long after the last accepted write
 clock_hz: 16000000 # timer tick rate the tick-valued registers refer to
 
 # C constant prefix of each enum (RD_<prefix>_<VALUE>); default: the enum name in capitals
-c_prefix: { led_keys: KEYS, command: CMD, status: STATUS, error: ERR }
+c_prefix: { led_keys: KEYS, command: CMD, status: STATUS, error: ERR, program_error: PERR }
 enums:
   coding: { "off": 0, steady: 1, rupsook: 2, tupsook: 3, upsook: 4, ufsook: 5, lookup: 6, spb: 7 }
   header: { long: 0, short: 1 }
@@ -39,6 +39,10 @@ enums:
   status: { unlocked: 1, staged_dirty: 2, from_eeprom: 4, identify: 8, listen_only: 16 }
   # values of input register `last_error` (256 + e: rd_program_check returned e)
   error: { none: 0, range: 1, locked: 2, bad_key: 3, partial_write: 4, bad_command: 5, eeprom: 6, address: 7, program: 256 }
+  # e of `last_error` = 256 + e: why rd_program_check refused the staged config (firmware/core/program.h);
+  # short_header: the ID's LSB is 0; lookup_id: 1110 appears elsewhere in the cyclic packet; period_small: a
+  # symbol or chip is shorter than the port allows; hf: hf_half_period below the port's limit or too long
+  program_error: { ok: 0, coding: 1, bits: 2, id: 3, header: 4, short_header: 5, lookup_id: 6, keys: 7, period_small: 8, period_large: 9, carrier: 10, hf: 11 }
 
 holding:
   # ---- persisted configuration block (staged; `apply` makes it live, `save` stores it) ----

@@ -28,6 +28,17 @@ ISR(TIMER1_COMPA_vect) { volatile uint8_t b[10]; b[0] = 4; sink = b[0]; }
 int main(void) { middle(); hook(); for (;;) {} }
 """
 
+NESTING = r"""
+#include <avr/interrupt.h>
+#include <stdint.h>
+volatile uint8_t sink;
+ISR(TIMER0_COMPA_vect, ISR_NOBLOCK) { volatile uint8_t b[30]; b[0] = 5; sink = b[0]; }
+ISR(USART_RX_vect) { volatile uint8_t b[20]; b[0] = UDR0; sei(); sink = b[0]; }
+ISR(TIMER1_COMPA_vect) { volatile uint8_t b[10]; b[0] = 4; sink = b[0]; }
+ISR(TIMER1_COMPB_vect) { volatile uint8_t b[12]; b[0] = 4; sink = b[0]; }
+int main(void) { for (;;) {} }
+"""
+
 RECURSIVE = r"""
 #include <stdint.h>
 volatile uint8_t sink;
@@ -95,6 +106,22 @@ def test_deepest_path_through_calls_pointers_and_isr(tmp_path):
     assert int(worst) == int(main_depth) + int(isr_depth) + 2
 
 
+def test_handlers_that_enable_interrupts_are_stacked(tmp_path):
+    elf = _build(tmp_path, NESTING)
+    r = _report(elf, tmp_path)
+    assert r.returncode == 0, r.stderr
+    f = _frames(tmp_path)
+    m = re.search(r"stack worst case (\d+) bytes \(main (\d+): [^;]+; \+ ISR (\S+) (\d+)", r.stdout)
+    assert m, r.stdout
+    worst, main_depth, chain, isr_depth = m.groups()
+    # TIMER0_COMPA (vector 14) and USART_RX (18) enable interrupts: both may be interrupted, and
+    # the deepest of the others (COMPB, 12-byte buffer) lies innermost
+    assert chain.split("+") == ["__vector_14", "__vector_18", "__vector_12"]
+    expected = f["__vector_14"] + f["__vector_18"] + f["__vector_12"] + 2 + 2
+    assert int(isr_depth) == expected
+    assert int(worst) == int(main_depth) + expected + 2
+
+
 def test_recursion_is_unbounded_and_flash_limit_fails(tmp_path):
     elf = _build(tmp_path, RECURSIVE)
     r = _report(elf, tmp_path)
@@ -116,6 +143,10 @@ def test_the_beacon_fits_and_reports(tmp_path):
         if len(p) >= 2 and p[1].isdigit()
     }
     assert flash == sec[".text"] + sec[".data"] <= 32256
-    assert re.search(
-        r"ISR __vector_1[12] \d+", r.stdout
-    )  # the LED compare interrupts are the deepest
+    # the edge worker (TIMER0_COMPA) and the UART receive handler enable interrupts, so an LED
+    # compare interrupt may nest in both: all three are counted
+    m = re.search(r"ISR (\S+) \d+", r.stdout)
+    assert m, r.stdout
+    assert set(m.group(1).split("+")) == {"__vector_14", "__vector_18", "__vector_11"} or set(
+        m.group(1).split("+")
+    ) == {"__vector_14", "__vector_18", "__vector_12"}

@@ -4,10 +4,9 @@ Same EEPROM image, 10 s of simulated time, every coding: the edge times must be 
 constant start offset (both traces start at program tick 0, so the offset found is 0) and the
 levels after every edge must agree.
 
-HF half periods: the AVR's compare interrupt plus the core's next-edge computation cost several
-hundred cycles per edge and more at symbol/packet boundaries (firmware/port/avr/README.md), so the
-HF codings run with a half period the ATmega328P follows exactly (2000 ticks, 4 kHz) rather than
-the 400-tick default.
+HF codings run with the default half period H = 400 ticks (20 kHz) on both LEDs (keys `both` and
+`ring_dot`: the two compare interrupts fall on the same ticks): the AVR port makes each HF run
+from its compare interrupt without a core call per toggle (firmware/port/avr/README.md).
 """
 
 from __future__ import annotations
@@ -32,9 +31,16 @@ CONFIGS = {
         "coding": "upsook",
         "id": 91,
         "bits": 9,
+        "led_keys": "both",
+        "symbol_period_s": 1 / 30,
+    },
+    # one LED in HF while the other is constant (its far packet edges go through the worker)
+    "upsook_ring": {
+        "coding": "upsook",
+        "id": 91,
+        "bits": 9,
         "led_keys": "ring",
         "symbol_period_s": 1 / 30,
-        "hf_half_period": 2000,
     },
     "ufsook": {
         "coding": "ufsook",
@@ -42,16 +48,22 @@ CONFIGS = {
         "bits": 9,
         "led_keys": "both",
         "symbol_period_s": 2 / 30,
-        "hf_half_period": 2000,
     },
-    "lookup": {
+    "lookup_both": {
         "coding": "lookup",
         "id": 5,
         "bits": 7,
-        "led_keys": "ring",
+        "led_keys": "both",
         "symbol_period_s": 25 / 165,
         "carrier_n": 25,
-        "hf_half_period": 2000,
+    },
+    "lookup_ring_dot": {
+        "coding": "lookup",
+        "id": 5,
+        "bits": 7,
+        "led_keys": "ring_dot",
+        "symbol_period_s": 25 / 165,
+        "carrier_n": 25,
     },
     "spb": {"coding": "spb", "id": 0, "bits": 9, "led_keys": "ring_dot"},
 }
@@ -68,6 +80,7 @@ def test_native_and_avr_traces_identical(tmp_path, name):
     t_a, lv_a, hdr_a = trace_ticks(avr)
     assert hdr_a["coding"] == CONFIGS[name]["coding"]
     assert hdr_a["id"] == str(CONFIGS[name]["id"])
+    assert hdr_a["hf_half_period"] == "400"  # the default H, also for the HF codings
     assert t_a[-1] >= 10 * 16_000_000 * 0.99, "the AVR trace does not cover 10 s"
     offset = int(t_a[0] - t_n[0])
     n = min(len(t_n), len(t_a)) - 1  # the last edge of either run may be cut by its end

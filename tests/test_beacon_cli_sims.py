@@ -12,6 +12,7 @@ import json
 import pytest
 from beacon_sim_runner import Simulator, mbpoll_holding, ringdot, ringdot_process
 from ringdot import registers as regmap
+from ringdot.protocol import default_timing
 
 SIMS = ["beacon-sim", "beacon-avrsim"]
 
@@ -43,6 +44,8 @@ def test_set_save_survives_restart_and_mbpoll_agrees(kind, tmp_path):
             "beacon_id=301",
             "coding=tupsook",
             "fps_nominal=29.97fps",
+            # a TUPSOOK symbol lasts one camera frame (SPEC §3.2)
+            f"symbol_period={default_timing('tupsook', 29.97, 9).symbol_period_q16}",
             "--save",
         )
         assert res.returncode == 0, res.stderr

@@ -26,6 +26,7 @@ from modbus_frames import (
 from pymodbus.client import ModbusSerialClient
 from pymodbus.pdu import ExceptionResponse
 from ringdot import registers
+from ringdot.protocol import default_timing
 
 KINDS = ["beacon-sim", "beacon-avrsim"]
 CMD = registers.COMMANDS
@@ -73,6 +74,10 @@ def test_pymodbus_commissioning_round_trip(sim: Sim) -> None:
         assert not c.write_register(HR["unlock"], UNLOCK_KEY, device_id=dev).isError()
         values = [345, 10, registers.ENUMS["coding"]["tupsook"]]
         assert not c.write_registers(HR["beacon_id"], values, device_id=dev).isError()
+        # a TUPSOOK symbol lasts one camera frame (SPEC §3.2): 3 registers, high word first
+        p_q16 = default_timing("tupsook", 30.0, 10).symbol_period_q16
+        words = [(p_q16 >> s) & 0xFFFF for s in (32, 16, 0)]
+        assert not c.write_registers(HR["symbol_period"], words, device_id=dev).isError()
         st = c.read_input_registers(IR["status"], count=1, device_id=dev).registers[0]
         assert st & STATUS["staged_dirty"] and st & STATUS["unlocked"]
         assert not c.write_register(HR["command"], CMD["apply"], device_id=dev).isError()
@@ -162,6 +167,9 @@ def test_mbpoll_commissioning_round_trip(sim: Sim) -> None:
     lookup = registers.ENUMS["coding"]["lookup"]
     mbpoll_write(sim, "4", HR["beacon_id"], 45, 7, lookup)  # FC 16: ID, bits, coding
     mbpoll_write(sim, "4", HR["carrier_n"], 25)
+    # a real Lookup bit period (25 blink periods at 165 Hz): 3 registers, high word first
+    p_q16 = default_timing("lookup", 30.0, 7).symbol_period_q16
+    mbpoll_write(sim, "4", HR["symbol_period"], *((p_q16 >> s) & 0xFFFF for s in (32, 16, 0)))
     mbpoll_write(sim, "4", HR["command"], CMD["apply"])
     assert mbpoll_read(sim, "3", IR["last_error"], 1) == [0]
     mbpoll_write(sim, "4", HR["command"], CMD["save"])

@@ -61,6 +61,13 @@ rd_edge rd_app_next_edge(rd_app *app, uint8_t channel) {
     return e;
 }
 
+uint16_t rd_app_take_hf_run(rd_app *app, uint8_t channel, uint16_t *half_period) {
+    rd_app_ch *c = &app->ch[channel];
+    const rd_program *p = &app->prog[c->slot];
+    *half_period = p->hf_half;
+    return rd_eg_take_hf_run(&c->eg, p, 0xFFFFu);
+}
+
 /* A slot neither the channels nor the live config use, or 0xFF (main loop; pending is 0). */
 static uint8_t free_slot(const rd_app *app) {
     uint8_t busy = (uint8_t)(app->busy_mask | bit(app->cfg_slot));

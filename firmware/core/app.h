@@ -12,10 +12,11 @@
  * boundary later in call order, takes the recorded decision. Both channels therefore switch at the
  * same tick, and the new program's tick 0 is that boundary's tick (SPEC §4).
  *
- * Concurrency (AVR): rd_app_next_edge() runs in interrupt context, rd_app_poll() in the main loop.
- * They share only single bytes (pending, lead_pkt, busy_mask): the main loop prepares a program in
- * a slot no channel uses and then publishes it with one byte write to `pending`. The two channels'
- * interrupts must not preempt each other (true for AVR interrupts, which do not nest).
+ * Concurrency (AVR): rd_app_next_edge() and rd_app_take_hf_run() run in interrupt context,
+ * rd_app_poll() in the main loop. They share only single bytes (pending, lead_pkt, busy_mask): the
+ * main loop prepares a program in a slot no channel uses and then publishes it with one byte write
+ * to `pending`. Calls for the two channels must not preempt each other (the AVR port makes them all
+ * from one non-reentrant interrupt handler).
  */
 #ifndef RD_APP_H
 #define RD_APP_H
@@ -86,6 +87,14 @@ void rd_app_poll(rd_app *app, uint32_t now_us);
 /* Next level change of `channel` (RD_CH_RING / RD_CH_DOT): absolute timer tick (wrapping) and
  * level. The first edge of every packet is returned even when the level stays the same. */
 rd_edge rd_app_next_edge(rd_app *app, uint8_t channel);
+
+/* Right after rd_app_next_edge(app, channel): how many further HF toggles follow that edge inside
+ * the current HF symbol (0 if none), each *half_period ticks after the previous one with
+ * alternating levels; the channel's generator skips them, so the next rd_app_next_edge() returns
+ * the event after the run. Lets a port make a whole HF run from its compare hardware without a core
+ * call per toggle (the AVR port). A run never crosses a symbol end, so packet-boundary switching is
+ * unchanged. Ports that never call it get every toggle from rd_app_next_edge() (the host port). */
+uint16_t rd_app_take_hf_run(rd_app *app, uint8_t channel, uint16_t *half_period);
 
 /* Application status bits (RD_APP_ST_*, error code in the high byte). */
 uint16_t rd_app_status(const rd_app *app);

@@ -159,3 +159,18 @@ uint8_t rd_eg_next(rd_eg *g, const rd_program *p, uint8_t ch, rd_edge *e) {
         return RD_EG_EDGE;
     return next_slow(g, p, ch, e);
 }
+
+uint16_t rd_eg_take_hf_run(rd_eg *g, const rd_program *p, uint16_t max) {
+    if (g->state != EG_HF)
+        return 0;
+    /* toggle m (m = 0, 1, ...) at hf_next + m H exists while end_tick - (hf_next + m H) >= H */
+    int32_t left = (int32_t)(g->end_tick - g->hf_next);
+    if (left < (int32_t)p->hf_half)
+        return 0;
+    uint32_t n = (uint32_t)left / p->hf_half;
+    if (n > max)
+        n = max;
+    g->hf_next += n * (uint32_t)p->hf_half;
+    g->level ^= (uint8_t)(n & 1u);
+    return (uint16_t)n;
+}

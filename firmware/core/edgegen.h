@@ -2,7 +2,8 @@
  *
  * For symbol k with c_k chips, in Q16 ticks (P = symbol period):
  *     S_k = k P,   t(k, i) = S_k + floor(i P / c_k),   tick(k, i) = floor(t(k, i) / 65536)
- * HF symbols toggle at floor(S_k / 65536) + j H while that plus H is at most floor(S_{k+1} / 65536).
+ * HF symbols toggle at floor(S_k / 65536) + j H while that plus H is at most floor(S_{k+1} /
+ * 65536).
  *
  * The generator keeps S_k as whole ticks (uint32, wrapping like the timer) plus a 16-bit fraction,
  * and adds P to it exactly at each symbol, so nothing is rounded and nothing accumulates. Chip
@@ -52,6 +53,13 @@ void rd_eg_restart(rd_eg *g);
 /* Next event of channel `ch` (RD_CH_RING / RD_CH_DOT) under program p. Returns RD_EG_EDGE with *e
  * filled, or RD_EG_PACKET_END when the current packet is complete (g is then at the boundary). */
 uint8_t rd_eg_next(rd_eg *g, const rd_program *p, uint8_t ch, rd_edge *e);
+
+/* Right after rd_eg_next() returned an edge: the number n of further HF toggles that follow it
+ * inside the current HF symbol, each p->hf_half ticks after the previous one, levels alternating
+ * (0 when the current symbol is not HF). The generator is advanced past them (as if rd_eg_next()
+ * had been called n more times), so the next rd_eg_next() returns the event after the run. A run
+ * never crosses a symbol end; n is at most `max`. O(1): one division per call. */
+uint16_t rd_eg_take_hf_run(rd_eg *g, const rd_program *p, uint16_t max);
 
 /* Before the first call and after RD_EG_PACKET_END: the tick at which the next packet starts. */
 static inline uint32_t rd_eg_boundary_tick(const rd_eg *g) {

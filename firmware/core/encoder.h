@@ -23,21 +23,8 @@
 /* Longest packet: RUPSOOK or TUPSOOK with 16 bits = 5 + 32 symbols. */
 #define RD_MAX_SYMBOLS 37
 
-/* Error codes shared with program.h (rd_program_check). 0 = valid. */
-enum {
-    RD_PERR_OK = 0,
-    RD_PERR_CODING = 1,       /* unknown coding value */
-    RD_PERR_BITS = 2,         /* id_bits outside 1..16 */
-    RD_PERR_ID = 3,           /* beacon_id >= 2^id_bits */
-    RD_PERR_HEADER = 4,       /* header value not long/short (RUPSOOK) */
-    RD_PERR_SHORT_HEADER = 5, /* short header but the ID's least significant bit is 0 */
-    RD_PERR_LOOKUP_ID = 6,    /* Lookup: header 1110 also appears elsewhere in the cyclic packet */
-    RD_PERR_KEYS = 7,         /* led_keys value unknown or not allowed for the coding */
-    RD_PERR_PERIOD_SMALL = 8, /* symbol or chip shorter than RD_MIN_CHIP_TICKS */
-    RD_PERR_PERIOD_LARGE = 9, /* packet longer than RD_MAX_PACKET_TICKS */
-    RD_PERR_CARRIER = 10,     /* carrier_n is 0 */
-    RD_PERR_HF = 11           /* hf_half_period too short, or too long for the symbol period */
-};
+/* Error codes of rd_program_check (0 = valid) are RD_PERR_* in gen/registers.h, generated from
+ * protocol/registers.yaml (enum program_error) so that host tools name the same reasons. */
 
 /* Number of symbols of one packet for `cfg`, or the negative RD_PERR_* code when the coding, bits,
  * ID or header are not valid. */

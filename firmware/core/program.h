@@ -18,13 +18,19 @@
 #include "registers.h"
 
 /* Shortest allowed symbol or chip floor(P / c), in timer ticks (16 us at 16 MHz; also the
- * `symbol_period` register minimum). On the ATmega328P a chip edge takes ~150-300 CPU cycles and a
- * symbol boundary up to ~850 (measured in simavr); the AVR port computes one edge ahead, so it
- * has about two chips for each. */
+ * `symbol_period` register minimum). A port that needs longer chips defines its own limit: on the
+ * AVR every chip edge goes through the edge worker interrupt, and chips of 2000 ticks on both LEDs
+ * starve the main loop (Modbus stops answering) while 3000 do not (measured in simavr), so the AVR
+ * port builds with RD_MIN_CHIP_TICKS=4000 (real configurations have chips of 12000 ticks or more). */
+#ifndef RD_MIN_CHIP_TICKS
 #define RD_MIN_CHIP_TICKS 256u
-/* Shortest allowed HF half period H, in timer ticks (10 us at 16 MHz: HF up to 50 kHz). An HF
- * toggle takes ~95 CPU cycles in rd_eg_next() on the ATmega328P. */
+#endif
+/* Shortest allowed HF half period H, in timer ticks (10 us at 16 MHz: HF up to 50 kHz). A port
+ * whose edge interrupts need longer defines its own limit: the AVR port follows both LEDs in HF
+ * down to H = 350 (measured in simavr) and builds with RD_MIN_HF_TICKS=400. */
+#ifndef RD_MIN_HF_TICKS
 #define RD_MIN_HF_TICKS 160u
+#endif
 /* Longest allowed packet (M * P), in timer ticks: keeps every tick difference a positive int32. */
 #define RD_MAX_PACKET_TICKS 0x7FFFFFFFul
 

@@ -29,6 +29,10 @@ typedef struct drv {
     uint64_t ahead_tick[2][4];
     uint8_t ahead_level[2][4];
     int ahead_n[2];
+    /* HF runs as the AVR port takes them (rd_app_take_hf_run): toggles left, H, last level */
+    int use_runs;
+    uint16_t run_left[2], run_half[2];
+    uint8_t run_level[2];
     uint8_t level[2];
     rd_rows rows; /* merged level changes */
     uint8_t rx_byte[512];
@@ -57,7 +61,19 @@ static void port_reboot(void *ctx) {
 }
 
 static void fetch_one(drv *s, uint8_t ch) {
-    rd_edge e = rd_app_next_edge(&s->app, ch);
+    rd_edge e;
+    if (s->run_left[ch]) { /* the next toggle of the run, without the core */
+        s->run_left[ch]--;
+        s->run_level[ch] ^= 1u;
+        e.tick = s->last32[ch] + s->run_half[ch];
+        e.level = s->run_level[ch];
+    } else {
+        e = rd_app_next_edge(&s->app, ch);
+        if (s->use_runs) {
+            s->run_left[ch] = rd_app_take_hf_run(&s->app, ch, &s->run_half[ch]);
+            s->run_level[ch] = e.level;
+        }
+    }
     s->last64[ch] += (uint32_t)(e.tick - s->last32[ch]);
     s->last32[ch] = e.tick;
     s->ahead_tick[ch][s->ahead_n[ch]] = s->last64[ch];
@@ -265,6 +281,7 @@ static void check_switch(const rd_config *from, const rd_config *to, uint64_t se
     /* look-ahead per channel: 0 (the ISR computes the next edge when one fires) .. 2 */
     s->depth[0] = (int)(seed % 3);
     s->depth[1] = (int)((seed / 3) % 3);
+    s->use_runs = (int)(seed & 1u); /* HF runs taken in one call (AVR port) or edge by edge */
     rd_store st;
     memset(&st, 0, sizeof st);
     s->port.ctx = s;

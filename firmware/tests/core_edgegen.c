@@ -185,12 +185,59 @@ static void test_restart(void) {
     CHECK_EQ_U64(rd_eg_boundary_tick(&g), boundary + ((pb.nsym * b.symbol_period) >> 16));
 }
 
+/* rd_eg_take_hf_run(): expanding each run (n toggles H apart, alternating levels) gives exactly
+ * the edges rd_eg_next() returns one by one, over random HF programs, caps and packet ends. */
+static void test_hf_runs(void) {
+    static const uint8_t codings[] = {RD_CODING_UPSOOK, RD_CODING_UFSOOK, RD_CODING_LOOKUP,
+                                      RD_CODING_RUPSOOK};
+    uint64_t runs = 0;
+    for (size_t ci = 0; ci < sizeof codings; ci++) {
+        for (int trial = 0; trial < 30; trial++) {
+            rd_config c = random_config(codings[ci]);
+            rd_program p;
+            CHECK(rd_program_build(&p, &c) == 0);
+            uint16_t max = (uint16_t)(trial % 3 == 0 ? rd_rand_range(1, 5) : 0xFFFFu);
+            for (uint8_t ch = 0; ch < RD_CHANNELS; ch++) {
+                rd_eg a, b;
+                uint32_t t0 = (uint32_t)rd_rand();
+                rd_eg_start(&a, t0);
+                rd_eg_start(&b, t0);
+                rd_edge ea, eb;
+                for (int pk = 0; pk < 3; pk++) {
+                    for (;;) {
+                        uint8_t sa = rd_eg_next(&a, &p, ch, &ea);
+                        uint8_t sb = rd_eg_next(&b, &p, ch, &eb);
+                        CHECK_EQ_U64(sa, sb);
+                        if (sa != RD_EG_EDGE)
+                            break;
+                        CHECK_EQ_U64(ea.tick, eb.tick);
+                        CHECK_EQ_U64(ea.level, eb.level);
+                        uint16_t n = rd_eg_take_hf_run(&a, &p, max);
+                        CHECK(n <= max);
+                        CHECK(n == 0 || p.kind[rd_program_kind_of(&p, a.sym)].type == RD_KIND_HF);
+                        runs += n > 0;
+                        for (uint16_t j = 1; j <= n; j++) {
+                            CHECK_EQ_U64(rd_eg_next(&b, &p, ch, &eb), RD_EG_EDGE);
+                            CHECK_EQ_U64(eb.tick, ea.tick + (uint32_t)j * p.hf_half);
+                            CHECK_EQ_U64(eb.level, (uint8_t)(ea.level ^ (j & 1u)));
+                        }
+                        CHECK_EQ_U64(a.level, b.level);
+                    }
+                    CHECK_EQ_U64(rd_eg_boundary_tick(&a), rd_eg_boundary_tick(&b));
+                }
+            }
+        }
+    }
+    CHECK(runs > 100);
+}
+
 int main(void) {
     test_against_reference();
     CHECK_EQ_U64(rd_nonincreasing_edges, 0);
     test_million_symbols();
     test_packet_starts();
     test_restart();
+    test_hf_runs();
     CHECK_EQ_U64(rd_nonincreasing_edges, 0);
     TEST_DONE("core_edgegen");
 }

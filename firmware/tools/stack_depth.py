@@ -6,8 +6,10 @@ without one (avr-libc, libgcc) are measured from their disassembly (pushes plus 
 frame pointer). The call graph comes from ``avr-objdump -d``: ``call``/``rcall`` add the callee's
 depth plus the 2-byte return address; ``jmp``/``rjmp`` into another function is a tail call;
 ``icall`` may reach any function whose word address is stored in the data image (function-pointer
-tables such as ``rd_port``). Interrupt handlers (``__vector_N``) do not nest (no ``sei`` inside), so
-the worst case is the deepest path from ``main`` plus the deepest handler plus the 2-byte interrupt
+tables such as ``rd_port``). Interrupt handlers (``__vector_N``) nest only when they enable
+interrupts themselves (a ``sei`` in the handler's own code, e.g. ``ISR_NOBLOCK``); each handler runs
+at most once in a chain of nested handlers. The worst case is therefore the deepest path from
+``main`` plus every nesting handler plus the deepest other handler, each with its 2-byte interrupt
 return address.
 
 Exit status 1 when the flash image exceeds ``--flash-limit`` or a cycle makes the depth unbounded.
@@ -145,12 +147,23 @@ def analyse(elf: Path, su_dir: Path) -> tuple[int, int, str, int, str, list[str]
         return memo[name]
 
     main_depth, main_path = depth("main")
-    isr_depth, isr_name = 0, "-"
-    for name in funcs:
+    # handlers that enable interrupts can be interrupted: all of them may be stacked, plus the
+    # deepest of the others innermost
+    nesting: list[tuple[str, int]] = []
+    plain_depth, plain_name = 0, ""
+    for name in sorted(funcs):
         if re.fullmatch(r"__vector_\d+", name):
             d, _ = depth(name)
-            if d > isr_depth:
-                isr_depth, isr_name = d, name
+            if any(mnem == "sei" for mnem, _ in funcs[name]):
+                nesting.append((name, d))
+            elif d > plain_depth or not plain_name:
+                plain_depth, plain_name = d, name
+    chain = nesting + ([(plain_name, plain_depth)] if plain_name else [])
+    if not chain:
+        return main_depth, main_path, 0, "-", warnings
+    # reported as one figure: the sum of the chain's handlers and the return addresses between them
+    isr_depth = sum(d for _, d in chain) + RETURN_ADDRESS * (len(chain) - 1)
+    isr_name = "+".join(n for n, _ in chain)
     return main_depth, main_path, isr_depth, isr_name, warnings
 
 

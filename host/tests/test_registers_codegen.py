@@ -139,3 +139,11 @@ def test_factory_timing_is_the_hosts_default_design() -> None:
     t = default_timing("rupsook", d["fps_nominal"] / 100, d["id_bits"], "long")
     assert REGISTERS["symbol_period"].default == t.symbol_period_q16
     assert REGISTERS["symbol_period"].count == 3
+
+
+def test_every_program_error_has_a_host_message() -> None:
+    """rd_program_check's reasons come from registers.yaml; the beacon tool names each of them."""
+    from ringdot.device.modbus_client import _PROGRAM_ERROR_TEXT
+
+    names = set(registers.ENUMS["program_error"]) - {"ok"}
+    assert names == set(_PROGRAM_ERROR_TEXT)

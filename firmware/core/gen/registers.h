@@ -70,6 +70,21 @@ enum {
     RD_ERR_ADDRESS = 7,
     RD_ERR_PROGRAM = 256
 };
+/* program_error */
+enum {
+    RD_PERR_OK = 0,
+    RD_PERR_CODING = 1,
+    RD_PERR_BITS = 2,
+    RD_PERR_ID = 3,
+    RD_PERR_HEADER = 4,
+    RD_PERR_SHORT_HEADER = 5,
+    RD_PERR_LOOKUP_ID = 6,
+    RD_PERR_KEYS = 7,
+    RD_PERR_PERIOD_SMALL = 8,
+    RD_PERR_PERIOD_LARGE = 9,
+    RD_PERR_CARRIER = 10,
+    RD_PERR_HF = 11
+};
 
 /* Register flags */
 enum { RD_REG_F_READ = 1, RD_REG_F_WRITE = 2, RD_REG_F_UNLOCK = 4, RD_REG_F_PERSIST = 8 };

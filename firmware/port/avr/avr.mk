@@ -18,7 +18,10 @@ AVR_CORE_INC  := -I$(AVR_DIR)/stub
 AVR_CORE_DEF  := -DRD_STUB_CORE
 endif
 AVR_SRCS   := $(AVR_DIR)/main.c $(AVR_DIR)/edge_arm.c $(AVR_DIR)/simnote.c $(AVR_CORE_SRCS)
-AVR_CFLAGS := -mmcu=$(AVR_MCU) -DF_CPU=16000000UL -std=c99 -Os -g -Wall -Wextra \
+# Port limits checked by `apply` (program.h): the compare interrupts keep up with HF on both LEDs down
+# to H = 350 ticks; chips shorter than ~3000 ticks on both LEDs leave the main loop no time (Modbus)
+AVR_LIMITS := -DRD_MIN_HF_TICKS=400u -DRD_MIN_CHIP_TICKS=4000u
+AVR_CFLAGS := -mmcu=$(AVR_MCU) -DF_CPU=16000000UL $(AVR_LIMITS) -std=c99 -Os -g -Wall -Wextra \
               -ffunction-sections -fdata-sections -fstack-usage $(AVR_CORE_DEF) \
               $(AVR_CORE_INC) -I$(FW)/core -I$(FW)/core/gen -I$(FW)/port/gen -I$(AVR_DIR)
 AVR_LDFLAGS:= -mmcu=$(AVR_MCU) -Wl,--gc-sections

@@ -11,8 +11,21 @@
  * date the trace from program tick 0. */
 #define RD_AVR_START_LEAD 4096u
 
-/* Provided by main.c: the next edge of a channel (from the core). */
-rd_edge rd_avr_fetch_edge(uint8_t ch);
+/* Largest HF half period made as a run by the compare interrupt alone (one counter window);
+ * longer ones come edge by edge from the core. */
+#define RD_AVR_MAX_RUN_HALF 49152u
+
+/* One item of a channel's edge list: `edge`, then `run` HF toggles `half` ticks apart, each one
+ * flipping the level (run = 0: a single edge). */
+typedef struct rd_avr_item {
+    rd_edge edge;
+    uint16_t run;
+    uint16_t half;
+} rd_avr_item;
+
+/* Provided by main.c: the next item of a channel (rd_app_next_edge + rd_app_take_hf_run), in timer
+ * ticks. Called only from the edge worker (one caller at a time, interrupts enabled). */
+rd_avr_item rd_avr_fetch_item(uint8_t ch);
 
 /* Time base (Timer1 at clk/1, extended by its overflow interrupt); interrupts disabled. */
 uint32_t rd_avr_ticks_locked(void);                  /* 32-bit tick count */

@@ -36,30 +36,39 @@ uint8_t rd_avr_reset_cause __attribute__((section(".noinit")));
 
 /* ---------------------------------------------------------------- time base */
 
-/* Microseconds since start, wrapping at 2^32 (the 48-bit tick count divided by 16). */
-static uint32_t now_us_locked(void) {
-    uint32_t o;
-    uint16_t c;
-    rd_avr_now_parts(&o, &c);
-    return (o << 12) | (c >> 4);
+/* Microseconds since start, wrapping at 2^32: the 48-bit tick count (overflows o, counter c)
+ * divided by 16, without a 12-step shift loop (the receive interrupt and the main loop's locked
+ * section stay short: compare interrupts wait for them). */
+static inline uint32_t ticks_to_us(uint32_t o, uint16_t c) {
+    uint32_t x = (o << 8) | (c >> 8); /* the 48-bit count >> 8, low 32 bits (byte moves) */
+    return (x << 4) | ((uint8_t)c >> 4);
 }
 
 static uint32_t now_us(void) {
+    uint32_t o;
+    uint16_t c;
     uint8_t sreg = SREG;
     cli();
-    uint32_t t = now_us_locked();
+    rd_avr_now_parts(&o, &c);
     SREG = sreg;
-    return t;
+    return ticks_to_us(o, c);
 }
 
 /* ---------------------------------------------------------------- application and LED edges */
 
 static rd_app app;
 
-rd_edge rd_avr_fetch_edge(uint8_t ch) {
-    rd_edge e = rd_app_next_edge(&app, ch);
-    e.tick += RD_AVR_START_LEAD; /* program tick -> timer tick */
-    return e;
+rd_avr_item rd_avr_fetch_item(uint8_t ch) {
+    rd_avr_item it;
+    it.edge = rd_app_next_edge(&app, ch);
+    it.edge.tick += RD_AVR_START_LEAD; /* program tick -> timer tick */
+    it.run = 0;
+    it.half = 0;
+#ifndef RD_STUB_CORE /* the stand-in core (stub/) has no HF runs */
+    if (rd_app_program(&app, ch)->hf_half <= RD_AVR_MAX_RUN_HALF)
+        it.run = rd_app_take_hf_run(&app, ch, &it.half);
+#endif
+    return it;
 }
 
 /* ---------------------------------------------------------------- UART + RS-485 */
@@ -87,9 +96,16 @@ static inline void de_off(void) {
 #endif
 }
 
+/* Timestamp and UDR0 with interrupts disabled, then the rest with interrupts enabled (RXC is clear
+ * once UDR0 has been read, and the next byte is a character time away): the LED compare interrupts
+ * wait only for the first few dozen cycles. */
 ISR(USART_RX_vect) {
-    uint32_t t = now_us_locked();
+    uint32_t o;
+    uint16_t c;
+    rd_avr_now_parts(&o, &c);
     uint8_t b = UDR0;
+    sei();
+    uint32_t t = ticks_to_us(o, c);
     uint8_t next = (uint8_t)((rx_head + 1u) & (RX_RING - 1u));
     if (next == rx_tail) {
         rd_avr_rx_overruns++;

@@ -77,6 +77,20 @@ ENUMS: dict[str, dict[str, int]] = {
         "address": 7,
         "program": 256,
     },
+    "program_error": {
+        "ok": 0,
+        "coding": 1,
+        "bits": 2,
+        "id": 3,
+        "header": 4,
+        "short_header": 5,
+        "lookup_id": 6,
+        "keys": 7,
+        "period_small": 8,
+        "period_large": 9,
+        "carrier": 10,
+        "hf": 11,
+    },
 }
 COMMANDS: dict[str, int] = ENUMS["command"]
 

@@ -444,13 +444,34 @@ class ModbusExceptionError(DeviceError):
         super().__init__(msg)
 
 
+# Why the beacon's rd_program_check refused a configuration (enum program_error of registers.yaml).
+_PROGRAM_ERROR_TEXT = {
+    "coding": "unknown coding",
+    "bits": "id_bits outside 1..16",
+    "id": "beacon_id does not fit in id_bits",
+    "header": "unknown RUPSOOK header",
+    "short_header": "the short header needs an ID whose least significant bit is 1",
+    "lookup_id": "the Lookup header 1110 appears elsewhere in this ID's cyclic packet",
+    "keys": "led_keys not allowed for this coding",
+    "period_small": "symbol_period gives symbols or chips shorter than this beacon can make",
+    "period_large": "symbol_period makes the packet too long",
+    "carrier": "carrier_n is 0",
+    "hf": "hf_half_period is below this beacon's limit or too long for the symbol period",
+}
+
+
+def _program_error_text(code: int) -> str:
+    name = {v: k for k, v in regmap.ENUMS["program_error"].items()}.get(code)
+    return _PROGRAM_ERROR_TEXT.get(name or "", f"program check {code}")
+
+
 def _last_error_text(value: int | None) -> str:
     if not value:
         return ""
     names = {v: k for k, v in regmap.ENUMS["error"].items()}
     program = regmap.ENUMS["error"]["program"]
     if value >= program:
-        return f"last_error {value}: not a legal program (program check {value - program})"
+        return f"last_error {value}: not a legal program: {_program_error_text(value - program)}"
     text = {
         "range": "value out of range",
         "locked": "commissioning registers are locked; unlock first",

@@ -1,0 +1,69 @@
+"""The real binary refuses timings its interrupts cannot serve, and stays reachable.
+
+The AVR port keeps up with HF on both LEDs down to H = 350 ticks (tests/test_avrsim_vs_sim.py runs the
+default 400 exactly) and is built with RD_MIN_HF_TICKS = 400; chips of 2000 ticks on both LEDs would leave
+the main loop no time for Modbus, so it is built with RD_MIN_CHIP_TICKS = 4000. An `apply` below either
+limit is refused with exception 03 and the reason; the beacon keeps answering. The native limits are lower.
+"""
+
+from __future__ import annotations
+
+import signal
+import subprocess
+import sys
+import time
+
+from avrsim_support import AVRSIM, require_builds
+from ringdot.protocol import default_timing
+
+RINGDOT = [sys.executable, "-m", "ringdot.cli.main"]
+
+
+def _beacon(port: str, *args: str) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [*RINGDOT, "beacon", "--port", port, *args],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=False,
+    )
+
+
+def test_apply_of_too_short_hf_or_chips_is_refused_on_the_avr(tmp_path):
+    require_builds(AVRSIM)
+    sim = subprocess.Popen(
+        [str(AVRSIM), "--uart-pty", "--realtime", "--eeprom", str(tmp_path / "ee.bin")]
+        + ["--duration", "60", "--quiet"],
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        port = sim.stdout.readline().split()[1]
+        time.sleep(0.3)  # boot
+        upsook = f"symbol_period={default_timing('upsook', 30.0, 9).symbol_period_q16}"
+        refused = _beacon(port, "set", "coding=upsook", upsook, "hf_half_period=300", "--apply")
+        assert refused.returncode == 2
+        assert len(refused.stderr.strip().splitlines()) == 1, refused.stderr
+        assert (
+            "03" in refused.stderr
+            and "hf_half_period is below this beacon's limit" in refused.stderr
+        )
+        live = _beacon(port, "get", "coding", "--json")
+        assert live.returncode == 0
+        # TUPSOOK with 8 chips of 2000 ticks per symbol
+        short_chips = _beacon(
+            port,
+            "set",
+            "coding=tupsook",
+            "carrier_n=4",
+            f"symbol_period={8 * 2000 * 65536}",
+            "--apply",
+        )
+        assert short_chips.returncode == 2
+        assert "symbol_period gives symbols or chips shorter" in short_chips.stderr
+        assert _beacon(port, "get", "fw_version", "--json").returncode == 0
+        accepted = _beacon(port, "set", "coding=upsook", upsook, "hf_half_period=400", "--apply")
+        assert accepted.returncode == 0, accepted.stderr
+    finally:
+        sim.send_signal(signal.SIGTERM)
+        sim.wait(timeout=30)
