@@ -36,16 +36,17 @@ test: setup
 	@$(MAKE) -s -C firmware all test
 	@$(VENV)/bin/pytest -q -n 2 --dist loadfile host/tests tests
 
+# generated files (*/gen/*) are laid out by their generators and checked for staleness instead
 check: venv
 	@$(VENV)/bin/ruff format --check host bench tests
 	@$(VENV)/bin/ruff check host bench tests
 	@$(PY) -m ringdot.codegen --check
-	@find firmware hardware -name '*.[ch]' -not -path '*/build/*' | xargs -r clang-format --dry-run --Werror
+	@find firmware hardware -name '*.[ch]' -not -path '*/build/*' -not -path '*/gen/*' | xargs -r clang-format --dry-run --Werror
 
 format: venv
 	@$(VENV)/bin/ruff format host bench tests
 	@$(VENV)/bin/ruff check --fix host bench tests
-	@find firmware hardware -name '*.[ch]' -not -path '*/build/*' | xargs -r clang-format -i
+	@find firmware hardware -name '*.[ch]' -not -path '*/build/*' -not -path '*/gen/*' | xargs -r clang-format -i
 
 bench: setup
 	@$(MAKE) -s -C firmware all

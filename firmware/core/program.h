@@ -21,7 +21,8 @@
  * `symbol_period` register minimum). A port that needs longer chips defines its own limit: on the
  * AVR every chip edge goes through the edge worker interrupt, and chips of 2000 ticks on both LEDs
  * starve the main loop (Modbus stops answering) while 3000 do not (measured in simavr), so the AVR
- * port builds with RD_MIN_CHIP_TICKS=4000 (real configurations have chips of 12000 ticks or more). */
+ * port builds with RD_MIN_CHIP_TICKS=4000 (real configurations have chips of 12000 ticks or more).
+ */
 #ifndef RD_MIN_CHIP_TICKS
 #define RD_MIN_CHIP_TICKS 256u
 #endif
