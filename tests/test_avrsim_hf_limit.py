@@ -67,3 +67,38 @@ def test_apply_of_too_short_hf_or_chips_is_refused_on_the_avr(tmp_path):
     finally:
         sim.send_signal(signal.SIGTERM)
         sim.wait(timeout=30)
+
+
+def test_modbus_keeps_answering_while_both_leds_run_hf(tmp_path):
+    """Lookup ID 0 is mostly `0` bits (HF half brightness) on both LEDs (ring_dot keys): the compare
+    interrupts run at H = 400 ticks nearly all the time, and the main loop still serves the bus."""
+    require_builds(AVRSIM)
+    lookup = default_timing("lookup", 30.0, 7)
+    sim = subprocess.Popen(
+        [str(AVRSIM), "--uart-pty", "--realtime", "--eeprom", str(tmp_path / "ee.bin")]
+        + ["--duration", "60", "--quiet"],
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        port = sim.stdout.readline().split()[1]
+        time.sleep(0.3)  # boot
+        settings = [
+            "coding=lookup",
+            "id_bits=7",
+            "beacon_id=0",
+            "led_keys=ring_dot",
+            f"carrier_n={lookup.carrier_n}",
+            f"symbol_period={lookup.symbol_period_q16}",
+            "hf_half_period=400",
+        ]
+        applied = _beacon(port, "set", *settings, "--apply")
+        assert applied.returncode == 0, applied.stderr
+        for _ in range(5):
+            got = _beacon(port, "get", "beacon_id", "coding", "hf_half_period", "--json")
+            assert got.returncode == 0, got.stderr
+            assert '"coding":"lookup"' in got.stdout.replace(" ", "")
+        assert _beacon(port, "set", "identify_seconds=3").returncode == 0
+    finally:
+        sim.send_signal(signal.SIGTERM)
+        sim.wait(timeout=30)
