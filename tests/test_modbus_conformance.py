@@ -27,6 +27,7 @@ from modbus_frames import (
     write_single,
 )
 from ringdot import registers
+from ringdot.protocol import read_trace
 
 KINDS = ["beacon-sim", "beacon-avrsim"]
 
@@ -269,44 +270,9 @@ def test_ten_thousand_random_frames_then_commissioning(tmp_path: Path) -> None:
         write_single(1, HR["beacon_id"], 321),
         write_single(1, HR["command"], registers.COMMANDS["save"]),
     ):
-        lines.append(f"{t:.6f} " + " ".join(f"{b:02x}" for b in f))
+        lines.append(f"{t:.6f} {hexs(f)}")
         t += 0.05
-    script = tmp_path / "noise.bus"
-    script.write_text("\n".join(lines) + "\n")
-    eeprom = tmp_path / "e.eep"
-    exe = str(simulator("beacon-sim"))
-    r = subprocess.run(
-        [
-            exe,
-            "--eeprom",
-            str(eeprom),
-            "--bus-script",
-            str(script),
-            "--duration",
-            f"{t + 0.1}",
-        ],
-        check=False,
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
-    assert r.returncode == 0, r.stderr
-    trace = tmp_path / "boot.trace"
-    r = subprocess.run(
-        [exe, "--eeprom", str(eeprom), "--trace", str(trace), "--duration", "0.01"],
-        check=False,
-        capture_output=True,
-        text=True,
-        timeout=60,
-    )
-    assert r.returncode == 0, r.stderr
-    header = dict(
-        kv.split("=", 1)
-        for line in trace.read_text().splitlines()
-        if line.startswith("#")
-        for kv in line[1:].split()
-        if "=" in kv
-    )
+    header = run_bus_script_then_boot(tmp_path, lines, t + 0.1)
     assert header["id"] == "321"
     assert header["fps_nominal"] == "100.99"  # the last marker (10099 centi-fps) was processed
 
@@ -316,15 +282,33 @@ def hexs(data: bytes) -> str:
     return " ".join(f"{x:02x}" for x in data)
 
 
+def run_bus_script_then_boot(tmp_path: Path, lines: list[str], duration: float) -> dict[str, str]:
+    """Play ``lines`` (a --bus-script) into beacon-sim on a fresh EEPROM, then boot it again from that
+    EEPROM and return the new trace's header: what the first run saved."""
+    script, eeprom, trace = tmp_path / "frames.bus", tmp_path / "e.eep", tmp_path / "boot.trace"
+    script.write_text("\n".join(lines) + "\n")
+    exe = str(simulator("beacon-sim"))
+    for args in (
+        ["--bus-script", str(script), "--duration", f"{duration}"],
+        ["--trace", str(trace), "--duration", "0.01"],
+    ):
+        r = subprocess.run(
+            [exe, "--eeprom", str(eeprom), *args],
+            check=False,
+            capture_output=True,
+            text=True,
+            timeout=120,
+        )
+        assert r.returncode == 0, r.stderr
+    return read_trace(trace).header
+
+
 def test_intra_frame_gap_exact_timing_on_the_virtual_bus(tmp_path: Path) -> None:
     """beacon-sim --bus-script puts bytes on the bus at exact virtual times, so the t1.5 rule is
     tested end to end: writes split by a silence of 0.5 ms (< t1.5 = 0.86 ms at 19200 Bd) are
     applied, those split by 1.2 ms or 1.9 ms (between t1.5 and t3.5 = 2.0 ms) are discarded; a save
     at the end makes the outcome visible in the next boot's trace header."""
     t_char = 11 / 19200
-
-    def hexs(b: bytes) -> str:
-        return " ".join(f"{x:02x}" for x in b)
 
     lines = [f"0.05 {hexs(write_single(1, HR['unlock'], UNLOCK_KEY))}"]
     cases = [  # (register, value, silence in s)
@@ -340,42 +324,7 @@ def test_intra_frame_gap_exact_timing_on_the_virtual_bus(tmp_path: Path) -> None
         lines.append(f"{t + 3 * t_char + gap:.7f} {hexs(f[3:])}")
         t += 0.1
     lines.append(f"{t:.3f} {hexs(write_single(1, HR['command'], registers.COMMANDS['save']))}")
-    script = tmp_path / "gaps.bus"
-    script.write_text("\n".join(lines) + "\n")
-    eeprom = tmp_path / "e.eep"
-    exe = str(simulator("beacon-sim"))
-    r = subprocess.run(
-        [
-            exe,
-            "--eeprom",
-            str(eeprom),
-            "--bus-script",
-            str(script),
-            "--duration",
-            f"{t + 0.2}",
-        ],
-        check=False,
-        capture_output=True,
-        text=True,
-        timeout=60,
-    )
-    assert r.returncode == 0, r.stderr
-    trace = tmp_path / "boot.trace"
-    r = subprocess.run(
-        [exe, "--eeprom", str(eeprom), "--trace", str(trace), "--duration", "0.01"],
-        check=False,
-        capture_output=True,
-        text=True,
-        timeout=60,
-    )
-    assert r.returncode == 0, r.stderr
-    header = dict(
-        kv.split("=", 1)
-        for line in trace.read_text().splitlines()
-        if line.startswith("#")
-        for kv in line[1:].split()
-        if "=" in kv
-    )
+    header = run_bus_script_then_boot(tmp_path, lines, t + 0.2)
     assert header["fps_nominal"] == "22.22"  # 0.5 ms: applied
     assert header["id"] == str(registers.HOLDING["beacon_id"].default)  # 1.2 ms: discarded
     assert header["hf_half_period"] == "400"  # 1.9 ms: discarded
