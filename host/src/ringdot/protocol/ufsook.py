@@ -10,25 +10,26 @@ from collections import deque
 
 import numpy as np
 
-from ringdot.errors import RingdotError
-from ringdot.protocol.decoder import Detection, default_confirm
-from ringdot.protocol.packet import bits_to_id, id_bits
-from ringdot.protocol.upsook import HEADER_SPREAD, periodic_sides
+from ringdot.protocol.decoder import Detection
+from ringdot.protocol.packet import bits_to_id
 
+# UFSOOK packets have UPSOOK's symbol sequence (F M, then one symbol per bit); only the waveforms
+# and the number of samples per symbol differ (SPEC §3.4)
+from ringdot.protocol.upsook import (
+    HEADER_SPREAD,
+    PeriodicHeaderDecoder,
+    encode_symbols,
+    packet_length,
+    periodic_sides,
+)
 
-def packet_length(bits: int) -> int:
-    return 2 + bits
-
-
-def encode_symbols(beacon_id: int, bits: int) -> str:
-    return "FM" + "".join("M" if x else "S" for x in id_bits(beacon_id, bits))
-
+__all__ = ["UfsookDecoder", "encode_symbols", "packet_length"]
 
 # ----------------------------------------------------------------------------------------------
 # decoder
 
 
-class UfsookDecoder:
+class UfsookDecoder(PeriodicHeaderDecoder):
     """Streaming UFSOOK decoder (SPEC §6.5.5): 2 samples per symbol, packet F M d1…dB (2M samples).
 
     The last ``confirm``·2M + 2 samples must be whole packets: two header samples at the start of
@@ -46,15 +47,10 @@ class UfsookDecoder:
         margin: float | None = None,
         min_swing: float = 0.0,
     ) -> None:
-        self.bits = bits
-        self.m = packet_length(bits)
+        super().__init__(
+            bits, threshold=threshold, confirm=confirm, margin=margin, min_swing=min_swing
+        )
         self.n = 2 * self.m  # samples per packet
-        self.threshold = threshold
-        self.confirm = default_confirm(self.m, bits) if confirm is None else int(confirm)
-        if self.confirm < 1:
-            raise RingdotError(f"confirm must be at least 1, got {confirm!r}")
-        self.margin = (0.2 if threshold is None else 0.02) if margin is None else float(margin)
-        self.min_swing = float(min_swing)
         self.size = self.confirm * self.n + 2
         self.head_mask = np.zeros(self.size, dtype=bool)
         self.head_mask[:: self.n] = True

@@ -90,14 +90,12 @@ def periodic_sides(
     return sides, one_sided
 
 
-class UpsookDecoder:
-    """Streaming UPSOOK decoder (SPEC §6.5.4): one sample per symbol, packet F M d1…dB.
+class PeriodicHeaderDecoder:
+    """Parameters shared by the UPSOOK and UFSOOK decoders (both packets are F M d1…dB).
 
-    The last ``confirm``·M + 1 samples must be ``confirm`` whole packets with header samples every M
-    samples (:func:`periodic_sides`); each bit is 1 when its sample is on the same side as the
-    packet's SFD sample (eq. 3.5); all packets of the window must carry the same ID. A one-sided
-    window (only the all-ones ID gives one: every sample equals the SFD) is ambiguous with two-level
-    noise, so it must repeat for ``2·confirm`` consecutive packets before the ID is reported.
+    ``threshold`` None means adaptive classification; ``confirm`` packets must agree (default
+    :func:`default_confirm`); ``margin`` is the fraction of the window's range a sample must keep
+    from the decision level; ``min_swing`` the smallest range accepted as a signal.
     """
 
     def __init__(
@@ -117,6 +115,30 @@ class UpsookDecoder:
             raise RingdotError(f"confirm must be at least 1, got {confirm!r}")
         self.margin = (0.2 if threshold is None else 0.02) if margin is None else float(margin)
         self.min_swing = float(min_swing)
+
+
+class UpsookDecoder(PeriodicHeaderDecoder):
+    """Streaming UPSOOK decoder (SPEC §6.5.4): one sample per symbol, packet F M d1…dB.
+
+    The last ``confirm``·M + 1 samples must be ``confirm`` whole packets with header samples every M
+    samples (:func:`periodic_sides`); each bit is 1 when its sample is on the same side as the
+    packet's SFD sample (eq. 3.5); all packets of the window must carry the same ID. A one-sided
+    window (only the all-ones ID gives one: every sample equals the SFD) is ambiguous with two-level
+    noise, so it must repeat for ``2·confirm`` consecutive packets before the ID is reported.
+    """
+
+    def __init__(
+        self,
+        bits: int,
+        *,
+        threshold: float | None = None,
+        confirm: int | None = None,
+        margin: float | None = None,
+        min_swing: float = 0.0,
+    ) -> None:
+        super().__init__(
+            bits, threshold=threshold, confirm=confirm, margin=margin, min_swing=min_swing
+        )
         self.size = self.confirm * self.m + 1
         self.head_mask = np.zeros(self.size, dtype=bool)
         self.head_mask[:: self.m] = True
