@@ -8,15 +8,18 @@ limit is refused with exception 03 and the reason; the beacon keeps answering. T
 
 from __future__ import annotations
 
+import json
 import signal
 import subprocess
 import sys
 import time
 
 from avrsim_support import AVRSIM, require_builds
+from ringdot import registers
 from ringdot.protocol import default_timing
 
 RINGDOT = [sys.executable, "-m", "ringdot.cli.main"]
+PERR = registers.ENUMS["program_error"]
 
 
 def _beacon(port: str, *args: str) -> subprocess.CompletedProcess:
@@ -27,6 +30,12 @@ def _beacon(port: str, *args: str) -> subprocess.CompletedProcess:
         timeout=60,
         check=False,
     )
+
+
+def _counters(port: str) -> dict[str, int]:
+    got = _beacon(port, "get", "apply_count", "last_error", "--json")
+    assert got.returncode == 0, got.stderr
+    return json.loads(got.stdout)
 
 
 def test_apply_of_too_short_hf_or_chips_is_refused_on_the_avr(tmp_path):
@@ -48,8 +57,7 @@ def test_apply_of_too_short_hf_or_chips_is_refused_on_the_avr(tmp_path):
             "03" in refused.stderr
             and "hf_half_period is below this beacon's limit" in refused.stderr
         )
-        live = _beacon(port, "get", "coding", "--json")
-        assert live.returncode == 0
+        assert _counters(port) == {"apply_count": 0, "last_error": 256 + PERR["hf"]}
         # TUPSOOK with 8 chips of 2000 ticks per symbol
         short_chips = _beacon(
             port,
@@ -61,9 +69,11 @@ def test_apply_of_too_short_hf_or_chips_is_refused_on_the_avr(tmp_path):
         )
         assert short_chips.returncode == 2
         assert "symbol_period gives symbols or chips shorter" in short_chips.stderr
-        assert _beacon(port, "get", "fw_version", "--json").returncode == 0
+        # still reachable, and neither configuration went live
+        assert _counters(port) == {"apply_count": 0, "last_error": 256 + PERR["period_small"]}
         accepted = _beacon(port, "set", "coding=upsook", upsook, "hf_half_period=400", "--apply")
         assert accepted.returncode == 0, accepted.stderr
+        assert _counters(port)["apply_count"] == 1
     finally:
         sim.send_signal(signal.SIGTERM)
         sim.wait(timeout=30)
