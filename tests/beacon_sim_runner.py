@@ -18,6 +18,7 @@ import time
 from pathlib import Path
 
 import pytest
+from ringdot.device.modbus_client import BeaconClient
 
 ROOT = Path(__file__).resolve().parents[1]
 SIMULATORS = {
@@ -72,7 +73,19 @@ class Simulator:
         )
         self.port = self._read_pty_line()
         threading.Thread(target=self._drain, args=(self.proc.stdout,), daemon=True).start()
-        time.sleep(0.3)  # let the firmware boot (config load) before the first request
+        self._wait_until_answering()
+
+    def _wait_until_answering(self, limit_s: float = 10.0) -> None:
+        """Block until beacon 1 answers: a fixed boot delay is too short when simavr runs slower
+        than real time on a loaded machine (tests then see a first request time out)."""
+        deadline = time.monotonic() + limit_s
+        while time.monotonic() < deadline:
+            assert self.proc is not None and self.proc.poll() is None, "simulator exited"
+            with BeaconClient(self.port) as c:
+                if c.probe():
+                    return
+            time.sleep(0.05)
+        raise AssertionError(f"{self.kind} on {self.port}: no answer within {limit_s} s")
 
     def _read_pty_line(self) -> str:
         assert self.proc is not None and self.proc.stdout is not None
