@@ -1,11 +1,19 @@
 """Exceptions shared by the whole package.
 
-Every error a user can cause (bad file, bad field, bad argument, unreachable device) is a
-:class:`RingdotError`; the CLI turns it into one line on stderr and exit status 2.
+Every error a user can cause is a :class:`RingdotError`; the CLI turns it into one line on stderr
+and exit status 2. The kinds say whose fault it is:
+
+* :class:`FormatError` — a file that does not follow its contract (names the file and line);
+* :class:`ConfigError` — a bad option value, argument or destination (names the option);
+* :class:`DeviceError` — a beacon, port or external tool that did not behave;
+* :class:`DeviceTimeout` — a device that did not answer in time.
+
+``RingdotError`` derives from :class:`Exception`, not :class:`ValueError`, so a programming error
+that raises ``ValueError`` is never mistaken for a user's mistake.
 """
 
 
-class RingdotError(ValueError):
+class RingdotError(Exception):
     """A problem with the input or the environment, described in one line for the user."""
 
 
@@ -19,5 +27,13 @@ class FormatError(RingdotError):
         self.where = where
 
 
+class ConfigError(RingdotError):
+    """A bad option or argument value, or an output destination that cannot be written."""
+
+
 class DeviceError(RingdotError):
-    """A beacon, port or external tool did not behave (timeout, exception reply, missing port)."""
+    """A beacon, port or external tool did not behave (exception reply, missing port)."""
+
+
+class DeviceTimeout(DeviceError):
+    """A device did not answer within its timeout."""

@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 
 from ringdot.cli.main import print_json
+from ringdot.cli.outputs import writes
 
 
 def register(reg) -> None:
@@ -113,6 +114,7 @@ def _ups(args: argparse.Namespace) -> int:
     return 0
 
 
+@writes("--plot")
 def _ufs(args: argparse.Namespace) -> int:
     from ringdot.analysis.ufsook import ber_table
     from ringdot.sim.permap import parse_range
@@ -143,9 +145,9 @@ def _plot_ber(res: dict, path: str) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
-    from pathlib import Path
-
     import matplotlib.pyplot as plt
+
+    from ringdot.fileio import save_figure
 
     fig, ax = plt.subplots(figsize=(6, 4), dpi=100)
     ax.plot(res["threshold"], res["ber_space"], "g-", label="SPACE")
@@ -155,8 +157,7 @@ def _plot_ber(res: dict, path: str) -> None:
     ax.set_ylabel("BER")
     ax.legend()
     fig.tight_layout()
-    out = Path(path)
-    tmp = out.with_name(f".{out.name}.tmp.png")
-    fig.savefig(tmp, format="png")
-    plt.close(fig)
-    tmp.replace(out)
+    try:
+        save_figure(fig, path, dpi=fig.dpi)
+    finally:
+        plt.close(fig)

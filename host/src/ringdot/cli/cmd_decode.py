@@ -6,6 +6,7 @@ import argparse
 import sys
 from typing import Any
 
+from ringdot.cli.outputs import writes
 from ringdot.errors import RingdotError
 
 
@@ -38,6 +39,7 @@ def register(reg: Any) -> None:
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
 
 
+@writes("--out", "--annotate")
 def _run(args: argparse.Namespace) -> int:
     from ringdot.cli.main import print_json
     from ringdot.progress import bar

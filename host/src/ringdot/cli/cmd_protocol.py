@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 
 from ringdot.cli.main import print_json
+from ringdot.cli.outputs import writes
 from ringdot.errors import RingdotError
 
 
@@ -56,6 +57,7 @@ def register(reg) -> None:
     d.add_argument("--json", action="store_true", help="machine-readable output")
 
 
+@writes("--trace")
 def _encode(args: argparse.Namespace) -> int:
     from ringdot.protocol import default_timing, encode, end_tick, packet_edges
     from ringdot.protocol.trace import EdgeTrace, write_trace

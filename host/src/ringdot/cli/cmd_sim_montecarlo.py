@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
+from ringdot.cli.outputs import writes
 from ringdot.errors import RingdotError
 
 
@@ -32,6 +33,7 @@ def register(reg: Any) -> None:
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
 
 
+@writes("--plot")
 def run(args: argparse.Namespace) -> int:
     from ringdot.sim import montecarlo as mc
 

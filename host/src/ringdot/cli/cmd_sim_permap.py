@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 
 from ringdot.cli.main import print_json
+from ringdot.cli.outputs import writes
 
 
 def register(reg) -> None:
@@ -43,6 +44,7 @@ def register(reg) -> None:
     p.add_argument("--json", action="store_true")
 
 
+@writes("--plot")
 def _run(args: argparse.Namespace) -> int:
     import numpy as np
 

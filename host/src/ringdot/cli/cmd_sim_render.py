@@ -5,10 +5,14 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
 
 import numpy as np
 
-from ringdot.errors import RingdotError
+from ringdot.errors import ConfigError, RingdotError
+from ringdot.fileio import OutputSet
 
 
 def _floats(text: str, n_min: int, n_max: int, what: str) -> list[float]:
@@ -105,7 +109,25 @@ def register(reg) -> None:
     p.add_argument("--json", action="store_true", help="print a JSON summary")
 
 
+@contextmanager
+def _option_value(option: str, text: str) -> Iterator[None]:
+    """Report a value the scene model rejects (a zero mirror normal, say) against its option."""
+    try:
+        yield
+    except ValueError as exc:
+        raise ConfigError(f"{option} {text}: {exc}") from None
+
+
 def run(args: argparse.Namespace) -> int:
+    from ringdot.sim.frame_writer import VIDEO_SUFFIXES
+
+    # --out is a video for a video suffix, else a new folder of PNG frames
+    folders = () if Path(args.out).suffix.lower() in VIDEO_SUFFIXES else ("--out",)
+    with OutputSet({"--out": args.out, "--truth": args.truth}, folders=folders):
+        return _render(args)
+
+
+def _render(args: argparse.Namespace) -> int:
     from ringdot.camera import load
     from ringdot.cli.main import print_json
     from ringdot.sim.frame_writer import render_to
@@ -137,20 +159,23 @@ def run(args: argparse.Namespace) -> int:
     mirrors = []
     for text in args.mirror:
         v = _floats(text, 6, 7, "--mirror")
-        mirrors.append(Mirror(np.array(v[0:3]), np.array(v[3:6]), v[6] if len(v) > 6 else 0.3))
+        with _option_value("--mirror", text):
+            mirrors.append(Mirror(np.array(v[0:3]), np.array(v[3:6]), v[6] if len(v) > 6 else 0.3))
     occluders = []
     for text in args.occluder:
         v = _floats(text, 5, 7, "--occluder")
         if len(v) == 6:
             raise RingdotError("--occluder: give both T0 and T1, or neither")
         window = (v[5], v[6]) if len(v) == 7 else (-math.inf, math.inf)
-        occluders.append(Occluder.horizontal(v[0], v[1], v[2], v[3], v[4], *window))
+        with _option_value("--occluder", text):
+            occluders.append(Occluder.horizontal(v[0], v[1], v[2], v[3], v[4], *window))
     hidden = []
     for text in args.hide:
         v = _floats(text, 3, 3, "--hide")
         if v[0] != int(v[0]) or int(v[0]) not in site.by_id:
             raise RingdotError(f"--hide: {text!r}: the first value must be a beacon id of the site")
-        hidden.append(Hidden(int(v[0]), v[1], v[2]))
+        with _option_value("--hide", text):
+            hidden.append(Hidden(int(v[0]), v[1], v[2]))
     try:
         settings = RenderSettings(
             gain=args.gain,
@@ -181,10 +206,8 @@ def run(args: argparse.Namespace) -> int:
             hidden=hidden,
             duration=args.duration,
         )
-    except ValueError as exc:
-        if isinstance(exc, RingdotError):
-            raise
-        raise RingdotError(f"sim render: {exc}") from None
+    except ValueError as exc:  # the settings and the scene check their own values
+        raise ConfigError(f"sim render: {exc}") from None
 
     if args.traces and len(renderer):
         last = float(renderer.frame_time[-1]) + renderer.exposure_s

@@ -7,6 +7,7 @@ from typing import Any
 
 import numpy as np
 
+from ringdot.cli.outputs import writes
 from ringdot.device import spb
 from ringdot.errors import RingdotError
 from ringdot.fileio import save_figure
@@ -114,6 +115,7 @@ def _measure_source(args: argparse.Namespace) -> Any:
     return VideoSource(args.camera, roi=roi, live=True)
 
 
+@writes("--plot")
 def _cmd_measure(args: argparse.Namespace) -> int:
     m = spb.packet_symbols(args.bits, args.header) if args.bits is not None else None
     if args.frames < 8:

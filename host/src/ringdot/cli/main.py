@@ -1,7 +1,15 @@
 """Entry point of the ``ringdot`` console script.
 
-Errors a user can cause end as one line on stderr and exit status 2 (argparse usage errors too);
-nothing the user did wrong produces a traceback.
+Exit status and stderr, whatever happens:
+
+* an error the user can cause (:class:`RingdotError`, an ``OSError`` naming a file, an argparse
+  usage error) is one line ``ringdot: error: ...`` and exit status 2;
+* Ctrl-C, also while the commands are imported or the arguments parsed, is ``ringdot: interrupted``
+  and exit status 130;
+* anything else is a bug in ringdot: one line ``ringdot: internal error: ...`` and exit status 1,
+  with the traceback only when the environment sets ``RINGDOT_DEBUG=1`` (for a bug report).
+
+No case prints a traceback to a user who did not ask for one.
 """
 
 from __future__ import annotations
@@ -9,16 +17,19 @@ from __future__ import annotations
 import argparse
 import importlib
 import json
+import os
 import pkgutil
 import sys
+import traceback
 from collections.abc import Callable
 from typing import Any
 
 from ringdot import __version__
 from ringdot.errors import RingdotError
-from ringdot.jsonable import jsonable
 
 EXIT_BAD_INPUT = 2
+EXIT_INTERNAL_ERROR = 1
+EXIT_INTERRUPTED = 130  # 128 + SIGINT, what a shell reports for a process killed by Ctrl-C
 
 
 class _Parser(argparse.ArgumentParser):
@@ -87,26 +98,51 @@ def build_parser() -> _Parser:
 
 def print_json(obj: Any) -> None:
     """Machine output for ``--json``: one JSON document on stdout (NaN becomes null)."""
+    from ringdot.jsonable import jsonable  # numpy: not needed before a command runs
+
     print(json.dumps(jsonable(obj), indent=None, separators=(",", ":")))
 
 
+def _os_error_line(exc: OSError) -> str:
+    """``file: reason`` for an OSError (both names for a rename or copy)."""
+    names = [str(n) for n in (exc.filename, exc.filename2) if n is not None]
+    reason = exc.strerror or str(exc)
+    return f"{' -> '.join(names)}: {reason}" if names else reason
+
+
+def _run(argv: list[str] | None) -> int:
+    args = build_parser().parse_args(argv)
+    return int(args.func(args) or 0)
+
+
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
     try:
-        return int(args.func(args) or 0)
+        return _run(argv)
     except RingdotError as exc:
         sys.stderr.write(f"ringdot: error: {exc}\n")
         return EXIT_BAD_INPUT
-    except (FileNotFoundError, IsADirectoryError, PermissionError) as exc:
-        name = exc.filename if exc.filename is not None else ""
-        sys.stderr.write(f"ringdot: error: {name}: {exc.strerror or exc}\n")
-        return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         sys.stderr.write("ringdot: interrupted\n")
-        return 130
+        return EXIT_INTERRUPTED
     except BrokenPipeError:
+        # the reader went away (``ringdot ... | head``): not an error; keep Python's flush at exit
+        # from complaining about the closed pipe
+        try:
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        except (OSError, ValueError):  # stdout without a file descriptor (captured in tests)
+            pass
         return 0
+    except OSError as exc:
+        sys.stderr.write(f"ringdot: error: {_os_error_line(exc)}\n")
+        return EXIT_BAD_INPUT
+    except Exception as exc:
+        if os.environ.get("RINGDOT_DEBUG") == "1":
+            traceback.print_exc()
+        sys.stderr.write(
+            f"ringdot: internal error: {type(exc).__name__}: {' '.join(str(exc).split())} "
+            "(a bug; RINGDOT_DEBUG=1 shows the traceback)\n"
+        )
+        return EXIT_INTERNAL_ERROR
 
 
 if __name__ == "__main__":

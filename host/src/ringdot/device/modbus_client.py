@@ -33,7 +33,7 @@ from ringdot.device.register_values import (
     parse_value,
     register,
 )
-from ringdot.errors import DeviceError, RingdotError
+from ringdot.errors import DeviceError, DeviceTimeout, RingdotError
 
 #: Modbus exception codes (Modbus application protocol v1.1b3 §7)
 EXCEPTION_NAMES = {
@@ -409,7 +409,7 @@ class BeaconClient:
             return None
 
 
-class BeaconTimeout(DeviceError):
+class BeaconTimeout(DeviceTimeout):
     """No answer from the addressed beacon."""
 
 

@@ -153,10 +153,9 @@ def plot_per_map(result: dict[str, list], path: str, title: str = "RUPSOOK PER")
     ax.set_ylabel("threshold Q")
     ax.set_title(title)
     fig.tight_layout()
-    from pathlib import Path
+    from ringdot.fileio import save_figure
 
-    out = Path(path)
-    tmp = out.with_name(f".{out.name}.tmp.png")
-    fig.savefig(tmp, format="png")
-    plt.close(fig)
-    tmp.replace(out)
+    try:
+        save_figure(fig, path, dpi=fig.dpi)
+    finally:
+        plt.close(fig)
