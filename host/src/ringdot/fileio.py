@@ -85,29 +85,35 @@ def check_output(
             raise fail("standard output cannot take a folder of files")
         return OutputTarget(text, None, True, label)
     given = Path(text)
-    final = Path(os.path.realpath(given)) if given.is_symlink() else given
     try:
-        st: os.stat_result | None = os.stat(final)
-    except FileNotFoundError:
-        st = None
+        st: os.stat_result | None = os.stat(given)  # follows symlinks
+    except (FileNotFoundError, NotADirectoryError):
+        st = None  # new, or a dangling symlink (its target gets created); the folder is checked below
     except OSError as exc:
         raise fail(exc.strerror or str(exc)) from None
+    if st is not None and _is_stdout(st):  # /dev/stdout, /dev/fd/1, the file stdout goes to
+        if folder:
+            raise fail("standard output cannot take a folder of files")
+        return OutputTarget(text, None, True, label)
     if st is not None:
         if stat.S_ISDIR(st.st_mode):
             if not folder:
                 raise fail("is a folder")
-            if any(os.scandir(final)):
+            if any(os.scandir(given)):
                 raise fail("expected a new or empty folder")
         elif stat.S_ISFIFO(st.st_mode) or stat.S_ISCHR(st.st_mode):
             if folder:
                 raise fail("a FIFO or device cannot take a folder of files")
-            if not os.access(final, os.W_OK):
+            if not os.access(given, os.W_OK):
                 raise fail("permission denied")
-            return OutputTarget(text, final, True, label)
+            # opened through the link when written: /proc magic links have no real path
+            return OutputTarget(text, given, True, label)
         elif not stat.S_ISREG(st.st_mode):
             raise fail("not a regular file, FIFO or character device; refusing to replace it")
         elif folder:
             raise fail("exists and is not a folder")
+    # a symlink stays: its target is what gets replaced, in the target's folder
+    final = Path(os.path.realpath(given)) if given.is_symlink() else given
     parent = final.parent
     if not parent.exists():
         raise fail(f"folder {parent} does not exist")
@@ -120,6 +126,14 @@ def check_output(
     os.close(fd)
     os.unlink(probe)
     return OutputTarget(text, final, False, label)
+
+
+def _is_stdout(st: os.stat_result) -> bool:
+    try:
+        out = os.fstat(sys.stdout.fileno())
+    except (OSError, ValueError):  # stdout replaced by an object without a descriptor
+        return False
+    return (st.st_dev, st.st_ino) == (out.st_dev, out.st_ino)
 
 
 class OutputSet:

@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 
+from ringdot.cli.outputs import writes
 from ringdot.errors import FormatError, RingdotError
 
 METHOD_NAMES = ("rbl", "hial", "lookup", "mex", "pnp")
@@ -214,6 +215,7 @@ def _plot(path: str, site: Any, poses: list[Any]) -> None:
     plt.close(fig)
 
 
+@writes("--out", "--plot")
 def run(args: argparse.Namespace) -> int:
     from ringdot.position.bearings import write_poses
     from ringdot.position.filter import PoseFilter

@@ -6,7 +6,7 @@ import argparse
 
 from ringdot.cli.main import print_json
 from ringdot.cli.outputs import writes
-from ringdot.errors import RingdotError
+from ringdot.errors import ConfigError, RingdotError
 
 
 def register(reg) -> None:
@@ -75,9 +75,19 @@ def _encode(args: argparse.Namespace) -> int:
     if args.trace is not None:
         if args.packets < 1:
             raise RingdotError(f"--packets must be at least 1, got {args.packets}")
-        timing = default_timing(
-            args.coding, args.fps, args.bits, args.header, spb=args.spb, carrier_n=args.carrier_n
-        )
+        if not args.fps > 0:
+            raise ConfigError(f"--fps: expected a positive frame rate, got {args.fps}")
+        try:
+            timing = default_timing(
+                args.coding,
+                args.fps,
+                args.bits,
+                args.header,
+                spb=args.spb,
+                carrier_n=args.carrier_n,
+            )
+        except OverflowError:  # a symbol period too long for the beacon's tick counters
+            raise ConfigError(f"--fps {args.fps}: the symbol timing is out of range") from None
         ticks, levels = packet_edges(pkt, timing, args.packets)
         hdr = {
             "coding": pkt.coding,

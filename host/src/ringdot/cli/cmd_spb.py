@@ -120,6 +120,8 @@ def _cmd_measure(args: argparse.Namespace) -> int:
     m = spb.packet_symbols(args.bits, args.header) if args.bits is not None else None
     if args.frames < 8:
         raise RingdotError(f"--frames: expected at least 8, got {args.frames}")
+    if args.fps is not None and not args.fps > 0:
+        raise RingdotError(f"--fps: expected a positive frame rate, got {args.fps}")
     with _measure_source(args) as source:
         source.start()
         n = args.frames if args.camera is not None else 10**9
