@@ -15,9 +15,9 @@ import sys
 import time
 from pathlib import Path
 
-from ringdot.demo.localizer import Localizer
 from ringdot.demo.run import demo_config, make_renderer
 from ringdot.demo.scenario import warehouse
+from ringdot.localization import Localizer
 from ringdot.sim.sources import encoder_sources
 from ringdot.vision.pipeline import Pipeline
 

@@ -3,7 +3,8 @@
 
 - the poses JSONL (DESIGN.md) is close to the renderer's ground truth (mean 2D error <= 5 cm);
 - it is the demo's pipeline: the single-frame poses from the file equal the in-process
-  :class:`ringdot.demo.localizer.Localizer` on the very same frames (FFV1 is lossless);
+  :class:`ringdot.localization.Localizer` on the very same frames (FFV1 is lossless);
+- :func:`ringdot.localization.run_video` given the renderer's beacon views finds no wrong ID;
 - the optional outputs (detections, bearings, map) are written; bad input exits 2 with one line.
 """
 
@@ -14,40 +15,44 @@ import json
 
 import numpy as np
 import pytest
-from ringdot.camera import save_camera
 from ringdot.cli.main import main
-from ringdot.demo.localizer import Localizer, LocalizerConfig
 from ringdot.demo.run import make_renderer
 from ringdot.demo.scenario import warehouse
-from ringdot.sim.frame_writer import FrameSink, TruthSink
+from ringdot.formats.camera import write_camera
+from ringdot.formats.site import write_site
+from ringdot.formats.truth import TruthWriter
+from ringdot.localization import Localizer, LocalizerConfig, run_video, truth_table
+from ringdot.sim.frame_writer import FrameSink
 from ringdot.sim.sources import encoder_sources
-from ringdot.site import save_site
 
 DURATION = 4.0
 
 
 @pytest.fixture(scope="module")
 def rendered(tmp_path_factory):
-    """(folder, video path, in-process raw pose records) of a 4 s render of the demo scenario."""
+    """(folder, video path, in-process raw pose records, scenario, ground truth) of a 4 s render of
+    the demo scenario."""
     tmp = tmp_path_factory.mktemp("run")
     sc = warehouse(short=True, seed=5)
     sc = dataclasses.replace(
         sc, duration=DURATION, settings=dataclasses.replace(sc.settings, jitter_s=0.0)
     )
     renderer = make_renderer(sc, encoder_sources(sc.site))
-    save_site(sc.site, tmp / "site.yaml")
-    save_camera(sc.camera, tmp / "camera.yaml")
+    write_site(sc.site, tmp / "site.yaml")
+    write_camera(sc.camera, tmp / "camera.yaml")
     sink = FrameSink(tmp / "v.mkv", sc.camera.width, sc.camera.height, renderer.fps)
-    truth = TruthSink(tmp / "truth.jsonl")
+    truth = TruthWriter(tmp / "truth.jsonl")
     loc = Localizer(sc.site, sc.camera, LocalizerConfig(filter=None))
     records = []
+    truths = []
     for image, tr in renderer.frames_with_truth():
         sink.write(image)
         truth.write(tr.to_json())
+        truths.append(tr)
         records.append(loc.process(tr.frame, tr.t, image).record())
     video = sink.close()  # a PNG folder where this OpenCV cannot write FFV1 losslessly
     truth.close()
-    return tmp, video, records
+    return tmp, video, records, sc, truths
 
 
 def _run(capsys, *args: str) -> dict:
@@ -56,7 +61,7 @@ def _run(capsys, *args: str) -> dict:
 
 
 def test_run_on_a_rendered_video_is_close_to_the_truth(rendered, capsys):
-    tmp, video, _ = rendered
+    tmp, video, *_ = rendered
     s = _run(
         capsys,
         "--video",
@@ -97,7 +102,7 @@ def test_run_on_a_rendered_video_is_close_to_the_truth(rendered, capsys):
 
 
 def test_run_uses_the_demo_pipeline(rendered, capsys):
-    tmp, video, in_process = rendered
+    tmp, video, in_process, *_ = rendered
     _run(
         capsys,
         "--video",
@@ -125,7 +130,7 @@ def test_run_uses_the_demo_pipeline(rendered, capsys):
 
 
 def test_run_reports_bad_input_in_one_line(rendered, tmp_path, capsys):
-    tmp, video, _ = rendered
+    tmp, video, *_ = rendered
     bad_site = tmp_path / "site.yaml"
     bad_site.write_text("beacons:\n  - {id: 1, position: [0, 0]}\n")
     rc = main(
@@ -159,3 +164,21 @@ def test_run_reports_bad_input_in_one_line(rendered, tmp_path, capsys):
     err = capsys.readouterr().err
     assert rc == 2 and err.count("\n") == 1 and "missing.mkv" in err
     assert not (tmp_path / "p.jsonl").exists()
+
+
+def test_run_video_with_the_beacon_views_counts_no_wrong_id(rendered):
+    from ringdot.vision.sources import open_source
+
+    tmp, video, _, sc, truths = rendered
+    s = run_video(
+        open_source(video=str(video), fps=sc.camera.fps),
+        sc.site,
+        sc.camera,
+        truth=truth_table(t.to_json() for t in truths),
+        truth_frames={t.frame: t for t in truths},
+        progress=None,
+    )
+    assert s.frames == len(truths) and s.wrong_ids == 0
+    assert s.identification is not None and len(s.identification["identified_ids"]) >= 8
+    assert s.identified_ids == s.identification["identified_ids"]
+    assert s.errors is not None and s.errors["mean_error_m"] <= 0.05

@@ -6,6 +6,8 @@ import math
 import numpy as np
 import pytest
 from ringdot.errors import FormatError
+from ringdot.formats.bearings import BearingsFrame, read_bearings, write_bearings
+from ringdot.formats.poses import write_poses
 from ringdot.position import (
     FilterConfig,
     Pose,
@@ -18,8 +20,6 @@ from ringdot.position import (
     tilt_matrix,
 )
 from ringdot.position.angles import wrap
-from ringdot.position.backproject import match_blobs
-from ringdot.position.bearings import BearingsFrame, read_bearings, write_bearings, write_poses
 from ringdot.sim.montecarlo import EquidistantFisheye
 
 
@@ -65,13 +65,16 @@ def test_tilt_compensation_restores_bearings(sign):
     assert 0.02 < math.hypot(off.x - 0.5, off.y - 0.5) < 0.5
 
 
-def test_backprojection_names_blobs():
+def test_backprojected_pixels_are_where_the_camera_sees_the_points():
+    # (naming blobs from these pixels: host/tests/test_localization_naming.py)
     cam = EquidistantFisheye()
     b = np.array([[1.0, 1.0, 3.0], [-2.0, 1.5, 3.0], [0.5, -3.0, 3.2], [3.0, -1.0, 3.0]])
     uv = predict_pixels(cam, b, 0.2, 0.1, 0.0, 0.7)
-    blobs = uv[[2, 0, 3, 1]] + 0.8  # shuffled, slightly off
-    pairs = dict(match_blobs(uv, np.vstack([blobs, [[5.0, 5.0]]]), gate_px=3.0))
-    assert pairs == {0: 1, 1: 3, 2: 0, 3: 2}
+    rays = predict_rays(b, 0.2, 0.1, 0.0, 0.7)
+    assert np.allclose(cam.ray_to_pixel(rays), uv)
+    az, el = predict_bearings(b, 0.2, 0.1, 0.0, 0.7)
+    back = rays_to_bearings(cam.pixel_to_ray(uv))
+    assert np.allclose(wrap(back[0] - az), 0.0, atol=1e-9) and np.allclose(back[1], el, atol=1e-9)
 
 
 def test_bearings_jsonl_round_trip_and_errors(tmp_path):
@@ -98,7 +101,7 @@ def test_bearings_jsonl_round_trip_and_errors(tmp_path):
     with pytest.raises(FormatError, match=r"b.jsonl:1.*azimuth"):
         read_bearings(p)
     p.write_text("{nope\n")
-    with pytest.raises(FormatError, match="invalid JSON"):
+    with pytest.raises(FormatError, match="b.jsonl:1: expected one JSON object"):
         read_bearings(p)
     # atomic writer: a failing record leaves no half-written file and no temp files
     out = tmp_path / "poses.jsonl"

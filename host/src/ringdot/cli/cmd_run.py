@@ -1,11 +1,11 @@
 """``ringdot run``: video (file, image folder, GStreamer) or a live camera + camera model + site
--> poses JSONL, with the demo's localisation pipeline (decode, identify, bearings, RBL, filter)."""
+-> poses JSONL, through :func:`ringdot.localization.run_video` (decode, identify, bearings, RBL,
+filter). This module only parses the options, builds the objects and prints the summary."""
 
 from __future__ import annotations
 
 import argparse
 import sys
-import time
 from typing import Any
 
 from ringdot.errors import RingdotError
@@ -62,9 +62,9 @@ def register(reg: Any) -> None:
 
 
 def _read_truth(path: str) -> dict[int, tuple[float, float, float]]:
-    from ringdot.demo.report import truth_table
     from ringdot.errors import FormatError
-    from ringdot.position.bearings import iter_jsonl
+    from ringdot.formats.jsonl import iter_jsonl
+    from ringdot.localization import truth_table
 
     recs = []
     for lineno, rec in iter_jsonl(path):
@@ -78,32 +78,16 @@ def _read_truth(path: str) -> dict[int, tuple[float, float, float]]:
     return truth_table(recs)
 
 
-def run(args: argparse.Namespace) -> int:
+def _config(args: argparse.Namespace) -> Any:
     import dataclasses
     import math
 
-    from ringdot.camera import load as load_camera
-    from ringdot.cli.main import print_json
-    from ringdot.demo.localizer import Localizer, LocalizerConfig
-    from ringdot.demo.report import error_stats, plot_map, pose_errors
-    from ringdot.position.bearings import write_jsonl_atomic, write_poses
-    from ringdot.progress import bar
-    from ringdot.site import load_site
-    from ringdot.vision.detections import DetectionsWriter
+    from ringdot.localization import LocalizerConfig
     from ringdot.vision.detector import DetectorConfig
     from ringdot.vision.identifier import IdentifierConfig
-    from ringdot.vision.sources import open_source
 
-    if args.max_frames is not None and args.max_frames < 1:
-        raise RingdotError("--max-frames: expected a positive count")
     if not (args.angle_error_deg > 0 and math.isfinite(args.angle_error_deg)):
         raise RingdotError("--angle-error-deg: expected a positive number of degrees")
-    site = load_site(args.site)
-    camera = load_camera(args.camera_model)
-    truth = _read_truth(args.truth) if args.truth else None
-    source = open_source(video=args.video, camera=args.camera, fps=args.fps or camera.fps)
-    if source.fps is None:
-        source.fps = camera.fps
     if args.min_beacons < 3:
         raise RingdotError(f"--min-beacons: expected at least 3, got {args.min_beacons}")
     config = LocalizerConfig(angle_error_deg=args.angle_error_deg, min_beacons=args.min_beacons)
@@ -118,82 +102,71 @@ def run(args: argparse.Namespace) -> int:
         config = dataclasses.replace(config, identifier=ident)
     if args.no_filter:
         config = dataclasses.replace(config, filter=None)
-    loc = Localizer(site, camera, config)
-    detections = DetectionsWriter(args.detections) if args.detections else None
-    records: list[dict] = []
-    bearings: list[dict] = []
-    total = source.length
-    if args.max_frames is not None:
-        total = min(total, args.max_frames) if total else args.max_frames
-    progress = bar(total, desc="decode + locate")
-    start = time.perf_counter()
-    interrupted = False
-    try:
-        for frame in source:
-            res = loc.process(frame.index, frame.t, frame.image, frame.dropped_before)
-            records.append(res.record())
-            if args.bearings:
-                bearings.append(res.bearings_record())
-            if detections is not None:
-                detections.write(res.detections)
-            progress.update(1)
-            if args.max_frames is not None and len(records) >= args.max_frames:
-                break
-    except KeyboardInterrupt:
-        interrupted = True  # a live camera is stopped with Ctrl-C: keep what was measured
-    except BaseException:
-        if detections is not None:
-            detections.abort()
-        raise
-    finally:
-        progress.close()
-        source.close()
-    elapsed = time.perf_counter() - start
-    if not records:
-        if detections is not None:
-            detections.abort()
-        what = args.video if args.video is not None else f"camera {args.camera}"
-        raise RingdotError(f"{what}: no frames could be read")
-    write_poses(args.out, records)
-    if detections is not None:
-        detections.close()
-    if args.bearings:
-        write_jsonl_atomic(args.bearings, bearings)
-    if args.plot:
-        plot_map(args.plot, site, records, truth)
+    return config
 
-    vision = loc.summary()
-    valid = sum(1 for r in records if r.get("x") is not None)
-    summary: dict[str, Any] = {
-        "frames": len(records),
-        "poses": valid,
-        "method": next((r["method"] for r in records if r.get("method")), "rbl"),
-        "beacons": len(site.beacons),
-        "identified": len(vision["identified"]),
-        "identified_ids": sorted(int(i) for i in vision["identified"]),
-        "dropped_frames": vision["dropped"],
-        "backprojected_observations": loc.backprojected,
-        "fps": len(records) / elapsed if elapsed > 0 else None,
-        "out": args.out,
-        "interrupted": interrupted,
-    }
-    if truth is not None:
-        _, e2d, eh = pose_errors(records, truth)
-        summary.update(error_stats(e2d, eh, len(records)))
+
+def run(args: argparse.Namespace) -> int:
+    from ringdot.camera import load as load_camera
+    from ringdot.cli.main import print_json
+    from ringdot.formats.site import read_site
+    from ringdot.localization import (
+        DetectionsFileSink,
+        MapPlotSink,
+        bearings_file,
+        open_sinks,
+        poses_file,
+        run_video,
+    )
+    from ringdot.vision.sources import open_source
+
+    if args.max_frames is not None and args.max_frames < 1:
+        raise RingdotError("--max-frames: expected a positive count")
+    config = _config(args)
+    site = read_site(args.site)
+    camera = load_camera(args.camera_model)
+    truth = _read_truth(args.truth) if args.truth else None
+    source = open_source(video=args.video, camera=args.camera, fps=args.fps or camera.fps)
+    if source.fps is None:
+        source.fps = camera.fps
+    openers = [lambda: poses_file(args.out)]
+    if args.detections:
+        openers.append(lambda: DetectionsFileSink(args.detections))
+    if args.bearings:
+        openers.append(lambda: bearings_file(args.bearings))
+    if args.plot:
+        openers.append(lambda: MapPlotSink(args.plot, site, truth))
+    try:
+        sinks = open_sinks(openers)
+    except BaseException:
+        source.close()
+        raise
+    summary = run_video(
+        source,
+        site,
+        camera,
+        config,
+        sinks=sinks,
+        truth=truth,
+        max_frames=args.max_frames,
+        keep_on_interrupt=True,
+        name=args.video if args.video is not None else f"camera {args.camera}",
+    )
+    result = {**summary.to_json(), "out": args.out}
     if args.json:
-        print_json(summary)
+        print_json(result)
         return 0
     out = sys.stdout
     out.write(
-        f"{valid}/{len(records)} frames located ({summary['method']}), "
-        f"{summary['identified']}/{summary['beacons']} beacons identified, "
-        f"{summary['fps']:.1f} frames/s -> {args.out}\n"
+        f"{summary.frames_located}/{summary.frames} frames located ({summary.method}), "
+        f"{summary.identified}/{summary.beacons} beacons identified, "
+        f"{summary.fps or 0.0:.1f} frames/s -> {args.out}\n"
     )
-    if truth is not None and summary["poses"]:
+    err = summary.errors
+    if err is not None and err["poses"]:
         out.write(
-            f"2D error mean {100 * summary['mean_error_m']:.1f} cm, "
-            f"p90 {100 * summary['p90_error_m']:.1f} cm, "
-            f"max {100 * summary['max_error_m']:.1f} cm; "
-            f"heading error mean {summary['heading_error_deg']:.2f} deg\n"
+            f"2D error mean {100 * err['mean_error_m']:.1f} cm, "
+            f"p90 {100 * err['p90_error_m']:.1f} cm, "
+            f"max {100 * err['max_error_m']:.1f} cm; "
+            f"heading error mean {err['heading_error_deg']:.2f} deg\n"
         )
     return 0

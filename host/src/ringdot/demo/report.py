@@ -1,15 +1,14 @@
-"""Results of a localisation run against ground truth: numbers, files and pictures.
+"""The demo's own results: its summary, its map and annotated frame, and all its files.
 
-- :func:`pose_errors` / :func:`error_stats`: 2D position and heading error of poses (poses JSONL
-  objects) against ground truth (renderer ground-truth JSONL objects), matched by frame number.
-- :func:`identification`: per beacon, when it first came into view (direct image on the sensor,
-  not occluded), when a track on it first showed its ID, and the latency; tracks showing an ID that
-  is not the light they sit on (wrong IDs); mirror images showing their beacon's ID.
+The numbers come from :mod:`ringdot.localization.evaluation` (pose errors, identification against
+the renderer's ground truth); what is specific to the demo is here:
+
 - :func:`demo_summary`: everything as one dict (``summary.json``, ``ringdot demo --json``);
-  :func:`summary_table`: the same for a terminal.
-- :func:`plot_map`: bay, racks, glossy wall, beacons, true path, estimated path coloured by error.
+  :func:`summary_table`: the same for a terminal;
+- :func:`plot_demo_map`: the run's map with the scenario drawn in (bay, racks, glossy wall,
+  mirror images, the hidden beacon);
 - :func:`annotated_frame`: one frame with blobs, track numbers, decoded IDs, RBL outliers, the
-  mirror images and the hidden beacon marked.
+  mirror images and the hidden beacon marked;
 - :func:`write_report`: all of it into the output folder (plus detections, ground truth and the
   scenario's inputs), returning the summary.
 """
@@ -18,195 +17,38 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from ringdot.demo.localizer import FrameResult
+from ringdot.demo.scenario import Scenario
 from ringdot.fileio import atomic_output, write_text
 from ringdot.jsonable import jsonable
+from ringdot.localization import FrameResult, error_stats, identification, plot_map, pose_errors
+from ringdot.localization import truth_table as _truth_table
 from ringdot.sim.render import FrameTruth
 
-MATCH_PX = 15.0
-"""A track belongs to the nearest projected light centre within this many pixels."""
 
-
-# ----------------------------------------------------------------------------------- pose errors
-def _wrap(a: float) -> float:
-    return (a + math.pi) % (2 * math.pi) - math.pi
-
-
-def truth_table(truths: Iterable[Any]) -> dict[int, tuple[float, float, float]]:
-    """frame -> (x, y, heading) from :class:`FrameTruth` objects or ground-truth JSONL dicts."""
-    out: dict[int, tuple[float, float, float]] = {}
-    for tr in truths:
-        if isinstance(tr, FrameTruth):
-            p = tr.pose
-            out[int(tr.frame)] = (float(p.position[0]), float(p.position[1]), float(p.heading))
-        else:
-            out[int(tr["frame"])] = (float(tr["x"]), float(tr["y"]), float(tr["heading"]))
-    return out
-
-
-def pose_errors(
-    records: Iterable[Mapping[str, Any]], truth: Mapping[int, tuple[float, float, float]]
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(frames, 2D errors m, absolute heading errors rad) of the poses that have x, y, heading and
-    a ground-truth frame."""
-    frames, e2d, eh = [], [], []
-    for rec in records:
-        x, y, h = rec.get("x"), rec.get("y"), rec.get("heading")
-        f = rec.get("frame")
-        if x is None or y is None or h is None or f not in truth:
-            continue
-        tx, ty, th = truth[f]
-        frames.append(int(f))
-        e2d.append(math.hypot(float(x) - tx, float(y) - ty))
-        eh.append(abs(_wrap(float(h) - th)))
-    return np.array(frames, dtype=int), np.array(e2d), np.array(eh)
-
-
-def error_stats(e2d: np.ndarray, eh: np.ndarray, frames_total: int) -> dict[str, Any]:
-    """Mean / p90 / max of the 2D error (m) and heading error (deg), and the share of frames with a
-    pose."""
-    if len(e2d) == 0:
-        nan = float("nan")
-        return {
-            "mean_error_m": nan,
-            "p90_error_m": nan,
-            "max_error_m": nan,
-            "heading_error_deg": nan,
-            "p90_heading_error_deg": nan,
-            "max_heading_error_deg": nan,
-            "poses": 0,
-            "pose_fraction": 0.0,
-        }
-    hd = np.degrees(eh)
-    return {
-        "mean_error_m": float(np.mean(e2d)),
-        "p90_error_m": float(np.percentile(e2d, 90)),
-        "max_error_m": float(np.max(e2d)),
-        "heading_error_deg": float(np.mean(hd)),
-        "p90_heading_error_deg": float(np.percentile(hd, 90)),
-        "max_heading_error_deg": float(np.max(hd)),
-        "poses": int(len(e2d)),
-        "pose_fraction": float(len(e2d) / frames_total) if frames_total else 0.0,
-    }
-
-
-# -------------------------------------------------------------------------------- identification
-def _views(truth: FrameTruth) -> list:
-    return [v for v in truth.views if v.in_image and v.kind in ("beacon", "reflection")]
-
-
-def match_tracks(result: FrameResult, truth: FrameTruth) -> list[tuple[Any, Any]]:
-    """(track record, nearest truth view or None) for every visible track of a frame."""
-    views = _views(truth)
-    pts = np.array([(v.u, v.v) for v in views], dtype=float).reshape(-1, 2)
-    out = []
-    for r in result.detections.tracks:
-        if not r.visible or not (math.isfinite(r.u) and math.isfinite(r.v)):
-            continue
-        if len(pts) == 0:
-            out.append((r, None))
-            continue
-        d = np.hypot(pts[:, 0] - r.u, pts[:, 1] - r.v)
-        j = int(np.argmin(d))
-        out.append((r, views[j] if d[j] <= MATCH_PX else None))
-    return out
-
-
-def identification(
-    results: Sequence[FrameResult], truths: Sequence[FrameTruth], beacon_ids: Sequence[int]
-) -> dict[str, Any]:
-    """Per-beacon first view / first identification / latency, wrong IDs, mirror images with IDs."""
-    first_seen: dict[int, float] = {}
-    first_id: dict[int, float] = {}
-    frames_seen: dict[int, int] = {i: 0 for i in beacon_ids}
-    frames_inlier: dict[int, int] = {i: 0 for i in beacon_ids}
-    wrong_pairs: set[tuple[int, int]] = set()
-    wrong_frames = 0
-    reflection_frames = 0
-    reflection_used = 0
-    for res, truth in zip(results, truths, strict=True):
-        for v in truth.views:
-            if v.kind == "beacon" and v.in_image and not v.occluded and v.id in frames_seen:
-                frames_seen[v.id] += 1
-                first_seen.setdefault(int(v.id), truth.t)
-        for i in res.record().get("inliers") or []:
-            if int(i) in frames_inlier:
-                frames_inlier[int(i)] += 1
-        for r, view in match_tracks(res, truth):
-            if r.id is None:
-                continue
-            if view is None or view.id != r.id:
-                wrong_pairs.add((r.track, int(r.id)))
-                wrong_frames += 1
-                continue
-            if view.kind == "reflection":
-                reflection_frames += 1
-                if r.track in res.tracks:
-                    # the mirror image (not the beacon) was the observation handed to RBL
-                    reflection_used += 1
-                continue
-            first_id.setdefault(int(r.id), truth.t)
-    per_beacon = []
-    for i in beacon_ids:
-        seen = first_seen.get(i)
-        ident = first_id.get(i)
-        per_beacon.append(
-            {
-                "id": int(i),
-                "first_in_view_s": seen,
-                "identified_s": ident,
-                "latency_s": None if seen is None or ident is None else max(0.0, ident - seen),
-                "frames_in_view": frames_seen[i],
-                "frames_inlier": frames_inlier[i],
-            }
-        )
-    lat = [b["latency_s"] for b in per_beacon if b["latency_s"] is not None]
-    return {
-        "per_beacon": per_beacon,
-        "identified_ids": sorted(first_id),
-        "in_view_ids": sorted(first_seen),
-        "wrong_ids": len(wrong_pairs),
-        "wrong_id_frames": wrong_frames,
-        "wrong_id_tracks": [{"track": t, "id": i} for t, i in sorted(wrong_pairs)],
-        "reflection_id_frames": reflection_frames,
-        "reflection_observations_used": reflection_used,
-        "mean_latency_s": float(np.mean(lat)) if lat else None,
-        "max_latency_s": float(np.max(lat)) if lat else None,
-    }
+def truth_table(truths: Sequence[FrameTruth]) -> dict[int, tuple[float, float, float]]:
+    """frame -> true (x, y, heading) of the renderer's ground truth."""
+    return _truth_table(t.to_json() for t in truths)
 
 
 # ------------------------------------------------------------------------------------ summaries
-def outlier_counts(results: Sequence[FrameResult]) -> dict[str, int]:
-    """Observations handed to RBL and how many it rejected as outliers (raw, per-frame poses)."""
-    obs = sum(len(r.ids) for r in results)
-    rejected = sum(len(r.raw.outliers) for r in results if r.raw.valid)
-    named = sum(len(r.backprojected) for r in results)
-    return {
-        "observations": int(obs),
-        "outliers_rejected": int(rejected),
-        "backprojected_observations": int(named),
-    }
-
-
 def demo_summary(run: Any) -> dict[str, Any]:
     """The whole result of a :class:`ringdot.demo.run.DemoRun` as one JSON-ready dict."""
     sc = run.scenario
     results, truths = run.results, run.truths
+    loc = run.summary
     table = truth_table(truths)
     n = len(results)
     _, e2d, eh = pose_errors((r.record() for r in results), table)
-    raw_records = [r.raw.to_record(r.ids, frame=r.frame, t=r.t) for r in results]
-    _, re2d, reh = pose_errors(raw_records, table)
+    _, re2d, reh = pose_errors((r.raw_record() for r in results), table)
     ident = identification(results, truths, sc.site.ids)
     sec = run.seconds
     busy = sec.get("render", 0.0) + sec.get("localize", 0.0)
-    first_fix = next((r.t for r in results if r.pose.valid), None)
     summary: dict[str, Any] = {
         "scenario": sc.name,
         "duration_s": float(sc.duration),
@@ -221,7 +63,7 @@ def demo_summary(run: Any) -> dict[str, Any]:
         "reflection_observations_used": ident["reflection_observations_used"],
         "mean_latency_s": ident["mean_latency_s"],
         "max_latency_s": ident["max_latency_s"],
-        "first_fix_s": first_fix,
+        "first_fix_s": loc.first_fix_s,
         "fps": float(n / busy) if busy > 0 else None,
         "render_fps": float(n / sec["render"]) if sec.get("render") else None,
         "localize_fps": float(n / sec["localize"]) if sec.get("localize") else None,
@@ -231,12 +73,14 @@ def demo_summary(run: Any) -> dict[str, Any]:
             for k, v in error_stats(re2d, reh, n).items()
             if k in ("mean_error_m", "p90_error_m", "max_error_m", "heading_error_deg", "poses")
         },
-        **outlier_counts(results),
-        "method": next((r.pose.method for r in results if r.pose.method), "rbl"),
+        "observations": loc.observations,
+        "outliers_rejected": loc.outliers_rejected,
+        "backprojected_observations": loc.backprojected_observations,
+        "method": loc.method,
         "per_beacon": ident["per_beacon"],
         "wrong_id_tracks": ident["wrong_id_tracks"],
-        "identifier_events": run.pipeline_summary.get("events", {}),
-        "dropped_frames": run.pipeline_summary.get("dropped", 0),
+        "identifier_events": loc.identifier_events,
+        "dropped_frames": loc.dropped_frames,
         "hidden": sc.notes.get("hidden"),
         "seed": sc.notes.get("seed"),
     }
@@ -295,107 +139,60 @@ def _atomic_png(path: Path, write) -> None:
         write(str(tmp))
 
 
-def plot_map(
-    path: Path,
-    site: Any,
-    records: Sequence[Mapping[str, Any]],
-    truth: Mapping[int, tuple[float, float, float]] | None = None,
-    scenario: Any = None,
-    title: str = "",
-) -> None:
-    """Map PNG: beacons (IDs), the true path, the estimated poses coloured by their 2D error (or
-    plain when there is no truth); with a scenario also the bay, racks, glossy wall, mirror images
-    and the hidden beacon."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+def draw_scenario(ax: Any, scenario: Scenario) -> None:
+    """The bay, the racks, the glossy wall and the beacons' mirror images in it."""
     from matplotlib.patches import Rectangle
 
-    fig, ax = plt.subplots(figsize=(10, 7.2))
-    hidden_ids: set[int] = set()
-    if scenario is not None:
-        x0, y0, x1, y1 = scenario.bay
-        ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, fill=False, lw=2, color="0.3"))
-        for k, (rx0, ry0, rx1, ry1, rz) in enumerate(scenario.racks):
-            ax.add_patch(
-                Rectangle(
-                    (rx0, ry0),
-                    rx1 - rx0,
-                    ry1 - ry0,
-                    color="0.75",
-                    label=f"racks ({rz:g} m high)" if k == 0 else None,
-                )
+    x0, y0, x1, y1 = scenario.bay
+    ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, fill=False, lw=2, color="0.3"))
+    for k, (rx0, ry0, rx1, ry1, rz) in enumerate(scenario.racks):
+        ax.add_patch(
+            Rectangle(
+                (rx0, ry0),
+                rx1 - rx0,
+                ry1 - ry0,
+                color="0.75",
+                label=f"racks ({rz:g} m high)" if k == 0 else None,
             )
-        if scenario.glossy_wall_y is not None:
-            gy = scenario.glossy_wall_y
-            ax.plot([x0, x1], [gy, gy], color="tab:cyan", lw=5, alpha=0.7, label="glossy wall")
-            pos = site.positions()
-            my = 2 * gy - pos[:, 1]
-            near = np.abs(pos[:, 1] - gy) < 5.0
-            ax.scatter(
-                pos[near, 0],
-                my[near],
-                marker="^",
-                facecolors="none",
-                edgecolors="tab:cyan",
-                label="mirror images",
-            )
-        hidden_ids = {h.id for h in scenario.hidden}
-    pos = site.positions()
-    colors = ["tab:red" if b.id in hidden_ids else "k" for b in site.beacons]
-    ax.scatter(pos[:, 0], pos[:, 1], marker="^", c=colors, s=60, label="beacons", zorder=3)
-    for b in site.beacons:
-        label = f"{b.id}\n{b.position[2]:.1f} m"
-        if scenario is not None:
-            for h in scenario.hidden:
-                if h.id == b.id:
-                    label += f" (hidden {h.t_start:.1f}-{h.t_end:.1f} s)"
-        ax.annotate(label, b.position[:2], xytext=(5, 4), textcoords="offset points", fontsize=7)
-    if truth:
-        tt = np.array([truth[f] for f in sorted(truth)])
-        ax.plot(tt[:, 0], tt[:, 1], "-", color="k", lw=1.2, label="true path", zorder=2)
-        ax.plot(*tt[0, :2], "o", color="tab:green", ms=7, zorder=5, label="start")
-        ax.plot(*tt[-1, :2], "s", color="tab:red", ms=6, zorder=5, label="end")
-    est = [(r["frame"], r["x"], r["y"]) for r in records if r.get("x") is not None and r.get("y")]
-    if est:
-        e = np.array(est, dtype=float)
-        if truth:
-            err = np.array(
-                [
-                    math.hypot(x - truth[int(f)][0], y - truth[int(f)][1])
-                    if int(f) in truth
-                    else np.nan
-                    for f, x, y in est
-                ]
-            )
-            finite = err[np.isfinite(err)]
-            top = max(1.0, 100 * float(np.percentile(finite, 99))) if len(finite) else 1.0
-            sc = ax.scatter(
-                e[:, 1],
-                e[:, 2],
-                c=100 * err,
-                cmap="viridis",
-                vmin=0.0,
-                vmax=top,
-                s=6,
-                zorder=4,
-                label="estimate",
-            )
-            cb = fig.colorbar(sc, ax=ax, shrink=0.6, location="bottom", pad=0.08, extend="max")
-            cb.set_label("2D error [cm] (colour scale to the 99th percentile)")
-        else:
-            ax.plot(e[:, 1], e[:, 2], ".", ms=3, color="tab:blue", label="estimate", zorder=4)
-    ax.set_aspect("equal")
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
-    if title:
-        ax.set_title(title, fontsize=10)
-    ax.grid(True, alpha=0.3)
-    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7, framealpha=0.8)
-    fig.tight_layout()
-    _atomic_png(path, lambda tmp: fig.savefig(tmp, dpi=110, format="png"))
-    plt.close(fig)
+        )
+    if scenario.glossy_wall_y is not None:
+        gy = scenario.glossy_wall_y
+        ax.plot([x0, x1], [gy, gy], color="tab:cyan", lw=5, alpha=0.7, label="glossy wall")
+        pos = scenario.site.positions()
+        my = 2 * gy - pos[:, 1]
+        near = np.abs(pos[:, 1] - gy) < 5.0
+        ax.scatter(
+            pos[near, 0],
+            my[near],
+            marker="^",
+            facecolors="none",
+            edgecolors="tab:cyan",
+            label="mirror images",
+        )
+
+
+def plot_demo_map(
+    path: Path,
+    scenario: Scenario,
+    records: Sequence[Mapping[str, Any]],
+    truth: Mapping[int, tuple[float, float, float]],
+    title: str = "",
+) -> None:
+    """The run's map (:func:`ringdot.localization.plot_map`) with the scenario drawn in and the
+    hidden beacon in red, labelled with its hidden interval."""
+    notes: dict[int, list[str]] = {}
+    for h in scenario.hidden:
+        notes.setdefault(h.id, []).append(f"hidden {h.t_start:.1f}-{h.t_end:.1f} s")
+    plot_map(
+        path,
+        scenario.site,
+        records,
+        truth,
+        title=title,
+        draw_scene=lambda ax: draw_scenario(ax, scenario),
+        highlight_ids={h.id for h in scenario.hidden},
+        beacon_notes={i: ", ".join(n) for i, n in notes.items()},
+    )
 
 
 def annotated_frame(
@@ -464,27 +261,27 @@ def annotated_frame(
 def write_report(run: Any, out: Path) -> dict[str, Any]:
     """Summary, poses, detections, ground truth, the inputs (site, camera, trajectory), map and
     annotated frame, all into ``out``."""
-    from ringdot.camera import save_camera
-    from ringdot.position.bearings import write_jsonl_atomic, write_poses
-    from ringdot.sim.trajectory import save_trajectory
-    from ringdot.site import save_site
-    from ringdot.vision.detections import write_detections
+    from ringdot.formats.camera import write_camera
+    from ringdot.formats.detections import write_detections
+    from ringdot.formats.jsonl import write_jsonl
+    from ringdot.formats.poses import write_poses
+    from ringdot.formats.site import write_site
+    from ringdot.formats.trajectory import write_trajectory
 
     sc = run.scenario
     summary = demo_summary(run)
     records = [r.record() for r in run.results]
     write_poses(out / "poses.jsonl", records)
     write_detections(out / "detections.jsonl", (r.detections for r in run.results))
-    write_jsonl_atomic(out / "truth.jsonl", (t.to_json() for t in run.truths))
-    save_site(sc.site, out / "site.yaml")
-    save_camera(sc.camera, out / "camera.yaml")
-    save_trajectory(sc.trajectory, out / "trajectory.csv")
-    plot_map(
+    write_jsonl(out / "truth.jsonl", (t.to_json() for t in run.truths))
+    write_site(sc.site, out / "site.yaml")
+    write_camera(sc.camera, out / "camera.yaml")
+    write_trajectory(sc.trajectory, out / "trajectory.csv")
+    plot_demo_map(
         out / "map.png",
-        sc.site,
+        sc,
         records,
         truth_table(run.truths),
-        sc,
         title=(
             f"{sc.name}: mean 2D error {100 * summary['mean_error_m']:.1f} cm, "
             f"p90 {100 * summary['p90_error_m']:.1f} cm, max {100 * summary['max_error_m']:.1f} cm"

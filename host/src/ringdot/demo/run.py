@@ -7,8 +7,8 @@
 2. **Render** (in process): ``ringdot.sim.render.Renderer`` integrates those traces over every
    exposure and draws the fisheye frames with noise, the glossy wall's mirror images, the racks and
    the hidden beacon; it also gives the ground truth. Optionally the frames go to a lossless video.
-3. **Localise**: :class:`ringdot.demo.localizer.Localizer` (decode, track, identify, bearings,
-   RBL, pose filter), the same object ``ringdot run`` uses on real video.
+3. **Localise**: :func:`ringdot.localization.run_video` (decode, track, identify, bearings, RBL,
+   pose filter) on the rendered frames, the same call ``ringdot run`` makes on real video.
 """
 
 from __future__ import annotations
@@ -23,14 +23,16 @@ from pathlib import Path
 
 import numpy as np
 
-from ringdot.demo.localizer import FrameResult, Localizer, LocalizerConfig
 from ringdot.demo.scenario import Scenario
 from ringdot.errors import RingdotError
+from ringdot.formats.trace import read_trace
+from ringdot.localization import FrameResult, LocalizerConfig, ResultList, RunSummary, run_video
 from ringdot.position.filter import FilterConfig
 from ringdot.progress import bar
-from ringdot.protocol.trace import EdgeTrace, read_trace
+from ringdot.protocol.trace import EdgeTrace
 from ringdot.sim.render import FrameTruth, Renderer
 from ringdot.vision.detector import DetectorConfig
+from ringdot.vision.sources import Frame
 
 REPO_ROOT = Path(__file__).resolve().parents[4]
 BEACON_SIM_ENV = "RINGDOT_BEACON_SIM"
@@ -140,6 +142,37 @@ def make_renderer(scenario: Scenario, sources: dict[int, EdgeTrace]) -> Renderer
     )
 
 
+class RenderedFrames:
+    """The renderer's frames as a frame source, keeping what the localiser does not see: the
+    ground truth of every frame, the render time, the snapshot image; optionally every frame also
+    goes to a video file (``video``: a :class:`ringdot.sim.frame_writer.FrameSink`)."""
+
+    def __init__(self, renderer: Renderer, snapshot_t: float, video=None) -> None:
+        self.renderer = renderer
+        self.length = len(renderer)
+        self.snapshot_t = snapshot_t
+        self.video = video
+        self.truths: list[FrameTruth] = []
+        self.seconds = 0.0
+        self.snapshot: tuple[np.ndarray, int] | None = None
+        """(image, position in ``truths``) of the first frame at or after ``snapshot_t``."""
+
+    def __iter__(self):
+        last_index = None
+        for pos in range(self.length):
+            a = time.perf_counter()
+            image, truth = self.renderer.render(pos)
+            self.seconds += time.perf_counter() - a
+            dropped = 0 if last_index is None else max(0, truth.frame - last_index - 1)
+            last_index = truth.frame
+            self.truths.append(truth)
+            if self.snapshot is None and truth.t >= self.snapshot_t:
+                self.snapshot = (image.copy(), len(self.truths) - 1)
+            if self.video is not None:
+                self.video.write(image)
+            yield Frame(truth.frame, truth.t, image, dropped)
+
+
 @dataclass
 class DemoRun:
     """What a demo run produced, for :mod:`ringdot.demo.report`."""
@@ -147,7 +180,8 @@ class DemoRun:
     scenario: Scenario
     results: list[FrameResult]
     truths: list[FrameTruth]
-    pipeline_summary: dict
+    summary: RunSummary
+    """The localisation run's own summary (counts, identified IDs, identifier events)."""
     seconds: dict[str, float] = field(default_factory=dict)
     """Wall-clock seconds per stage: ``firmware``, ``render``, ``localize``."""
     snapshot: tuple[np.ndarray, FrameResult, FrameTruth] | None = None
@@ -177,51 +211,39 @@ def run_demo(
     seconds["firmware"] = time.perf_counter() - t0
 
     renderer = make_renderer(scenario, sources)
-    localizer = Localizer(scenario.site, scenario.camera, config)
-    sink = None
+    writer = None
     if video is not None:
         from ringdot.sim.frame_writer import FrameSink
 
-        sink = FrameSink(video, scenario.camera.width, scenario.camera.height, renderer.fps, 8)
-    t_snap = snapshot_time(scenario)
-    results: list[FrameResult] = []
-    truths: list[FrameTruth] = []
-    snapshot = None
-    t_render = t_loc = 0.0
-    last_index = None
-    progress = bar(len(renderer), "render + localise")
+        writer = FrameSink(video, scenario.camera.width, scenario.camera.height, renderer.fps, 8)
+    frames = RenderedFrames(renderer, snapshot_time(scenario), writer)
+    results = ResultList()
     try:
-        for pos in range(len(renderer)):
-            a = time.perf_counter()
-            image, truth = renderer.render(pos)
-            b = time.perf_counter()
-            dropped = 0 if last_index is None else max(0, truth.frame - last_index - 1)
-            last_index = truth.frame
-            res = localizer.process(truth.frame, truth.t, image, dropped)
-            c = time.perf_counter()
-            t_render += b - a
-            t_loc += c - b
-            results.append(res)
-            truths.append(truth)
-            if snapshot is None and truth.t >= t_snap:
-                snapshot = (image.copy(), res, truth)
-            if sink is not None:
-                sink.write(image)
-            progress.update(1)
+        summary = run_video(
+            frames,
+            scenario.site,
+            scenario.camera,
+            config,
+            sinks=[results],
+            name=f"demo scenario {scenario.name}",
+            progress="render + localise",
+        )
     except BaseException:
-        if sink is not None:
-            sink.abort()
+        if writer is not None:
+            writer.abort()
         raise
-    finally:
-        progress.close()
-    written = sink.close() if sink is not None else None
-    seconds["render"] = t_render
-    seconds["localize"] = t_loc
+    written = writer.close() if writer is not None else None
+    seconds["render"] = frames.seconds
+    seconds["localize"] = summary.localize_seconds
+    snapshot = None
+    if frames.snapshot is not None:
+        image, k = frames.snapshot
+        snapshot = (image, results[k], frames.truths[k])
     return DemoRun(
         scenario=scenario,
-        results=results,
-        truths=truths,
-        pipeline_summary=localizer.summary(),
+        results=list(results),
+        truths=frames.truths,
+        summary=summary,
         seconds=seconds,
         snapshot=snapshot,
         video=written,

@@ -1,17 +1,12 @@
-"""Frames -> poses: the one localisation pipeline of ``ringdot demo`` and ``ringdot run``.
+"""Frames -> poses: the one localisation pipeline of ``ringdot run`` and ``ringdot demo``.
 
 Per frame (DESIGN.md host data flow):
 
 1. ``ringdot.vision.pipeline.Pipeline`` (preprocess, blobs, tracker, identifier) gives tracks,
    some with decoded IDs;
-2. **back-projection** (DESIGN.md identifier, "once a pose exists"): every site beacon is projected
-   into the image from the pose predicted for this frame (constant velocity and turn rate from the
-   last two output poses). A track whose decoded ID lies far from its beacon's prediction while an
-   undecoded track sits on it (a mirror image that kept the ID of a beacon hidden for a while) gives
-   the ID to the track on the prediction; a beacon without a decoded track is named by the only
-   undecoded track within the gate, provided no other beacon's prediction is within the gate of
-   that track (a beacon coming back from an occlusion is used at once, before its next packet).
-   Decoded IDs on tracks near their prediction are never changed;
+2. naming (:mod:`ringdot.localization.naming`): the decoded site IDs, corrected and completed by
+   back-projecting every beacon from the pose predicted for this frame (constant velocity and turn
+   rate from the last two output poses);
 3. every named track becomes a bearing (camera model ``pixel_to_ray``, azimuth/elevation,
    tilt-compensated when a gravity vector is given, Lookup eq. 3-4);
 4. RBL (dissertation §7) estimates (x, y, heading) with RANSAC over beacon triplets, so mirror
@@ -25,6 +20,8 @@ Per frame (DESIGN.md host data flow):
         res = loc.process(index, t, image)
         res.record()          # poses JSONL object (DESIGN.md)
         res.detections        # FrameDetections (detections JSONL)
+
+:func:`ringdot.localization.run.run_video` drives it over a whole frame source.
 """
 
 from __future__ import annotations
@@ -36,6 +33,7 @@ from typing import Any
 import numpy as np
 
 from ringdot.camera.model import CameraModel
+from ringdot.localization.naming import backproject_names, identified_observations
 from ringdot.position import locate_rbl
 from ringdot.position.angles import wrap
 from ringdot.position.backproject import predict_pixels
@@ -43,7 +41,7 @@ from ringdot.position.bearings import rays_to_bearings, tilt_matrix
 from ringdot.position.filter import FilterConfig, PoseFilter
 from ringdot.position.pose import Pose
 from ringdot.site import Site
-from ringdot.vision.detections import FrameDetections, TrackRecord
+from ringdot.vision.detections import FrameDetections
 from ringdot.vision.detector import DetectorConfig
 from ringdot.vision.identifier import IdentifierConfig
 from ringdot.vision.pipeline import Pipeline
@@ -98,6 +96,10 @@ class FrameResult:
         """The poses JSONL object of the output pose (DESIGN.md), IDs for inliers/outliers."""
         return self.pose.to_record(self.ids, frame=self.frame, t=self.t)
 
+    def raw_record(self) -> dict[str, Any]:
+        """The poses JSONL object of this frame's own RBL result (before the filter)."""
+        return self.raw.to_record(self.ids, frame=self.frame, t=self.t)
+
     def bearings_record(self, gravity: np.ndarray | None = None) -> dict[str, Any]:
         """The bearings JSONL object of this frame (DESIGN.md)."""
         obs = []
@@ -111,67 +113,6 @@ class FrameResult:
         if gravity is not None:
             rec["gravity"] = [float(g) for g in gravity]
         return rec
-
-
-def identified_observations(records: list[TrackRecord], known: set[int]) -> dict[int, TrackRecord]:
-    """ID -> track for the visible, identified tracks whose ID is a site beacon.
-
-    The identifier already shows an ID on one track only; should two tracks still carry one ID,
-    the brighter one is kept (a mirror image is dimmer than its beacon).
-    """
-    best: dict[int, TrackRecord] = {}
-    for r in records:
-        if r.id is None or not r.visible or int(r.id) not in known:
-            continue
-        if not (math.isfinite(r.u) and math.isfinite(r.v)):
-            continue
-        prev = best.get(int(r.id))
-        if prev is None or r.intensity > prev.intensity:
-            best[int(r.id)] = r
-    return best
-
-
-def backproject_names(
-    named: dict[int, TrackRecord],
-    records: list[TrackRecord],
-    predicted: dict[int, np.ndarray],
-    gate_px: float,
-) -> tuple[dict[int, TrackRecord], list[int]]:
-    """Apply the back-projection rules of the module docstring.
-
-    ``predicted``: beacon ID -> predicted pixel (u, v) (only beacons inside the image).
-    Returns the new ID -> track map and the IDs that were (re)named.
-    """
-    free = [
-        r
-        for r in records
-        if r.id is None and r.visible and math.isfinite(r.u) and math.isfinite(r.v)
-    ]
-    if not free:
-        return named, []
-    free_uv = np.array([[r.u, r.v] for r in free])
-    pred_ids = list(predicted)
-    pred_uv = np.array([predicted[i] for i in pred_ids], dtype=float).reshape(-1, 2)
-    # how many predictions lie within the gate of each free track
-    claims = (
-        np.hypot(
-            free_uv[:, None, 0] - pred_uv[None, :, 0], free_uv[:, None, 1] - pred_uv[None, :, 1]
-        )
-        <= gate_px
-    ).sum(axis=1)
-    out = dict(named)
-    renamed: list[int] = []
-    for bid, p in zip(pred_ids, pred_uv, strict=True):
-        cur = out.get(bid)
-        if cur is not None and math.hypot(cur.u - p[0], cur.v - p[1]) <= gate_px:
-            continue  # the decoded track is where the beacon should be
-        d = np.hypot(free_uv[:, 0] - p[0], free_uv[:, 1] - p[1])
-        near = np.flatnonzero(d <= gate_px)
-        if len(near) != 1 or claims[int(near[0])] != 1:
-            continue  # nothing there, or ambiguous (two blobs, or two beacons' predictions)
-        out[bid] = free[int(near[0])]
-        renamed.append(bid)
-    return out, renamed
 
 
 class Localizer:

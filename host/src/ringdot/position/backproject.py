@@ -1,7 +1,8 @@
 """Back-projection: where a beacon (or a passive light) should appear from a given pose.
 
-The identifier uses it to name blobs in a single frame once a pose exists: predict each known
-light's azimuth/elevation (and pixel, through a camera model's ``ray_to_pixel``) and match.
+The localiser uses it to name blobs once a pose exists: it predicts each known light's
+azimuth/elevation and pixel (through a camera model's ``ray_to_pixel``); the naming rule that
+matches tracks to those pixels is :func:`ringdot.localization.naming.backproject_names`.
 Conventions as in :mod:`ringdot.position.bearings`: azimuth = world direction - heading.
 """
 
@@ -62,23 +63,3 @@ def predict_pixels(
     return np.asarray(
         camera.ray_to_pixel(predict_rays(points_xyz, x, y, z, heading, tilt)), dtype=float
     )
-
-
-def match_blobs(
-    predicted_uv: np.ndarray, blob_uv: np.ndarray, gate_px: float
-) -> list[tuple[int, int]]:
-    """Optimal one-to-one assignment of blobs to predictions within ``gate_px`` pixels.
-
-    Returns ``(prediction index, blob index)`` pairs (Hungarian assignment on distances).
-    """
-    from scipy.optimize import linear_sum_assignment
-
-    pu = np.asarray(predicted_uv, dtype=float).reshape(-1, 2)
-    bu = np.asarray(blob_uv, dtype=float).reshape(-1, 2)
-    if len(pu) == 0 or len(bu) == 0:
-        return []
-    d = np.hypot(pu[:, None, 0] - bu[None, :, 0], pu[:, None, 1] - bu[None, :, 1])
-    d = np.where(np.isfinite(d), d, 1e12)
-    cost = np.where(d <= gate_px, d, 1e9)
-    r, c = linear_sum_assignment(cost)
-    return [(int(i), int(j)) for i, j in zip(r, c, strict=True) if d[i, j] <= gate_px]

@@ -1,0 +1,54 @@
+"""Frames -> poses: the localisation pipeline of ``ringdot run`` (and of the demo).
+
+- :mod:`.localizer`: :class:`Localizer` (detector, tracker, identifier, naming, bearings, RBL,
+  pose filter), :class:`LocalizerConfig`, :class:`FrameResult`;
+- :mod:`.naming`: beacon IDs on tracks: decoded IDs and the back-projection rule;
+- :mod:`.run`: :func:`run_video` over a frame source, returning a :class:`RunSummary`;
+- :mod:`.sinks`: the :class:`PoseSink` protocol and the poses / bearings / detections file sinks;
+- :mod:`.evaluation`: pose errors and identification against ground truth;
+- :mod:`.plot`: the map of a run (matplotlib imported when drawing).
+
+Nothing here imports the simulator (:mod:`ringdot.sim`) or the demo.
+"""
+
+from ringdot.localization.evaluation import (
+    IdentificationTally,
+    error_stats,
+    identification,
+    pose_errors,
+    truth_table,
+)
+from ringdot.localization.localizer import FrameResult, Localizer, LocalizerConfig
+from ringdot.localization.plot import MapPlotSink, plot_map
+from ringdot.localization.run import RunSummary, run_video
+from ringdot.localization.sinks import (
+    DetectionsFileSink,
+    JsonlFileSink,
+    PoseSink,
+    ResultList,
+    bearings_file,
+    open_sinks,
+    poses_file,
+)
+
+__all__ = [
+    "DetectionsFileSink",
+    "FrameResult",
+    "IdentificationTally",
+    "JsonlFileSink",
+    "Localizer",
+    "LocalizerConfig",
+    "MapPlotSink",
+    "PoseSink",
+    "ResultList",
+    "RunSummary",
+    "bearings_file",
+    "error_stats",
+    "identification",
+    "open_sinks",
+    "plot_map",
+    "pose_errors",
+    "poses_file",
+    "run_video",
+    "truth_table",
+]
