@@ -7,9 +7,8 @@ from __future__ import annotations
 
 import numpy as np
 from ringdot import sampling
-from ringdot.device import spb
-from ringdot.protocol import encode
-from ringdot.protocol.timing import default_timing
+from ringdot.analysis import spb
+from ringdot.protocol import default_timing, encode
 from ringdot.protocol.trace import EdgeTrace
 
 

@@ -11,22 +11,24 @@ from __future__ import annotations
 
 import json
 
-from beacon_sim_runner import Simulator, ringdot
 from ringdot import registers as regmap
 from ringdot import sampling
-from ringdot.device import spb
+from ringdot.analysis import spb
 from ringdot.device.modbus_client import BeaconClient
-from ringdot.device.spb_sources import program_trace
 from ringdot.protocol.decoder import decode_samples
+from ringdot.protocol.rupsook import packet_length
+from ringdot.sim.spb_camera import program_trace
+from support.cli import ringdot
+from support.simulators import Simulator
 
 
 def test_calibrate_realtime_trace_camera_2997_fps(tmp_path):
     trace = tmp_path / "beacon.trace"
     target, tol, cam_fps = 3.6, 0.02, 29.97
-    with Simulator("beacon-sim", tmp_path / "cal.eep", trace=trace) as sim:
+    with Simulator("beacon-sim", eeprom=tmp_path / "cal.eep", trace=trace) as sim:
         with BeaconClient(sim.port) as c:
             before = c.read_many_raw(["coding", "symbol_period", "id_bits", "header"])
-        m = spb.packet_symbols(before["id_bits"], "long" if before["header"] == 0 else "short")
+        m = packet_length(before["id_bits"], "long" if before["header"] == 0 else "short")
         t_b = before["symbol_period"] / 65536.0 / regmap.CLOCK_HZ
         assert (
             abs(spb.expected_protocol_spb(1 / cam_fps, t_b, m) - target) > tol

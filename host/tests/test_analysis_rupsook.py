@@ -4,17 +4,18 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from ringdot.analysis.rupsook import (
-    design,
+from ringdot.analysis.rupsook import design, timing_for
+from ringdot.analysis.spb import (
+    binarize,
+    estimate_count,
     pattern_spb_from_protocol,
     protocol_spb_from_pattern,
     spb_real,
-    timing_for,
     unsafe_width_s,
 )
 from ringdot.errors import RingdotError
 from ringdot.protocol import EdgeTrace, encode, make_decoder
-from ringdot.protocol.spb import measure_spb
+from ringdot.protocol.rupsook import packet_length
 from ringdot.sampling import sample
 
 
@@ -68,13 +69,13 @@ def test_response_time_bounds_the_simulated_first_detection():
 
 def test_spb_shift_example_5_3_1():
     # nominal SPB 3.5, camera 29.9 Hz instead of 30 (Δf = −0.1 Hz), 5 bits + header: real SPB ≈ 3.2
-    r = spb_real(3.5, 30.0, 5, "long", -0.1)
+    r = spb_real(3.5, 30.0, packet_length(5, "long"), -0.1)
     assert r["approx"] == pytest.approx(3.2, abs=0.02)
     assert r["exact"] == pytest.approx(3.2, abs=0.02)
     assert r["linear"] == pytest.approx(
         3.5 - 3.5**2 * 0.1 / (2 * (1 / (30 * (15 + 2 / 3.5)))) / 900, rel=1e-9
     )
-    faster = spb_real(3.5, 30.0, 5, "long", +0.1)
+    faster = spb_real(3.5, 30.0, packet_length(5, "long"), +0.1)
     assert faster["exact"] > 3.5  # a faster camera reads a higher SPB (§5.3.1)
     d = design(30.0, 5, "long", spb=3.5, cam_freq_error_hz=-0.1)
     assert d["spb_real"] == pytest.approx(r["approx"])
@@ -84,13 +85,14 @@ def test_spb_real_exact_matches_simulation():
     bits = 5
     pkt = encode("spb", 0, bits, led_keys="both")
     for header in ("long", "short"):
-        m = 5 + 2 * bits if header == "long" else 4 + 2 * bits
+        m = packet_length(bits, header)
         tr = EdgeTrace.from_packet(pkt, timing_for(30.0, bits, header, 3.5))
         x, _ = sample(
             tr, 4000, 30.0, fps_error_hz=-0.1, exposure_s=50e-6, low=0, high=100, start_s=0.004
         )
-        got, err, _ = measure_spb(x)
-        want = pattern_spb_from_protocol(spb_real(3.5, 30.0, bits, header, -0.1)["exact"], m)
+        e = estimate_count(binarize(x))
+        got, err = e.spb, e.uncertainty
+        want = pattern_spb_from_protocol(spb_real(3.5, 30.0, m, -0.1)["exact"], m)
         assert abs(got - want) <= err + 1e-9
 
 
@@ -101,7 +103,8 @@ def test_spb_pattern_parity(header, m):
         encode("spb", 0, 9, led_keys="both"), timing_for(30.0, 9, header, spb)
     )
     x, _ = sample(tr, 3000, 30.0, exposure_s=50e-6, low=0, high=100, start_s=0.0021)
-    got, err, n_b = measure_spb(x)
+    e = estimate_count(binarize(x))
+    got, err, n_b = e.spb, e.uncertainty, e.detail["n_bits"]
     expect = pattern_spb_from_protocol(spb, m)
     assert abs(got - expect) <= err + 1e-9 and n_b > 100
     if m % 2:

@@ -115,9 +115,11 @@ def test_camera_model_outage_lengths(q):
     )
     f_real = 1 / (1 / fps + delta)
     k0, n = int(660 * f_real), int(80 * f_real)
+    # frames are stamped at the start of their exposure: the window of the frame stamped
+    # k0 / f_real − S ends at k0 / f_real, where the outage schedule above counts from
     x, _ = sample(
         trace, n, fps, exposure_s=LINK["exposure_s"], fps_error_hz=f_real - fps, low=7, high=109,
-        noise_sigma=0.6, bit_depth=8, rng=2, start_s=k0 / f_real,
+        noise_sigma=0.6, bit_depth=8, rng=2, start_s=k0 / f_real - LINK["exposure_s"],
     )  # fmt: skip
     dets = decode_samples("upsook", 9, x, threshold=q)
     good = np.array([d.sample for d in dets if d.id == bid])

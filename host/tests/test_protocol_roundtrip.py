@@ -7,7 +7,7 @@ import pytest
 from ringdot.analysis.rupsook import timing_for
 from ringdot.protocol import EdgeTrace, decode_samples, default_timing, encode, make_decoder
 from ringdot.protocol.lookup import is_valid_id
-from ringdot.sampling import levels_for_keys, sample
+from ringdot.sampling import exposure_window, levels_for_keys, sample
 
 FPS = 30.0
 KEYS = {
@@ -53,7 +53,7 @@ def ideal_start(trace, seed_s, exposure_s=100e-6):
     best = None
     for d in np.linspace(0.0, t_cam, 257)[:-1]:
         t = seed_s + d + k * t_cam
-        f = trace.on_time(t - exposure_s, t)
+        f = trace.on_time(*exposure_window(t, exposure_s))
         dist = np.min(np.abs(f[..., None] - np.array([0.0, 0.5, 1.0])), axis=-1)
         if np.all(dist < 0.02):
             return seed_s + d
@@ -72,7 +72,7 @@ def receptions_for(coding, bid, bits, base):
 
 def expected_detections(coding, bits, receptions):
     from ringdot.protocol import default_confirm
-    from ringdot.protocol.packet import encode as _enc
+    from ringdot.protocol.program import encode as _enc
 
     m = _enc(coding, 0 if coding != "rupsook" else 1, bits).length
     return max(1, receptions - default_confirm(m, bits) - 1)

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 from ringdot.codegen import repo_root
 from ringdot.codegen.vectors import cases, outputs
-from ringdot.protocol import Timing, encode, packet_edges
-from ringdot.protocol.packet import key_levels, symbol_wave
+from ringdot.protocol import Timing, encode, get_coding, packet_edges
+from ringdot.protocol.packet import key_levels
 
 ROOT = repo_root()
 VEC_DIR = ROOT / "protocol" / "vectors"
@@ -53,7 +53,7 @@ def reference_edges(coding, bid, bits, header, keys, timing, packets):
     k = 0
     for _ in range(packets):
         for s in pkt.symbols:
-            w = symbol_wave(coding, s, timing.carrier_n)
+            w = get_coding(coding).wave(s, timing.carrier_n)
             start = (k * p) >> 16
             stop = ((k + 1) * p) >> 16
             if w.kind == "off":
@@ -145,7 +145,7 @@ def test_edges_of_one_led_are_never_closer_than_a_chip_or_an_hf_half_period(path
     head, edges, _ = parse_vec(path)
     p = int(head["symbol_period_q16"])
     chips = max(
-        (symbol_wave(head["coding"], s, int(head["carrier_n"])).chips or 1)
+        (get_coding(head["coding"]).wave(s, int(head["carrier_n"])).chips or 1)
         for s in set(head["symbols"])
     )
     shortest_chip = (p // chips) >> 16

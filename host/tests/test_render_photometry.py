@@ -5,11 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from ringdot.camera import equidistant
+from ringdot.formats.site import site_from_dict
 from ringdot.protocol import default_timing, encode
 from ringdot.protocol.trace import EdgeTrace
+from ringdot.sampling import sample
 from ringdot.sim.render import Renderer, SteadySource
 from ringdot.sim.trajectory import Trajectory
-from ringdot.site import site_from_dict
 
 H = 2.0  # beacon height above the camera
 GEOM = {"dot_diameter": 0.1, "ring_inner": 0.2, "ring_outer": 0.3}
@@ -68,6 +69,20 @@ def test_on_fraction_of_an_edge_trace_within_the_exposure():
     for pos in range(5):
         img, _ = r.render(pos)
         assert float(img.sum()) == pytest.approx(1000.0 * (0.25 * ring + dot), rel=5e-3)
+
+
+def test_renderer_and_sample_model_share_the_exposure_window():
+    # same frame stamps, same trace, no beacon clock offset: the renderer's on-fractions are what
+    # ringdot.sampling.sample integrates (one exposure convention, [t, t + S])
+    rng = np.random.default_rng(7)
+    t = np.concatenate([[0.0], np.sort(rng.uniform(0.0, 0.5, 400))])
+    trace = EdgeTrace(t, rng.integers(0, 2, (t.size, 2)))
+    _, r = render_one(trace, fps=30.0, phases={1: 0.0}, exposure_s=3e-3)
+    n = len(r.frame_time)
+    ring, stamps = sample(trace, n, 30.0, exposure_s=3e-3, low=0.0, high=1.0, weights=(1.0, 0.0))
+    dot, _ = sample(trace, n, 30.0, exposure_s=3e-3, low=0.0, high=1.0, weights=(0.0, 1.0))
+    np.testing.assert_allclose(stamps, r.frame_time, atol=1e-12)
+    np.testing.assert_allclose(r.fractions(1), np.column_stack((ring, dot)), atol=1e-9)
 
 
 def test_encoder_trace_brightness_follows_on_time_with_random_phase():

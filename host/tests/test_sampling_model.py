@@ -7,7 +7,7 @@ import pytest
 from ringdot.analysis.rupsook import timing_for
 from ringdot.errors import RingdotError
 from ringdot.protocol import EdgeTrace, encode, packet_edges
-from ringdot.sampling import frame_times, levels_for_keys, sample
+from ringdot.sampling import exposure_window, frame_times, levels_for_keys, sample
 
 
 def naive_on_time(trace: EdgeTrace, t0: float, t1: float, steps: int = 20000) -> np.ndarray:
@@ -42,17 +42,22 @@ def test_periodic_trace_far_from_origin():
     assert np.allclose(tr.on_time(t0, t0 + 1e-3), tr.on_time(far, far + 1e-3), atol=1e-8)
 
 
-def test_sampling_instant_is_the_end_of_the_exposure():
-    # dark until 0.5 s, then on: a frame at 0.5 + S/2 sees half, at 0.5 + S full, at 0.5 dark (eq.
-    # 2.3)
+def test_frame_stamp_is_the_start_of_the_exposure():
+    # dark until 0.5 s, then on: the frame stamped 0.5 − S is dark, 0.5 − S/2 sees half, 0.5 full
+    # (window [t, t + S]; eq. 2.3 at its end instant t + S)
     tr = EdgeTrace(np.array([0.0, 0.5]), np.array([[0, 0], [1, 1]]))
     s = 1e-3
-    x, t = sample(tr, 3, 1.0, exposure_s=s, start_s=0.5, low=10, high=110)
-    assert x[0] == pytest.approx(10.0)
-    x, _ = sample(tr, 1, 1.0, exposure_s=s, start_s=0.5 + s / 2, low=10, high=110)
+    x, t = sample(tr, 3, 1.0, exposure_s=s, start_s=0.5 - s, low=10, high=110)
+    assert x[0] == pytest.approx(10.0) and t[0] == pytest.approx(0.5 - s)
+    x, _ = sample(tr, 1, 1.0, exposure_s=s, start_s=0.5 - s / 2, low=10, high=110)
     assert x[0] == pytest.approx(60.0)
-    x, _ = sample(tr, 1, 1.0, exposure_s=s, start_s=0.5 + s, low=10, high=110)
+    x, _ = sample(tr, 1, 1.0, exposure_s=s, start_s=0.5, low=10, high=110)
     assert x[0] == pytest.approx(110.0)
+
+
+def test_exposure_window_starts_at_the_stamp():
+    t = np.array([0.25, 1.0])
+    assert np.array_equal(np.stack(exposure_window(t, 0.01)), np.stack((t, t + 0.01)))
 
 
 def test_weights_and_keys():

@@ -7,26 +7,20 @@ the real-time simulator run is in tests/test_spb_calibrate_sim.py).
 from __future__ import annotations
 
 import json
-import sys
-from pathlib import Path
 
 import pytest
-
-sys.path.insert(0, str(Path(__file__).parent))
-
-from beacon_fake import FakeBeacon  # noqa: E402
-from ringdot import registers as regmap  # noqa: E402
-from ringdot.cli.main import main  # noqa: E402
-from ringdot.device import spb  # noqa: E402
-from ringdot.device.modbus_client import BeaconClient  # noqa: E402
-from ringdot.device.spb_sources import CameraSettings, config_camera  # noqa: E402
+from ringdot import registers as regmap
+from ringdot.analysis import spb
+from ringdot.cli.main import main
+from ringdot.device.modbus_client import BeaconClient
+from ringdot.device.spb import calibrate
+from ringdot.protocol.rupsook import packet_length
+from ringdot.sim.spb_camera import CameraSettings, config_camera
 
 
 @pytest.fixture
-def fake():
-    f = FakeBeacon((1,))
-    yield f
-    f.close()
+def fake(fake_beacon):
+    return fake_beacon((1,))
 
 
 def _true_protocol_spb(period_q16: int, fps: float, m: int) -> float:
@@ -38,10 +32,10 @@ def test_calibration_converges_restores_and_saves(fake, header, target):
     fake.saved[1]["header"] = fake.staged[1]["header"] = regmap.ENUMS["header"][header]
     if header == "short":  # short header needs an ID with LSB 1
         fake.saved[1]["beacon_id"] = fake.staged[1]["beacon_id"] = 5
-    m = spb.packet_symbols(9, header)
+    m = packet_length(9, header)
     with BeaconClient(fake.port) as c:
         cam = CameraSettings(fps=29.97, noise=2.0)
-        result = spb.calibrate(c, config_camera(c, cam), target=target, tolerance=0.02)
+        result = calibrate(c, config_camera(c, cam), target=target, tolerance=0.02)
     assert result.converged and result.saved
     assert 1 <= len(result.steps) <= 3
     # every step also measured the camera: the beacon clock is the reference, 29.97 fps is found

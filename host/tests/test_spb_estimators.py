@@ -14,9 +14,9 @@ import math
 import numpy as np
 import pytest
 from ringdot import sampling
-from ringdot.device import spb
-from ringdot.protocol import encode
-from ringdot.protocol.timing import Timing, default_timing
+from ringdot.analysis import spb
+from ringdot.protocol import Timing, default_timing, encode
+from ringdot.protocol.rupsook import packet_length
 from ringdot.protocol.trace import EdgeTrace
 
 
@@ -65,7 +65,7 @@ CASES = [
 
 @pytest.mark.parametrize("bits,header,design,cam_fps,noise", CASES)
 def test_both_estimators_within_stated_uncertainty(bits, header, design, cam_fps, noise):
-    m = spb.packet_symbols(bits, header)
+    m = packet_length(bits, header)
     assert m % 2 == (1 if header == "long" else 0)
     timing = _timing(bits, header, design)
     true_pattern, true_protocol = _truth(timing, cam_fps, m)
@@ -96,7 +96,7 @@ def test_random_phases_rates_exposures_noise_all_covered():
     misses = 0
     for trial in range(40):
         header = "long" if trial % 2 else "short"
-        m = spb.packet_symbols(9, header)
+        m = packet_length(9, header)
         timing = _timing(9, header, float(rng.uniform(2.8, 4.6)))
         cam_fps = 30.0 + float(rng.uniform(-0.2, 0.2))
         packet = encode("spb", 0, 9, led_keys="both")
@@ -122,7 +122,7 @@ def test_threshold_off_the_middle_and_long_exposure():
     # a user threshold at 30 % of the swing with 0.6 ms exposures: H reads shorter than L, the fit's
     # free duty absorbs it; the counter only counts level changes and is unaffected
     timing = _timing(9, "long", 3.6)
-    m = spb.packet_symbols(9, "long")
+    m = packet_length(9, "long")
     packet = encode("spb", 0, 9, led_keys="both")
     x, _ = sampling.sample(
         EdgeTrace.from_packet(packet, timing), 250, 29.97, exposure_s=600e-6, start_s=0.2,
@@ -137,7 +137,7 @@ def test_threshold_off_the_middle_and_long_exposure():
 
 def test_phase_fit_reaches_0_01_in_fewer_frames():
     for header, cam_fps in (("long", 29.97), ("short", 29.97), ("long", 30.02)):
-        m = spb.packet_symbols(9, header)
+        m = packet_length(9, header)
         timing = _timing(9, header, 3.6)
         x = _samples(timing, 1500, cam_fps, noise=2.0)
         levels = spb.binarize(x)
@@ -162,7 +162,7 @@ def test_symbol_period_update_is_exact_in_one_step():
     # the camera-frequency shift of eq. 5.23 (nominal 3.5, 29.9 Hz → ≈ 3.2) is what the bench
     # corrects
     t5 = _timing(5, "long", 3.5)
-    _, shifted = _truth(t5, 29.9, spb.packet_symbols(5, "long"))
+    _, shifted = _truth(t5, 29.9, packet_length(5, "long"))
     assert abs(shifted - 3.2) < 0.03
 
 

@@ -10,9 +10,8 @@ import numpy as np
 import pytest
 from ringdot import sampling
 from ringdot.cli.main import main
-from ringdot.device import spb
-from ringdot.protocol import encode
-from ringdot.protocol.timing import default_timing
+from ringdot.protocol import default_timing, encode
+from ringdot.protocol.rupsook import packet_length
 from ringdot.protocol.trace import EdgeTrace
 
 CAM_FPS = 29.97
@@ -34,7 +33,7 @@ def _record(n: int, header: str = "long", noise: float = 1.5):
     )
     t_b, t_cam = timing.symbol_period_s, 1 / CAM_FPS
     frac = math.fmod(t_cam / (2 * t_b), 1.0)
-    m = spb.packet_symbols(9, header)
+    m = packet_length(9, header)
     return x, 1 / min(frac, 1 - frac), 2 * t_b / math.fmod(t_cam, m * t_b)
 
 

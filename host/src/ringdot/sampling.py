@@ -1,9 +1,10 @@
 """Global-shutter camera model (dissertation §2.1, eq. 2.3–2.5), vectorized and exact.
 
-A frame taken at instant t_n integrates the light over its exposure window [t_n − S, t_n] (eq. 2.3:
-the sampling instant is the end of the window). The light of a beacon is piecewise constant (an
-:class:`EdgeTrace`), so the integral is exact: :meth:`EdgeTrace.on_time` gives each LED's
-on-fraction of every window at once. The scalar is
+Exposure convention (shared with :mod:`ringdot.sim.render`, see :func:`exposure_window`): the time
+stamp t_n of a frame is the *start* of its exposure, and the frame integrates the light over
+[t_n, t_n + S]. Eq. 2.3 labels the same integral by its end instant t_0 = t_n + S. The light of a
+beacon is piecewise constant (an :class:`EdgeTrace`), so the integral is exact:
+:meth:`EdgeTrace.on_time` gives each LED's on-fraction of every window at once. The scalar is
 
     x_n = low + (high − low) · (w_ring · f_ring + w_dot · f_dot) / (w_ring + w_dot) + noise_n
 
@@ -29,7 +30,7 @@ def frame_times(
     start_s: float = 0.0,
     rng=None,
 ) -> np.ndarray:
-    """Sampling instants (ends of the exposure windows) of ``n_frames`` frames."""
+    """Time stamps (starts of the exposure windows) of ``n_frames`` frames."""
     if isinstance(n_frames, bool) or int(n_frames) != n_frames or n_frames < 0:
         raise RingdotError(f"n_frames must be a non-negative integer, got {n_frames!r}")
     f = fps + fps_error_hz
@@ -41,6 +42,15 @@ def frame_times(
     if jitter_s > 0:
         t = t + np.random.default_rng(rng).uniform(-jitter_s, jitter_s, t.size)
     return t
+
+
+def exposure_window(t, exposure_s: float):
+    """The exposure window ``(t0, t1)`` of frames stamped ``t`` (scalar or array).
+
+    The one convention of the host's camera models (SPEC §6 camera model): a frame's time stamp is
+    the start of its exposure, the window is ``[t, t + S]`` (global shutter, every pixel at once).
+    """
+    return t, t + exposure_s
 
 
 def levels_for_keys(
@@ -89,7 +99,8 @@ def sample(
     bit_depth: int | None = None,
     rng=None,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Camera samples of ``trace`` (eq. 2.3–2.5): returns (samples (N,), frame_times (N,))."""
+    """Camera samples of ``trace`` (eq. 2.3–2.5): returns (samples (N,), frame time stamps (N,)),
+    frame n exposing :func:`exposure_window` of its time stamp."""
     if not exposure_s > 0:
         raise RingdotError(f"exposure_s must be positive, got {exposure_s!r}")
     wr, wd = (float(w) for w in weights)
@@ -103,7 +114,7 @@ def sample(
     )
     if t.size == 0:
         return np.zeros(0), t
-    frac = trace.on_time(t - exposure_s, t)
+    frac = trace.on_time(*exposure_window(t, exposure_s))
     x = low + (high - low) * (frac[:, 0] * wr + frac[:, 1] * wd) / (wr + wd)
     if noise_sigma > 0:
         x = x + gen.normal(0.0, noise_sigma, x.size)

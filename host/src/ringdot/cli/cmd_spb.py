@@ -7,8 +7,8 @@ from typing import Any
 
 import numpy as np
 
+from ringdot.analysis import spb
 from ringdot.cli.outputs import writes
-from ringdot.device import spb
 from ringdot.errors import RingdotError
 from ringdot.fileio import save_figure
 
@@ -117,7 +117,10 @@ def _measure_source(args: argparse.Namespace) -> Any:
 
 @writes("--plot")
 def _cmd_measure(args: argparse.Namespace) -> int:
-    m = spb.packet_symbols(args.bits, args.header) if args.bits is not None else None
+    from ringdot.protocol.packet import check_bits
+    from ringdot.protocol.rupsook import packet_length
+
+    m = packet_length(check_bits(args.bits), args.header) if args.bits is not None else None
     if args.frames < 8:
         raise RingdotError(f"--frames: expected at least 8, got {args.frames}")
     if args.fps is not None and not args.fps > 0:
@@ -230,27 +233,29 @@ def _plot(path: str, x: np.ndarray, result: spb.SpbMeasurement) -> None:
 
 def _calibrate_source(args: argparse.Namespace, client: Any) -> Any:
     from ringdot.device import spb_sources as ss
+    from ringdot.sim import spb_camera
 
     roi = ss.parse_roi(args.roi)
     if args.camera is not None:
         return ss.VideoSource(args.camera, roi=roi, live=True)
     if args.video_cmd is not None:
         return ss.VideoCommandSource(args.video_cmd, roi=roi)
-    cam, trace = ss.CameraSettings.parse(args.sim_camera)
+    cam, trace = spb_camera.CameraSettings.parse(args.sim_camera)
     if trace is not None:
-        return ss.trace_file_camera(trace, cam)
-    return ss.config_camera(client, cam)
+        return spb_camera.trace_file_camera(trace, cam)
+    return spb_camera.config_camera(client, cam)
 
 
 def _cmd_calibrate(args: argparse.Namespace) -> int:
     from ringdot.device.modbus_client import BeaconClient
+    from ringdot.device.spb import CalibrationStep, calibrate
     from ringdot.errors import DeviceError
 
     if args.max_steps < 1:
         raise RingdotError(f"--max-steps: expected at least 1, got {args.max_steps}")
     lines: list[str] = []
 
-    def show(step: spb.CalibrationStep) -> None:
+    def show(step: CalibrationStep) -> None:
         text = (
             f"step {step.step}: symbol_period {step.symbol_period} "
             f"({(step.symbol_period_s or 0) * 1e3:.6f} ms)  "
@@ -272,7 +277,7 @@ def _cmd_calibrate(args: argparse.Namespace) -> int:
     ) as client:
         source = _calibrate_source(args, client)
         try:
-            result = spb.calibrate(
+            result = calibrate(
                 client,
                 source,
                 target=args.target,

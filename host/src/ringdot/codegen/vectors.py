@@ -13,9 +13,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ringdot.analysis.rupsook import timing_for
+from ringdot.protocol import Timing, default_timing
 from ringdot.protocol.edges import end_tick, packet_edges
-from ringdot.protocol.packet import encode
-from ringdot.protocol.timing import Timing, default_timing
+from ringdot.protocol.program import encode
+from ringdot.protocol.registry import get_coding
 
 PACKETS = 10
 
@@ -52,7 +53,7 @@ def cases() -> list[VectorCase]:
 
     def add(coding, bid, bits, timing, header="long", keys="ring_dot", tag="", packets=PACKETS):
         name = f"{coding}_b{bits}_id{bid}"
-        if coding == "rupsook":
+        if len(get_coding(coding).headers) > 1:  # the header is part of the packet
             name += f"_{header}"
         name += f"_{keys}"
         if tag:

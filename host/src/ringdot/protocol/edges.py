@@ -1,4 +1,5 @@
-"""Exact LED edges in timer ticks (SPEC §4).
+"""The light of a packet: per-LED segments (:func:`packet_waveform`) and the exact LED edges in
+timer ticks (:func:`packet_edges`, SPEC §4).
 
 Symbol k starts at S_k = k·P (Q16 ticks); chip i of a c-chip symbol starts at S_k + floor(i·P / c);
 a level is applied at floor(t / 65536). HF symbols toggle every H ticks from floor(S_k / 65536)
@@ -11,7 +12,8 @@ from __future__ import annotations
 import numpy as np
 
 from ringdot.errors import RingdotError
-from ringdot.protocol.packet import Packet, key_levels, symbol_wave
+from ringdot.protocol.packet import LedWave, Packet, Segment, key_levels
+from ringdot.protocol.registry import get_coding
 from ringdot.protocol.timing import Timing
 
 _INT64_SAFE = 1 << 62
@@ -47,8 +49,9 @@ def packet_edges(packet: Packet, timing: Timing, packets: int) -> tuple[np.ndarr
     c_sub: list[int] = []
     c_lev: list[tuple[int, int]] = []
     hf_sym: list[int] = []
+    coding = get_coding(packet.coding)
     for j, s in enumerate(packet.symbols):
-        w = symbol_wave(packet.coding, s, timing.carrier_n)
+        w = coding.wave(s, timing.carrier_n)
         if w.kind == "off":
             c_sym.append(j), c_off.append(0), c_sub.append(0), c_lev.append((0, 0))
         elif w.kind == "hf":
@@ -109,3 +112,33 @@ def packet_edges(packet: Packet, timing: Timing, packets: int) -> tuple[np.ndarr
     change = np.ones(t_all.size, dtype=bool)
     change[1:] = np.any(lev_all[1:] != lev_all[:-1], axis=1)
     return t_all[change].astype(np.int64), np.ascontiguousarray(lev_all[change], dtype=np.uint8)
+
+
+def packet_waveform(packet: Packet, timing: Timing) -> list[Segment]:
+    """Per-LED waveform of one packet: one segment per symbol (issue 2, item 3).
+
+    Odd-chip square waves are cut at the symbol end as SPEC §2 says; the edge-exact form is
+    :func:`packet_edges`.
+    """
+    p = timing.symbol_period_s
+    coding = get_coding(packet.coding)
+    out = []
+    for sym in packet.symbols:
+        w = coding.wave(sym, timing.carrier_n)
+        if w.kind == "off":
+            ring = dot = LedWave("const", 0)
+        elif w.kind == "hf":
+            period = 2 * timing.hf_half_period / timing.clock_hz
+            r, d = key_levels(packet.led_keys, 1)
+            ring = LedWave("square", r, period)
+            dot = LedWave("square", d, period) if packet.led_keys != "ring" else LedWave("const", 0)
+        elif w.chips == 1:
+            r, d = key_levels(packet.led_keys, w.first)
+            ring, dot = LedWave("const", r), LedWave("const", d)
+        else:
+            period = 2 * p / w.chips
+            r, d = key_levels(packet.led_keys, w.first)
+            ring = LedWave("square", r, period)
+            dot = LedWave("square", d, period) if packet.led_keys != "ring" else LedWave("const", 0)
+        out.append(Segment(sym, p, ring, dot))
+    return out

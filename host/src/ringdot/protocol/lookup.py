@@ -10,10 +10,15 @@ from __future__ import annotations
 import math
 
 from ringdot.errors import RingdotError
-from ringdot.protocol.decoder import Detection
-from ringdot.protocol.packet import bits_to_id, id_bits
+from ringdot.protocol.coding import Coding
+from ringdot.protocol.detection import Decoder, Detection, Window, default_confirm
+from ringdot.protocol.packet import Wave, bits_to_id, id_bits
 
 HEADER = "1110"
+#: f_LED = 5.5 · f_CAM (165 Hz at 30 fps, aliasing to f_CAM / 2), 25 LED periods per bit
+# (Lookup §III-B)
+ALIAS_MULTIPLE = 5.5
+DEFAULT_CARRIER_N = 25
 
 
 def packet_length(bits: int) -> int:
@@ -52,7 +57,7 @@ def encode_symbols(beacon_id: int, bits: int) -> str:
 # decoder
 
 #: samples per bit at the default timing: f_CAM · carrier_n / f_LED = 25 / 5.5
-DEFAULT_SAMPLES_PER_BIT = 25 / 5.5
+DEFAULT_SAMPLES_PER_BIT = DEFAULT_CARRIER_N / ALIAS_MULTIPLE
 
 
 class LookupDecoder:
@@ -80,8 +85,6 @@ class LookupDecoder:
         tolerance: float = 1.5,
         min_swing: float = 0.0,
     ) -> None:
-        from ringdot.protocol.decoder import Window, default_confirm
-
         if not samples_per_bit > 2 * tolerance:
             raise RingdotError(
                 f"samples_per_bit must exceed twice the tolerance ({2 * tolerance}), "
@@ -202,3 +205,40 @@ class LookupDecoder:
                 data = h[start + 4 :]
                 return data[: self.bits] if len(data) <= self.bits else None
         return None
+
+
+# ----------------------------------------------------------------------------------------------
+# registry entry
+
+
+def design_timing(
+    fps: float, bits: int, header: str, spb: float | None, carrier_n: int | None
+) -> tuple[float, int]:
+    """P = carrier_n / f_LED with f_LED = 5.5 f_CAM (Lookup §III-B)."""
+    n = DEFAULT_CARRIER_N if carrier_n is None else carrier_n
+    return n / (ALIAS_MULTIPLE * fps), n
+
+
+def make_decoder(
+    bits: int,
+    header: str = "long",
+    *,
+    window: int | None = None,
+    gamma: float | None = None,
+    threshold: float | None = None,
+    **kw,
+) -> Decoder:
+    """:class:`LookupDecoder` (``header`` and ``gamma`` do not apply; ``window`` is the front end's
+    RUPSOOK window: the Lookup window follows from ``samples_per_bit``)."""
+    return LookupDecoder(bits, threshold=threshold, **kw)
+
+
+CODING = Coding(
+    name="lookup",
+    symbols=lambda beacon_id, bits, header: encode_symbols(beacon_id, bits),
+    # 1 = 50 % blink at f_LED (2n chips), 0 = HF (seen as constant half brightness)
+    waves=lambda n: {"1": Wave("chips", 2 * n, 1), "0": Wave("hf")},
+    packet_length=lambda bits, header: packet_length(bits),
+    design_timing=design_timing,
+    decoder=make_decoder,
+)

@@ -8,9 +8,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from ringdot.analysis.spb import default_spb, slip_symbol_period
 from ringdot.errors import RingdotError
-from ringdot.protocol.decoder import Detection, Window, default_confirm
-from ringdot.protocol.packet import id_bits
+from ringdot.protocol.coding import Coding
+from ringdot.protocol.detection import Decoder, Detection, Window, default_confirm
+from ringdot.protocol.packet import Wave, check_bits, id_bits
 
 LONG_HEADER = "LHHHL"
 SHORT_HEADER = "HHHL"
@@ -287,8 +289,6 @@ def decode_rupsook_batch(
     """
     from numpy.lib.stride_tricks import sliding_window_view
 
-    from ringdot.protocol.packet import check_bits
-
     bits = check_bits(bits)
     header_symbols(header)
     x = np.asarray(samples, dtype=np.float64).reshape(-1)
@@ -366,3 +366,46 @@ def decode_rupsook_batch(
         if streak >= k_conf:
             dets.append(Detection(bid, h1))
     return (dets, segs) if with_segments else dets
+
+
+# ----------------------------------------------------------------------------------------------
+# registry entry
+
+_WAVES = {"H": Wave("chips", 1, 1), "L": Wave("chips", 1, 0)}
+
+
+def slip_design_timing(
+    fps: float, bits: int, header: str, spb: float | None, carrier_n: int | None
+) -> tuple[float, int]:
+    """T_B = T_CAM / (M + c), c = 2 / spb (eq. 5.3, 5.21); spb defaults to the c_opt design
+    (:func:`ringdot.analysis.spb.default_spb`). The service patterns run at this timing too."""
+    m = packet_length(bits, header)
+    if spb is None:
+        spb = default_spb(fps, m)
+    return slip_symbol_period(fps, m, spb), 4 if carrier_n is None else carrier_n
+
+
+def make_decoder(
+    bits: int,
+    header: str = "long",
+    *,
+    window: int = 10,
+    gamma: float | None = None,
+    threshold: float | None = None,
+    **kw,
+) -> Decoder:
+    """:class:`RupsookDecoder` (``gamma`` is a TUPSOOK parameter, accepted and unused)."""
+    return RupsookDecoder(bits, header, window=window, threshold=threshold, **kw)
+
+
+CODING = Coding(
+    name="rupsook",
+    symbols=encode_symbols,
+    waves=lambda carrier_n: _WAVES,
+    packet_length=packet_length,
+    design_timing=slip_design_timing,
+    decoder=make_decoder,
+    batch_decode=decode_rupsook_batch,
+    headers=("long", "short"),
+    default_led_keys="ring_dot",
+)

@@ -1,38 +1,35 @@
-"""Service patterns (SPEC §3.6): the SPB-measurement pattern HL… (dissertation §5.3.3), steady and
-off, and the SPB meter of eq. 5.24."""
+"""Service patterns (SPEC §3.6): ``spb`` (HL…, the SPB measurement of dissertation §5.3.3),
+``steady`` (always on) and ``off``. They carry no ID and run at the RUPSOOK timing of the program
+they serve (T_B of eq. 5.3 with that program's M), so an SPB measured on ``spb`` applies to it.
+"""
 
 from __future__ import annotations
 
 from ringdot.errors import RingdotError
+from ringdot.protocol.coding import Coding
+from ringdot.protocol.packet import Wave
+from ringdot.protocol.rupsook import slip_design_timing
 
 PATTERNS = {"spb": "HL", "steady": "H", "off": "O"}
+_WAVES = {"H": Wave("chips", 1, 1), "L": Wave("chips", 1, 0), "O": Wave("off")}
 
 
-def encode_symbols(coding: str) -> str:
-    try:
-        return PATTERNS[coding]
-    except KeyError:
-        raise RingdotError(f"not a service pattern: {coding!r}") from None
+def _pattern(name: str):
+    def symbols(beacon_id: int, bits: int, header: str) -> str:
+        if beacon_id != 0:
+            raise RingdotError(f"coding {name!r} carries no ID; use id 0, got {beacon_id}")
+        return PATTERNS[name]
+
+    return Coding(
+        name=name,
+        symbols=symbols,
+        waves=lambda carrier_n: _WAVES,
+        packet_length=lambda bits, header: len(PATTERNS[name]),
+        # the program's header still picks the M of this timing; the packet itself has none
+        design_timing=slip_design_timing,
+    )
 
 
-def measure_spb(samples, *, threshold: float | None = None) -> tuple[float, float, int]:
-    """SPB read from samples of the HL… pattern (eq. 5.24): (N_f / N_b, ±1/N_b, N_b).
-
-    Samples are binarized at ``threshold`` (default: the midpoint of their range); N_b is the number
-    of whole pattern periods between the first and the last rising edge and N_f the frames between
-    them. For a packet of odd length M the value read is 2/(1 − c), not the protocol SPB 2/c:
-    convert it with :func:`ringdot.analysis.rupsook.protocol_spb_from_pattern`.
-    """
-    import numpy as np
-
-    x = np.asarray(samples, dtype=np.float64).reshape(-1)
-    if x.size < 3:
-        raise RingdotError("SPB measurement needs at least three samples")
-    q = 0.5 * (x.max() + x.min()) if threshold is None else threshold
-    b = (x >= q).astype(np.int8)
-    rises = np.flatnonzero(np.diff(b) == 1) + 1
-    if rises.size < 2:
-        raise RingdotError("SPB measurement needs at least two rising edges (one whole HL period)")
-    n_b = int(rises.size - 1)
-    n_f = int(rises[-1] - rises[0])
-    return n_f / n_b, 1.0 / n_b, n_b
+SPB = _pattern("spb")
+STEADY = _pattern("steady")
+OFF = _pattern("off")

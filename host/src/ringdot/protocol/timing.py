@@ -2,8 +2,8 @@
 §1, §4).
 
 The symbol period ``P`` is stored as an integer number of 2^-16 timer ticks so that the firmware can
-generate edges without drift (SPEC §4). :func:`default_timing` derives each coding's timing from a
-camera frame rate (SPEC §6.1).
+generate edges without drift (SPEC §4). Each coding's default timing for a camera frame rate is
+:func:`ringdot.protocol.program.default_timing` (SPEC §6.1).
 """
 
 from __future__ import annotations
@@ -17,10 +17,6 @@ Q16 = 1 << 16
 DEFAULT_CLOCK_HZ = 16e6
 #: default frame rate the timing defaults are designed for
 DEFAULT_FPS = 30.0
-#: Lookup default: f_LED = 5.5 · f_CAM (165 Hz at 30 fps, aliasing to f_CAM / 2), 25 LED periods
-# per bit
-LOOKUP_ALIAS_MULTIPLE = 5.5
-LOOKUP_CARRIER_N = 25
 
 
 def _q16_from_seconds(period_s: float, clock_hz: float) -> int:
@@ -108,48 +104,3 @@ class Timing:
             "carrier_n": self.carrier_n,
             "hf_half_period": self.hf_half_period,
         }
-
-
-def default_timing(
-    coding: str,
-    fps: float = DEFAULT_FPS,
-    bits: int = 9,
-    header: str = "long",
-    *,
-    spb: float | None = None,
-    carrier_n: int | None = None,
-    clock_hz: float = DEFAULT_CLOCK_HZ,
-    hf_half_period: int = 400,
-) -> Timing:
-    """The timing each coding uses for a camera at ``fps`` (SPEC §6.1).
-
-    rupsook/spb/steady/off: T_B = T_CAM / (M + c) with c = 2 / spb (eq. 5.3, 5.21; spb defaults to
-    the c_opt design of :func:`ringdot.analysis.rupsook.design`); tupsook/upsook: P = T_CAM (eq.
-    3.2); ufsook: P = 2 T_CAM; lookup: P = carrier_n / f_LED with f_LED = 5.5 f_CAM (Lookup §III-B).
-    """
-    if not (fps > 0):
-        raise RingdotError(f"fps must be positive, got {fps!r}")
-    t_cam = 1.0 / fps
-    if coding in ("rupsook", "spb", "steady", "off"):
-        from ringdot.analysis.rupsook import design
-        from ringdot.protocol.rupsook import packet_length
-
-        if spb is None:
-            spb = design(fps, bits, header)["spb_opt"]
-        if not (spb > 0):
-            raise RingdotError(f"spb must be positive, got {spb!r}")
-        m = packet_length(bits, header)
-        period = t_cam / (m + 2.0 / spb)
-        n = 4 if carrier_n is None else carrier_n
-    elif coding in ("tupsook", "upsook"):
-        period, n = t_cam, 4 if carrier_n is None else carrier_n
-    elif coding == "ufsook":
-        period, n = 2.0 * t_cam, 4 if carrier_n is None else carrier_n
-    elif coding == "lookup":
-        n = LOOKUP_CARRIER_N if carrier_n is None else carrier_n
-        period = n / (LOOKUP_ALIAS_MULTIPLE * fps)
-    else:
-        raise RingdotError(f"unknown coding {coding!r}")
-    return Timing.from_seconds(
-        period, clock_hz=clock_hz, carrier_n=n, hf_half_period=hf_half_period
-    )

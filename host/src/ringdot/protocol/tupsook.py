@@ -9,8 +9,9 @@ from __future__ import annotations
 from collections import deque
 
 from ringdot.errors import RingdotError
-from ringdot.protocol.decoder import Detection, default_confirm
-from ringdot.protocol.packet import id_bits
+from ringdot.protocol.coding import Coding
+from ringdot.protocol.detection import Decoder, Detection, default_confirm
+from ringdot.protocol.packet import Wave, id_bits
 
 HEADER = "YXXXY"
 INVERTED_HEADER = "XYYYX"
@@ -145,3 +146,36 @@ class TupsookDecoder:
                     return None
                 return [(v >> (n - 1 - k)) & 1 for k in range(n)]
         return None
+
+
+# ----------------------------------------------------------------------------------------------
+# registry entry
+
+
+def make_decoder(
+    bits: int,
+    header: str = "long",
+    *,
+    window: int | None = None,
+    gamma: float = 1.25,
+    threshold: float | None = None,
+    **kw,
+) -> Decoder:
+    """:class:`TupsookDecoder` (``header`` and ``window`` do not apply to TUPSOOK)."""
+    return TupsookDecoder(bits, gamma=gamma, threshold=threshold, **kw)
+
+
+CODING = Coding(
+    name="tupsook",
+    symbols=lambda beacon_id, bits, header: encode_symbols(beacon_id, bits),
+    # X = ring on, Y = dot on, 2n chips each (SPEC §3.2)
+    waves=lambda n: {"X": Wave("chips", 2 * n, 1), "Y": Wave("chips", 2 * n, 0)},
+    packet_length=lambda bits, header: packet_length(bits),
+    # P = T_CAM (eq. 3.2)
+    design_timing=lambda fps, bits, header, spb, n: (1.0 / fps, 4 if n is None else n),
+    decoder=make_decoder,
+    fixed_led_keys="ring_dot",  # SPEC §3.2: TUPSOOK is defined on the X/Y keys
+    default_led_keys="ring_dot",
+    always_visible=True,
+    signal="area",
+)

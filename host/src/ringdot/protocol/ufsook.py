@@ -10,8 +10,9 @@ from collections import deque
 
 import numpy as np
 
-from ringdot.protocol.decoder import Detection
-from ringdot.protocol.packet import bits_to_id
+from ringdot.protocol.coding import Coding
+from ringdot.protocol.detection import Decoder, Detection
+from ringdot.protocol.packet import Wave, bits_to_id
 
 # UFSOOK packets have UPSOOK's symbol sequence (F M, then one symbol per bit); only the waveforms
 # and the number of samples per symbol differ (SPEC §3.4)
@@ -23,7 +24,7 @@ from ringdot.protocol.upsook import (
     periodic_sides,
 )
 
-__all__ = ["UfsookDecoder", "encode_symbols", "packet_length"]
+__all__ = ["CODING", "UfsookDecoder", "encode_symbols", "make_decoder", "packet_length"]
 
 # ----------------------------------------------------------------------------------------------
 # decoder
@@ -118,3 +119,38 @@ class UfsookDecoder(PeriodicHeaderDecoder):
         ref = hdr if self.threshold is None else self.threshold
         pairs = [(recent[a] >= ref, recent[a + 1] >= ref) for a in range(2, len(recent) - 1, 2)]
         return [1 if p != q else 0 for p, q in pairs]
+
+
+# ----------------------------------------------------------------------------------------------
+# registry entry
+
+
+def make_decoder(
+    bits: int,
+    header: str = "long",
+    *,
+    window: int | None = None,
+    gamma: float | None = None,
+    threshold: float | None = None,
+    **kw,
+) -> Decoder:
+    """:class:`UfsookDecoder` (``header``, ``window`` and ``gamma`` do not apply)."""
+    return UfsookDecoder(bits, threshold=threshold, **kw)
+
+
+CODING = Coding(
+    name="ufsook",
+    symbols=lambda beacon_id, bits, header: encode_symbols(beacon_id, bits),
+    # MARK at (n − ½) f_CAM, SPACE at n f_CAM over a symbol of 2 T_CAM (SPEC §3.4)
+    waves=lambda n: {
+        "F": Wave("hf"),
+        "M": Wave("chips", 4 * n - 2, 1),
+        "S": Wave("chips", 4 * n, 1),
+    },
+    packet_length=lambda bits, header: packet_length(bits),
+    # P = 2 T_CAM: two camera samples per symbol
+    design_timing=lambda fps, bits, header, spb, n: (2.0 / fps, 4 if n is None else n),
+    decoder=make_decoder,
+    # two frames per bit: up to 2B dark frames
+    dark_frames=lambda bits: 2 * bits + 3,
+)

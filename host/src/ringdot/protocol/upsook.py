@@ -11,8 +11,9 @@ from collections import deque
 import numpy as np
 
 from ringdot.errors import RingdotError
-from ringdot.protocol.decoder import Detection, default_confirm
-from ringdot.protocol.packet import bits_to_id, id_bits
+from ringdot.protocol.coding import Coding
+from ringdot.protocol.detection import Decoder, Detection, default_confirm
+from ringdot.protocol.packet import Wave, bits_to_id, id_bits
 
 
 def packet_length(bits: int) -> int:
@@ -211,3 +212,34 @@ class UpsookDecoder(PeriodicHeaderDecoder):
         ref = hdr if self.threshold is None else self.threshold
         sfd = recent[0] >= ref
         return [1 if (v >= ref) == sfd else 0 for v in recent[1:]]
+
+
+# ----------------------------------------------------------------------------------------------
+# registry entry
+
+
+def make_decoder(
+    bits: int,
+    header: str = "long",
+    *,
+    window: int | None = None,
+    gamma: float | None = None,
+    threshold: float | None = None,
+    **kw,
+) -> Decoder:
+    """:class:`UpsookDecoder` (``header``, ``window`` and ``gamma`` do not apply)."""
+    return UpsookDecoder(bits, threshold=threshold, **kw)
+
+
+CODING = Coding(
+    name="upsook",
+    symbols=lambda beacon_id, bits, header: encode_symbols(beacon_id, bits),
+    # F = HF header, MARK / SPACE = 2n chips starting on / off (SPEC §3.3)
+    waves=lambda n: {"F": Wave("hf"), "M": Wave("chips", 2 * n, 1), "S": Wave("chips", 2 * n, 0)},
+    packet_length=lambda bits, header: packet_length(bits),
+    # P = T_CAM (eq. 3.2)
+    design_timing=lambda fps, bits, header, spb, n: (1.0 / fps, 4 if n is None else n),
+    decoder=make_decoder,
+    # a SPACE sampled in its off phase repeats for a run of 0 bits: up to B dark frames
+    dark_frames=lambda bits: bits + 3,
+)

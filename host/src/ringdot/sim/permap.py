@@ -12,7 +12,8 @@ import math
 
 import numpy as np
 
-from ringdot.analysis.rupsook import spb_real, timing_for
+from ringdot.analysis.rupsook import timing_for
+from ringdot.analysis.spb import spb_real
 from ringdot.errors import RingdotError
 from ringdot.protocol import EdgeTrace, encode
 from ringdot.protocol.rupsook import decode_rupsook_batch, packet_length
@@ -90,7 +91,7 @@ def per_map(
         timing = timing_for(fps, bits, header, spb)
         trace = EdgeTrace.from_packet(pkt, timing)
         real = (
-            spb_real(spb, fps, bits, header, cam_freq_error_hz)["exact"]
+            spb_real(spb, fps, packet_length(bits, header), cam_freq_error_hz)["exact"]
             if cam_freq_error_hz
             else spb
         )

@@ -8,10 +8,12 @@ with the beacon plane, and the covered fractions of ring and dot are averaged. S
 exactly the camera model's, at any off-axis angle, and a frame costs ~ the lit area, not the frame.
 
 Brightness follows the camera sampling model (eq. 2.3-2.5): the integral of each LED's light over
-the exposure window, i.e. its exact on-fraction from the source's ``on_time(t0, t1)`` (an edge trace
-of the firmware simulator or the Python encoders), times gain; then shot + read noise, rounding,
-saturation and bit depth. Mirrors add dimmer mirrored copies of beacons (outliers), occluders
-(world rectangles) and hidden intervals remove beacons or parts of them.
+the exposure window [t, t + S] of a frame stamped t (:func:`ringdot.sampling.exposure_window`, the
+convention the sample model shares), i.e. its exact on-fraction from the source's
+``on_time(t0, t1)`` (an edge trace of the firmware simulator or the Python encoders), times gain;
+then shot + read noise, rounding, saturation and bit depth. Mirrors add dimmer mirrored copies of
+beacons (outliers), occluders (world rectangles) and hidden intervals remove beacons or parts of
+them.
 
 In-process use (the demo, the vision tests)::
 
@@ -34,6 +36,7 @@ import cv2
 import numpy as np
 
 from ringdot.camera.model import CameraModel
+from ringdot.sampling import exposure_window
 from ringdot.sim.scene import Hidden, Mirror, Occluder, RenderSettings
 from ringdot.sim.trajectory import Pose, Trajectory
 from ringdot.site import Site
@@ -220,8 +223,9 @@ class Renderer:
         """(F, 2) on-fractions of ring and dot during every frame's exposure (cached)."""
         if beacon_id not in self._fractions:
             ph, rate = self.clock_phase[beacon_id], self.clock_rate[beacon_id]
-            t0 = ph + self.frame_time * rate
-            t1 = ph + (self.frame_time + self.exposure_s) * rate
+            # the exposure window in camera time, then on the beacon's clock
+            w0, w1 = exposure_window(self.frame_time, self.exposure_s)
+            t0, t1 = ph + w0 * rate, ph + w1 * rate
             if len(t0):
                 f = np.asarray(self.sources[beacon_id].on_time(t0, t1), dtype=float).reshape(
                     len(t0), 2
