@@ -7,9 +7,9 @@ import time
 
 import numpy as np
 from ringdot.camera import equidistant
+from ringdot.formats.site import site_from_dict
 from ringdot.sim.render import Renderer, SteadySource
 from ringdot.sim.trajectory import PathBuilder
-from ringdot.site import site_from_dict
 
 SUPERSAMPLE = 2  # kept small so the naive baseline stays within memory and time
 

@@ -10,13 +10,14 @@ from pathlib import Path
 
 import cv2
 import pytest
-from ringdot.camera import equidistant, save_camera
+from ringdot.camera import equidistant
+from ringdot.formats.camera import write_camera
+from ringdot.formats.detections import read_detections
+from ringdot.formats.site import site_from_dict, write_site
 from ringdot.protocol import default_timing, encode
 from ringdot.protocol.trace import EdgeTrace
 from ringdot.sim.render import Renderer
 from ringdot.sim.trajectory import Trajectory
-from ringdot.site import save_site, site_from_dict
-from ringdot.vision.detections import read_detections
 
 FPS = 60.0
 IDS = [5, 12, 33, 58]
@@ -43,8 +44,8 @@ def scene(tmp_path_factory):
         }
     )
     camera = equidistant(320, 240, 185.0, fps=FPS, exposure_s=2e-4)
-    save_site(site, d / "site.yaml")
-    save_camera(camera, d / "camera.yaml")
+    write_site(site, d / "site.yaml")
+    write_camera(camera, d / "camera.yaml")
     timing = default_timing("rupsook", FPS, 6, "long")
     sources = {
         i: EdgeTrace.from_packet(encode("rupsook", i, 6, led_keys="ring_dot"), timing) for i in IDS

@@ -182,11 +182,12 @@ def test_sim_montecarlo_small(tmp_path, capsys):
 
 
 def test_detections_with_camera_model_and_gravity(tmp_path, capsys):
-    from ringdot.camera import equidistant, save_camera
+    from ringdot.camera import equidistant
+    from ringdot.formats.camera import write_camera
     from ringdot.position import predict_rays, tilt_matrix
 
     cam = equidistant()
-    save_camera(cam, tmp_path / "camera.yaml")
+    write_camera(cam, tmp_path / "camera.yaml")
     (tmp_path / "site.yaml").write_text(SITE)
     up = np.array([math.sin(0.05), 0.0, math.cos(0.05)])  # tilted by ~2.9 deg
     rays = predict_rays(B, 1.2, 1.6, 0.1, 0.8, tilt=tilt_matrix(up))

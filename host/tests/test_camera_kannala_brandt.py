@@ -10,10 +10,10 @@ from ringdot.camera import (
     equidistant,
     load,
     read_opencv_fisheye,
-    save_camera,
     write_opencv_fisheye,
 )
 from ringdot.errors import FormatError
+from ringdot.formats.camera import write_camera
 
 
 def rays_at(theta_deg, phi_deg):
@@ -119,7 +119,7 @@ def test_camera_yaml_models(tmp_path):
     )
     eq = load(tmp_path / "eq.yaml")
     assert eq.field_of_view_deg == pytest.approx(185.0)
-    save_camera(eq, tmp_path / "again.yaml")
+    write_camera(eq, tmp_path / "again.yaml")
     again = load(tmp_path / "again.yaml")
     r = rays_at([10.0, 91.0], [0.0, 45.0])
     np.testing.assert_allclose(again.ray_to_pixel(r), eq.ray_to_pixel(r), atol=1e-12)
@@ -148,4 +148,8 @@ def test_camera_yaml_errors_name_the_field(tmp_path, text, field):
     path.write_text(text)
     with pytest.raises(FormatError) as info:
         load(path)
-    assert info.value.where == field
+    line = info.value.where
+    # the line of the field, or of the document start when the field is missing
+    assert isinstance(line, int)
+    assert text.splitlines()[line - 1].startswith(field if f"{field}:" in text else "model")
+    assert str(info.value).startswith(f"{path}:{line}: {field}: expected ")

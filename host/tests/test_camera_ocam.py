@@ -141,9 +141,9 @@ def test_camera_yaml_referencing_calib_results(tmp_path):
 
 
 def test_inline_ocam_in_camera_yaml_matches_the_file(tmp_path, real):
-    from ringdot.camera import save_camera
+    from ringdot.formats.camera import write_camera
 
-    save_camera(real, tmp_path / "camera.yaml")
+    write_camera(real, tmp_path / "camera.yaml")
     again = load(tmp_path / "camera.yaml")
     uv = grid(real, 40.0)
     np.testing.assert_allclose(again.pixel_to_ray(uv), real.pixel_to_ray(uv), atol=1e-15)

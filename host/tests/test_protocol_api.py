@@ -15,13 +15,9 @@ def test_exports():
         "encode",
         "packet_edges",
         "EdgeTrace",
-        "read_trace",
-        "write_trace",
         "make_decoder",
         "decode_samples",
         "Detection",
-        "read_samples",
-        "write_samples",
         "CODINGS",
     ):
         assert hasattr(P, name), name

@@ -8,7 +8,9 @@ import numpy as np
 import pytest
 from ringdot.analysis.rupsook import timing_for
 from ringdot.cli.main import main
-from ringdot.protocol import EdgeTrace, encode, read_trace, write_samples
+from ringdot.formats.samples import write_samples
+from ringdot.formats.trace import read_trace
+from ringdot.protocol import EdgeTrace, encode
 from ringdot.sampling import sample
 
 

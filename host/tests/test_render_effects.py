@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from ringdot.camera import equidistant
+from ringdot.formats.site import site_from_dict
 from ringdot.sim.render import Renderer, SteadySource
 from ringdot.sim.scene import Hidden, Mirror, Occluder
 from ringdot.sim.trajectory import Trajectory, rotation_world_from_camera
-from ringdot.site import site_from_dict
 
 CAM = equidistant(480, 480, 185.0)
 GEOM = {"dot_diameter": 0.06, "ring_inner": 0.12, "ring_outer": 0.2}

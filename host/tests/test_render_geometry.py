@@ -7,9 +7,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 from ringdot.camera import equidistant, load
+from ringdot.formats.site import site_from_dict
 from ringdot.sim.render import Renderer, SteadySource
 from ringdot.sim.trajectory import PathBuilder, Trajectory, rotation_world_from_camera
-from ringdot.site import site_from_dict
 
 DATA = Path(__file__).parent / "data"
 

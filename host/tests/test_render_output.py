@@ -7,16 +7,19 @@ import os
 
 import numpy as np
 import pytest
-from ringdot.camera import equidistant, save_camera
+from ringdot.camera import equidistant
 from ringdot.cli.main import main
 from ringdot.errors import RingdotError
+from ringdot.formats.camera import write_camera
+from ringdot.formats.site import site_from_dict, write_site
+from ringdot.formats.trace import write_trace
+from ringdot.formats.trajectory import write_trajectory
 from ringdot.protocol import default_timing, encode
-from ringdot.protocol.trace import EdgeTrace, write_trace
+from ringdot.protocol.trace import EdgeTrace
 from ringdot.sim.frame_writer import ffv1_round_trips, read_png_folder, read_video, render_to
 from ringdot.sim.render import Renderer, SteadySource
 from ringdot.sim.sources import encoder_sources, load_trace_sources
-from ringdot.sim.trajectory import PathBuilder, save_trajectory
-from ringdot.site import save_site, site_from_dict
+from ringdot.sim.trajectory import PathBuilder
 
 CAM = equidistant(160, 128, 185.0, fps=30.0, exposure_s=1e-3)
 SITE = site_from_dict(
@@ -102,9 +105,9 @@ def test_trace_folder_sources(tmp_path):
 
 @pytest.fixture
 def files(tmp_path):
-    save_site(SITE, tmp_path / "site.yaml")
-    save_camera(CAM, tmp_path / "camera.yaml")
-    save_trajectory(TRAJ, tmp_path / "traj.csv")
+    write_site(SITE, tmp_path / "site.yaml")
+    write_camera(CAM, tmp_path / "camera.yaml")
+    write_trajectory(TRAJ, tmp_path / "traj.csv")
     return tmp_path
 
 

@@ -7,13 +7,8 @@ import math
 import numpy as np
 import pytest
 from ringdot.errors import FormatError
-from ringdot.sim.trajectory import (
-    PathBuilder,
-    Trajectory,
-    load_trajectory,
-    rotation_world_from_camera,
-    save_trajectory,
-)
+from ringdot.formats.trajectory import read_trajectory, write_trajectory
+from ringdot.sim.trajectory import PathBuilder, Trajectory, rotation_world_from_camera
 
 
 def test_csv_round_trip_with_tilt(tmp_path):
@@ -23,9 +18,9 @@ def test_csv_round_trip_with_tilt(tmp_path):
         heading=np.array([0.0, 0.2, 0.4]),
         tilt=np.array([[0.0, 0.0], [0.01, -0.02], [0.02, 0.0]]),
     )
-    save_trajectory(traj, tmp_path / "t.csv")
+    write_trajectory(traj, tmp_path / "t.csv")
     assert (tmp_path / "t.csv").read_text().splitlines()[0] == "t,x,y,z,heading,tilt_x,tilt_y"
-    again = load_trajectory(tmp_path / "t.csv")
+    again = read_trajectory(tmp_path / "t.csv")
     np.testing.assert_allclose(again.xyz, traj.xyz)
     np.testing.assert_allclose(again.tilt, traj.tilt)
     p = again.pose_at(0.25)
@@ -47,8 +42,8 @@ def test_heading_interpolates_across_the_wrap():
     [
         ("t,x,y\n0,1,2\n", 1, "header"),
         ("t,x,y,z,heading\n0,0,0,0\n", 2, "5 comma-separated"),
-        ("t,x,y,z,heading\n0,0,0,0,a\n", 2, "numbers"),
-        ("t,x,y,z,heading\n0,0,0,0,0\n0,1,0,0,0\n", 3, "greater than the previous"),
+        ("t,x,y,z,heading\n0,0,0,0,a\n", 2, "heading: expected a finite number"),
+        ("t,x,y,z,heading\n0,0,0,0,0\n0,1,0,0,0\n", 3, "t: expected more than the previous"),
         ("# only a comment\n", None, "at least one row"),
         ("t,x,y,z,heading\n0,0,0,0,inf\n", 2, "finite"),
     ],
@@ -57,7 +52,7 @@ def test_csv_errors(tmp_path, text, line, what):
     p = tmp_path / "t.csv"
     p.write_text(text)
     with pytest.raises(FormatError, match=what) as info:
-        load_trajectory(p)
+        read_trajectory(p)
     assert info.value.where == line
 
 

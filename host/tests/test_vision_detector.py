@@ -134,12 +134,12 @@ def test_bad_config_and_image_are_user_errors() -> None:
 def test_roi_detector_equals_full_frame_on_rendered_fisheye_frames() -> None:
     """Rendered frames: ring/dot beacons through a 185° fisheye, noise, blur, a mirror."""
     from ringdot.camera import equidistant
+    from ringdot.formats.site import site_from_dict
     from ringdot.protocol import default_timing, encode
     from ringdot.protocol.trace import EdgeTrace
     from ringdot.sim.render import Renderer
     from ringdot.sim.scene import Mirror
     from ringdot.sim.trajectory import Trajectory
-    from ringdot.site import site_from_dict
 
     ids = [1, 2, 5, 9, 12, 17, 20, 33, 40, 47, 51, 60]
     site = site_from_dict(

@@ -2,19 +2,10 @@
 
 from __future__ import annotations
 
-import json
-
 import cv2
 import numpy as np
 import pytest
 from ringdot.errors import FormatError, RingdotError
-from ringdot.vision.detections import (
-    DetectionsWriter,
-    FrameDetections,
-    TrackRecord,
-    read_detections,
-    write_detections,
-)
 from ringdot.vision.sources import (
     GapDetector,
     ImageFolderSource,
@@ -88,63 +79,3 @@ def test_source_errors_are_user_errors(tmp_path) -> None:
     (tmp_path / "bad" / "timestamps.txt").write_text("0,zero\n")
     with pytest.raises(FormatError, match="timestamps.txt:1"):
         ImageFolderSource(tmp_path / "bad")
-
-
-def test_detections_jsonl_round_trip_and_contract(tmp_path) -> None:
-    frames = [
-        FrameDetections(0, 0.0, [TrackRecord(0, 10.25, 20.5, 31, 4000.0, None)]),
-        FrameDetections(
-            2,
-            0.0667,
-            [
-                TrackRecord(0, 11.0, 21.0, 30, 3900.0, 7, True),
-                TrackRecord(3, 1.0, 2.0, 0, 0.0, None, visible=False),
-            ],
-            dropped_before=1,
-        ),
-    ]
-    path = tmp_path / "d.jsonl"
-    write_detections(path, frames)
-    lines = path.read_text().splitlines()
-    first = json.loads(lines[0])
-    assert first == {
-        "frame": 0,
-        "t": 0,
-        "tracks": [{"track": 0, "u": 10.25, "v": 20.5, "area": 31, "intensity": 4000, "id": None}],
-    }
-    back = read_detections(path)
-    assert back[1].tracks[0].id == 7 and back[1].tracks[0].confirmed
-    assert back[1].tracks[1].visible is False and back[1].dropped_before == 1
-    assert back[1].ids() == {0: 7}
-
-
-def test_detections_writer_is_atomic(tmp_path) -> None:
-    path = tmp_path / "d.jsonl"
-    path.write_text("old\n")
-    with pytest.raises(KeyError):
-        with DetectionsWriter(path) as w:
-            w.write(FrameDetections(0, 0.0, []))
-            raise KeyError("boom")
-    assert path.read_text() == "old\n"
-    assert [p.name for p in tmp_path.iterdir()] == ["d.jsonl"]
-
-
-TRACK = '{"track": 0, "u": 1, "v": 2, "area": 3, "intensity": 4'
-
-
-@pytest.mark.parametrize(
-    "line, where",
-    [
-        ("not json", "d.jsonl:1"),
-        ('{"frame": 0, "t": 0}', "missing field 'tracks'"),
-        ('{"frame": "a", "t": 0, "tracks": []}', "'frame'"),
-        ('{"frame": 0, "t": 0, "tracks": [' + TRACK + "}]}", "tracks[0]"),
-        ('{"frame": 0, "t": 0, "tracks": [' + TRACK + ', "id": "x"}]}', "'id'"),
-    ],
-)
-def test_detections_reader_names_the_bad_field(tmp_path, line: str, where: str) -> None:
-    path = tmp_path / "d.jsonl"
-    path.write_text(line + "\n")
-    with pytest.raises(FormatError) as exc:
-        read_detections(path)
-    assert where in str(exc.value)

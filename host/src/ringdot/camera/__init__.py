@@ -5,7 +5,7 @@
 """
 
 from ringdot.camera.kannala_brandt import KannalaBrandtModel, equidistant
-from ringdot.camera.loader import camera_from_dict, load, save_camera
+from ringdot.camera.loader import camera_from_dict, load
 from ringdot.camera.model import CameraModel, off_axis_angle
 from ringdot.camera.ocam import OcamModel, read_calib_results
 from ringdot.camera.opencv_fisheye import read_opencv_fisheye, write_opencv_fisheye
@@ -22,7 +22,6 @@ __all__ = [
     "off_axis_angle",
     "read_calib_results",
     "read_opencv_fisheye",
-    "save_camera",
     "tilt_rotation",
     "write_opencv_fisheye",
 ]

@@ -21,14 +21,13 @@ import os
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from ringdot.camera.kannala_brandt import KannalaBrandtModel, equidistant
 from ringdot.camera.model import DEFAULT_EXPOSURE_S, DEFAULT_FPS, CameraModel
 from ringdot.camera.ocam import OcamModel, read_calib_results
 from ringdot.camera.opencv_fisheye import read_opencv_fisheye
 from ringdot.errors import FormatError
-from ringdot.fileio import write_text
+from ringdot.formats._yaml import line_of
+from ringdot.formats.camera import read_camera_doc
 
 MODELS = ("ocam", "kannala_brandt", "equidistant", "opencv_fisheye")
 _COMMON_KEYS = {"model", "width", "height", "fps", "exposure_s"}
@@ -43,21 +42,22 @@ _KEYS = {
 def load(path: str | os.PathLike) -> CameraModel:
     """Load a camera model; the file type is recognised from its content."""
     path = str(path)
-    with open(path, "rb") as fh:
-        head = fh.read(4096)
-    text_head = head.decode("utf-8", errors="replace").lstrip()
-    if text_head.startswith("%YAML") or text_head.startswith("<?xml"):
-        return read_opencv_fisheye(path)
-    try:
-        with open(path, encoding="utf-8") as fh:
-            doc = yaml.safe_load(fh)
-    except yaml.YAMLError:
-        doc = None
-    except UnicodeDecodeError:
-        raise FormatError(path, None, "a text file (camera.yaml or calib_results.txt)") from None
-    if isinstance(doc, dict):
+    doc = read_camera_doc(path)
+    if doc is not None:
         return camera_from_dict(doc, path)
+    with open(path, "rb") as fh:
+        head = fh.read(64).decode("utf-8", errors="replace").lstrip()
+    if head.startswith("%YAML") or head.startswith("<?xml"):
+        return read_opencv_fisheye(path)
     return read_calib_results(path)
+
+
+def _fail(path: str, doc: dict, key: str, expected: str) -> FormatError:
+    """``file:line: key: expected ...`` (the line when ``doc`` came from the YAML reader)."""
+    line = line_of(doc, key)
+    if line is None:
+        return FormatError(path, key, expected)
+    return FormatError(path, line, f"{key}: expected {expected}")
 
 
 def _number(
@@ -65,20 +65,20 @@ def _number(
 ) -> float:
     if key not in doc or doc[key] is None:
         if default is None:
-            raise FormatError(path, key, "a number (required)")
+            raise _fail(path, doc, key, "a number (required)")
         return default
     val = doc[key]
     if isinstance(val, bool) or not isinstance(val, (int, float)) or not math.isfinite(val):
-        raise FormatError(path, key, f"a finite number, got {val!r}")
+        raise _fail(path, doc, key, f"a finite number, got {val!r}")
     if positive and val <= 0:
-        raise FormatError(path, key, f"a positive number, got {val!r}")
+        raise _fail(path, doc, key, f"a positive number, got {val!r}")
     return float(val)
 
 
 def _integer(path: str, doc: dict, key: str) -> int:
     val = doc.get(key)
     if isinstance(val, bool) or not isinstance(val, int) or val < 1:
-        raise FormatError(path, key, f"a positive integer, got {val!r}")
+        raise _fail(path, doc, key, f"a positive integer, got {val!r}")
     return val
 
 
@@ -89,7 +89,7 @@ def _numbers(path: str, doc: dict, key: str, count: int | None = None) -> list[f
     )
     if not ok or (count is not None and len(val) != count):
         n = f"{count} " if count is not None else ""
-        raise FormatError(path, key, f"a list of {n}finite numbers, got {val!r}")
+        raise _fail(path, doc, key, f"a list of {n}finite numbers, got {val!r}")
     return [float(v) for v in val]
 
 
@@ -97,11 +97,12 @@ def camera_from_dict(doc: dict[str, Any], path: str = "camera.yaml") -> CameraMo
     """A model from a parsed ``camera.yaml`` mapping; relative file names are next to ``path``."""
     model = doc.get("model")
     if model not in MODELS:
-        raise FormatError(path, "model", f"one of {', '.join(MODELS)}, got {model!r}")
+        raise _fail(path, doc, "model", f"one of {', '.join(MODELS)}, got {model!r}")
     unknown = set(doc) - _COMMON_KEYS - _KEYS[model]
     if unknown:
-        raise FormatError(
+        raise _fail(
             path,
+            doc,
             sorted(unknown)[0],
             f"a known key for model {model} ({', '.join(sorted(_KEYS[model] | _COMMON_KEYS))})",
         )
@@ -110,23 +111,26 @@ def camera_from_dict(doc: dict[str, Any], path: str = "camera.yaml") -> CameraMo
         "exposure_s": _number(path, doc, "exposure_s", DEFAULT_EXPOSURE_S, positive=True),
     }
     if timing["exposure_s"] > 1.0 / timing["fps"]:
-        raise FormatError(
-            path, "exposure_s", f"at most one frame period (1/fps = {1.0 / timing['fps']:.6g} s)"
+        raise _fail(
+            path,
+            doc,
+            "exposure_s",
+            f"at most one frame period (1/fps = {1.0 / timing['fps']:.6g} s)",
         )
     base = Path(path).parent
 
     def resolve(key: str) -> str:
         val = doc.get(key)
         if not isinstance(val, str) or not val:
-            raise FormatError(path, key, "a file name")
+            raise _fail(path, doc, key, "a file name")
         p = Path(val)
         return str(p if p.is_absolute() else base / p)
 
     def check_size(cam: CameraModel) -> CameraModel:
         for key in ("width", "height"):
             if key in doc and doc[key] != getattr(cam, key):
-                raise FormatError(
-                    path, key, f"{getattr(cam, key)} as in the calibration, got {doc[key]!r}"
+                raise _fail(
+                    path, doc, key, f"{getattr(cam, key)} as in the calibration, got {doc[key]!r}"
                 )
         return cam
 
@@ -138,8 +142,8 @@ def camera_from_dict(doc: dict[str, Any], path: str = "camera.yaml") -> CameraMo
             affine = _numbers(path, doc, "affine", 3) if "affine" in doc else [1.0, 0.0, 0.0]
             pol = _numbers(path, doc, "pol")
             if not pol or pol[0] >= 0:
-                raise FormatError(
-                    path, "pol", "ascending coefficients with a negative constant term"
+                raise _fail(
+                    path, doc, "pol", "ascending coefficients with a negative constant term"
                 )
             return OcamModel(
                 _integer(path, doc, "width"),
@@ -190,9 +194,4 @@ def camera_from_dict(doc: dict[str, Any], path: str = "camera.yaml") -> CameraMo
     except ValueError as exc:
         if isinstance(exc, FormatError):
             raise
-        raise FormatError(path, model, str(exc)) from None
-
-
-def save_camera(camera: CameraModel, path: str | os.PathLike) -> None:
-    """Write ``camera`` as an inline ``camera.yaml`` (atomically: temp file then rename)."""
-    write_text(path, yaml.safe_dump(camera.to_dict(), sort_keys=False))
+        raise _fail(path, doc, "model", str(exc)) from None

@@ -269,9 +269,9 @@ def _cmd_identify(args: argparse.Namespace) -> int:
 
 def _cmd_commission(args: argparse.Namespace) -> int:
     from ringdot.device.commission import build_targets, commission, load_address_map
-    from ringdot.site import load_site
+    from ringdot.formats.site import read_site
 
-    site = load_site(args.site)
+    site = read_site(args.site)
     entries = load_address_map(args.address_map)
     targets = build_targets(site, entries, args.address_map)
     with _client(args) as c:

@@ -42,17 +42,17 @@ def register(reg: Any) -> None:
 @writes("--out", "--annotate")
 def _run(args: argparse.Namespace) -> int:
     from ringdot.cli.main import print_json
+    from ringdot.formats.detections import DetectionsWriter
+    from ringdot.formats.site import read_site
     from ringdot.progress import bar
-    from ringdot.site import load_site
     from ringdot.vision.annotate import AnnotatedVideoWriter
-    from ringdot.vision.detections import DetectionsWriter
     from ringdot.vision.detector import DetectorConfig
     from ringdot.vision.identifier import IdentifierConfig
     from ringdot.vision.pipeline import Pipeline
     from ringdot.vision.sources import open_source
     from ringdot.vision.tracker import TrackerConfig
 
-    site = load_site(args.site)
+    site = read_site(args.site)
     camera = None
     if args.camera_model:
         from ringdot.camera import load as load_camera

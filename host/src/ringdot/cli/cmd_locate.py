@@ -54,8 +54,8 @@ def register(reg: Any) -> None:
 
 
 def _frames_from_bearings(path: str) -> list[dict[str, Any]]:
+    from ringdot.formats.bearings import read_bearings
     from ringdot.position.backproject import bearings_to_rays
-    from ringdot.position.bearings import read_bearings
 
     out = []
     for fr in read_bearings(path):
@@ -76,52 +76,28 @@ def _frames_from_bearings(path: str) -> list[dict[str, Any]]:
 
 def _frames_from_detections(path: str, camera_path: str | None) -> list[dict[str, Any]]:
     from ringdot.camera import load as load_camera
-    from ringdot.position.bearings import iter_jsonl, rays_to_bearings
+    from ringdot.formats.detections import iter_detections
+    from ringdot.position.bearings import rays_to_bearings
 
     if not camera_path:
         raise RingdotError("--detections needs --camera-model C (camera.yaml)")
     cam = load_camera(camera_path)
     out = []
-    for lineno, rec in iter_jsonl(path):
-        if not isinstance(rec, dict) or not isinstance(rec.get("tracks"), list):
-            raise FormatError(
-                path, lineno, "expected {frame, t, tracks: [{track, u, v, area, intensity, id}]}"
-            )
-        frame = rec.get("frame")
-        if isinstance(frame, bool) or not isinstance(frame, int):
-            raise FormatError(path, lineno, f"field 'frame' must be an integer, got {frame!r}")
-        ids, uv = [], []
-        for k, tr in enumerate(rec["tracks"]):
-            if not isinstance(tr, dict) or "u" not in tr or "v" not in tr:
-                raise FormatError(path, f"{lineno} tracks[{k}]", "each track needs 'u' and 'v'")
-            if tr.get("id") is None:
-                continue  # not identified yet: not usable for positioning
-            for key in ("u", "v"):
-                if isinstance(tr[key], bool) or not isinstance(tr[key], (int, float)):
-                    raise FormatError(
-                        path, f"{lineno} tracks[{k}]", f"field {key!r} must be a number"
-                    )
-            ids.append(tr["id"])
-            uv.append([float(tr["u"]), float(tr["v"])])
-        grav = rec.get("gravity")
-        if grav is not None:
-            if not (
-                isinstance(grav, list)
-                and len(grav) == 3
-                and all(isinstance(g, (int, float)) for g in grav)
-            ):
-                raise FormatError(path, lineno, "field 'gravity' must be [gx, gy, gz]")
-            grav = np.array(grav, dtype=float)
-            if not np.any(grav):
-                raise FormatError(path, lineno, "field 'gravity' must not be the zero vector")
-        uv_a = np.array(uv, dtype=float).reshape(-1, 2)
+    for lineno, det in iter_detections(path):
+        # tracks not identified yet are not usable for positioning
+        known = [r for r in det.tracks if r.id is not None]
+        for r in known:
+            if not (np.isfinite(r.u) and np.isfinite(r.v)):
+                raise FormatError(path, lineno, f"track {r.track}: expected u and v (not null)")
+        uv_a = np.array([[r.u, r.v] for r in known], dtype=float).reshape(-1, 2)
+        grav = None if det.gravity is None else np.array(det.gravity, dtype=float)
         rays = cam.pixel_to_ray(uv_a) if len(uv_a) else np.zeros((0, 3))
         az, el = rays_to_bearings(rays, grav) if len(uv_a) else (np.zeros(0), np.zeros(0))
         out.append(
             {
-                "frame": frame,
-                "t": rec.get("t"),
-                "ids": ids,
+                "frame": det.frame,
+                "t": det.t,
+                "ids": [r.id for r in known],
                 "azimuth": az,
                 "elevation": el,
                 "rays": rays,
@@ -217,9 +193,9 @@ def _plot(path: str, site: Any, poses: list[Any]) -> None:
 
 @writes("--out", "--plot")
 def run(args: argparse.Namespace) -> int:
-    from ringdot.position.bearings import write_poses
+    from ringdot.formats.poses import write_poses
+    from ringdot.formats.site import read_site
     from ringdot.position.filter import PoseFilter
-    from ringdot.site import load_site
 
     if not (args.angle_error_deg >= 0 and math.isfinite(args.angle_error_deg)):
         raise RingdotError(
@@ -231,7 +207,7 @@ def run(args: argparse.Namespace) -> int:
         )
     if not math.isfinite(args.camera_z):
         raise RingdotError("--camera-z: expected a finite number")
-    site = load_site(args.site)
+    site = read_site(args.site)
     if args.bearings:
         frames = _frames_from_bearings(args.bearings)
     else:

@@ -59,8 +59,9 @@ def register(reg) -> None:
 
 @writes("--trace")
 def _encode(args: argparse.Namespace) -> int:
+    from ringdot.formats.trace import write_trace
     from ringdot.protocol import default_timing, encode, end_tick, packet_edges
-    from ringdot.protocol.trace import EdgeTrace, write_trace
+    from ringdot.protocol.trace import EdgeTrace
 
     pkt = encode(args.coding, args.beacon_id, args.bits, header=args.header, led_keys=args.led_keys)
     out = {
@@ -114,7 +115,8 @@ def _encode(args: argparse.Namespace) -> int:
 
 
 def _decode(args: argparse.Namespace) -> int:
-    from ringdot.protocol import decode_samples, read_samples
+    from ringdot.formats.samples import read_samples
+    from ringdot.protocol import decode_samples
 
     values, fps = read_samples(args.samples)
     kw: dict = {"threshold": args.threshold}

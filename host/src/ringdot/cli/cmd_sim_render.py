@@ -130,6 +130,8 @@ def run(args: argparse.Namespace) -> int:
 def _render(args: argparse.Namespace) -> int:
     from ringdot.camera import load
     from ringdot.cli.main import print_json
+    from ringdot.formats.site import read_site
+    from ringdot.formats.trajectory import read_trajectory
     from ringdot.sim.frame_writer import render_to
     from ringdot.sim.render import Renderer, SteadySource
     from ringdot.sim.scene import Hidden, Mirror, Occluder, RenderSettings
@@ -139,16 +141,14 @@ def _render(args: argparse.Namespace) -> int:
         short_traces,
         trace_end_s,
     )
-    from ringdot.sim.trajectory import load_trajectory
-    from ringdot.site import load_site
 
     if not args.duration > 0:
         raise RingdotError(
             f"--duration: expected a positive number of seconds, got {args.duration}"
         )
-    site = load_site(args.site)
+    site = read_site(args.site)
     camera = load(args.camera)
-    trajectory = load_trajectory(args.trajectory)
+    trajectory = read_trajectory(args.trajectory)
     if args.traces:
         sources = load_trace_sources(args.traces, site)
     elif args.encoders:

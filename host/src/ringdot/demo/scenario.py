@@ -41,10 +41,11 @@ import numpy as np
 
 from ringdot.camera import equidistant
 from ringdot.camera.model import CameraModel
+from ringdot.formats.site import site_from_dict
 from ringdot.protocol import Timing, default_timing
 from ringdot.sim.scene import Hidden, Mirror, Occluder, RenderSettings
 from ringdot.sim.trajectory import PathBuilder, Trajectory
-from ringdot.site import Site, site_from_dict
+from ringdot.site import Site
 
 FPS = 30.0
 BITS = 9

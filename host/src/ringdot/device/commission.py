@@ -1,10 +1,10 @@
 """Commissioning: give every beacon on a bus its ID, coding and timing from the site file, safely.
 
-Inputs: the site (``site.yaml`` via :func:`ringdot.site.load_site`) and an address map CSV with the
-columns ``address,id[,coding]`` (one beacon per line, an optional header line, ``#`` comments). The
-target configuration of each address follows from the site's protocol defaults and the beacon's own
-entry (coding, led_keys), with the timing of :func:`ringdot.protocol.timing.default_timing` unless
-the site fixes ``symbol_period_s``.
+Inputs: the site (``site.yaml`` via :func:`ringdot.formats.site.read_site`) and an address map CSV
+with the columns ``address,id[,coding]`` (one beacon per line, an optional header line, ``#``
+comments). The target configuration of each address follows from the site's protocol defaults and
+the beacon's own entry (coding, led_keys), with the timing of
+:func:`ringdot.protocol.timing.default_timing` unless the site fixes ``symbol_period_s``.
 
 Safety rule (the whole point of this module): per beacon, **nothing is saved until every write was
 verified by read-back and the staged configuration was applied without complaint**. So an
@@ -127,7 +127,7 @@ def build_targets(
     site: Any, entries: list[MapEntry], map_path: str = "addresses.csv"
 ) -> list[Target]:
     """Per-address target configuration (raw values), checked before any beacon is touched."""
-    from ringdot.protocol.timing import default_timing
+    from ringdot.protocol import default_timing
 
     proto = site.protocol
     by_id = site.by_id

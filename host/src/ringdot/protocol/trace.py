@@ -2,19 +2,17 @@
 
 :class:`EdgeTrace` holds edge times in seconds and the levels after each edge; a periodic trace (one
 packet, ``period`` set) extends itself forever. :meth:`EdgeTrace.on_time` integrates it exactly over
-many windows at once, which is what the camera model needs (eq. 2.3–2.4).
+many windows at once, which is what the camera model needs (eq. 2.3–2.4). The file format is read
+and written by :mod:`ringdot.formats.trace`.
 """
 
 from __future__ import annotations
 
-import math
-import os
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from ringdot.errors import FormatError, RingdotError
-from ringdot.fileio import write_text
+from ringdot.errors import RingdotError
 from ringdot.protocol.edges import packet_edges
 from ringdot.protocol.packet import Packet
 from ringdot.protocol.timing import Timing
@@ -79,7 +77,7 @@ class EdgeTrace:
         """Trace from tick edges (as :func:`packet_edges` returns them)."""
         t = np.asarray(ticks, dtype=np.float64) / clock_hz
         period = None if period_ticks is None else period_ticks / clock_hz
-        hdr = {"clock_hz": _fmt_num(clock_hz)}
+        hdr = {"clock_hz": format_number(clock_hz)}
         hdr.update(header or {})
         return cls(t, levels, period, hdr)
 
@@ -149,99 +147,6 @@ class EdgeTrace:
         return self.period if self.period is not None else float(self.t[-1] - self.t[0])
 
 
-def _fmt_num(x: float) -> str:
+def format_number(x: float) -> str:
+    """An integer-valued number without ``.0``, else its shortest exact repr (header values)."""
     return str(int(x)) if float(x).is_integer() else repr(float(x))
-
-
-_atomic_write = write_text
-
-
-def _t_ns(tick: int, clock_hz: float) -> int:
-    """floor(tick·10^9 / clock + 1/2) (SPEC §5), exact for integer clocks."""
-    if float(clock_hz).is_integer():
-        c = int(clock_hz)
-        return (2 * tick * 1_000_000_000 + c) // (2 * c)
-    return int(math.floor(tick * 1e9 / clock_hz + 0.5))
-
-
-def write_trace(path: str | os.PathLike, trace: EdgeTrace, clock_hz: float) -> None:
-    """Write ``trace`` in the edge-trace format (atomic). Edge times are rounded to ticks of
-    ``clock_hz``."""
-    if not clock_hz > 0:
-        raise RingdotError(f"clock_hz must be positive, got {clock_hz!r}")
-    header = dict(trace.header)
-    header["clock_hz"] = _fmt_num(clock_hz)
-    for key in ("coding", "id", "bits"):
-        header.setdefault(key, "unknown" if key == "coding" else "0")
-    if trace.period is not None:
-        header["period_s"] = repr(trace.period)
-    lines = [f"# {k}={v}" for k, v in header.items() if " " not in str(v) and "=" not in k]
-    ticks = np.rint(trace.t * clock_hz).astype(np.int64)
-    if np.any(np.diff(ticks) <= 0):
-        raise RingdotError("write_trace: two edges fall on the same tick of clock_hz")
-    for tk, (r, d) in zip(ticks.tolist(), trace.levels.tolist(), strict=False):
-        lines.append(f"{_t_ns(tk, clock_hz)} {r} {d}")
-    _atomic_write(path, "\n".join(lines) + "\n")
-
-
-def read_trace(path: str | os.PathLike) -> EdgeTrace:
-    """Read an edge-trace file; ticks are recovered exactly from ``t_ns`` and ``clock_hz`` (SPEC
-    §5)."""
-    src = str(path)
-    header: dict[str, str] = {}
-    rows: list[tuple[int, int, int]] = []
-    with open(path) as f:
-        for lineno, raw in enumerate(f, 1):
-            line = raw.strip()
-            if not line:
-                continue
-            if line.startswith("#"):
-                for tok in line[1:].split():
-                    if "=" in tok:
-                        k, v = tok.split("=", 1)
-                        header[k] = v
-                continue
-            parts = line.split()
-            if len(parts) != 3:
-                raise FormatError(src, lineno, "expected 't_ns ring dot' (three integers)")
-            try:
-                t_ns, r, d = (int(p) for p in parts)
-            except ValueError:
-                raise FormatError(
-                    src, lineno, "expected 't_ns ring dot' (three integers)"
-                ) from None
-            if r not in (0, 1) or d not in (0, 1) or t_ns < 0:
-                raise FormatError(
-                    src, lineno, "levels must be 0 or 1 and t_ns must not be negative"
-                )
-            if rows and t_ns < rows[-1][0]:
-                raise FormatError(src, lineno, "edge times must not decrease")
-            if rows and t_ns == rows[-1][0]:
-                rows[-1] = (t_ns, r, d)
-            else:
-                rows.append((t_ns, r, d))
-    if "clock_hz" not in header:
-        raise FormatError(src, None, "missing '# clock_hz=...' header line")
-    try:
-        clock = float(header["clock_hz"])
-        if not clock > 0:
-            raise ValueError
-    except ValueError:
-        raise FormatError(src, "clock_hz", "a positive number") from None
-    if not rows:
-        raise FormatError(src, None, "no edge lines ('t_ns ring dot')")
-    t_ns = np.array([r[0] for r in rows], dtype=np.float64)
-    ticks = np.rint(t_ns * clock / 1e9)
-    if np.any(np.diff(ticks) <= 0):
-        raise FormatError(src, None, "two edges map to the same tick of clock_hz")
-    period = None
-    if "period_s" in header:
-        try:
-            period = float(header["period_s"])
-        except ValueError:
-            raise FormatError(src, "period_s", "a number of seconds") from None
-    levels = np.array([(r[1], r[2]) for r in rows], dtype=np.uint8)
-    try:
-        return EdgeTrace(ticks / clock, levels, period, header)
-    except RingdotError as exc:
-        raise FormatError(src, None, str(exc)) from None

@@ -1,11 +1,10 @@
 """Lossless frame output of the renderer: FFV1 in Matroska (.mkv) or a folder of PNG files,
-plus the ground-truth JSONL. Every output is written under a temporary name and renamed at the end,
+plus the ground-truth JSONL (:mod:`ringdot.formats.truth`). Every output is written under a temporary name and renamed at the end,
 so an interrupted run never leaves a half-written file behind."""
 
 from __future__ import annotations
 
 import functools
-import json
 import os
 import shutil
 import sys
@@ -17,6 +16,7 @@ import numpy as np
 
 from ringdot.errors import RingdotError
 from ringdot.fileio import commit, temp_beside
+from ringdot.formats.truth import TruthWriter
 from ringdot.progress import bar
 from ringdot.sim.render import Renderer
 
@@ -135,26 +135,6 @@ class FrameSink:
             shutil.rmtree(self._tmp, ignore_errors=True)
 
 
-class TruthSink:
-    """Ground-truth JSONL written to a temp file and renamed on close."""
-
-    def __init__(self, path: str | os.PathLike) -> None:
-        self.path = Path(path)
-        self._tmp = temp_beside(self.path)
-        self._fh = open(self._tmp, "w", encoding="utf-8")
-
-    def write(self, record: dict) -> None:
-        self._fh.write(json.dumps(record, separators=(",", ":")) + "\n")
-
-    def close(self) -> None:
-        self._fh.close()
-        commit(self._tmp, self.path)
-
-    def abort(self) -> None:
-        self._fh.close()
-        self._tmp.unlink(missing_ok=True)
-
-
 def render_to(
     renderer: Renderer,
     out: str | os.PathLike,
@@ -171,13 +151,13 @@ def render_to(
         renderer.fps,
         renderer.settings.bit_depth,
     )
-    truth = TruthSink(truth_path) if truth_path else None
+    truth = TruthWriter(truth_path) if truth_path else None
     progress = bar(len(renderer), "render") if progress_bar else None
     try:
         for image, frame_truth in renderer.frames_with_truth():
             sink.write(image)
             if truth is not None:
-                truth.write(frame_truth.to_json())
+                truth.write(frame_truth)
             if progress is not None:
                 progress.update(1)
     except BaseException:

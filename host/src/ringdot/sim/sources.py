@@ -11,8 +11,9 @@ import os
 from pathlib import Path
 
 from ringdot.errors import RingdotError
+from ringdot.formats.trace import read_trace
 from ringdot.protocol import Timing, default_timing, encode
-from ringdot.protocol.trace import EdgeTrace, read_trace
+from ringdot.protocol.trace import EdgeTrace
 from ringdot.site import Site
 
 TRACE_PATTERNS = ("*.trace", "*.txt", "*.edges")

@@ -1,4 +1,5 @@
-"""Camera trajectories: CSV ``t,x,y,z,heading[,tilt_x,tilt_y]``, interpolation, and a path builder.
+"""Camera trajectories: poses over time, interpolation, and a path builder (the CSV file is read and
+written by :mod:`ringdot.formats.trajectory`).
 
 Pose convention (shared with the renderer and the positioning code): the camera looks up (+z of the
 camera frame along world +z when untilted); ``heading`` is the angle from world +x to the camera's
@@ -13,16 +14,9 @@ Times in seconds, positions in metres.
 from __future__ import annotations
 
 import math
-import os
 from dataclasses import dataclass
 
 import numpy as np
-
-from ringdot.errors import FormatError
-from ringdot.fileio import write_text
-
-COLUMNS = ("t", "x", "y", "z", "heading")
-TILT_COLUMNS = ("tilt_x", "tilt_y")
 
 
 def rotation_world_from_camera(
@@ -111,64 +105,6 @@ class Trajectory:
             heading=float(heading[0]),
             tilt=None if tilt is None else (float(tilt[0, 0]), float(tilt[0, 1])),
         )
-
-
-def load_trajectory(path: str | os.PathLike) -> Trajectory:
-    """Read a trajectory CSV: header t,x,y,z,heading[,tilt_x,tilt_y], then one row per sample.
-
-    ``#`` lines and blank lines are ignored.
-    """
-    path = str(path)
-    header: list[str] | None = None
-    rows: list[list[float]] = []
-    with open(path, encoding="utf-8") as fh:
-        for lineno, line in enumerate(fh, 1):
-            s = line.strip()
-            if not s or s.startswith("#"):
-                continue
-            cells = [c.strip() for c in s.split(",")]
-            if header is None:
-                header = cells
-                if tuple(header) not in (COLUMNS, COLUMNS + TILT_COLUMNS):
-                    raise FormatError(
-                        path, lineno, "the header t,x,y,z,heading or t,x,y,z,heading,tilt_x,tilt_y"
-                    )
-                continue
-            if len(cells) != len(header):
-                raise FormatError(
-                    path, lineno, f"{len(header)} comma-separated values, got {len(cells)}"
-                )
-            try:
-                vals = [float(c) for c in cells]
-            except ValueError:
-                raise FormatError(path, lineno, "numbers in every column") from None
-            if not all(math.isfinite(v) for v in vals):
-                raise FormatError(path, lineno, "finite numbers in every column")
-            if rows and vals[0] <= rows[-1][0]:
-                raise FormatError(
-                    path, lineno, f"t greater than the previous row's ({rows[-1][0]:g})"
-                )
-            rows.append(vals)
-    if header is None or not rows:
-        raise FormatError(path, None, "a header line and at least one row")
-    data = np.array(rows)
-    return Trajectory(
-        t=data[:, 0].copy(),
-        xyz=data[:, 1:4].copy(),
-        heading=data[:, 4].copy(),
-        tilt=data[:, 5:7].copy() if data.shape[1] == 7 else None,
-    )
-
-
-def save_trajectory(traj: Trajectory, path: str | os.PathLike) -> None:
-    """Write a trajectory CSV atomically."""
-    path = str(path)
-    cols = COLUMNS + (TILT_COLUMNS if traj.tilt is not None else ())
-    data = np.column_stack(
-        [traj.t, traj.xyz, traj.heading] + ([traj.tilt] if traj.tilt is not None else [])
-    )
-    lines = [",".join(cols)] + [",".join(f"{v:.9g}" for v in row) for row in data]
-    write_text(path, "\n".join(lines) + "\n")
 
 
 class PathBuilder:

@@ -1,20 +1,12 @@
-"""Edge-trace and samples files (DESIGN.md formats, SPEC §5): round trips and malformed input."""
+"""Edge-trace files (ringdot.formats.trace; DESIGN.md, SPEC §5): round trips and malformed input."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 from ringdot.errors import FormatError
-from ringdot.protocol import (
-    EdgeTrace,
-    default_timing,
-    encode,
-    packet_edges,
-    read_samples,
-    read_trace,
-    write_samples,
-    write_trace,
-)
+from ringdot.formats.trace import read_trace, write_trace
+from ringdot.protocol import EdgeTrace, default_timing, encode, packet_edges
 
 
 def test_trace_round_trip_recovers_ticks(tmp_path):
@@ -51,13 +43,18 @@ def test_periodic_trace_round_trip(tmp_path):
 @pytest.mark.parametrize(
     "body, match",
     [
-        ("# clock_hz=16000000\n0 1 1\n100 2 0\n", ":3: levels"),
-        ("# clock_hz=16000000\n0 1\n", ":2: expected"),
-        ("# clock_hz=16000000\n0 1 1\nabc 0 0\n", ":3: expected"),
-        ("# clock_hz=16000000\n100 1 1\n50 0 0\n", ":3: edge times"),
-        ("0 1 1\n", "clock_hz"),
-        ("# clock_hz=-3\n0 1 1\n", "positive"),
-        ("# clock_hz=16000000\n", "no edge lines"),
+        ("# clock_hz=16000000\n0 1 1\n100 2 0\n", ":3: expected levels 0 or 1"),
+        ("# clock_hz=16000000\n0 1\n", ":2: expected 't_ns ring dot'"),
+        ("# clock_hz=16000000\n0 1 1\nabc 0 0\n", ":3: expected 't_ns ring dot'"),
+        ("# clock_hz=16000000\n0 1 1\n-5 0 0\n", ":3: expected 't_ns ring dot'"),
+        ("# clock_hz=16000000\n0 1 1\n" + "9" * 30 + " 0 0\n", ":3: expected 't_ns ring dot'"),
+        ("# clock_hz=16000000\n9223372036854775808 1 1\n", ":2: expected levels 0 or 1 and t_ns"),
+        ("# clock_hz=16000000\n100 1 1\n50 0 0\n", ":3: expected edge times not to decrease"),
+        ("0 1 1\n", ":1: expected a '# clock_hz=...' header"),
+        ("# clock_hz=-3\n0 1 1\n", ":1: expected clock_hz= a positive number"),
+        ("# x=1\n# clock_hz=inf\n0 1 1\n", ":2: expected clock_hz= a positive number"),
+        ("# clock_hz=16000000 period_s=nan\n0 1 1\n", ":1: expected period_s= a positive"),
+        ("# clock_hz=16000000\n", ": expected edge lines"),
     ],
 )
 def test_malformed_traces(tmp_path, body, match):
@@ -65,30 +62,3 @@ def test_malformed_traces(tmp_path, body, match):
     path.write_text(body)
     with pytest.raises(FormatError, match=match):
         read_trace(path)
-
-
-def test_samples_round_trip(tmp_path):
-    path = tmp_path / "s.txt"
-    vals = np.array([1.0, 2.5, 1e-7, 255.0, -3.25])
-    write_samples(path, vals, fps=29.97)
-    back, fps = read_samples(path)
-    assert np.array_equal(back, vals) and fps == 29.97
-    write_samples(path, vals)
-    assert read_samples(path)[1] is None
-    assert not list(tmp_path.glob("*.tmp"))
-
-
-@pytest.mark.parametrize(
-    "body, match",
-    [
-        ("1\n2\nthree\n", ":3: expected one number"),
-        ("1\nnan\n", ":2: expected a finite"),
-        ("# fps=abc\n1\n", ":1: fps"),
-        ("1 2\n", ":1: expected one number"),
-    ],
-)
-def test_malformed_samples(tmp_path, body, match):
-    path = tmp_path / "bad.txt"
-    path.write_text(body)
-    with pytest.raises(FormatError, match=match):
-        read_samples(path)

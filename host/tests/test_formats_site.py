@@ -1,4 +1,5 @@
-"""site.yaml: parsing, defaults, validation errors naming the field, atomic save/load round trip."""
+"""site.yaml (ringdot.formats.site): parsing, defaults, validation errors naming the file, line and
+field, atomic write/read round trip."""
 
 from __future__ import annotations
 
@@ -9,7 +10,8 @@ import numpy as np
 import pytest
 import yaml
 from ringdot.errors import FormatError, RingdotError
-from ringdot.site import Geometry, load_site, save_site, site_from_dict
+from ringdot.formats.site import read_site, site_from_dict, write_site
+from ringdot.site import Geometry
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -34,7 +36,7 @@ def write(tmp_path, text, name="site.yaml"):
 
 
 def test_good_site(tmp_path):
-    site = load_site(write(tmp_path, GOOD))
+    site = read_site(write(tmp_path, GOOD))
     assert site.ids == [5, 6]
     b5, b6 = site.by_id[5], site.by_id[6]
     np.testing.assert_array_equal(b5.position, [1.0, 2.0, 3.04])
@@ -73,10 +75,10 @@ def test_site_wide_geometry_default_applies_to_every_beacon():
 
 
 def test_save_and_load_round_trip_is_atomic(tmp_path):
-    site = load_site(write(tmp_path, GOOD))
+    site = read_site(write(tmp_path, GOOD))
     out = tmp_path / "out.yaml"
-    save_site(site, out)
-    again = load_site(out)
+    write_site(site, out)
+    again = read_site(out)
     assert again.ids == site.ids
     for a, b in zip(site.beacons, again.beacons, strict=True):
         np.testing.assert_array_equal(a.position, b.position)
@@ -149,10 +151,26 @@ BAD = [
 ]
 
 
-@pytest.mark.parametrize("text, where, what", BAD)
-def test_errors_name_file_field_and_expectation(tmp_path, text, where, what):
+@pytest.mark.parametrize("text, field, what", BAD)
+def test_errors_name_file_line_field_and_expectation(tmp_path, text, field, what):
     path = write(tmp_path, text)
     with pytest.raises(FormatError, match=what) as info:
-        load_site(path)
-    assert info.value.where == where
-    assert str(info.value).startswith(str(path))
+        read_site(path)
+    err = info.value
+    assert str(err).startswith(str(path))
+    if field is None or isinstance(field, int):
+        assert err.where == field
+    else:
+        assert isinstance(err.where, int) and 1 <= err.where <= text.count("\n") + 1
+        assert str(err).startswith(f"{path}:{err.where}: {field}: expected ")
+
+
+def test_field_errors_point_at_the_line_of_the_field(tmp_path):
+    text = "protocol:\n  bits: 9\nbeacons:\n  - id: 1\n    position:\n      - 0\n      - .inf\n      - 3\n"
+    with pytest.raises(FormatError) as info:
+        read_site(write(tmp_path, text))
+    assert str(info.value) == (
+        f"{tmp_path / 'site.yaml'}:7: beacons[0].position[1]: expected a finite number, got inf"
+    )
+    with pytest.raises(FormatError, match=r":4: beacons\[0\].address: expected an integer"):
+        read_site(write(tmp_path, "beacons:\n  - id: 1\n    position: [0, 0, 1]\n    address: x\n"))

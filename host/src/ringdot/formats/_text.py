@@ -1,0 +1,95 @@
+"""Bounded, strict text input shared by every reader in :mod:`ringdot.formats`.
+
+Every file contract is UTF-8 text. Readers here refuse, with ``file:line: expected ...``:
+
+* NUL bytes (binary files, ``/dev/zero``): caught in the first block read, so an endless device
+  fails at once instead of filling memory;
+* bytes that are not UTF-8, reported at the line where they occur;
+* lines longer than ``max_line`` and whole files larger than ``max_bytes`` (both checked while
+  reading, never after reading everything).
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Iterator
+from typing import Any
+
+from ringdot.errors import FormatError
+
+MiB = 1024 * 1024
+BLOCK = 64 * 1024
+# Longest line any line-based contract accepts (a detections frame with thousands of tracks fits).
+MAX_LINE = 16 * MiB
+
+
+def show(val: Any, width: int = 40) -> str:
+    """``repr(val)`` cut to ``width`` characters, for messages."""
+    text = repr(val)
+    return text if len(text) <= width else text[: width - 3] + "..."
+
+
+def _check_block(src: str, block: bytes, first_line: int) -> None:
+    nul = block.find(b"\x00")
+    if nul >= 0:
+        line = first_line + block.count(b"\n", 0, nul)
+        raise FormatError(src, line, "expected text, found a NUL byte (a binary file?)")
+
+
+def _decode(src: str, data: bytes, first_line: int) -> str:
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = first_line + data.count(b"\n", 0, exc.start)
+        col = exc.start - (data.rfind(b"\n", 0, exc.start) + 1) + 1
+        bad = data[exc.start : exc.start + 1].hex()
+        raise FormatError(
+            src, line, f"expected UTF-8 text, found byte 0x{bad} at column {col}"
+        ) from None
+
+
+def read_text(path: str | os.PathLike, max_bytes: int) -> str:
+    """The whole file as a string, refusing more than ``max_bytes`` bytes (see the module doc)."""
+    src = str(path)
+    chunks: list[bytes] = []
+    size = 0
+    lines = 1
+    with open(path, "rb") as fh:
+        while True:
+            block = fh.read(BLOCK)
+            if not block:
+                break
+            _check_block(src, block, lines)
+            lines += block.count(b"\n")
+            size += len(block)
+            if size > max_bytes:
+                raise FormatError(src, lines, f"expected a file of at most {max_bytes} bytes")
+            chunks.append(block)
+    return _decode(src, b"".join(chunks), 1)
+
+
+def iter_lines(path: str | os.PathLike, max_line: int = MAX_LINE) -> Iterator[tuple[int, str]]:
+    """(line number, text without the line break) for every line, streamed block by block."""
+    src = str(path)
+    lineno = 1
+    pending = b""
+    with open(path, "rb") as fh:
+        while True:
+            block = fh.read(BLOCK)
+            if not block:
+                break
+            _check_block(src, block, lineno)
+            data = pending + block
+            start = 0
+            while True:
+                end = data.find(b"\n", start)
+                if end < 0:
+                    break
+                yield lineno, _decode(src, data[start:end], lineno).rstrip("\r")
+                lineno += 1
+                start = end + 1
+            pending = data[start:]
+            if len(pending) > max_line:
+                raise FormatError(src, lineno, f"expected lines of at most {max_line} bytes")
+    if pending:
+        yield lineno, _decode(src, pending, lineno).rstrip("\r")
