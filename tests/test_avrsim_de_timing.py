@@ -7,13 +7,13 @@ its last stop bit ends on the wire (from the USART0 configuration the firmware w
 
 from __future__ import annotations
 
-import signal
-import subprocess
 from itertools import pairwise
 
 import pytest
 import serial
-from avrsim_support import AVRSIM, make_eeprom, read_bus_log, require_builds
+from support.modbus_frames import with_crc
+from support.simulators import Simulator, make_eeprom
+from support.traces import read_bus_log
 
 REQUEST = bytes.fromhex("01 04 00 00 00 02 71 CB")  # FC 04, input registers 0..1, address 1
 # (baud, parity register value, bits per character: start + 8 data + parity + stop bits)
@@ -25,53 +25,19 @@ LINES = [
 ]
 
 
-def _crc(frame: bytes) -> bytes:
-    crc = 0xFFFF
-    for b in frame:
-        crc ^= b
-        for _ in range(8):
-            crc = (crc >> 1) ^ 0xA001 if crc & 1 else crc >> 1
-    return bytes([crc & 0xFF, crc >> 8])
-
-
 @pytest.mark.parametrize("baud,parity,char_bits", LINES)
 def test_driver_enable_brackets_every_reply(tmp_path, baud, parity, char_bits):
-    require_builds(AVRSIM)
-    assert _crc(REQUEST[:-2]) == REQUEST[-2:]
+    assert with_crc(REQUEST[:-2]) == REQUEST
     eeprom = make_eeprom(tmp_path / "ee.bin", {"baud": baud, "parity": parity})
     bus = tmp_path / "bus.log"
-    sim = subprocess.Popen(
-        [
-            str(AVRSIM),
-            "--uart-pty",
-            "--realtime",
-            "--eeprom",
-            str(eeprom),
-            "--bus-log",
-            str(bus),
-            "--duration",
-            "20",
-            "--quiet",
-        ],
-        stdout=subprocess.PIPE,
-        text=True,
-    )
-    try:
-        port = sim.stdout.readline().split()[1]
+    with Simulator("beacon-avrsim", eeprom=eeprom, bus_log=bus, duration=20, quiet=True) as sim:
         # a pty carries bytes: the host side's parity setting does not matter (and Linux refuses
         # PARENB on a pty); the simulated USART frames the bytes as the firmware configured it
-        with serial.Serial(port, baud, timeout=3) as s:
-            reply = b""
-            for _ in range(3):  # the first request may arrive while the beacon is still booting
-                s.reset_input_buffer()
-                s.write(REQUEST)
-                reply = s.read(9)
-                if len(reply) == 9:
-                    break
-        assert len(reply) == 9 and reply[:3] == bytes([1, 4, 4]) and _crc(reply[:-2]) == reply[-2:]
-    finally:
-        sim.send_signal(signal.SIGTERM)
-        sim.wait(timeout=30)
+        with serial.Serial(sim.port, baud, timeout=3) as s:
+            s.reset_input_buffer()
+            s.write(REQUEST)
+            reply = s.read(9)
+        assert len(reply) == 9 and reply[:3] == bytes([1, 4, 4]) and with_crc(reply[:-2]) == reply
 
     events = read_bus_log(bus)
     bit_ns = 1e9 / baud

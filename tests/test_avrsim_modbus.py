@@ -7,15 +7,16 @@ from __future__ import annotations
 
 import json
 import shutil
-import signal
 import subprocess
 import sys
 import time
 
 import numpy as np
 import pytest
-from avrsim_support import AVRSIM, read_bus_log, require_builds, wait_simulated
-from ringdot.protocol import decode_samples, read_trace
+from ringdot.formats.trace import read_trace
+from ringdot.protocol import decode_samples
+from support.simulators import Simulator, run_simulator
+from support.traces import read_bus_log, wait_simulated
 
 RINGDOT = [sys.executable, "-m", "ringdot.cli.main"]
 NEW_ID = 0x4D
@@ -29,34 +30,16 @@ def _ringdot(*args: str) -> dict:
 
 @pytest.mark.slow
 def test_commission_save_reboot_read_back(tmp_path):
-    require_builds(AVRSIM)
     assert shutil.which("mbpoll"), "mbpoll (Debian package) is needed"
     eeprom, trace_path, bus = (
         tmp_path / "ee.bin",
         tmp_path / "t.trace",
         tmp_path / "bus.log",
     )
-    sim = subprocess.Popen(
-        [
-            str(AVRSIM),
-            "--uart-pty",
-            "--realtime",
-            "--eeprom",
-            str(eeprom),
-            "--trace",
-            str(trace_path),
-            "--bus-log",
-            str(bus),
-            "--duration",
-            "60",
-            "--quiet",
-        ],
-        stdout=subprocess.PIPE,
-        text=True,
-    )
-    try:
-        port = sim.stdout.readline().split()[1]
-        time.sleep(0.3)  # boot
+    with Simulator(
+        "beacon-avrsim", eeprom=eeprom, trace=trace_path, bus_log=bus, duration=60, quiet=True
+    ) as sim:
+        port = sim.port
         out = _ringdot(
             "beacon",
             "--port",
@@ -101,10 +84,7 @@ def test_commission_save_reboot_read_back(tmp_path):
         assert r.returncode == 0, r.stdout + r.stderr
         assert f"[1]: \t{NEW_ID}" in r.stdout and "[3]: \t2" in r.stdout
         wait_simulated(bus, after_last_reset_s=5.0)  # LED trace of the rebooted beacon
-    finally:
-        sim.send_signal(signal.SIGTERM)
-        sim.wait(timeout=30)
-    assert sim.returncode == 0
+        assert sim.stop() == 0
 
     resets = [t for t, kind, _ in read_bus_log(bus) if kind == "reset"]
     assert len(resets) == 1  # the commanded reboot
@@ -117,18 +97,8 @@ def test_commission_save_reboot_read_back(tmp_path):
 
     # a second run from the same EEPROM file transmits the saved ID from power-on
     trace2 = tmp_path / "t2.trace"
-    subprocess.run(
-        [
-            str(AVRSIM),
-            "--eeprom",
-            str(eeprom),
-            "--duration",
-            "0.2",
-            "--trace",
-            str(trace2),
-            "--quiet",
-        ],
-        check=True,
+    run_simulator(
+        "beacon-avrsim", "--eeprom", str(eeprom), "--duration", "0.2", "--trace", str(trace2), "--quiet",
         timeout=60,
-    )
+    )  # fmt: skip
     assert read_trace(trace2).header["id"] == str(NEW_ID)

@@ -12,7 +12,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from avrsim_support import ELF, ROOT, require_builds
+from support.builds import ELF, ROOT, require_build
 
 TOOL = ROOT / "firmware" / "tools" / "stack_depth.py"
 
@@ -126,13 +126,13 @@ def test_recursion_is_unbounded_and_flash_limit_fails(tmp_path):
     elf = _build(tmp_path, RECURSIVE)
     r = _report(elf, tmp_path)
     assert r.returncode == 1 and "unbounded" in r.stderr and "down" in r.stderr
-    require_builds(ELF)
+    require_build(ELF)
     r = _report(ELF, ELF.parent / "app", limit=4096)
     assert r.returncode == 1 and "exceeds 4096" in r.stderr
 
 
 def test_the_beacon_fits_and_reports(tmp_path):
-    require_builds(ELF)
+    require_build(ELF)
     r = _report(ELF, ELF.parent / "app")
     assert r.returncode == 0, r.stderr
     flash = int(re.search(r"flash (\d+) / 32256", r.stdout).group(1))

@@ -9,8 +9,10 @@ within 1 ppm and every edge must lie within one tick of its ideal (real-valued) 
 from __future__ import annotations
 
 import numpy as np
-from avrsim_support import CLOCK_HZ, make_eeprom, run_avrsim, trace_ticks
 from ringdot.protocol import Timing, encode, packet_edges
+from support.beacon_config import CLOCK_HZ
+from support.simulators import make_eeprom, run_simulator
+from support.traces import trace_ticks
 
 # P = 5000 + 12345/65536 ticks: a fraction that exercises the Q16 carry on every symbol.
 P_Q16 = 5000 * 65536 + 12345
@@ -31,17 +33,17 @@ def test_rupsook_edges_on_the_exact_grid(tmp_path):
     trace = tmp_path / "avr.trace"
     symbols = 10_500
     duration = symbols * P_Q16 / 65536 / CLOCK_HZ + 0.01
-    run_avrsim(
-        [
-            "--eeprom",
-            str(eeprom),
-            "--duration",
-            f"{duration:.4f}",
-            "--trace",
-            str(trace),
-        ]
+    run_simulator(
+        "beacon-avrsim",
+        "--quiet",
+        "--eeprom",
+        str(eeprom),
+        "--duration",
+        f"{duration:.4f}",
+        "--trace",
+        str(trace),
     )
-    ticks, levels, header = trace_ticks(trace)
+    header, ticks, levels = trace_ticks(trace)
     assert header["id"] == str(ID) and header["symbol_period_q16"] == str(P_Q16)
 
     pkt = encode("rupsook", ID, BITS, header="long", led_keys="ring_dot")

@@ -13,7 +13,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from avrsim_support import make_eeprom, run_avrsim, run_beacon_sim, trace_ticks
+from support.simulators import make_eeprom, run_simulator
+from support.traces import trace_ticks
 
 DURATION_S = 10.2
 
@@ -74,10 +75,21 @@ CONFIGS = {
 def test_native_and_avr_traces_identical(tmp_path, name):
     eeprom = make_eeprom(tmp_path / "ee.bin", CONFIGS[name])
     native, avr = tmp_path / "native.trace", tmp_path / "avr.trace"
-    run_beacon_sim(["--eeprom", str(eeprom), "--duration", str(DURATION_S), "--trace", str(native)])
-    run_avrsim(["--eeprom", str(eeprom), "--duration", str(DURATION_S), "--trace", str(avr)])
-    t_n, lv_n, _ = trace_ticks(native)
-    t_a, lv_a, hdr_a = trace_ticks(avr)
+    run_simulator(
+        "beacon-sim", "--eeprom", str(eeprom), "--duration", str(DURATION_S), "--trace", str(native)
+    )
+    run_simulator(
+        "beacon-avrsim",
+        "--quiet",
+        "--eeprom",
+        str(eeprom),
+        "--duration",
+        str(DURATION_S),
+        "--trace",
+        str(avr),
+    )
+    _, t_n, lv_n = trace_ticks(native)
+    hdr_a, t_a, lv_a = trace_ticks(avr)
     assert hdr_a["coding"] == CONFIGS[name]["coding"]
     assert hdr_a["id"] == str(CONFIGS[name]["id"])
     assert hdr_a["hf_half_period"] == "400"  # the default H, also for the HF codings

@@ -9,41 +9,36 @@ only fed by the main loop.
 from __future__ import annotations
 
 import numpy as np
-from avrsim_support import (
-    FAULTS_ELF,
-    make_eeprom,
-    read_bus_log,
-    require_builds,
-    run_avrsim,
-    trace_ticks,
-)
 from ringdot.protocol import Timing, encode, packet_edges
+from support.builds import FAULTS_ELF, require_build
+from support.simulators import make_eeprom, run_simulator
+from support.traces import read_bus_log, trace_ticks
 
 ID, BITS = 0x5B, 9
 HANG_S = 0.4
 
 
 def test_watchdog_recovers_hung_main_loop(tmp_path):
-    require_builds(FAULTS_ELF)
+    require_build(FAULTS_ELF)
     eeprom = make_eeprom(tmp_path / "ee.bin", {"coding": "rupsook", "id": ID, "bits": BITS})
     trace, bus = tmp_path / "t.trace", tmp_path / "bus.log"
-    run_avrsim(
-        [
-            "--elf",
-            str(FAULTS_ELF),
-            "--eeprom",
-            str(eeprom),
-            "--hang-at",
-            str(HANG_S),
-            "--duration",
-            "1.0",
-            "--trace",
-            str(trace),
-            "--bus-log",
-            str(bus),
-        ]
+    run_simulator(
+        "beacon-avrsim",
+        "--quiet",
+        "--elf",
+        str(FAULTS_ELF),
+        "--eeprom",
+        str(eeprom),
+        "--hang-at",
+        str(HANG_S),
+        "--duration",
+        "1.0",
+        "--trace",
+        str(trace),
+        "--bus-log",
+        str(bus),
     )
-    ticks, levels, header = trace_ticks(trace)
+    header, ticks, levels = trace_ticks(trace)
     assert header["resets"] == "1", "expected exactly one watchdog reset (no reset loop)"
     assert header["timer_starts"] == "2"
 

@@ -10,15 +10,16 @@ from __future__ import annotations
 import json
 
 import pytest
-from beacon_sim_runner import Simulator, mbpoll_holding, ringdot, ringdot_process
 from ringdot import registers as regmap
 from ringdot.protocol import default_timing
+from support.cli import mbpoll_holding, ringdot, ringdot_process
+from support.simulators import Simulator
 
 SIMS = ["beacon-sim", "beacon-avrsim"]
 
 
 def test_scan_finds_all_eight_on_one_bus(tmp_path):
-    with Simulator("beacon-sim", tmp_path / "bus.eep", count=8) as sim:
+    with Simulator("beacon-sim", eeprom=tmp_path / "bus.eep", count=8) as sim:
         res = ringdot("beacon", "--port", sim.port, "--json", "scan", "--last", "12")
         assert res.returncode == 0, res.stderr
         doc = json.loads(res.stdout)
@@ -29,7 +30,7 @@ def test_scan_finds_all_eight_on_one_bus(tmp_path):
 @pytest.mark.parametrize("kind", SIMS)
 def test_set_save_survives_restart_and_mbpoll_agrees(kind, tmp_path):
     eeprom = tmp_path / "beacon.eep"
-    with Simulator(kind, eeprom) as sim:
+    with Simulator(kind, eeprom=eeprom) as sim:
         res = ringdot("beacon", "--port", sim.port, "--json", "info")
         assert res.returncode == 0, res.stderr
         info = json.loads(res.stdout)
@@ -79,7 +80,7 @@ def test_set_save_survives_restart_and_mbpoll_agrees(kind, tmp_path):
 
 @pytest.mark.parametrize("kind", SIMS)
 def test_refused_values_and_missing_beacon_are_one_line(kind, tmp_path):
-    with Simulator(kind, tmp_path / "b.eep") as sim:
+    with Simulator(kind, eeprom=tmp_path / "b.eep") as sim:
         res = ringdot("beacon", "--port", sim.port, "set", "id_bits=40")
         assert res.returncode == 2 and len(res.stderr.strip().splitlines()) == 1
         assert "id_bits=40: expected 1..16" in res.stderr
@@ -102,7 +103,7 @@ def test_missing_port_exit_2():
 def test_client_unlocks_again_after_the_beacon_relocked(kind, tmp_path):
     from ringdot.device.modbus_client import BeaconClient, ModbusExceptionError
 
-    with Simulator(kind, tmp_path / "lock.eep") as sim, BeaconClient(sim.port) as c:
+    with Simulator(kind, eeprom=tmp_path / "lock.eep") as sim, BeaconClient(sim.port) as c:
         c.write("beacon_id", 5)
         # the unlock lapses behind the client's back (timeout, another master locked it)
         c._write_words(regmap.REGISTERS["unlock"], [0], "locking")

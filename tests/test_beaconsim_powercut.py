@@ -3,19 +3,13 @@ the new configuration (never a corrupt or default one) and transmits it; SIGTERM
 
 from __future__ import annotations
 
-import signal
-import subprocess
 import time
 
-from beaconsim_helpers import (
-    Beacon,
-    beacon_sim,
-    decode_trace,
-    run_sim,
-    trace_ticks,
-    write_register,
-)
 from ringdot import registers as regmap
+from support.beacon_config import Beacon, decode_trace
+from support.modbus_frames import hexs, write_single
+from support.simulators import Simulator, run_simulator
+from support.traces import trace_ticks
 
 UNLOCK = regmap.HOLDING["unlock"].address
 COMMAND = regmap.HOLDING["command"].address
@@ -26,10 +20,10 @@ def test_power_cut_after_every_write_of_a_save(tmp_path):
     old = Beacon("rupsook", 37, 9)
     script = tmp_path / "save.txt"
     script.write_text(
-        f"0.01 {write_register(1, UNLOCK, regmap.UNLOCK_KEY)}\n"
-        f"0.02 {write_register(1, 0, 300)}\n"
-        f"0.03 {write_register(1, KEYS, regmap.ENUMS['led_keys']['ring'])}\n"
-        f"0.04 {write_register(1, COMMAND, regmap.ENUMS['command']['save'])}\n"
+        f"0.01 {hexs(write_single(1, UNLOCK, regmap.UNLOCK_KEY))}\n"
+        f"0.02 {hexs(write_single(1, 0, 300))}\n"
+        f"0.03 {hexs(write_single(1, KEYS, regmap.ENUMS['led_keys']['ring']))}\n"
+        f"0.04 {hexs(write_single(1, COMMAND, regmap.ENUMS['command']['save']))}\n"
     )
     outcomes: dict[str, int] = {}
     n = 0
@@ -38,11 +32,13 @@ def test_power_cut_after_every_write_of_a_save(tmp_path):
         assert n < 200, "a save never completed"
         eep, trace = tmp_path / f"c{n}.eep", tmp_path / f"c{n}.trace"
         # the factory config (ID 37) is stored into the new EEPROM before boot, not counted as writes
-        cut = run_sim("--eeprom", str(eep), "--bus-script", str(script), "--duration", "0.2",
+        cut = run_simulator("beacon-sim", "--eeprom", str(eep), "--bus-script", str(script), "--duration", "0.2",
                       "--powercut-after-writes", str(n), *old.set_args(), check=False)  # fmt: skip
         assert cut.returncode in (0, 3), cut.stderr
         assert eep.stat().st_size == 1024
-        run_sim("--eeprom", str(eep), "--trace", str(trace), "--duration", "0.3")
+        run_simulator(
+            "beacon-sim", "--eeprom", str(eep), "--trace", str(trace), "--duration", "0.3"
+        )
         header, ticks, _ = trace_ticks(trace)
         got = (header["id"], header["led_keys"])
         assert got in (("37", "ring_dot"), ("300", "ring")), f"cut after write {n}: booted {got}"
@@ -54,21 +50,16 @@ def test_power_cut_after_every_write_of_a_save(tmp_path):
     assert n > 10
     assert outcomes.get("37", 0) >= 1 and outcomes.get("300", 0) >= 1
     # the last boot (no cut) transmits the new config, and the host decoder reads it
-    run_sim("--eeprom", str(eep), "--trace", str(trace), "--duration", "6.5")
+    run_simulator("beacon-sim", "--eeprom", str(eep), "--trace", str(trace), "--duration", "6.5")
     assert set(decode_trace(trace, Beacon("rupsook", 300, 9, led_keys="ring"), 0.0, 6.5)) == {300}
 
 
 def test_sigterm_ends_a_realtime_run_with_a_complete_trace(tmp_path):
     trace = tmp_path / "rt.trace"
-    proc = subprocess.Popen(
-        [str(beacon_sim()), "--realtime", "--trace", str(trace)],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.PIPE,
-    )
+    sim = Simulator("beacon-sim", trace=trace, uart_pty=False)
     time.sleep(0.4)
     assert trace.with_name(trace.name + ".part").exists()  # written while running
-    proc.send_signal(signal.SIGTERM)
-    assert proc.wait(timeout=10) == 0
+    assert sim.stop(timeout=10) == 0  # SIGTERM
     assert not trace.with_name(trace.name + ".part").exists()
     header, ticks, _ = trace_ticks(trace)
     assert header["coding"] == "rupsook"

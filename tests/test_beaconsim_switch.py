@@ -4,28 +4,19 @@ with pymodbus and mbpoll on the pty in real time."""
 
 from __future__ import annotations
 
-import signal
 import subprocess
 import time
 
 import numpy as np
 import pytest
-from beaconsim_helpers import (
-    CLOCK_HZ,
-    Beacon,
-    beacon_sim,
-    config_words,
-    decode_trace,
-    merge_rows,
-    run_sim,
-    trace_ticks,
-    write_config_block,
-    write_register,
-)
 from ringdot import registers as regmap
 from ringdot.protocol import default_timing, encode
 from ringdot.protocol.edges import packet_edges
 from ringdot.protocol.timing import Timing
+from support.beacon_config import CLOCK_HZ, Beacon, config_words, decode_trace
+from support.modbus_frames import hexs, write_multiple, write_single
+from support.simulators import Simulator, run_simulator
+from support.traces import merge_rows, trace_ticks
 
 UNLOCK = regmap.HOLDING["unlock"].address
 COMMAND = regmap.HOLDING["command"].address
@@ -81,14 +72,14 @@ def test_apply_switches_at_a_packet_boundary(tmp_path, pair, seed):
     t0 = float(rng.uniform(1.0, 3.0)) * pk_old / CLOCK_HZ + 0.005  # somewhere in packets 1..3
     script = tmp_path / "apply.txt"
     script.write_text(
-        f"{t0:.6f} {write_register(1, UNLOCK, regmap.UNLOCK_KEY)}\n"
-        f"{t0 + 0.01:.6f} {write_config_block(1, config_words(new))}\n"
-        f"{t0 + 0.04:.6f} {write_register(1, COMMAND, CMD['apply'])}\n"
+        f"{t0:.6f} {hexs(write_single(1, UNLOCK, regmap.UNLOCK_KEY))}\n"
+        f"{t0 + 0.01:.6f} {hexs(write_multiple(1, 0, config_words(new)))}\n"
+        f"{t0 + 0.04:.6f} {hexs(write_single(1, COMMAND, CMD['apply']))}\n"
     )  # the 37-byte FC 16 frame takes 21 ms at 19200 Bd
     apply_done = int((t0 + 0.04 + 0.007) * CLOCK_HZ)  # 8 characters at 19200 Bd, plus t3.5
     duration = t0 + 0.05 + 3 * (pk_old + (new.packet_ticks_q16() >> 16)) / CLOCK_HZ
     trace = tmp_path / "s.trace"
-    run_sim("--trace", str(trace), "--duration", f"{duration:.6f}", "--bus-script", str(script),
+    run_simulator("beacon-sim", "--trace", str(trace), "--duration", f"{duration:.6f}", "--bus-script", str(script),
             *old.set_args())  # fmt: skip
     _, ticks, levels = trace_ticks(trace)
     end = int(duration * CLOCK_HZ)
@@ -103,12 +94,13 @@ def test_switch_then_decodes_to_the_new_id(tmp_path):
     old, new = Beacon("rupsook", 37, 9), Beacon("rupsook", 300, 9, led_keys="ring")
     script = tmp_path / "apply.txt"
     script.write_text(
-        f"0.1 {write_register(1, UNLOCK, regmap.UNLOCK_KEY)}\n"
-        f"0.12 {write_config_block(1, config_words(new))}\n"
-        f"0.16 {write_register(1, COMMAND, CMD['apply'])}\n"
+        f"0.1 {hexs(write_single(1, UNLOCK, regmap.UNLOCK_KEY))}\n"
+        f"0.12 {hexs(write_multiple(1, 0, config_words(new)))}\n"
+        f"0.16 {hexs(write_single(1, COMMAND, CMD['apply']))}\n"
     )
     trace = tmp_path / "s.trace"
-    run_sim(
+    run_simulator(
+        "beacon-sim",
         "--trace",
         str(trace),
         "--duration",
@@ -125,10 +117,11 @@ def test_identify_blinks_2hz_then_resumes_at_a_boundary(tmp_path):
     cfg = Beacon("tupsook", 9, 5)
     script = tmp_path / "identify.txt"
     script.write_text(
-        f"0.5 {write_register(1, IDENTIFY_S, 2)}\n0.52 {write_register(1, COMMAND, CMD['identify'])}\n"
+        f"0.5 {hexs(write_single(1, IDENTIFY_S, 2))}\n0.52 {hexs(write_single(1, COMMAND, CMD['identify']))}\n"
     )
     trace = tmp_path / "i.trace"
-    run_sim(
+    run_simulator(
+        "beacon-sim",
         "--trace",
         str(trace),
         "--duration",
@@ -170,19 +163,19 @@ def test_save_and_reboot_transmit_the_saved_config(tmp_path):
     old, new = Beacon("rupsook", 37, 9), Beacon("rupsook", 123, 9)
     script = tmp_path / "save.txt"
     script.write_text(
-        f"0.1 {write_register(1, UNLOCK, regmap.UNLOCK_KEY)}\n"
-        f"0.12 {write_register(1, 0, 123)}\n"
-        f"0.14 {write_register(1, COMMAND, CMD['save'])}\n"
-        f"0.28 {write_register(1, UNLOCK, regmap.UNLOCK_KEY)}\n"  # save locks again
-        f"0.3 {write_register(1, COMMAND, CMD['reboot'])}\n"
+        f"0.1 {hexs(write_single(1, UNLOCK, regmap.UNLOCK_KEY))}\n"
+        f"0.12 {hexs(write_single(1, 0, 123))}\n"
+        f"0.14 {hexs(write_single(1, COMMAND, CMD['save']))}\n"
+        f"0.28 {hexs(write_single(1, UNLOCK, regmap.UNLOCK_KEY))}\n"  # save locks again
+        f"0.3 {hexs(write_single(1, COMMAND, CMD['reboot']))}\n"
     )
     trace, eep = tmp_path / "r.trace", tmp_path / "r.eep"
-    run_sim("--trace", str(trace), "--eeprom", str(eep), "--duration", "8", "--bus-script", str(script),
+    run_simulator("beacon-sim", "--trace", str(trace), "--eeprom", str(eep), "--duration", "8", "--bus-script", str(script),
             *old.set_args())  # fmt: skip
     assert set(decode_trace(trace, old, 0.0, 0.3)) <= {37}
     assert set(decode_trace(trace, new, 0.4, 8.0)) == {123}
     # the EEPROM file keeps it: the next boot starts with ID 123 (header = config at boot)
-    run_sim("--trace", str(trace), "--eeprom", str(eep), "--duration", "0.1")
+    run_simulator("beacon-sim", "--trace", str(trace), "--eeprom", str(eep), "--duration", "0.1")
     header, _, _ = trace_ticks(trace)
     assert header["id"] == "123"
 
@@ -196,15 +189,11 @@ def test_pymodbus_and_mbpoll_on_the_pty(tmp_path):
     fast = default_timing("rupsook", 120.0, 9, spb=3.6)  # a 120 fps design keeps the wait short
     cfg = Beacon("rupsook", 37, 9, timing=fast)
     trace = tmp_path / "p.trace"
-    proc = subprocess.Popen(
-        [str(beacon_sim()), "--uart-pty", "--trace", str(trace), "--eeprom", str(tmp_path / "p.eep"),
-         *cfg.set_args()],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-    )  # fmt: skip
+    sim = Simulator(
+        "beacon-sim", trace=trace, eeprom=tmp_path / "p.eep", realtime=False, extra=cfg.set_args()
+    )
     try:
-        line = proc.stdout.readline().strip()
-        assert line.startswith("pty: /dev/pts/"), line
-        port = line[5:]
+        port = sim.port
         client = ModbusSerialClient(port=port, baudrate=19200, parity="N", stopbits=1, timeout=2)
         assert client.connect()
         try:
@@ -232,8 +221,7 @@ def test_pymodbus_and_mbpoll_on_the_pty(tmp_path):
         assert values == [["222"]], res.stdout
         time.sleep(max(0.0, 2.3 - (time.monotonic() - applied_at)))
     finally:
-        proc.send_signal(signal.SIGTERM)
-        assert proc.wait(timeout=10) == 0
+        assert sim.stop(timeout=10) == 0
     header, ticks, _ = trace_ticks(trace)
     assert header["id"] == "37"
     t_end = ticks[-1] / CLOCK_HZ
@@ -246,11 +234,11 @@ def test_broadcast_apply_switches_every_beacon_of_a_bus(tmp_path):
     keys = regmap.HOLDING["led_keys"].address
     script = tmp_path / "bcast.txt"
     script.write_text(
-        f"0.05 {write_register(0, UNLOCK, regmap.UNLOCK_KEY)}\n"  # address 0: broadcast, no reply
-        f"0.06 {write_register(0, keys, regmap.ENUMS['led_keys']['ring'])}\n"
-        f"0.07 {write_register(0, COMMAND, CMD['apply'])}\n"
+        f"0.05 {hexs(write_single(0, UNLOCK, regmap.UNLOCK_KEY))}\n"  # address 0: broadcast, no reply
+        f"0.06 {hexs(write_single(0, keys, regmap.ENUMS['led_keys']['ring']))}\n"
+        f"0.07 {hexs(write_single(0, COMMAND, CMD['apply']))}\n"
     )
-    run_sim("--count", "3", "--trace", str(tmp_path / "b{n}.trace"), "--duration", "0.4",
+    run_simulator("beacon-sim", "--count", "3", "--trace", str(tmp_path / "b{n}.trace"), "--duration", "0.4",
             "--bus-script", str(script), *old.set_args())  # fmt: skip
     end = int(0.4 * CLOCK_HZ)
     switched = set()

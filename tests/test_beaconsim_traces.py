@@ -5,8 +5,10 @@ Python implementation, carry a correct header, and decode with the host decoders
 from __future__ import annotations
 
 import pytest
-from beaconsim_helpers import CLOCK_HZ, Beacon, decode_trace, run_sim, trace_ticks
 from ringdot.protocol.lookup import is_valid_id
+from support.beacon_config import CLOCK_HZ, Beacon, decode_trace
+from support.simulators import run_simulator
+from support.traces import trace_ticks
 
 BEACONS = [
     Beacon("rupsook", 37, 9, "long", "ring_dot"),
@@ -32,7 +34,9 @@ def test_trace_equals_python_edges_and_decodes(tmp_path, beacon):
     reception_s = m * 3.6 / 2 / 30.0 if beacon.coding == "rupsook" else packet_s
     duration = max(1.0, 5 * reception_s + 0.1)
     trace = tmp_path / "beacon.trace"
-    run_sim("--trace", str(trace), "--duration", f"{duration:.6f}", *beacon.set_args())
+    run_simulator(
+        "beacon-sim", "--trace", str(trace), "--duration", f"{duration:.6f}", *beacon.set_args()
+    )
     assert not trace.with_name(trace.name + ".part").exists()
 
     header, ticks, levels = trace_ticks(trace)
@@ -65,7 +69,7 @@ def test_trace_equals_python_edges_and_decodes(tmp_path, beacon):
 
 def test_count_8_writes_eight_traces_at_consecutive_addresses(tmp_path):
     b = Beacon("rupsook", 5, 9)
-    run_sim(
+    run_simulator("beacon-sim",
         "--count", "8", "--trace", str(tmp_path / "t{address}.trace"), "--eeprom",
         str(tmp_path / "bus.eep"), "--duration", "0.5", *b.set_args(),
     )  # fmt: skip
@@ -77,7 +81,9 @@ def test_count_8_writes_eight_traces_at_consecutive_addresses(tmp_path):
         assert len(ticks) > 100
         assert (tmp_path / f"bus.eep.{address}").stat().st_size == 1024
     # without a placeholder the files get the suffix .k
-    run_sim("--count", "3", "--trace", str(tmp_path / "plain.trace"), "--duration", "0.1")
+    run_simulator(
+        "beacon-sim", "--count", "3", "--trace", str(tmp_path / "plain.trace"), "--duration", "0.1"
+    )
     for k in (1, 2, 3):
         header, _, _ = trace_ticks(tmp_path / f"plain.trace.{k}")
         assert header["address"] == str(k)
@@ -86,7 +92,7 @@ def test_count_8_writes_eight_traces_at_consecutive_addresses(tmp_path):
 def test_duration_is_virtual_and_the_trace_complete(tmp_path):
     b = Beacon("upsook", 9, 5, led_keys="ring")
     trace = tmp_path / "d.trace"
-    run_sim("--trace", str(trace), "--duration", "1.25", *b.set_args())
+    run_simulator("beacon-sim", "--trace", str(trace), "--duration", "1.25", *b.set_args())
     _, ticks, levels = trace_ticks(trace)
     end = int(1.25 * CLOCK_HZ)
     assert ticks[0] == 0
@@ -96,7 +102,7 @@ def test_duration_is_virtual_and_the_trace_complete(tmp_path):
     ref_ticks, _ = b.reference_edges(end)
     assert ticks[-1] == ref_ticks[-1]
     # a 0-second run still writes the header and the levels at t = 0
-    run_sim("--trace", str(trace), "--duration", "0")
+    run_simulator("beacon-sim", "--trace", str(trace), "--duration", "0")
     header, ticks, _ = trace_ticks(trace)
     assert list(ticks) == [0] and header["coding"] == "rupsook"
 
@@ -119,18 +125,21 @@ def test_bad_arguments_exit_2_with_one_line(tmp_path):
         ["--bogus"],
         [],
     ):
-        res = run_sim(*args, check=False)
+        res = run_simulator("beacon-sim", *args, check=False)
         assert res.returncode == 2, args
         assert len(res.stderr.strip().splitlines()) == 1, res.stderr
     (tmp_path / "short.eep").write_bytes(b"\xff" * 100)
-    res = run_sim("--duration", "1", "--eeprom", str(tmp_path / "short.eep"), check=False)
+    res = run_simulator(
+        "beacon-sim", "--duration", "1", "--eeprom", str(tmp_path / "short.eep"), check=False
+    )
     assert res.returncode == 2 and "1024" in res.stderr
-    assert run_sim("--help").stdout.startswith("usage: beacon-sim")
+    assert run_simulator("beacon-sim", "--help").stdout.startswith("usage: beacon-sim")
 
 
 def test_count_continues_after_the_saved_address_of_beacon_1(tmp_path):
     eep = tmp_path / "bus.eep"
-    run_sim(
+    run_simulator(
+        "beacon-sim",
         "--eeprom",
         str(tmp_path / "bus.eep.1"),
         "--duration",
@@ -138,7 +147,8 @@ def test_count_continues_after_the_saved_address_of_beacon_1(tmp_path):
         "--set",
         "address=20",
     )
-    run_sim(
+    run_simulator(
+        "beacon-sim",
         "--count",
         "3",
         "--eeprom",

@@ -7,7 +7,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from beaconsim_helpers import ROOT, run_sim, trace_ticks
+from support.builds import ROOT
+from support.simulators import run_simulator
+from support.traces import trace_ticks
 
 VECTORS = sorted((ROOT / "protocol" / "vectors").glob("*.vec"))
 
@@ -59,7 +61,8 @@ def test_beacon_sim_reproduces_vector(tmp_path, path):
         args += ["--set", f"{k}={v}"]
     trace = tmp_path / "v.trace"
     duration = (end + 10) / clock  # a little past the end; rows at or after `end` are dropped below
-    run_sim(
+    run_simulator(
+        "beacon-sim",
         "--clock-hz",
         str(clock),
         "--duration",

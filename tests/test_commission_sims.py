@@ -8,17 +8,13 @@ import json
 import time
 
 import pytest
-from beacon_sim_runner import (
-    Simulator,
-    mbpoll_holding,
-    ringdot,
-    trace_edges_after,
-    trace_header,
-)
 from ringdot import registers as regmap
 from ringdot.device import commission as com
 from ringdot.device.modbus_client import BeaconClient
-from ringdot.site import load_site
+from ringdot.formats.site import read_site
+from support.cli import mbpoll_holding, ringdot
+from support.simulators import Simulator
+from support.traces import trace_edges_after, trace_header
 
 SITE = """\
 protocol: {coding: rupsook, bits: 9, header: long, fps_nominal: 30}
@@ -37,7 +33,7 @@ def _files(tmp_path, csv_text):
 
 def test_commission_bus_of_three_and_restart(tmp_path):
     site, amap = _files(tmp_path, "address,id,coding\n1,21\n2,22\n3,23,lookup\n")
-    with Simulator("beacon-sim", tmp_path / "bus.eep", count=3) as sim:
+    with Simulator("beacon-sim", eeprom=tmp_path / "bus.eep", count=3) as sim:
         res = ringdot(
             "beacon",
             "--port",
@@ -66,7 +62,7 @@ def test_commission_bus_of_three_and_restart(tmp_path):
 @pytest.mark.parametrize("kind", ["beacon-sim", "beacon-avrsim"])
 def test_commission_one_beacon(kind, tmp_path):
     site, amap = _files(tmp_path, "1,23\n")
-    with Simulator(kind, tmp_path / "one.eep") as sim:
+    with Simulator(kind, eeprom=tmp_path / "one.eep") as sim:
         res = ringdot("beacon", "--port", sim.port, "commission", "--site", site, "--map", amap)
         assert res.returncode == 0, res.stderr
         assert "1 of 1" in res.stdout
@@ -88,11 +84,11 @@ def _saved_config(sim: Simulator) -> dict[str, int]:
 def test_interrupted_commissioning_keeps_saved_config(kind, how, tmp_path):
     site, amap = _files(tmp_path, "1,22\n")
     trace = tmp_path / "beacon.trace"
-    with Simulator(kind, tmp_path / "cut.eep", trace=trace) as sim:
+    with Simulator(kind, eeprom=tmp_path / "cut.eep", trace=trace) as sim:
         before = _saved_config(
             sim
         )  # factory config (nothing saved yet) is what a reboot would show
-        targets = com.build_targets(load_site(site), com.load_address_map(amap), amap)
+        targets = com.build_targets(read_site(site), com.load_address_map(amap), amap)
         client = BeaconClient(sim.port)
         client.open()
         writes = {"n": 0}

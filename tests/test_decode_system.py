@@ -16,12 +16,7 @@ Checked against the renderer's ground truth (projected beacon centres):
 
 from __future__ import annotations
 
-import functools
 import math
-import os
-import shutil
-import subprocess
-import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -29,18 +24,17 @@ import numpy as np
 import pytest
 from ringdot.analysis.rupsook import design
 from ringdot.camera import equidistant
+from ringdot.formats.site import site_from_dict
+from ringdot.formats.trace import read_trace
 from ringdot.protocol import default_timing, encode
-from ringdot.protocol.trace import EdgeTrace, read_trace
+from ringdot.protocol.trace import EdgeTrace
 from ringdot.sim.render import Renderer
 from ringdot.sim.scene import Mirror, Occluder
 from ringdot.sim.trajectory import PathBuilder, Trajectory
-from ringdot.site import site_from_dict
 from ringdot.vision.identifier import IdentifierConfig
 from ringdot.vision.pipeline import Pipeline
 from ringdot.vision.sources import IteratorSource
-
-ROOT = Path(__file__).resolve().parents[1]
-BEACON_SIM = ROOT / "firmware" / "build" / "host" / "beacon-sim"
+from support.simulators import run_simulator
 
 FPS = 60.0
 BITS = 6
@@ -94,8 +88,7 @@ def _beacon_sim_trace(
     bits: int = BITS,
 ) -> EdgeTrace:
     path = tmp / f"{coding}-{led_keys}-{beacon_id}.trace"
-    cmd = [
-        str(BEACON_SIM),
+    args = [
         "--trace",
         str(path),
         "--duration",
@@ -115,35 +108,14 @@ def _beacon_sim_trace(
         "--set",
         f"carrier_n={timing.carrier_n}",
     ]
-    for attempt in range(5):
-        try:
-            subprocess.run(cmd, check=True, capture_output=True, timeout=60)
-            break
-        except OSError:  # the shared tree's firmware build may be relinking the binary
-            if attempt == 4:
-                raise
-            time.sleep(1.0)
+    run_simulator("beacon-sim", *args, timeout=60)
     return read_trace(path)
-
-
-@functools.cache
-def _beacon_sim_available() -> bool:
-    if not BEACON_SIM.exists() and shutil.which("make"):
-        subprocess.run(
-            ["make", "-s", "-C", str(ROOT / "firmware"), str(BEACON_SIM)],
-            check=False,
-            capture_output=True,
-            timeout=300,
-        )
-    return BEACON_SIM.exists() and os.access(BEACON_SIM, os.X_OK)
 
 
 def make_traces(
     coding: str, led_keys: str, timing, duration: float, tmp: Path
 ) -> dict[int, EdgeTrace]:
-    """beacon-sim traces of every beacon (built with ``make -C firmware`` when missing)."""
-    if not _beacon_sim_available():
-        pytest.fail(f"{BEACON_SIM} is missing and could not be built (make -C firmware all)")
+    """beacon-sim traces of every beacon."""
     return {i: _beacon_sim_trace(coding, i, led_keys, timing, duration, tmp) for i in IDS}
 
 
@@ -409,8 +381,6 @@ def test_other_single_led_codings_identify_without_wrong_ids(
     )
     camera = equidistant(WIDTH, HEIGHT, 185.0, fps=fps, exposure_s=2e-4)
     timing = default_timing(coding, fps, bits, "long")
-    if not _beacon_sim_available():
-        pytest.fail(f"{BEACON_SIM} is missing and could not be built")
     sources = {
         i: _beacon_sim_trace(coding, i, "both", timing, duration + 1.0, tmp_path, bits=bits)
         for i in ids

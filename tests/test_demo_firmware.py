@@ -14,27 +14,13 @@ import shutil
 import subprocess
 from pathlib import Path
 
-import pytest
-from ringdot.demo.run import REPO_ROOT, beacon_sim_command, beacon_sim_path
+from ringdot.demo.run import beacon_sim_command, beacon_sim_path
 from ringdot.demo.scenario import warehouse
+from support.builds import ELF, require_build
+from support.simulators import Simulator
 
-AVRSIM = REPO_ROOT / "firmware" / "build" / "sim" / "beacon-avrsim"
-ELF = REPO_ROOT / "firmware" / "build" / "avr" / "beacon.elf"
 DURATION_S = 1.0  # ~700 RUPSOOK symbols, 30 packets per beacon
 CLOCK_HZ = 16_000_000
-
-
-def _avrsim() -> Path:
-    if not (AVRSIM.exists() and ELF.exists()) and shutil.which("make"):
-        subprocess.run(
-            ["make", "-s", "-C", str(REPO_ROOT / "firmware"), str(AVRSIM), str(ELF)],
-            capture_output=True,
-            timeout=600,
-            check=False,
-        )
-    if not (AVRSIM.exists() and ELF.exists()):
-        pytest.fail(f"{AVRSIM} or {ELF} missing and could not be built (make -C firmware all)")
-    return AVRSIM
 
 
 def _read(path: Path) -> tuple[dict[str, str], list[tuple[int, int, int]]]:
@@ -58,7 +44,7 @@ def _read(path: Path) -> tuple[dict[str, str], list[tuple[int, int, int]]]:
 def test_every_demo_beacon_traces_the_same_on_beacon_sim_and_beacon_avrsim(tmp_path):
     scenario = warehouse(short=True)
     sim = beacon_sim_path()
-    avr = _avrsim()
+    require_build(ELF)
     native: dict[int, Path] = {}
     for b in scenario.site.beacons:
         eeprom = tmp_path / f"ee-{b.id}.bin"
@@ -70,28 +56,21 @@ def test_every_demo_beacon_traces_the_same_on_beacon_sim_and_beacon_avrsim(tmp_p
     # the AVR runs two at a time (the machine has two cores)
     ids = list(native)
     for k in range(0, len(ids), 2):
-        procs = [
-            subprocess.Popen(
-                [
-                    str(avr),
-                    "--elf",
-                    str(ELF),
-                    "--eeprom",
-                    str(tmp_path / f"avr-ee-{i}.bin"),
-                    "--trace",
-                    str(tmp_path / f"avr-{i}.trace"),
-                    "--duration",
-                    f"{DURATION_S + 0.1}",
-                    "--quiet",
-                ],
-                stdout=subprocess.DEVNULL,
-                stderr=subprocess.PIPE,
+        sims = [
+            Simulator(
+                "beacon-avrsim",
+                eeprom=tmp_path / f"avr-ee-{i}.bin",
+                trace=tmp_path / f"avr-{i}.trace",
+                duration=DURATION_S + 0.1,
+                realtime=False,
+                uart_pty=False,
+                quiet=True,
+                extra=["--elf", ELF],
             )
             for i in ids[k : k + 2]
         ]
-        for p in procs:
-            _, err = p.communicate(timeout=120)
-            assert p.returncode == 0, err.decode(errors="replace")[-500:]
+        for s in sims:
+            assert s.wait(timeout=120) == 0, s.stderr()[-500:]
 
     for b in scenario.site.beacons:
         hs, es = _read(native[b.id])

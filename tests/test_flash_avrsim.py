@@ -11,25 +11,18 @@ from __future__ import annotations
 
 import json
 import shutil
-import signal
 import subprocess
 import sys
 import time
 
 import numpy as np
 import pytest
-from avrsim_support import (
-    AVRSIM,
-    FAULTS_ELF,
-    HEX,
-    OPTIBOOT,
-    make_eeprom,
-    read_bus_log,
-    require_builds,
-    wait_simulated,
-)
 from ringdot.device.intel_hex import read_hex
-from ringdot.protocol import decode_samples, read_trace
+from ringdot.formats.trace import read_trace
+from ringdot.protocol import decode_samples
+from support.builds import FAULTS_ELF, HEX, OPTIBOOT, require_build
+from support.simulators import Simulator, make_eeprom
+from support.traces import read_bus_log, wait_simulated
 
 ID, BITS = 0x2D, 9
 RINGDOT = [sys.executable, "-m", "ringdot.cli.main"]
@@ -44,7 +37,7 @@ def _camera_samples(trace, t_start: float, t_end: float, fps: float = 30.0) -> n
 
 @pytest.mark.slow
 def test_flash_real_hex_through_optiboot(tmp_path):
-    require_builds(AVRSIM, FAULTS_ELF, HEX, OPTIBOOT)
+    require_build(FAULTS_ELF, HEX, OPTIBOOT)
     assert shutil.which("avrdude"), "avrdude (Debian package) is needed"
     eeprom = make_eeprom(tmp_path / "ee.bin", {"coding": "rupsook", "id": ID, "bits": BITS})
     trace_path, bus, dump = (
@@ -52,33 +45,25 @@ def test_flash_real_hex_through_optiboot(tmp_path):
         tmp_path / "bus.log",
         tmp_path / "flash.bin",
     )
-    sim = subprocess.Popen(
-        [
-            str(AVRSIM),
+    with Simulator(
+        "beacon-avrsim",
+        eeprom=eeprom,
+        trace=trace_path,
+        bus_log=bus,
+        duration=60,
+        quiet=True,
+        extra=[
             "--bootloader",
-            str(OPTIBOOT),
+            OPTIBOOT,
             "--elf",
-            str(FAULTS_ELF),
-            "--uart-pty",
+            FAULTS_ELF,
             "--reset-on-open",
-            "--realtime",
-            "--eeprom",
-            str(eeprom),
-            "--trace",
-            str(trace_path),
-            "--bus-log",
-            str(bus),
             "--flash-dump",
-            str(dump),
-            "--duration",
-            "60",
-            "--quiet",
+            dump,
         ],
-        stdout=subprocess.PIPE,
-        text=True,
-    )
-    try:
-        port = sim.stdout.readline().split()[1]
+        ready_address=None,  # opening the pty would reset into optiboot: the first open is avrdude's
+    ) as sim:
+        port = sim.port
 
         # a corrupted file is refused and nothing reaches the board
         bad = tmp_path / "bad.hex"
@@ -119,10 +104,7 @@ def test_flash_real_hex_through_optiboot(tmp_path):
         assert out["info"]["vendor"] == "ringdot" and out["info"]["product"] == "beacon"
         assert out["info"]["fw_version"] == out["info"]["expected_fw_version"]
         wait_simulated(bus, after_last_reset_s=5.0)  # LED trace of the new application
-    finally:
-        sim.send_signal(signal.SIGTERM)
-        sim.wait(timeout=30)
-    assert sim.returncode == 0
+        assert sim.stop() == 0
 
     app = read_hex(HEX).to_bytes()
     image = dump.read_bytes()

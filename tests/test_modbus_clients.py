@@ -2,7 +2,7 @@
 (Debian package) — against beacon-sim and beacon-avrsim over the pty:
 unlock → set ID and coding → apply → save → reboot → read back.
 
-The clients open the pty without parity (Linux ptys refuse PARENB; see modbus_frames.start_sim).
+The clients open the pty without parity (Linux ptys refuse PARENB; see support/raw_bus.py).
 """
 
 from __future__ import annotations
@@ -11,22 +11,15 @@ import re
 import shutil
 import subprocess
 import time
-from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
-from modbus_frames import (
-    HR,
-    IR,
-    UNLOCK_KEY,
-    Sim,
-    start_sim,
-    wait_ready,
-)
 from pymodbus.client import ModbusSerialClient
 from pymodbus.pdu import ExceptionResponse
 from ringdot import registers
 from ringdot.protocol import default_timing
+from support.modbus_frames import HR, IR, UNLOCK_KEY
+from support.simulators import Simulator
 
 KINDS = ["beacon-sim", "beacon-avrsim"]
 CMD = registers.COMMANDS
@@ -34,19 +27,14 @@ STATUS = registers.ENUMS["status"]
 
 
 @pytest.fixture(params=KINDS)
-def sim(request: pytest.FixtureRequest, tmp_path: Path) -> Iterator[Sim]:
-    s = start_sim(request.param, tmp_path / "eeprom.bin")
-    try:
-        wait_ready(s)
-        s.port.close()  # the client under test opens the pty itself
-        yield s
-    finally:
-        s.close()
+def sim(request: pytest.FixtureRequest, tmp_path: Path, start_simulator) -> Simulator:
+    """An answering simulator in virtual time; the client under test opens the pty itself."""
+    return start_simulator(request.param, eeprom=tmp_path / "eeprom.bin", realtime=False)
 
 
-def pymodbus_client(sim: Sim) -> ModbusSerialClient:
+def pymodbus_client(sim: Simulator) -> ModbusSerialClient:
     c = ModbusSerialClient(
-        port=sim.pty,
+        port=sim.port,
         baudrate=19200,
         bytesize=8,
         parity="N",
@@ -54,11 +42,11 @@ def pymodbus_client(sim: Sim) -> ModbusSerialClient:
         timeout=1.0,
         retries=2,
     )
-    assert c.connect(), f"pymodbus cannot open {sim.pty}"
+    assert c.connect(), f"pymodbus cannot open {sim.port}"
     return c
 
 
-def test_pymodbus_commissioning_round_trip(sim: Sim) -> None:
+def test_pymodbus_commissioning_round_trip(sim: Simulator) -> None:
     c = pymodbus_client(sim)
     try:
         dev = 1
@@ -134,14 +122,14 @@ def mbpoll_cmd() -> list[str]:
     ]
 
 
-def mbpoll_write(sim: Sim, table: str, ref: int, *values: int) -> str:
+def mbpoll_write(sim: Simulator, table: str, ref: int, *values: int) -> str:
     """Write `values` from 0-based reference `ref` (one value: FC 06, more: FC 16)."""
     cmd = mbpoll_cmd() + [
         "-t",
         table,
         "-r",
         str(ref),
-        sim.pty,
+        sim.port,
         *(str(v) for v in values),
     ]
     r = subprocess.run(cmd, check=False, capture_output=True, text=True, timeout=30)
@@ -149,8 +137,8 @@ def mbpoll_write(sim: Sim, table: str, ref: int, *values: int) -> str:
     return r.stdout
 
 
-def mbpoll_read(sim: Sim, table: str, ref: int, count: int) -> list[int]:
-    cmd = mbpoll_cmd() + ["-t", table, "-r", str(ref), "-c", str(count), sim.pty]
+def mbpoll_read(sim: Simulator, table: str, ref: int, count: int) -> list[int]:
+    cmd = mbpoll_cmd() + ["-t", table, "-r", str(ref), "-c", str(count), sim.port]
     r = subprocess.run(cmd, check=False, capture_output=True, text=True, timeout=30)
     assert r.returncode == 0, f"{' '.join(cmd)}: {r.stdout}{r.stderr}"
     got = {int(a): int(b) for a, b in re.findall(r"^\[(\d+)\]:\s+(-?\d+)", r.stdout, re.MULTILINE)}
@@ -158,7 +146,7 @@ def mbpoll_read(sim: Sim, table: str, ref: int, count: int) -> list[int]:
     return [got[k] & 0xFFFF for k in sorted(got)]
 
 
-def test_mbpoll_commissioning_round_trip(sim: Sim) -> None:
+def test_mbpoll_commissioning_round_trip(sim: Simulator) -> None:
     assert mbpoll_read(sim, "3", IR["fw_version"], 2) == [
         registers.FW_VERSION,
         registers.LAYOUT_VERSION,

@@ -5,187 +5,185 @@ simulator and the simavr one running the real AVR binary. Expected wire bytes ar
 from __future__ import annotations
 
 import random
-import subprocess
 import time
 from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
-from modbus_frames import (
+from ringdot import registers
+from ringdot.formats.trace import read_trace
+from support.modbus_frames import (
     HR,
     UNLOCK_KEY,
-    Sim,
     crc16,
     exception_frame,
     frame,
+    hexs,
     read_req,
-    simulator,
-    start_sim,
     u16,
-    wait_ready,
     write_multiple,
     write_single,
 )
-from ringdot import registers
-from ringdot.protocol import read_trace
+from support.raw_bus import RawBus
+from support.simulators import Simulator, run_simulator
 
 KINDS = ["beacon-sim", "beacon-avrsim"]
 
 
 @pytest.fixture(scope="module", params=KINDS)
-def sim(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory) -> Iterator[Sim]:
+def bus(
+    request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory
+) -> Iterator[RawBus]:
+    """One simulator per kind for the module. Without --realtime beacon-sim on a pty still follows the
+    wall clock; beacon-avrsim runs as fast as simavr can."""
     eeprom = tmp_path_factory.mktemp(request.param) / "eeprom.bin"
-    s = start_sim(request.param, eeprom)
-    try:
-        wait_ready(s)
-        yield s
-    finally:
-        s.close()
+    with Simulator(request.param, eeprom=eeprom, realtime=False) as sim, sim.open_bus() as bus:
+        yield bus
 
 
-def test_read_defaults_exact_bytes(sim: Sim) -> None:
-    r = sim.transact(read_req(1, 3, HR["beacon_id"], 3))
+def test_read_defaults_exact_bytes(bus: RawBus) -> None:
+    r = bus.transact(read_req(1, 3, HR["beacon_id"], 3))
     d = registers.HOLDING
     body = bytes([1, 3, 6]) + u16(d["beacon_id"].default) + u16(d["id_bits"].default)
     assert r == frame(body + u16(d["coding"].default))
-    assert sim.read_ir("fw_version") == registers.FW_VERSION
-    assert sim.read_ir("config_layout_version") == registers.LAYOUT_VERSION
-    assert sim.read_hr("symbol_period") == d["symbol_period"].default
+    assert bus.read_ir("fw_version") == registers.FW_VERSION
+    assert bus.read_ir("config_layout_version") == registers.LAYOUT_VERSION
+    assert bus.read_hr("symbol_period") == d["symbol_period"].default
 
 
-def test_bad_crc_is_ignored(sim: Sim) -> None:
-    before = sim.read_ir("bus_comm_error_count")
+def test_bad_crc_is_ignored(bus: RawBus) -> None:
+    before = bus.read_ir("bus_comm_error_count")
     good = read_req(1, 3, 0, 1)
     bad = good[:-1] + bytes([good[-1] ^ 0x01])
-    assert sim.expect_silence(bad) == b""
-    assert sim.read_ir("bus_comm_error_count") == before + 1
+    assert bus.expect_silence(bad) == b""
+    assert bus.read_ir("bus_comm_error_count") == before + 1
 
 
-def test_other_address_is_ignored(sim: Sim) -> None:
-    assert sim.expect_silence(read_req(7, 3, 0, 1)) == b""
+def test_other_address_is_ignored(bus: RawBus) -> None:
+    assert bus.expect_silence(read_req(7, 3, 0, 1)) == b""
 
 
-def test_unknown_function_is_exception_01(sim: Sim) -> None:
+def test_unknown_function_is_exception_01(bus: RawBus) -> None:
     for fc in (0x07, 0x41, 0x01):  # FC 01 (coils) is not implemented either
-        assert sim.transact(frame(1, fc, u16(0), u16(1))) == exception_frame(1, fc, 1)
+        assert bus.transact(frame(1, fc, u16(0), u16(1))) == exception_frame(1, fc, 1)
 
 
-def test_address_outside_the_map_is_exception_02(sim: Sim) -> None:
+def test_address_outside_the_map_is_exception_02(bus: RawBus) -> None:
     end_cfg = registers.CONFIG_WORDS
-    assert sim.transact(read_req(1, 3, end_cfg, 1)) == exception_frame(1, 3, 2)
-    assert sim.transact(read_req(1, 3, end_cfg - 1, 2)) == exception_frame(1, 3, 2)  # partly
-    assert sim.transact(read_req(1, 3, 0x9000, 1)) == exception_frame(1, 3, 2)
+    assert bus.transact(read_req(1, 3, end_cfg, 1)) == exception_frame(1, 3, 2)
+    assert bus.transact(read_req(1, 3, end_cfg - 1, 2)) == exception_frame(1, 3, 2)  # partly
+    assert bus.transact(read_req(1, 3, 0x9000, 1)) == exception_frame(1, 3, 2)
     last_in = max(r.address + r.count for r in registers.INPUT.values())
-    assert sim.transact(read_req(1, 4, last_in, 1)) == exception_frame(1, 4, 2)
-    assert sim.transact(read_req(1, 4, last_in - 1, 2)) == exception_frame(1, 4, 2)
-    assert sim.transact(write_single(1, 0x0050, 1)) == exception_frame(1, 6, 2)
-    assert sim.transact(write_multiple(1, end_cfg - 1, [1, 2])) == exception_frame(1, 16, 2)
+    assert bus.transact(read_req(1, 4, last_in, 1)) == exception_frame(1, 4, 2)
+    assert bus.transact(read_req(1, 4, last_in - 1, 2)) == exception_frame(1, 4, 2)
+    assert bus.transact(write_single(1, 0x0050, 1)) == exception_frame(1, 6, 2)
+    assert bus.transact(write_multiple(1, end_cfg - 1, [1, 2])) == exception_frame(1, 16, 2)
     # half of the 3-register symbol_period
-    assert sim.transact(write_single(1, HR["symbol_period"] + 2, 0)) == exception_frame(1, 6, 2)
+    assert bus.transact(write_single(1, HR["symbol_period"] + 2, 0)) == exception_frame(1, 6, 2)
 
 
-def test_bad_quantity_or_byte_count_is_exception_03(sim: Sim) -> None:
+def test_bad_quantity_or_byte_count_is_exception_03(bus: RawBus) -> None:
     for qty in (0, 126):
-        assert sim.transact(read_req(1, 3, 0, qty)) == exception_frame(1, 3, 3)
-        assert sim.transact(read_req(1, 4, 0, qty)) == exception_frame(1, 4, 3)
+        assert bus.transact(read_req(1, 3, 0, qty)) == exception_frame(1, 3, 3)
+        assert bus.transact(read_req(1, 4, 0, qty)) == exception_frame(1, 4, 3)
     # quantity is checked before the address (libmodbus order)
-    assert sim.transact(read_req(1, 3, 0xFFF0, 0)) == exception_frame(1, 3, 3)
+    assert bus.transact(read_req(1, 3, 0xFFF0, 0)) == exception_frame(1, 3, 3)
     # FC 16: quantity 0, quantity 124 (> 123), byte count != 2 * quantity, data shorter than said
-    assert sim.transact(frame(1, 16, u16(0), u16(0), 0)) == exception_frame(1, 16, 3)
-    assert sim.transact(frame(1, 16, u16(0), u16(124), 248, u16(1))) == exception_frame(1, 16, 3)
-    assert sim.transact(frame(1, 16, u16(0), u16(1), 4, u16(5), u16(6))) == exception_frame(
+    assert bus.transact(frame(1, 16, u16(0), u16(0), 0)) == exception_frame(1, 16, 3)
+    assert bus.transact(frame(1, 16, u16(0), u16(124), 248, u16(1))) == exception_frame(1, 16, 3)
+    assert bus.transact(frame(1, 16, u16(0), u16(1), 4, u16(5), u16(6))) == exception_frame(
         1, 16, 3
     )
-    assert sim.transact(frame(1, 16, u16(0), u16(2), 4, u16(5))) == exception_frame(1, 16, 3)
+    assert bus.transact(frame(1, 16, u16(0), u16(2), 4, u16(5))) == exception_frame(1, 16, 3)
 
 
 def test_locked_commissioning_write_is_exception_01_and_changes_nothing(
-    sim: Sim,
+    bus: RawBus,
 ) -> None:
-    sim.transact(write_single(1, HR["unlock"], 0))  # make sure it is locked
-    before = sim.read_hr("beacon_id")
-    assert sim.transact(write_single(1, HR["beacon_id"], 321)) == exception_frame(1, 6, 1)
-    assert sim.transact(write_multiple(1, HR["beacon_id"], [321, 9])) == exception_frame(1, 16, 1)
-    assert sim.transact(write_single(1, HR["command"], 1)) == exception_frame(1, 6, 1)
-    assert sim.read_hr("beacon_id") == before
-    assert sim.read_ir("last_error") == registers.ENUMS["error"]["locked"]
+    bus.transact(write_single(1, HR["unlock"], 0))  # make sure it is locked
+    before = bus.read_hr("beacon_id")
+    assert bus.transact(write_single(1, HR["beacon_id"], 321)) == exception_frame(1, 6, 1)
+    assert bus.transact(write_multiple(1, HR["beacon_id"], [321, 9])) == exception_frame(1, 16, 1)
+    assert bus.transact(write_single(1, HR["command"], 1)) == exception_frame(1, 6, 1)
+    assert bus.read_hr("beacon_id") == before
+    assert bus.read_ir("last_error") == registers.ENUMS["error"]["locked"]
     # wrong key: 03, still locked
-    assert sim.transact(write_single(1, HR["unlock"], UNLOCK_KEY ^ 1)) == exception_frame(1, 6, 3)
-    assert sim.read_hr("unlock") == 0
+    assert bus.transact(write_single(1, HR["unlock"], UNLOCK_KEY ^ 1)) == exception_frame(1, 6, 3)
+    assert bus.read_hr("unlock") == 0
 
 
-def test_out_of_range_write_is_exception_03_and_stages_nothing(sim: Sim) -> None:
+def test_out_of_range_write_is_exception_03_and_stages_nothing(bus: RawBus) -> None:
     req = write_single(1, HR["unlock"], UNLOCK_KEY)
-    assert sim.transact(req) == req  # FC 06 response echoes the request
-    good = sim.read_hr("beacon_id")
+    assert bus.transact(req) == req  # FC 06 response echoes the request
+    good = bus.read_hr("beacon_id")
     # beacon_id ok, id_bits 17 out of range: the whole FC 16 is refused
-    assert sim.transact(write_multiple(1, HR["beacon_id"], [good + 1, 17])) == exception_frame(
+    assert bus.transact(write_multiple(1, HR["beacon_id"], [good + 1, 17])) == exception_frame(
         1, 16, 3
     )
-    assert sim.read_hr("beacon_id") == good
-    assert sim.transact(write_single(1, HR["baud"], 193)) == exception_frame(1, 6, 3)
-    assert sim.transact(write_single(1, HR["coding"], 8)) == exception_frame(1, 6, 3)
-    assert sim.read_ir("last_error") == registers.ENUMS["error"]["range"]
-    sim.transact(write_single(1, HR["unlock"], 0))
+    assert bus.read_hr("beacon_id") == good
+    assert bus.transact(write_single(1, HR["baud"], 193)) == exception_frame(1, 6, 3)
+    assert bus.transact(write_single(1, HR["coding"], 8)) == exception_frame(1, 6, 3)
+    assert bus.read_ir("last_error") == registers.ENUMS["error"]["range"]
+    bus.transact(write_single(1, HR["unlock"], 0))
 
 
-def test_broadcast_write_is_applied_and_not_answered(sim: Sim) -> None:
-    assert sim.expect_silence(write_single(0, HR["unlock"], UNLOCK_KEY)) == b""
-    new_id = (sim.read_hr("beacon_id") + 5) % 500
-    assert sim.expect_silence(write_single(0, HR["beacon_id"], new_id)) == b""
-    assert sim.expect_silence(write_multiple(0, HR["identify_seconds"], [4])) == b""
-    assert sim.read_hr("beacon_id") == new_id
-    assert sim.read_hr("identify_seconds") == 4
+def test_broadcast_write_is_applied_and_not_answered(bus: RawBus) -> None:
+    assert bus.expect_silence(write_single(0, HR["unlock"], UNLOCK_KEY)) == b""
+    new_id = (bus.read_hr("beacon_id") + 5) % 500
+    assert bus.expect_silence(write_single(0, HR["beacon_id"], new_id)) == b""
+    assert bus.expect_silence(write_multiple(0, HR["identify_seconds"], [4])) == b""
+    assert bus.read_hr("beacon_id") == new_id
+    assert bus.read_hr("identify_seconds") == 4
     # a broadcast read does nothing and is not answered either
-    assert sim.expect_silence(read_req(0, 3, 0, 1)) == b""
-    sim.transact(write_single(1, HR["unlock"], 0))
+    assert bus.expect_silence(read_req(0, 3, 0, 1)) == b""
+    bus.transact(write_single(1, HR["unlock"], 0))
 
 
-def test_intra_frame_gap_discards_the_frame(sim: Sim) -> None:
+def test_intra_frame_gap_discards_the_frame(bus: RawBus) -> None:
     """A valid request split by a silence longer than t1.5 (0.86 ms at 19200 Bd) is not answered:
     below t3.5 it is one frame with a gap (frame_gap_count), above it two broken fragments
     (bus_comm_error_count). The exact t1.5/t3.5 boundaries are tested in modbus_rtu_test.c."""
     req = read_req(1, 3, 0, 1)
-    assert sim.transact(req)[:3] == bytes([1, 3, 2])  # control: in one piece it is answered
+    assert bus.transact(req)[:3] == bytes([1, 3, 2])  # control: in one piece it is answered
     for split, pause in ((1, 0.005), (3, 0.01), (6, 0.05)):
-        before = sim.read_ir("frame_gap_count") + sim.read_ir("bus_comm_error_count")
-        sim.drain()
-        sim.send(req[:split])
+        before = bus.read_ir("frame_gap_count") + bus.read_ir("bus_comm_error_count")
+        bus.drain()
+        bus.send(req[:split])
         time.sleep(pause)
-        sim.send(req[split:])
-        assert sim.collect(timeout=0.4, quiet=0.05) == b""
-        after = sim.read_ir("frame_gap_count") + sim.read_ir("bus_comm_error_count")
+        bus.send(req[split:])
+        assert bus.collect(timeout=0.4, quiet=0.05) == b""
+        after = bus.read_ir("frame_gap_count") + bus.read_ir("bus_comm_error_count")
         assert after > before
-    assert sim.transact(req)[:3] == bytes([1, 3, 2])
+    assert bus.transact(req)[:3] == bytes([1, 3, 2])
 
 
-def test_diagnostics_and_identification(sim: Sim) -> None:
+def test_diagnostics_and_identification(bus: RawBus) -> None:
     echo = frame(1, 8, u16(0), b"\x12\x34\x56")
-    assert sim.transact(echo) == echo
-    r = sim.transact(frame(1, 0x11))
+    assert bus.transact(echo) == echo
+    r = bus.transact(frame(1, 0x11))
     text = b"ringdot beacon %d.%d" % (
         registers.FW_VERSION_MAJOR,
         registers.FW_VERSION_MINOR,
     )
     assert r == frame(1, 0x11, 2 + len(text), 0x52, 0xFF, text)
-    r = sim.transact(frame(1, 0x2B, 0x0E, 0x01, 0x00))
+    r = bus.transact(frame(1, 0x2B, 0x0E, 0x01, 0x00))
     ver = b"%d.%d" % (registers.FW_VERSION_MAJOR, registers.FW_VERSION_MINOR)
     objs = bytes([0, 7]) + b"ringdot" + bytes([1, 6]) + b"beacon" + bytes([2, len(ver)]) + ver
     assert r == frame(1, 0x2B, 0x0E, 0x01, 0x82, 0x00, 0x00, 3, objs)
     # counters: 0x0B bus message count equals the input register (read after, +1 for the read)
-    r = sim.transact(frame(1, 8, u16(0x0B), u16(0)))
+    r = bus.transact(frame(1, 8, u16(0x0B), u16(0)))
     assert r[:4] == bytes([1, 8, 0, 0x0B]) and crc16(r) == 0
-    assert sim.read_ir("bus_message_count") == int.from_bytes(r[4:6], "big") + 1
+    assert bus.read_ir("bus_message_count") == int.from_bytes(r[4:6], "big") + 1
 
 
-def test_listen_only_and_restart(sim: Sim) -> None:
-    assert sim.expect_silence(frame(1, 8, u16(0x04), u16(0))) == b""
-    assert sim.expect_silence(read_req(1, 3, 0, 1)) == b""
-    assert sim.expect_silence(frame(1, 8, u16(0x01), u16(0))) == b""  # restart: silent here
-    r = sim.transact(read_req(1, 3, 0, 1))
+def test_listen_only_and_restart(bus: RawBus) -> None:
+    assert bus.expect_silence(frame(1, 8, u16(0x04), u16(0))) == b""
+    assert bus.expect_silence(read_req(1, 3, 0, 1)) == b""
+    assert bus.expect_silence(frame(1, 8, u16(0x01), u16(0))) == b""  # restart: silent here
+    r = bus.transact(read_req(1, 3, 0, 1))
     assert r[:3] == bytes([1, 3, 2])
     # the restart cleared the counters: 1 message before this read (the read itself)
-    assert sim.read_ir("bus_message_count") == 2
+    assert bus.read_ir("bus_message_count") == 2
 
 
 def random_frames(rng: random.Random, n: int) -> Iterator[bytes]:
@@ -200,7 +198,7 @@ def random_frames(rng: random.Random, n: int) -> Iterator[bytes]:
         yield body
 
 
-def test_random_frames_no_hang_counters_consistent(sim: Sim) -> None:
+def test_random_frames_no_hang_counters_consistent(bus: RawBus) -> None:
     """200 random frames over the pty, paced by wall-clock pauses. How the simulated bus splits
     them depends on the simulator's speed, so the exact per-frame accounting is in
     modbus_rtu_test.c (10^4 frames) and the 10^4-frame bus run is the bus-script test below; here:
@@ -216,19 +214,19 @@ def test_random_frames_no_hang_counters_consistent(sim: Sim) -> None:
         "server_message_count",
         "bus_exception_count",
     )
-    before = {k: sim.read_ir(k) for k in names}
+    before = {k: bus.read_ir(k) for k in names}
     replies = b""
     for i, f in enumerate(random_frames(rng, n)):
-        sim.send(f)
+        bus.send(f)
         # the frame's time on the wire, then more than t3.5 of silence
         time.sleep(len(f) * 11 / 19200 + 0.003)
         if i % 50 == 49:
-            replies += sim.drain()
-    replies += sim.collect(timeout=1.0, quiet=0.2)
+            replies += bus.drain()
+    replies += bus.collect(timeout=1.0, quiet=0.2)
     assert replies == b""
     # the next valid request is answered (after the simulated bus has caught up)
-    polls = wait_ready(sim, timeout=60)
-    after = {k: sim.read_ir(k) for k in names}
+    polls = bus.wait_answering(timeout=60)
+    after = {k: bus.read_ir(k) for k in names}
     d = {k: (after[k] - before[k]) % 65536 for k in names}
     own = polls + len(names)  # requests of ours since `before` (at most)
     assert len(names) <= d["server_message_count"] <= own  # no random frame reached this server
@@ -236,7 +234,7 @@ def test_random_frames_no_hang_counters_consistent(sim: Sim) -> None:
     seen += d["bus_char_overrun_count"] + d["frame_gap_count"]
     assert 0 < seen <= n + own  # each frame the server saw is classified once
     assert d["bus_exception_count"] == 0
-    assert sim.transact(read_req(1, 3, 0, 1))[:3] == bytes([1, 3, 2])
+    assert bus.transact(read_req(1, 3, 0, 1))[:3] == bytes([1, 3, 2])
 
 
 def test_ten_thousand_random_frames_then_commissioning(tmp_path: Path) -> None:
@@ -277,29 +275,16 @@ def test_ten_thousand_random_frames_then_commissioning(tmp_path: Path) -> None:
     assert header["fps_nominal"] == "100.99"  # the last marker (10099 centi-fps) was processed
 
 
-def hexs(data: bytes) -> str:
-    """Bytes as a --bus-script line writes them."""
-    return " ".join(f"{x:02x}" for x in data)
-
-
 def run_bus_script_then_boot(tmp_path: Path, lines: list[str], duration: float) -> dict[str, str]:
     """Play ``lines`` (a --bus-script) into beacon-sim on a fresh EEPROM, then boot it again from that
     EEPROM and return the new trace's header: what the first run saved."""
     script, eeprom, trace = tmp_path / "frames.bus", tmp_path / "e.eep", tmp_path / "boot.trace"
     script.write_text("\n".join(lines) + "\n")
-    exe = str(simulator("beacon-sim"))
     for args in (
         ["--bus-script", str(script), "--duration", f"{duration}"],
         ["--trace", str(trace), "--duration", "0.01"],
     ):
-        r = subprocess.run(
-            [exe, "--eeprom", str(eeprom), *args],
-            check=False,
-            capture_output=True,
-            text=True,
-            timeout=120,
-        )
-        assert r.returncode == 0, r.stderr
+        run_simulator("beacon-sim", "--eeprom", str(eeprom), *args)
     return read_trace(trace).header
 
 
@@ -335,13 +320,12 @@ def test_reply_waits_t35_on_the_real_binary(tmp_path: Path) -> None:
     """The real AVR binary (beacon-avrsim --bus-log) starts every reply at least t3.5 (2.005 ms at
     19200 Bd) after the last byte of the request (the end-of-frame detection), and soon after it."""
     log = tmp_path / "bus.log"
-    sim = start_sim("beacon-avrsim", tmp_path / "e.eep", ["--bus-log", str(log)])
-    try:
-        wait_ready(sim)
+    with (
+        Simulator("beacon-avrsim", eeprom=tmp_path / "e.eep", bus_log=log, realtime=False) as sim,
+        sim.open_bus() as bus,
+    ):
         for start in range(5):
-            assert sim.transact(read_req(1, 3, start, 2))[:3] == bytes([1, 3, 4])
-    finally:
-        sim.close()
+            assert bus.transact(read_req(1, 3, start, 2))[:3] == bytes([1, 3, 4])
     events = []  # (t_ns, kind, start_ns)
     for line in log.read_text().splitlines():
         parts = line.split()

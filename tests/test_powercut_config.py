@@ -6,23 +6,14 @@ new one only once the save's last write (the commit byte, SPEC.md §8.6) is done
 from __future__ import annotations
 
 import shutil
-import signal
-import subprocess
 from pathlib import Path
 
 import pytest
-from modbus_frames import (
-    HR,
-    UNLOCK_KEY,
-    Sim,
-    crc16,
-    simulator,
-    start_sim,
-    wait_ready,
-    write_multiple,
-    write_single,
-)
 from ringdot import registers
+from support.modbus_frames import HR, UNLOCK_KEY, crc16, write_multiple, write_single
+from support.raw_bus import RawBus
+from support.simulators import Simulator, run_simulator
+from support.traces import trace_ticks
 
 CODING = registers.ENUMS["coding"]
 OLD = {"beacon_id": 100, "id_bits": 9, "coding": CODING["rupsook"]}
@@ -34,53 +25,31 @@ POWERCUT_EXIT = 3
 def seed(eeprom: Path, cfg: dict[str, int]) -> None:
     """A factory-programmed EEPROM holding `cfg` (beacon-sim --set on an empty EEPROM)."""
     sets = [a for k, v in cfg.items() for a in ("--set", f"{k}={v}")]
-    r = subprocess.run(
-        [
-            str(simulator("beacon-sim")),
-            "--eeprom",
-            str(eeprom),
-            "--duration",
-            "0",
-            *sets,
-        ],
-        check=False,
-        capture_output=True,
-        text=True,
-        timeout=30,
-    )
-    assert r.returncode == 0, r.stderr
+    run_simulator("beacon-sim", "--eeprom", str(eeprom), "--duration", "0", *sets, timeout=30)
 
 
-def save_new(sim: Sim) -> bytes:
+def save_new(bus: RawBus) -> bytes:
     """Unlock, stage NEW, save. Returns the reply to the save ('' if the power went)."""
-    assert sim.transact(write_single(1, HR["unlock"], UNLOCK_KEY))[:2] == bytes([1, 6])
+    assert bus.transact(write_single(1, HR["unlock"], UNLOCK_KEY))[:2] == bytes([1, 6])
     values = [NEW[f] for f in FIELDS]
-    assert sim.transact(write_multiple(1, HR["beacon_id"], values))[:2] == bytes([1, 16])
+    assert bus.transact(write_multiple(1, HR["beacon_id"], values))[:2] == bytes([1, 16])
     try:
-        return sim.transact(write_single(1, HR["command"], registers.COMMANDS["save"]), timeout=1)
+        return bus.transact(write_single(1, HR["command"], registers.COMMANDS["save"]), timeout=1)
     except OSError:  # the pty went away with the process
         return b""
 
 
+def boot(eeprom: Path, *extra: str, trace: Path | None = None) -> Simulator:
+    """beacon-sim on its pty (following the wall clock), answering at address 1."""
+    return Simulator("beacon-sim", eeprom=eeprom, trace=trace, realtime=False, extra=extra)
+
+
 def boot_and_read(eeprom: Path, trace: Path) -> tuple[dict[str, int], dict[str, str], int]:
     """Boot a copy of `eeprom`: the config read over Modbus, the trace header, the edge count."""
-    sim = start_sim("beacon-sim", eeprom, ["--trace", str(trace)])
-    try:
-        wait_ready(sim)
-        over_bus = {f: sim.read_hr(f) for f in FIELDS}
-    finally:
-        sim.close()
-    header: dict[str, str] = {}
-    edges = 0
-    for line in trace.read_text().splitlines():
-        if line.startswith("#"):
-            for kv in line[1:].split():
-                if "=" in kv:
-                    k, v = kv.split("=", 1)
-                    header[k] = v
-        elif line.strip():
-            edges += 1
-    return over_bus, header, edges
+    with boot(eeprom, trace=trace) as sim, sim.open_bus() as bus:
+        over_bus = {f: bus.read_hr(f) for f in FIELDS}
+    header, ticks, _ = trace_ticks(trace)
+    return over_bus, header, len(ticks)
 
 
 def as_trace_header(cfg: dict[str, int]) -> tuple[str, str, str]:
@@ -93,14 +62,10 @@ def test_powercut_after_every_write_of_a_save(tmp_path: Path, start: str) -> Non
     base = tmp_path / "base.eep"
     seed(base, OLD)
     if start == "two_copies":  # save OLD once more: now the save overwrites an older valid copy
-        sim = start_sim("beacon-sim", base)
-        try:
-            wait_ready(sim)
-            sim.transact(write_single(1, HR["unlock"], UNLOCK_KEY))
-            r = sim.transact(write_single(1, HR["command"], registers.COMMANDS["save"]))
+        with boot(base) as sim, sim.open_bus() as bus:
+            bus.transact(write_single(1, HR["unlock"], UNLOCK_KEY))
+            r = bus.transact(write_single(1, HR["command"], registers.COMMANDS["save"]))
             assert r == write_single(1, HR["command"], registers.COMMANDS["save"])
-        finally:
-            sim.close()
     outcomes: list[str] = []
     n = 0
     while True:
@@ -108,18 +73,11 @@ def test_powercut_after_every_write_of_a_save(tmp_path: Path, start: str) -> Non
         assert n <= 64, "a save should need far fewer EEPROM writes"
         eep = tmp_path / f"cut{n}.eep"
         shutil.copy(base, eep)
-        sim = start_sim("beacon-sim", eep, ["--powercut-after-writes", str(n)])
-        try:
-            wait_ready(sim)
-            reply = save_new(sim)
+        with boot(eep, "--powercut-after-writes", str(n)) as sim, sim.open_bus() as bus:
+            reply = save_new(bus)
             completed = reply == write_single(1, HR["command"], registers.COMMANDS["save"])
             if not completed:
-                sim.proc.wait(timeout=10)
-                assert sim.proc.returncode == POWERCUT_EXIT, reply.hex()
-        finally:
-            if sim.proc.poll() is None:
-                sim.proc.send_signal(signal.SIGTERM)
-            sim.close()
+                assert sim.wait(timeout=10) == POWERCUT_EXIT, reply.hex()
         over_bus, header, edges = boot_and_read(eep, tmp_path / f"cut{n}.trace")
         got = (header.get("id"), header.get("bits"), header.get("coding"))
         if over_bus == OLD and got == as_trace_header(OLD):
@@ -142,22 +100,13 @@ def test_interrupted_then_repeated_save_keeps_working(tmp_path: Path) -> None:
     """After a cut in the middle of a save, a new save succeeds and the next boot has it."""
     eep = tmp_path / "e.eep"
     seed(eep, OLD)
-    sim = start_sim("beacon-sim", eep, ["--powercut-after-writes", "7"])
-    try:
-        wait_ready(sim)
-        save_new(sim)
-        sim.proc.wait(timeout=10)
-        assert sim.proc.returncode == POWERCUT_EXIT
-    finally:
-        sim.close()
-    sim = start_sim("beacon-sim", eep)
-    try:
-        wait_ready(sim)
-        assert {f: sim.read_hr(f) for f in FIELDS} == OLD
-        assert save_new(sim) == write_single(1, HR["command"], registers.COMMANDS["save"])
-        assert sim.read_ir("config_seq") == 2
-    finally:
-        sim.close()
+    with boot(eep, "--powercut-after-writes", "7") as sim, sim.open_bus() as bus:
+        save_new(bus)
+        assert sim.wait(timeout=10) == POWERCUT_EXIT
+    with boot(eep) as sim, sim.open_bus() as bus:
+        assert {f: bus.read_hr(f) for f in FIELDS} == OLD
+        assert save_new(bus) == write_single(1, HR["command"], registers.COMMANDS["save"])
+        assert bus.read_ir("config_seq") == 2
     over_bus, header, _ = boot_and_read(eep, tmp_path / "t.trace")
     assert over_bus == NEW
     assert (header["id"], header["bits"], header["coding"]) == as_trace_header(NEW)
@@ -168,13 +117,9 @@ def test_eeprom_layout_is_the_one_spec_describes(tmp_path: Path) -> None:
     firmware): two copies at 0 and 64, commit byte, layout version, sequence, length, payload of
     big-endian register words, CRC-16 low byte first."""
     eep = tmp_path / "e.eep"
-    sim = start_sim("beacon-sim", eep)
-    try:
-        wait_ready(sim)
+    with boot(eep) as sim, sim.open_bus() as bus:
         for _ in range(2):
-            assert save_new(sim) == write_single(1, HR["command"], registers.COMMANDS["save"])
-    finally:
-        sim.close()
+            assert save_new(bus) == write_single(1, HR["command"], registers.COMMANDS["save"])
     image = eep.read_bytes()
     words = registers.CONFIG_WORDS
     seqs = {}

@@ -3,42 +3,23 @@ same video as the Python encoders' traces in process (same edges per SPEC §4, s
 
 from __future__ import annotations
 
-import os
-import shutil
-import subprocess
-from pathlib import Path
-
 import numpy as np
-import pytest
-from ringdot.camera import equidistant, save_camera
+from ringdot.camera import equidistant
 from ringdot.cli.main import main
+from ringdot.formats.camera import write_camera
+from ringdot.formats.site import site_from_dict, write_site
+from ringdot.formats.trajectory import write_trajectory
 from ringdot.protocol import default_timing
 from ringdot.sim.frame_writer import read_video
 from ringdot.sim.render import Renderer
 from ringdot.sim.sources import encoder_sources
-from ringdot.sim.trajectory import PathBuilder, save_trajectory
-from ringdot.site import save_site, site_from_dict
+from ringdot.sim.trajectory import PathBuilder
+from support.simulators import run_simulator
 
-ROOT = Path(__file__).resolve().parents[1]
-BEACON_SIM = ROOT / "firmware" / "build" / "host" / "beacon-sim"
 BITS = 9
 
 
-def _beacon_sim() -> Path:
-    if not BEACON_SIM.exists() and shutil.which("make"):
-        subprocess.run(
-            ["make", "-s", "-C", str(ROOT / "firmware"), str(BEACON_SIM)],
-            capture_output=True,
-            timeout=300,
-            check=False,
-        )
-    if not (BEACON_SIM.exists() and os.access(BEACON_SIM, os.X_OK)):
-        pytest.fail(f"{BEACON_SIM} is missing and could not be built (make -C firmware)")
-    return BEACON_SIM
-
-
 def test_beacon_sim_traces_render_like_the_python_encoders(tmp_path):
-    sim = _beacon_sim()
     site = site_from_dict(
         {
             "protocol": {
@@ -64,7 +45,7 @@ def test_beacon_sim_traces_render_like_the_python_encoders(tmp_path):
     for b in site.beacons:
         coding = site.coding_of(b.id)
         timing = default_timing(coding, 30.0, BITS, "long")
-        cmd = [str(sim), "--trace", str(traces / f"b{b.id}.trace"), "--duration", "2.0"]
+        args = ["--trace", str(traces / f"b{b.id}.trace"), "--duration", "2.0"]
         for key, val in [
             ("beacon_id", b.id),
             ("coding", coding),
@@ -74,13 +55,13 @@ def test_beacon_sim_traces_render_like_the_python_encoders(tmp_path):
             ("symbol_period", timing.symbol_period_q16),
             ("carrier_n", timing.carrier_n),
         ]:
-            cmd += ["--set", f"{key}={val}"]
-        subprocess.run(cmd, check=True, capture_output=True, timeout=60)
+            args += ["--set", f"{key}={val}"]
+        run_simulator("beacon-sim", *args, timeout=60)
     cam = equidistant(320, 256, 185.0, fps=30.0, exposure_s=5e-4)
     traj = PathBuilder(0.0, 0.0, z=0.3).straight(0.5, speed=1.0).turn(0.6, radius=0.5).build()
-    save_site(site, tmp_path / "site.yaml")
-    save_camera(cam, tmp_path / "camera.yaml")
-    save_trajectory(traj, tmp_path / "traj.csv")
+    write_site(site, tmp_path / "site.yaml")
+    write_camera(cam, tmp_path / "camera.yaml")
+    write_trajectory(traj, tmp_path / "traj.csv")
     args = [
         "sim",
         "render",

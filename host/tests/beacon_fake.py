@@ -15,15 +15,7 @@ import threading
 import tty
 
 from ringdot import registers as regmap
-
-
-def crc16(data: bytes) -> int:
-    crc = 0xFFFF
-    for b in data:
-        crc ^= b
-        for _ in range(8):
-            crc = (crc >> 1) ^ 0xA001 if crc & 1 else crc >> 1
-    return crc
+from support.modbus_frames import crc16
 
 
 class FakeBeacon:

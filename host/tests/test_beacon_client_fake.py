@@ -8,26 +8,19 @@ the firmware simulators.
 from __future__ import annotations
 
 import json
-import sys
 from pathlib import Path
 
 import pytest
-
-sys.path.insert(0, str(Path(__file__).parent))
-
-from beacon_fake import FakeBeacon  # noqa: E402
-from ringdot import registers as regmap  # noqa: E402
-from ringdot.cli.main import main  # noqa: E402
-from ringdot.device import commission as com  # noqa: E402
-from ringdot.device.modbus_client import BeaconClient, BeaconTimeout, ModbusExceptionError  # noqa: E402
-from ringdot.errors import DeviceError, FormatError, RingdotError  # noqa: E402
+from ringdot import registers as regmap
+from ringdot.cli.main import main
+from ringdot.device import commission as com
+from ringdot.device.modbus_client import BeaconClient, BeaconTimeout, ModbusExceptionError
+from ringdot.errors import DeviceError, FormatError, RingdotError
 
 
 @pytest.fixture
-def fake():
-    f = FakeBeacon((1, 2, 3))
-    yield f
-    f.close()
+def fake(fake_beacon):
+    return fake_beacon((1, 2, 3))
 
 
 def test_read_write_verify_and_enum_names(fake):
@@ -191,7 +184,7 @@ def test_commission_saves_all_and_reports(fake, tmp_path, capsys):
     assert fake.saved[1]["beacon_id"] == 11 and fake.saved[2]["beacon_id"] == 12
     assert fake.saved[2]["coding"] == regmap.ENUMS["coding"]["tupsook"]
     assert fake.saved[3]["coding"] == regmap.ENUMS["coding"]["lookup"]
-    from ringdot.protocol.timing import default_timing
+    from ringdot.protocol import default_timing
 
     assert (
         fake.saved[1]["symbol_period"]
@@ -218,9 +211,9 @@ def test_commission_interrupted_leaves_saved_config(fake, tmp_path):
 
 
 def _load(path: str):
-    from ringdot.site import load_site
+    from ringdot.formats.site import read_site
 
-    return load_site(path)
+    return read_site(path)
 
 
 def test_address_map_errors_name_line(tmp_path):
