@@ -62,20 +62,10 @@ def register(reg: Any) -> None:
 
 
 def _read_truth(path: str) -> dict[int, tuple[float, float, float]]:
-    from ringdot.errors import FormatError
-    from ringdot.formats.jsonl import iter_jsonl
+    from ringdot.formats.truth import read_truth
     from ringdot.localization import truth_table
 
-    recs = []
-    for lineno, rec in iter_jsonl(path):
-        if not isinstance(rec, dict):
-            raise FormatError(path, lineno, "expected an object {frame, t, x, y, heading}")
-        for key in ("frame", "x", "y", "heading"):
-            val = rec.get(key)
-            if isinstance(val, bool) or not isinstance(val, (int, float)):
-                raise FormatError(path, lineno, f"field {key!r} must be a number, got {val!r}")
-        recs.append(rec)
-    return truth_table(recs)
+    return truth_table(read_truth(path))
 
 
 def _config(args: argparse.Namespace) -> Any:
