@@ -163,17 +163,18 @@ class Site:
         """The beacon's own coding or the site default."""
         return self.beacon(beacon_id).coding or self.protocol.coding
 
-    def program_of(self, beacon_id: int) -> Program:
+    def program_of(self, beacon_id: int, fps: float | None = None) -> Program:
         """The program the beacon runs: its coding (own or the site's), the site's B and header,
         LED keys (the beacon's, else the site's, else the coding's default; fixed where the coding
-        is defined on fixed keys), and the coding's default timing for ``fps_nominal`` unless the
-        site fixes ``symbol_period_s``."""
+        is defined on fixed keys), and the coding's default timing for a camera at ``fps``
+        (default ``fps_nominal``) unless the site fixes ``symbol_period_s``."""
         b = self.beacon(beacon_id)
         proto = self.protocol
         coding = b.coding or proto.coding
         c = get_coding(coding)
         header = c.effective_header(proto.header)
-        timing = default_timing(coding, proto.fps_nominal, proto.bits, header)
+        fps = proto.fps_nominal if fps is None else fps
+        timing = default_timing(coding, fps, proto.bits, header)
         if proto.symbol_period_s is not None:
             timing = Timing.from_seconds(
                 proto.symbol_period_s,

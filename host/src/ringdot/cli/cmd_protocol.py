@@ -10,7 +10,7 @@ from ringdot.errors import ConfigError, RingdotError
 
 
 def register(reg) -> None:
-    from ringdot.protocol import CODINGS, LED_KEYS
+    from ringdot.protocol import CODINGS, ID_CODINGS, LED_KEYS
 
     p = reg.subcommand("protocol", "encode", "print the symbol string of a beacon program", _encode)
     p.add_argument("--coding", required=True, choices=CODINGS)
@@ -37,9 +37,7 @@ def register(reg) -> None:
     d = reg.subcommand(
         "protocol", "decode", "decode beacon IDs from a per-frame samples file", _decode
     )
-    d.add_argument(
-        "--coding", required=True, choices=("rupsook", "tupsook", "upsook", "ufsook", "lookup")
-    )
+    d.add_argument("--coding", required=True, choices=ID_CODINGS)
     d.add_argument("--bits", type=int, required=True, help="ID bits B (1..16)")
     d.add_argument("--header", choices=("long", "short"), default="long", help="RUPSOOK header")
     d.add_argument(
@@ -119,14 +117,16 @@ def _decode(args: argparse.Namespace) -> int:
     from ringdot.protocol import decode_samples
 
     values, fps = read_samples(args.samples)
-    kw: dict = {"threshold": args.threshold}
+    # every decoder takes header, window and gamma and ignores those that are not its own
+    kw: dict = {
+        "threshold": args.threshold,
+        "header": args.header,
+        "window": args.window,
+        "gamma": args.gamma,
+    }
     if args.confirm is not None:
         kw["confirm"] = args.confirm
-    if args.coding == "rupsook":
-        kw.update(header=args.header, window=args.window)
-    elif args.coding == "tupsook":
-        kw["gamma"] = args.gamma
-    elif args.coding == "lookup" and args.samples_per_bit is not None:
+    if args.samples_per_bit is not None and args.coding == "lookup":  # a Lookup-only keyword
         kw["samples_per_bit"] = args.samples_per_bit
     dets = decode_samples(args.coding, args.bits, values, **kw)
     if args.json:

@@ -27,6 +27,9 @@ from ringdot import registers as regmap
 from ringdot.device.modbus_client import BeaconClient
 from ringdot.device.register_values import format_value, register
 from ringdot.errors import DeviceError, FormatError, RingdotError
+from ringdot.protocol.program import default_timing, encode
+from ringdot.protocol.registry import get_coding
+from ringdot.protocol.timing import Timing
 
 
 @dataclass(frozen=True)
@@ -127,8 +130,6 @@ def build_targets(
     site: Any, entries: list[MapEntry], map_path: str = "addresses.csv"
 ) -> list[Target]:
     """Per-address target configuration (raw values), checked before any beacon is touched."""
-    from ringdot.protocol import default_timing
-
     proto = site.protocol
     by_id = site.by_id
     targets: list[Target] = []
@@ -138,23 +139,15 @@ def build_targets(
             raise FormatError(map_path, e.line, f"an id listed in the site file ({e.id} is not)")
         coding = e.coding or beacon.coding or proto.coding
         keys = getattr(beacon, "led_keys", None) or getattr(proto, "led_keys", None)
-        if proto.symbol_period_s is not None:
-            from ringdot.protocol.timing import Timing
-
-            timing = Timing.from_seconds(proto.symbol_period_s, clock_hz=regmap.CLOCK_HZ)
-            if coding not in ("rupsook", "spb", "steady", "off"):
-                base = default_timing(
-                    coding, proto.fps_nominal, proto.bits, proto.header, clock_hz=regmap.CLOCK_HZ
-                )
-                timing = Timing(
-                    clock_hz=timing.clock_hz,
-                    symbol_period_q16=timing.symbol_period_q16,
-                    carrier_n=base.carrier_n,
-                    hf_half_period=base.hf_half_period,
-                )
-        else:
-            timing = default_timing(
-                coding, proto.fps_nominal, proto.bits, proto.header, clock_hz=regmap.CLOCK_HZ
+        timing = default_timing(
+            coding, proto.fps_nominal, proto.bits, proto.header, clock_hz=regmap.CLOCK_HZ
+        )
+        if proto.symbol_period_s is not None:  # the site fixes P; carrier and HF stay the coding's
+            timing = Timing.from_seconds(
+                proto.symbol_period_s,
+                clock_hz=timing.clock_hz,
+                carrier_n=timing.carrier_n,
+                hf_half_period=timing.hf_half_period,
             )
         _check_program(coding, e.id, proto.bits, proto.header, map_path, e.line)
         values: dict[str, int] = {
@@ -189,21 +182,12 @@ def _check_program(
     """Refuse an ID the coding cannot carry (≥ 2^B, short header with LSB 0, Lookup clash)."""
     if not 0 <= beacon_id < 1 << bits:
         raise FormatError(source, line, f"an id below 2^{bits} = {1 << bits}, got {beacon_id}")
-    if coding in ("off", "steady", "spb"):
+    if not get_coding(coding).carries_id:
         return
     try:
-        from ringdot.protocol import encode
-    except ImportError:
-        return
-    try:
-        if coding == "rupsook":
-            encode(coding, beacon_id, bits, header=header)
-        else:
-            encode(coding, beacon_id, bits)
+        encode(coding, beacon_id, bits, header=header)
     except RingdotError as exc:
         raise FormatError(source, line, f"an id that {coding} can carry ({exc})") from None
-    except TypeError:
-        return  # encoder with another signature: the beacon's apply check still guards
 
 
 def commission_one(

@@ -1,7 +1,7 @@
 """Light sources for the renderer: firmware edge traces from a folder, or the Python encoders.
 
 Both are ``ringdot.protocol.trace.EdgeTrace`` objects (``read_trace`` for beacon-sim output,
-``EdgeTrace.from_packet(encode(...), default_timing(...))`` for the encoders); the renderer only
+``EdgeTrace.from_packet(program.packet(id), program.timing)`` for the encoders); the renderer only
 uses their ``on_time(t0, t1) -> (N, 2)`` on-fractions of ring and dot.
 """
 
@@ -12,16 +12,10 @@ from pathlib import Path
 
 from ringdot.errors import RingdotError
 from ringdot.formats.trace import read_trace
-from ringdot.protocol import Timing, default_timing, encode
 from ringdot.protocol.trace import EdgeTrace
 from ringdot.site import Site
 
 TRACE_PATTERNS = ("*.trace", "*.txt", "*.edges")
-
-
-def default_led_keys(coding: str) -> str:
-    """Keys a coding uses when the site does not say: ring_dot where SPEC §3 allows, else both."""
-    return "ring_dot" if coding in ("rupsook", "tupsook") else "both"
 
 
 def trace_id(trace: EdgeTrace, path: str | os.PathLike) -> int:
@@ -70,22 +64,10 @@ def short_traces(sources: dict[int, EdgeTrace], end_s: float) -> list[int]:
 
 
 def encoder_sources(site: Site, fps_nominal: float | None = None) -> dict[int, EdgeTrace]:
-    """A periodic source per site beacon from the Python encoders (coding, bits, header, timing
-    from the site's protocol defaults; ``symbol_period_s`` overrides the derived symbol period)."""
-    proto = site.protocol
-    fps = proto.fps_nominal if fps_nominal is None else fps_nominal
+    """A periodic source per site beacon from the Python encoders: each beacon's
+    :meth:`~ringdot.site.Site.program_of`, designed for ``fps_nominal`` (default the site's)."""
     out: dict[int, EdgeTrace] = {}
     for b in site.beacons:
-        coding = b.coding or proto.coding
-        keys = b.led_keys or proto.led_keys or default_led_keys(coding)
-        packet = encode(coding, b.id, proto.bits, header=proto.header, led_keys=keys)
-        timing = default_timing(coding, fps, proto.bits, proto.header)
-        if proto.symbol_period_s is not None:
-            timing = Timing.from_seconds(
-                proto.symbol_period_s,
-                clock_hz=timing.clock_hz,
-                carrier_n=timing.carrier_n,
-                hf_half_period=timing.hf_half_period,
-            )
-        out[b.id] = EdgeTrace.from_packet(packet, timing)
+        program = site.program_of(b.id, fps_nominal)
+        out[b.id] = EdgeTrace.from_packet(program.packet(b.id), program.timing)
     return out

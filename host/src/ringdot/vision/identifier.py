@@ -64,10 +64,10 @@ from dataclasses import dataclass, field
 from typing import Any, Protocol
 
 from ringdot.errors import RingdotError
+from ringdot.protocol.decoder import make_decoder
+from ringdot.protocol.registry import get_coding
 from ringdot.vision.tracker import Track
 
-ALWAYS_VISIBLE_CODINGS = frozenset({"tupsook"})
-AREA_CODINGS = frozenset({"tupsook"})
 DEFAULT_WARMUP_SAMPLES = 10
 """Warm-up for decoders that do not report their own (``warmup_samples``), about one window W."""
 
@@ -111,12 +111,12 @@ class CodingGroup:
         """The beacon never goes dark (ring/dot keys): a frame without its blob is an occlusion, not
         data.
         """
-        return self.coding in ALWAYS_VISIBLE_CODINGS or self.led_keys == "ring_dot"
+        return get_coding(self.coding).always_visible or self.led_keys == "ring_dot"
 
     @property
     def signal(self) -> str:
         """Per-frame scalar fed to the decoder: ``"area"`` or ``"intensity"``."""
-        return "area" if self.coding in AREA_CODINGS else "intensity"
+        return get_coding(self.coding).signal
 
     @property
     def key(self) -> tuple[str, int, str, str]:
@@ -255,16 +255,6 @@ class TrackIdentity:
         return self.confirmations / self.packets if self.packets else 1.0
 
 
-def _default_factory() -> DecoderFactory:
-    try:
-        from ringdot.protocol.decoder import make_decoder
-    except ImportError as exc:  # pragma: no cover - only before the protocol package exists
-        raise RingdotError(
-            f"identifier: ringdot.protocol make_decoder is not available ({exc})"
-        ) from exc
-    return make_decoder
-
-
 def _decoded_id(det: Any) -> int:
     return int(det.id if hasattr(det, "id") else det[0])
 
@@ -282,7 +272,7 @@ class Identifier:
         if not self.groups:
             raise RingdotError("identifier: the site defines no beacons to identify")
         self.config = config or IdentifierConfig()
-        self._factory = decoder_factory or _default_factory()
+        self._factory = decoder_factory or make_decoder
         self._prefix = {g.key: PrefixDatabase(g.ids, g.bits) for g in self.groups}
         self.prefix_bits: dict[tuple, int] = {
             g.key: (

@@ -18,19 +18,12 @@ from typing import Any
 import numpy as np
 
 from ringdot.errors import RingdotError
+from ringdot.protocol.registry import get_coding
 from ringdot.vision.detections import FrameDetections, TrackRecord
 from ringdot.vision.detector import Detector, DetectorConfig
 from ringdot.vision.identifier import CodingGroup, DecoderFactory, Identifier, IdentifierConfig
 from ringdot.vision.sources import Frame, FrameSource, GapDetector, IteratorSource
 from ringdot.vision.tracker import Tracker, TrackerConfig
-
-DEFAULT_LED_KEYS = {
-    "rupsook": "ring_dot",
-    "tupsook": "ring_dot",
-    "upsook": "both",
-    "ufsook": "both",
-    "lookup": "both",
-}
 
 
 def _field(obj: Any, name: str, default: Any = None) -> Any:
@@ -71,9 +64,8 @@ def groups_from_site(site: Any) -> list[CodingGroup]:
             raise RingdotError(
                 f"site beacons[{i}]: no 'bits' for coding {coding} (set protocol.bits)"
             )
-        keys = str(keys if keys is not None else DEFAULT_LED_KEYS.get(coding, "both")).lower()
-        if coding == "tupsook":
-            keys = "ring_dot"
+        c = get_coding(coding)
+        keys = c.effective_led_keys(None if keys is None else str(keys).lower())
         key = (coding, int(bits), str(header), keys)
         groups.setdefault(key, set()).add(int(_field(b, "id")))
     if not groups:
@@ -83,17 +75,12 @@ def groups_from_site(site: Any) -> list[CodingGroup]:
 
 def dark_frames_bound(groups: Iterable[CodingGroup], base: int = 8) -> int:
     """N_INVIS_MAX for a site: single-LED codings leave the beacon dark in some frames, and a track
-    must survive the longest dark run. RUPSOOK: at most LL (about 4 frames at SPB 3.6); UPSOOK: a
-    SPACE sampled in its off phase repeats for a run of 0 bits, up to B frames; UFSOOK: two frames
-    per bit, up to 2B. Ring/dot beacons are never dark."""
+    must survive the longest dark run, the coding's ``dark_frames(B)`` (RUPSOOK: at most LL, about
+    4 frames at SPB 3.6, within ``base``). Ring/dot beacons are never dark."""
     n = base
     for g in groups:
-        if g.always_visible:
-            continue
-        if g.coding == "upsook":
-            n = max(n, g.bits + 3)
-        elif g.coding == "ufsook":
-            n = max(n, 2 * g.bits + 3)
+        if not g.always_visible:
+            n = max(n, get_coding(g.coding).dark_frames(g.bits))
     return n
 
 
