@@ -22,7 +22,7 @@
 
 layout_version: 1 # config_layout_version: bump whenever the persisted block changes
 firmware_version: { major: 0, minor: 1 }
-unlock_key: 0x5244 # "RD"; write it to `unlock`
+unlock_key: 0x5244 # "RD": the factory unlock, accepted only while no beacon key is set (SPEC §8.9)
 unlock_timeout_s: 60 # the unlock lapses this long after the last accepted write to a commissioning register
 clock_hz: 16000000 # timer tick rate the tick-valued registers refer to
 
@@ -34,11 +34,11 @@ enums:
   led_keys: { both: 0, ring: 1, ring_dot: 2 }
   parity: { none: 0, odd: 1, even: 2 }
   baud: { b9600: 96, b19200: 192, b38400: 384, b57600: 576, b115200: 1152 }
-  command: { apply: 1, save: 2, reboot: 3, factory_reset: 4, identify: 5 }
+  command: { apply: 1, save: 2, reboot: 3, factory_reset: 4, identify: 5, revert: 6, factory_reset_all: 7 }
   # bits of input register `status`
-  status: { unlocked: 1, staged_dirty: 2, from_eeprom: 4, identify: 8, listen_only: 16 }
+  status: { unlocked: 1, staged_dirty: 2, from_eeprom: 4, identify: 8, listen_only: 16, key_set: 32, unsaved: 64, locked_out: 128 }
   # values of input register `last_error` (256 + e: rd_program_check returned e)
-  error: { none: 0, range: 1, locked: 2, bad_key: 3, partial_write: 4, bad_command: 5, eeprom: 6, address: 7, program: 256 }
+  error: { none: 0, range: 1, locked: 2, bad_key: 3, partial_write: 4, bad_command: 5, eeprom: 6, address: 7, locked_out: 8, rate_limited: 9, program: 256 }
   # e of `last_error` = 256 + e: why rd_program_check refused the staged config (firmware/core/program.h);
   # short_header: the ID's LSB is 0; lookup_id: 1110 appears elsewhere in the cyclic packet; period_small: a
   # symbol or chip is shorter than the port allows; hf: hf_half_period below the port's limit or too long
@@ -211,7 +211,7 @@ holding:
     access: rw
     unlock: false
     persisted: false
-    doc: "Write the unlock key (0x5244) to unlock commissioning writes, 0 to lock; reads 1 while unlocked, else 0"
+    doc: "Write the factory unlock key (0x5244; only while no beacon key is set, else unlock by challenge-response, FC 65) to unlock, 0 to lock; reads 1 while unlocked, else 0"
   - name: command
     address: 257
     type: enum
@@ -221,18 +221,18 @@ holding:
     access: w
     unlock: false
     persisted: false
-    doc: "Write 1 apply, 2 save, 3 reboot, 4 factory_reset (these need the unlock), 5 identify (no unlock needed)"
+    doc: "Write 1 apply, 2 save, 3 reboot, 4 factory_reset (keeps address, baud, parity, key), 6 revert (live := saved), 7 factory_reset_all (also address and key): these need the unlock; 5 identify (rate-limited while locked)"
   - name: identify_seconds
     address: 258
     type: u16
     unit: s
     min: 1
-    max: 3600
+    max: 60
     default: 10
     access: rw
     unlock: false
     persisted: false
-    doc: "Duration of the identify pattern started by command=identify"
+    doc: "Duration of the identify pattern started by command=identify (at most 60 s; while locked one identify per 600 s)"
 
 input:
   - name: fw_version
@@ -249,7 +249,7 @@ input:
     address: 2
     type: u16
     unit: bitfield
-    doc: "bit0 unlocked, bit1 staged config differs from live, bit2 live config came from EEPROM (0: defaults), bit3 identify running, bit4 listen-only mode"
+    doc: "bit0 unlocked, bit1 staged config differs from live, bit2 live config came from EEPROM (0: defaults), bit3 identify running, bit4 listen-only mode, bit5 a beacon key is set, bit6 live config differs from the saved one, bit7 unlocking locked out"
   - name: app_status
     address: 3
     type: u16
@@ -259,7 +259,7 @@ input:
     address: 4
     type: u16
     unit: "-"
-    doc: "Last rejected write or command: 0 none, 1 value out of range, 2 locked, 3 wrong unlock key, 4 partial multi-register write, 5 unknown command, 6 EEPROM verify failed, 7 address not writable, 256+e rd_program_check error e"
+    doc: "Last rejected write or command: 0 none, 1 value out of range, 2 locked, 3 wrong unlock key or response, 4 partial multi-register write, 5 unknown command, 6 EEPROM verify failed, 7 address not writable, 8 unlocking locked out, 9 rate limited, 256+e rd_program_check error e"
   - name: config_seq
     address: 5
     type: u16
@@ -346,3 +346,33 @@ input:
     type: u16
     unit: "-"
     doc: "Rejected register writes or commands since boot (each sets last_error)"
+  - name: serial
+    address: 32
+    type: u64
+    unit: "-"
+    doc: "Unique serial number of this beacon (EEPROM bytes 1016..1023 written by the flasher, else the MCU's own), 4 registers high word first"
+  - name: auth_attempts
+    address: 36
+    type: u16
+    unit: "-"
+    doc: "Unlock attempts since boot (factory key, challenge responses), right, wrong or refused"
+  - name: auth_failures
+    address: 37
+    type: u16
+    unit: "-"
+    doc: "Consecutive wrong unlock attempts (persisted; reset by a right one); from 3 on each adds back-off"
+  - name: lockout_remaining
+    address: 38
+    type: u16
+    unit: s
+    doc: "Seconds until unlocking is accepted again (0: not locked out)"
+  - name: eeprom_wear
+    address: 39
+    type: u32
+    unit: "-"
+    doc: "Saves that wrote the EEPROM config copies over the beacon's life (persisted), 2 registers high word first"
+  - name: save_tokens
+    address: 41
+    type: u16
+    unit: "-"
+    doc: "Saves accepted now before the rate limit (one more every 30 s, at most 8)"

@@ -1,11 +1,13 @@
 /* commission.c - glue of Modbus server, register table and config store, see commission.h. */
 #include "commission.h"
 
+#include "serial_ops.h"
+
 void rd_comm_init(rd_comm *c, const rd_port *port, rd_config *live) {
     c->port = port;
     uint8_t slot = rd_store_load(&c->store, port, live);
     rd_regs_init(&c->regs, live, port, &c->store, &c->mb, (uint8_t)(slot != RD_STORE_NONE));
-    rd_mb_handler h = {&c->regs, rd_regs_read, rd_regs_write};
+    rd_mb_handler h = {&c->regs, rd_regs_read, rd_regs_write, rd_serial_ops};
     uint32_t baud = (uint32_t)live->baud * 100u;
     rd_mb_init(&c->mb, live->modbus_address, baud, &h);
     c->last_poll_us = 0;

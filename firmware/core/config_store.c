@@ -3,9 +3,10 @@
 
 #include "crc16.h"
 
-/* Byte k (0 .. RD_STORE_COPY_SIZE-1) of the image of a copy holding cfg with sequence seq. The CRC
- * bytes are passed in because they depend on all the others. */
-static uint8_t image_byte(const rd_config *cfg, uint16_t seq, uint16_t crc, uint16_t k) {
+/* Byte k (0 .. RD_STORE_COPY_SIZE-1) of the image of a copy holding cfg and key with sequence seq.
+ * The CRC bytes are passed in because they depend on all the others. */
+static uint8_t image_byte(const rd_config *cfg, const rd_store_key *key, uint16_t seq, uint16_t crc,
+                          uint16_t k) {
     if (k == 0)
         return RD_STORE_COMMIT;
     if (k == 1)
@@ -16,14 +17,19 @@ static uint8_t image_byte(const rd_config *cfg, uint16_t seq, uint16_t crc, uint
         return (uint8_t)seq;
     if (k == 4)
         return RD_STORE_PAYLOAD;
-    if (k < 5u + RD_STORE_PAYLOAD) {
+    if (k < 5u + RD_STORE_PAYLOAD_V1) {
         uint16_t w = rd_config_word(cfg, (uint16_t)((k - 5u) / 2u));
         return (uint8_t)(((k - 5u) & 1u) ? w : (w >> 8));
     }
+    if (k == 5u + RD_STORE_PAYLOAD_V1)
+        return key->set;
+    if (k < 5u + RD_STORE_PAYLOAD)
+        return key->key[k - 6u - RD_STORE_PAYLOAD_V1];
     return (uint8_t)(k == 5u + RD_STORE_PAYLOAD ? crc : (crc >> 8)); /* CRC low byte first */
 }
 
-uint8_t rd_store_read_copy(const rd_port *port, uint16_t base, rd_config *out, uint16_t *seq) {
+uint8_t rd_store_read_copy(const rd_port *port, uint16_t base, rd_config *out, uint16_t *seq,
+                           rd_store_key *key) {
     if (port->eeprom_size < RD_STORE_EEPROM_MIN)
         return 0;
     uint8_t hdr[5];
@@ -32,8 +38,9 @@ uint8_t rd_store_read_copy(const rd_port *port, uint16_t base, rd_config *out, u
         hdr[k] = port->eeprom_read(port->ctx, (uint16_t)(base + k));
         crc = rd_crc16_update(crc, hdr[k]);
     }
+    uint8_t payload = hdr[4];
     if (hdr[0] != RD_STORE_COMMIT || hdr[1] != RD_CONFIG_LAYOUT_VERSION ||
-        hdr[4] != RD_STORE_PAYLOAD)
+        (payload != RD_STORE_PAYLOAD && payload != RD_STORE_PAYLOAD_V1))
         return 0;
     rd_config_defaults(out); /* every field is then overwritten from the payload */
     for (uint16_t i = 0; i < RD_CONFIG_WORDS; i++) {
@@ -42,9 +49,18 @@ uint8_t rd_store_read_copy(const rd_port *port, uint16_t base, rd_config *out, u
         crc = rd_crc16_update(rd_crc16_update(crc, hi), lo);
         rd_config_set_word(out, i, (uint16_t)(((uint16_t)hi << 8) | lo));
     }
-    uint8_t c0 = port->eeprom_read(port->ctx, (uint16_t)(base + 5u + RD_STORE_PAYLOAD));
-    uint8_t c1 = port->eeprom_read(port->ctx, (uint16_t)(base + 6u + RD_STORE_PAYLOAD));
-    if (crc != (uint16_t)(((uint16_t)c1 << 8) | c0) || !rd_config_fields_ok(out))
+    key->set = 0;
+    for (uint16_t k = RD_STORE_PAYLOAD_V1; k < payload; k++) {
+        uint8_t b = port->eeprom_read(port->ctx, (uint16_t)(base + 5u + k));
+        crc = rd_crc16_update(crc, b);
+        if (k == RD_STORE_PAYLOAD_V1)
+            key->set = b;
+        else
+            key->key[k - 1u - RD_STORE_PAYLOAD_V1] = b;
+    }
+    uint8_t c0 = port->eeprom_read(port->ctx, (uint16_t)(base + 5u + payload));
+    uint8_t c1 = port->eeprom_read(port->ctx, (uint16_t)(base + 6u + payload));
+    if (crc != (uint16_t)(((uint16_t)c1 << 8) | c0) || !rd_config_fields_ok(out) || key->set > 1u)
         return 0;
     *seq = (uint16_t)(((uint16_t)hdr[2] << 8) | hdr[3]);
     return 1;
@@ -52,13 +68,16 @@ uint8_t rd_store_read_copy(const rd_port *port, uint16_t base, rd_config *out, u
 
 uint8_t rd_store_load(rd_store *s, const rd_port *port, rd_config *out) {
     rd_config b; /* one config on the stack: A is read straight into *out */
+    rd_store_key kb;
     uint16_t sa = 0, sb = 0;
-    uint8_t va = rd_store_read_copy(port, RD_STORE_COPY_A, out, &sa);
-    uint8_t vb = rd_store_read_copy(port, RD_STORE_COPY_B, &b, &sb);
+    uint8_t va = rd_store_read_copy(port, RD_STORE_COPY_A, out, &sa, &s->key);
+    uint8_t vb = rd_store_read_copy(port, RD_STORE_COPY_B, &b, &sb, &kb);
     s->port = port;
+    s->wrote = 0;
     /* serial-number arithmetic: B is newer than A when (int16)(sb - sa) > 0 */
     if (vb && (!va || (uint16_t)(sb - sa) - 1u < 0x7FFFu)) {
         *out = b;
+        s->key = kb;
         s->seq = sb;
         s->slot = RD_STORE_SLOT_B;
     } else if (va) {
@@ -66,40 +85,79 @@ uint8_t rd_store_load(rd_store *s, const rd_port *port, rd_config *out) {
         s->slot = RD_STORE_SLOT_A;
     } else {
         rd_config_defaults(out);
+        s->key.set = 0;
         s->seq = 0;
         s->slot = RD_STORE_NONE;
     }
+    if (!s->key.set)
+        for (uint8_t i = 0; i < RD_STORE_KEY_BYTES; i++)
+            s->key.key[i] = 0;
     return s->slot;
 }
 
-static void write_if_different(const rd_port *port, uint16_t addr, uint8_t v) {
-    if (port->eeprom_read(port->ctx, addr) != v)
-        port->eeprom_write(port->ctx, addr, v);
+void rd_store_read_newest(const rd_store *s, rd_config *out) {
+    rd_store_key k;
+    uint16_t seq;
+    uint16_t base = s->slot == RD_STORE_SLOT_A ? RD_STORE_COPY_A : RD_STORE_COPY_B;
+    if (s->slot == RD_STORE_NONE || !rd_store_read_copy(s->port, base, out, &seq, &k))
+        rd_config_defaults(out);
 }
 
-uint8_t rd_store_save(rd_store *s, const rd_config *cfg) {
+/* 1 if copy `base` holds exactly cfg + key with sequence seq (any seq when check_seq is 0) */
+static uint8_t copy_holds(const rd_port *port, uint16_t base, const rd_config *cfg,
+                          const rd_store_key *key, uint16_t seq, uint8_t check_seq) {
+    rd_config back;
+    rd_store_key kb;
+    uint16_t bseq;
+    if (!rd_store_read_copy(port, base, &back, &bseq, &kb) || (check_seq && bseq != seq))
+        return 0;
+    if (kb.set != key->set)
+        return 0;
+    for (uint8_t i = 0; key->set && i < RD_STORE_KEY_BYTES; i++)
+        if (kb.key[i] != key->key[i])
+            return 0;
+    for (uint16_t i = 0; i < RD_CONFIG_WORDS; i++)
+        if (rd_config_word(&back, i) != rd_config_word(cfg, i))
+            return 0;
+    return 1;
+}
+
+static void write_if_different(rd_store *s, uint16_t addr, uint8_t v) {
+    if (s->port->eeprom_read(s->port->ctx, addr) != v) {
+        s->port->eeprom_write(s->port->ctx, addr, v);
+        s->wrote = 1;
+    }
+}
+
+uint8_t rd_store_save_key(rd_store *s, const rd_config *cfg, const rd_store_key *key) {
     const rd_port *port = s->port;
+    s->wrote = 0;
     if (port->eeprom_size < RD_STORE_EEPROM_MIN)
         return 1;
+    uint16_t newest = s->slot == RD_STORE_SLOT_A ? RD_STORE_COPY_A : RD_STORE_COPY_B;
+    if (s->slot != RD_STORE_NONE && copy_holds(port, newest, cfg, key, 0, 0)) {
+        s->key = *key;
+        return 0; /* already stored: no EEPROM wear */
+    }
     uint16_t base = s->slot == RD_STORE_SLOT_A ? RD_STORE_COPY_B : RD_STORE_COPY_A;
     uint16_t seq = (uint16_t)(s->seq + 1u);
     uint16_t crc = RD_CRC16_INIT;
     for (uint16_t k = 0; k < 5u + RD_STORE_PAYLOAD; k++)
-        crc = rd_crc16_update(crc, image_byte(cfg, seq, 0, k));
+        crc = rd_crc16_update(crc, image_byte(cfg, key, seq, 0, k));
     /* (1) invalidate, (2) everything but the commit byte, (3) commit */
-    write_if_different(port, base, 0x00);
+    write_if_different(s, base, 0x00);
     for (uint16_t k = 1; k < RD_STORE_COPY_SIZE; k++)
-        write_if_different(port, (uint16_t)(base + k), image_byte(cfg, seq, crc, k));
-    write_if_different(port, base, RD_STORE_COMMIT);
-    /* read back */
-    rd_config back;
-    uint16_t bseq;
-    if (!rd_store_read_copy(port, base, &back, &bseq) || bseq != seq)
+        write_if_different(s, (uint16_t)(base + k), image_byte(cfg, key, seq, crc, k));
+    write_if_different(s, base, RD_STORE_COMMIT);
+    if (!copy_holds(port, base, cfg, key, seq, 1))
         return 1;
-    for (uint16_t i = 0; i < RD_CONFIG_WORDS; i++)
-        if (rd_config_word(&back, i) != rd_config_word(cfg, i))
-            return 1;
     s->seq = seq;
     s->slot = base == RD_STORE_COPY_A ? RD_STORE_SLOT_A : RD_STORE_SLOT_B;
+    s->key = *key;
     return 0;
+}
+
+uint8_t rd_store_save(rd_store *s, const rd_config *cfg) {
+    rd_store_key k = s->key;
+    return rd_store_save_key(s, cfg, &k);
 }

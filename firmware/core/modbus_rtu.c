@@ -13,7 +13,9 @@ enum {
     FC_REPORT_SERVER_ID = 0x11,
     FC_MEI = 0x2B
 };
-enum { MEI_DEVICE_ID = 0x0E, DEVID_CONFORMITY = 0x82 };
+/* conformity level 0x83: regular identification (the basic objects 0x00-0x02 and the optional
+ * regular 0x04-0x05), stream and individual access (MODBUS Application Protocol v1.1b3 §6.21) */
+enum { MEI_DEVICE_ID = 0x0E, DEVID_CONFORMITY = 0x83 };
 
 static const char vendor_name[] = "ringdot";
 static const char product_code[] = "beacon";
@@ -60,7 +62,7 @@ static int32_t since_last(const rd_mb *m, uint32_t t) {
 }
 
 uint8_t rd_mb_ended(const rd_mb *m, uint32_t now_us) {
-    return (uint8_t)(m->len != 0 && (uint32_t)since_last(m, now_us) >= m->t35);
+    return (uint8_t)(m->len != 0 && (uint32_t)since_last(m, now_us) >= m->t_char + m->t35);
 }
 
 uint8_t rd_mb_ended_by(const rd_mb *m, uint32_t t_us) {
@@ -274,8 +276,8 @@ static uint16_t fc_device_id(rd_mb *m, uint16_t dlen) {
     uint8_t last;
     if (code == 0x01)
         last = 0x02;
-    else if (code == 0x02)
-        last = 0x05;
+    else if (code == 0x02 || code == 0x03)
+        last = 0x05; /* 03 (extended) is answered at this device's level: regular (§6.21) */
     else if (code == 0x04)
         last = id;
     else
@@ -299,6 +301,15 @@ static uint16_t fc_device_id(rd_mb *m, uint16_t dlen) {
     return (uint16_t)(2u + n);
 }
 
+static uint16_t fc_user(rd_mb *m, uint16_t dlen) {
+    if (!m->h.user)
+        return exception(m, RD_MB_EX_ILLEGAL_FUNCTION);
+    uint16_t r = m->h.user(m->h.ctx, &m->buf[1], dlen);
+    if (r & 0x8000u)
+        return exception(m, (uint8_t)r);
+    return r ? (uint16_t)(1u + r) : 0;
+}
+
 uint16_t rd_mb_process(rd_mb *m, uint16_t len) {
     if (len < 4 || len > RD_MB_MAX_ADU)
         return 0;
@@ -316,13 +327,7 @@ uint16_t rd_mb_process(rd_mb *m, uint16_t len) {
         m->cnt.server_no_response++;
         return 0;
     }
-    if (addr == 0) { /* broadcast: only writes act; never answered */
-        if (fc == FC_WRITE_SINGLE)
-            (void)fc_write_single(m, dlen);
-        else if (fc == FC_WRITE_MULTIPLE)
-            (void)fc_write_multiple(m, dlen);
-        if (m->buf[1] & 0x80u)
-            m->cnt.bus_exception--; /* nothing was sent */
+    if (addr == 0) { /* broadcast: counted, never acted on, never answered (SPEC §8.9) */
         m->cnt.server_no_response++;
         return 0;
     }
@@ -345,6 +350,9 @@ uint16_t rd_mb_process(rd_mb *m, uint16_t len) {
         break;
     case FC_MEI:
         out = fc_device_id(m, dlen);
+        break;
+    case RD_MB_FC_RINGDOT:
+        out = fc_user(m, dlen);
         break;
     default:
         out = exception(m, RD_MB_EX_ILLEGAL_FUNCTION);

@@ -1,13 +1,18 @@
 /* modbus_rtu.h - allocation-free Modbus RTU server: frame assembler and request handler.
  *
- * The assembler collects bytes with their arrival times (end of the stop bit, wrapping µs). A frame
- * ends after a silence of t3.5; a silence longer than t1.5 inside a frame marks it bad (discarded
- * at its end). t1.5/t3.5 are 1.5/3.5 character times (11 bits each) up to 19200 Bd and fixed at 750
- * µs / 1750 µs above (Modbus over Serial Line V1.02, §2.5.1.1).
+ * The assembler collects bytes with their arrival times (end of the stop bit, wrapping µs). One
+ * rule ends a frame: a silence of at least t3.5 between the end of its last byte and the start of
+ * the next one (SPEC.md §8.1). A byte's start is one character time before its arrival, so the
+ * idle check may only decide once t3.5 + one character have passed since the last arrival: before
+ * that a byte may be on the wire. A silence longer than t1.5 inside a frame marks it bad
+ * (discarded at its end). t1.5/t3.5 are 1.5/3.5 character times (11 bits each) up to 19200 Bd and
+ * fixed at 750 µs / 1750 µs above (Modbus over Serial Line V1.02, §2.5.1.1).
  *
  * The handler checks address and CRC, keeps the serial-line diagnostics counters and serves FC 03,
- * 04, 06, 16, 08, 17 and 43/14; register access goes through rd_mb_handler (regs.c). The response
- * is built in place in buf[] (one 256-byte buffer for request and response). See SPEC.md §8.
+ * 04, 06, 16, 08, 17, 43/14 and the user-defined FC 65 (rd_mb_handler.user); register access goes
+ * through rd_mb_handler (regs.c). Broadcasts are counted and otherwise ignored: nothing on this
+ * beacon is both harmless and useful for every beacon at once (SPEC.md §8.9). The response is built
+ * in place in buf[] (one 256-byte buffer for request and response). See SPEC.md §8.
  *
  * Use from one context (the main loop): for every byte call rd_mb_ended_by() and, if it says so,
  * rd_mb_end() and send its response before rd_mb_rx(); call rd_mb_ended()/rd_mb_end() when idle.
@@ -17,18 +22,22 @@
 
 #include <stdint.h>
 
-#define RD_MB_MAX_ADU 256u    /* longest RTU frame: address + 253-byte PDU + CRC */
-#define RD_MB_MAX_READ 125u   /* FC 03/04 quantity limit */
-#define RD_MB_MAX_WRITE 123u  /* FC 16 quantity limit */
-#define RD_MB_SERVER_ID 0x52u /* FC 17 server ID byte ('R') */
+#define RD_MB_MAX_ADU 256u     /* longest RTU frame: address + 253-byte PDU + CRC */
+#define RD_MB_MAX_READ 125u    /* FC 03/04 quantity limit */
+#define RD_MB_MAX_WRITE 123u   /* FC 16 quantity limit */
+#define RD_MB_SERVER_ID 0x52u  /* FC 17 server ID byte ('R') */
+#define RD_MB_FC_RINGDOT 0x41u /* FC 65, user-defined: operations addressed by serial number */
 
 /* Modbus exception codes */
 enum {
     RD_MB_EX_ILLEGAL_FUNCTION = 1,
     RD_MB_EX_ILLEGAL_ADDRESS = 2,
     RD_MB_EX_ILLEGAL_VALUE = 3,
-    RD_MB_EX_DEVICE_FAILURE = 4
+    RD_MB_EX_DEVICE_FAILURE = 4,
+    RD_MB_EX_DEVICE_BUSY = 6
 };
+/* rd_mb_handler.user result: exception `code` (else the response PDU length, 0: no response) */
+#define RD_MB_USER_EXCEPTION(code) ((uint16_t)(0x8000u | (code)))
 
 enum { RD_MB_HOLDING = 0, RD_MB_INPUT = 1 };
 
@@ -53,6 +62,10 @@ typedef struct rd_mb_handler {
     uint8_t (*read)(void *ctx, uint8_t table, uint16_t addr, uint16_t n, uint8_t *out);
     /* n (1..123) holding registers from `addr`, all or nothing */
     uint8_t (*write)(void *ctx, uint16_t addr, uint16_t n, const uint8_t *data);
+    /* FC 65: pdu[0] is the function code, pdu[1 .. dlen] its data; the response PDU is written in
+     * place (at most RD_MB_MAX_ADU - 3 bytes). Returns its length, 0 for no response, or
+     * RD_MB_USER_EXCEPTION(code). NULL: FC 65 is an illegal function. */
+    uint16_t (*user)(void *ctx, uint8_t *pdu, uint16_t dlen);
 } rd_mb_handler;
 
 typedef struct rd_mb {
@@ -72,7 +85,8 @@ typedef struct rd_mb {
 /* Set up for `address` at `baud` (bits per second). Counters start at 0. */
 void rd_mb_init(rd_mb *m, uint8_t address, uint32_t baud, const rd_mb_handler *h);
 
-/* 1 if a frame is in progress and `now_us` is at least t3.5 after its last byte. */
+/* 1 if a frame is in progress and `now_us` is at least one character + t3.5 after its last byte
+ * arrived (then no byte that started within t3.5 of it can still be arriving). */
 uint8_t rd_mb_ended(const rd_mb *m, uint32_t now_us);
 
 /* 1 if a frame is in progress and a byte arriving at `t_us` proves it ended (silence >= t3.5). */

@@ -25,6 +25,9 @@ typedef struct rd_port {
     void (*reboot)(void *ctx);                    /* watchdog reset; does not return on hardware */
     /* Timer tick rate (edge ticks per second); 0 means RD_REG_CLOCK_HZ (16 MHz, registers.h). */
     uint32_t tick_hz;
+    /* The MCU's own unique serial number (AVR: signature row), used when the EEPROM serial area
+     * (RD_CRED_SERIAL_EEPROM, written by the flasher) is blank; NULL: none. */
+    void (*read_serial)(void *ctx, uint8_t out[8]);
 } rd_port;
 
 /* One LED edge: at timer tick `tick` the channel's level becomes `level` (0 or 1). */

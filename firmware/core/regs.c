@@ -1,31 +1,55 @@
-/* regs.c - register table, unlock, staging and commands (SPEC.md §7, §8.5). */
+/* regs.c - register table, unlock sessions, staging and commands (SPEC.md §7, §8.5). */
 #include "regs.h"
 
 #include "program.h"
 
-void rd_regs_init(rd_regs *r, rd_config *live, const rd_port *port, rd_store *store,
-                  const rd_mb *mb, uint8_t from_eeprom) {
+void rd_regs_init(rd_regs *r, rd_config *live, const rd_port *port, rd_store *store, rd_mb *mb,
+                  uint8_t from_eeprom) {
     r->staged = *live;
     r->live = live;
     r->port = port;
     r->store = store;
     r->mb = mb;
+    rd_cred_init(&r->cred, port, store);
+    rd_nv_load(&r->wear, port, RD_CRED_NV_WEAR);
     r->uptime_s = 0;
     r->unlock_until_s = 0;
     r->identify_until_s = 0;
+    r->identify_next_s = 0;
+    r->refill_s = RD_SAVE_REFILL_S;
     r->identify_seconds = RD_HR_IDENTIFY_SECONDS_DEFAULT;
     r->last_error = RD_ERR_NONE;
     r->apply_count = r->save_count = r->reject_count = 0;
     r->app_status = 0;
+    r->save_tokens = RD_SAVE_BURST;
     r->unlocked = 0;
+    r->unsaved = 0;
     r->from_eeprom = from_eeprom;
     r->events = 0;
 }
 
+/* The session is over: whatever it staged and did not apply is dropped. */
+static void lock(rd_regs *r) {
+    r->unlocked = 0;
+    r->staged = *r->live;
+}
+
+void rd_regs_start_session(rd_regs *r) {
+    r->staged = *r->live;
+    r->unlocked = 1;
+    r->unlock_until_s = r->uptime_s + RD_UNLOCK_TIMEOUT_S;
+}
+
 void rd_regs_tick(rd_regs *r, uint32_t uptime_s) {
     r->uptime_s = uptime_s;
+    rd_cred_tick(&r->cred, uptime_s);
     if (r->unlocked && (int32_t)(uptime_s - r->unlock_until_s) >= 0)
-        r->unlocked = 0;
+        lock(r);
+    while ((int32_t)(uptime_s - r->refill_s) >= 0) {
+        r->refill_s += RD_SAVE_REFILL_S;
+        if (r->save_tokens < RD_SAVE_BURST)
+            r->save_tokens++;
+    }
 }
 
 uint8_t rd_regs_take_events(rd_regs *r) {
@@ -58,11 +82,21 @@ static uint16_t status_bits(const rd_regs *r) {
         s |= RD_STATUS_IDENTIFY;
     if (r->mb && r->mb->listen_only)
         s |= RD_STATUS_LISTEN_ONLY;
+    if (r->store && r->store->key.set)
+        s |= RD_STATUS_KEY_SET;
+    if (r->unsaved)
+        s |= RD_STATUS_UNSAVED;
+    if (rd_cred_locked_out(&r->cred))
+        s |= RD_STATUS_LOCKED_OUT;
     return s;
 }
 
 static uint16_t input_word(const rd_regs *r, uint16_t a) {
     const rd_mb_counters *c = r->mb ? &r->mb->cnt : 0;
+    if (a >= RD_IR_SERIAL && a < RD_IR_SERIAL + RD_IR_SERIAL_COUNT) {
+        const uint8_t *p = &r->cred.serial[2u * (a - RD_IR_SERIAL)];
+        return (uint16_t)(((uint16_t)p[0] << 8) | p[1]);
+    }
     switch (a) {
     case RD_IR_FW_VERSION:
         return RD_FW_VERSION;
@@ -92,6 +126,18 @@ static uint16_t input_word(const rd_regs *r, uint16_t a) {
         return r->save_count;
     case RD_IR_REJECT_COUNT:
         return r->reject_count;
+    case RD_IR_AUTH_ATTEMPTS:
+        return r->cred.attempts;
+    case RD_IR_AUTH_FAILURES:
+        return rd_cred_failures(&r->cred);
+    case RD_IR_LOCKOUT_REMAINING:
+        return rd_cred_lockout_remaining(&r->cred);
+    case RD_IR_EEPROM_WEAR:
+        return (uint16_t)(r->wear.value >> 16);
+    case RD_IR_EEPROM_WEAR + 1u:
+        return (uint16_t)r->wear.value;
+    case RD_IR_SAVE_TOKENS:
+        return r->save_tokens;
     default:
         break;
     }
@@ -126,14 +172,10 @@ uint8_t rd_regs_read(void *ctx, uint8_t table, uint16_t addr, uint16_t n, uint8_
     return 0;
 }
 
-static uint8_t reject(rd_regs *r, uint16_t err, uint8_t exception) {
+uint8_t rd_regs_reject(rd_regs *r, uint16_t err, uint8_t exception) {
     r->last_error = err;
     r->reject_count++;
     return exception;
-}
-
-static void lock(rd_regs *r) {
-    r->unlocked = 0;
 }
 
 static void make_live(rd_regs *r, const rd_config *c) {
@@ -143,38 +185,99 @@ static void make_live(rd_regs *r, const rd_config *c) {
     r->events |= RD_EV_APPLY;
 }
 
-static uint8_t save(rd_regs *r, const rd_config *c) {
-    if (!r->store || rd_store_save(r->store, c))
-        return reject(r, RD_ERR_EEPROM, RD_MB_EX_DEVICE_FAILURE);
+uint8_t rd_regs_persist(rd_regs *r, const rd_config *cfg, const rd_store_key *key) {
+    if (!r->store)
+        return rd_regs_reject(r, RD_ERR_EEPROM, RD_MB_EX_DEVICE_FAILURE);
+    if (r->save_tokens == 0)
+        return rd_regs_reject(r, RD_ERR_RATE_LIMITED, RD_MB_EX_DEVICE_BUSY);
+    uint8_t e = key ? rd_store_save_key(r->store, cfg, key) : rd_store_save(r->store, cfg);
+    if (r->store->wrote) { /* a failed save may have written too: it wears the EEPROM alike */
+        r->save_tokens--;
+        rd_nv_store(&r->wear, r->port, r->wear.value + 1u);
+    }
+    if (e)
+        return rd_regs_reject(r, RD_ERR_EEPROM, RD_MB_EX_DEVICE_FAILURE);
     r->save_count++;
-    lock(r);
+    r->unsaved = configs_differ(r->live, cfg);
     return 0;
+}
+
+/* Factory defaults; `keep_bus`: with this beacon's address, baud and parity. */
+static void factory_config(const rd_regs *r, rd_config *c, uint8_t keep_bus) {
+    rd_config_defaults(c);
+    if (keep_bus) {
+        c->modbus_address = r->live->modbus_address;
+        c->baud = r->live->baud;
+        c->parity = r->live->parity;
+    }
 }
 
 static uint8_t command(rd_regs *r, uint16_t cmd) {
     if (cmd == RD_CMD_IDENTIFY) {
+        if (!r->unlocked && (int32_t)(r->uptime_s - r->identify_next_s) < 0)
+            return rd_regs_reject(r, RD_ERR_RATE_LIMITED, RD_MB_EX_DEVICE_BUSY);
         r->identify_until_s = r->uptime_s + r->identify_seconds;
+        r->identify_next_s = r->uptime_s + RD_IDENTIFY_INTERVAL_S;
         r->events |= RD_EV_IDENTIFY;
         return 0;
     }
     if (!r->unlocked)
-        return reject(r, RD_ERR_LOCKED, RD_MB_EX_ILLEGAL_FUNCTION);
+        return rd_regs_reject(r, RD_ERR_LOCKED, RD_MB_EX_ILLEGAL_FUNCTION);
     if (cmd == RD_CMD_APPLY || cmd == RD_CMD_SAVE) {
         int e = rd_program_check(&r->staged);
         if (e != 0)
-            return reject(r, (uint16_t)(RD_ERR_PROGRAM + (e & 0xFF)), RD_MB_EX_ILLEGAL_VALUE);
-        if (cmd == RD_CMD_SAVE)
-            return save(r, &r->staged);
+            return rd_regs_reject(r, (uint16_t)(RD_ERR_PROGRAM + (e & 0xFF)),
+                                  RD_MB_EX_ILLEGAL_VALUE);
+        if (cmd == RD_CMD_SAVE) {
+            uint8_t s = rd_regs_persist(r, &r->staged, 0);
+            if (s == 0)
+                lock(r);
+            return s;
+        }
         make_live(r, &r->staged);
+        rd_config saved;
+        rd_store_read_newest(r->store, &saved);
+        r->unsaved = configs_differ(r->live, &saved);
         r->apply_count++;
         return 0;
     }
-    if (cmd == RD_CMD_FACTORY_RESET) {
-        rd_config_defaults(&r->staged);
-        make_live(r, &r->staged);
-        return save(r, &r->staged);
+    if (cmd == RD_CMD_REVERT) {
+        rd_config saved;
+        rd_store_read_newest(r->store, &saved);
+        make_live(r, &saved);
+        r->staged = saved;
+        r->unsaved = 0;
+        return 0;
+    }
+    if (cmd == RD_CMD_FACTORY_RESET || cmd == RD_CMD_FACTORY_RESET_ALL) {
+        rd_config c;
+        rd_store_key none = {0, {0}};
+        factory_config(r, &c, (uint8_t)(cmd == RD_CMD_FACTORY_RESET));
+        uint8_t e = rd_regs_persist(r, &c, cmd == RD_CMD_FACTORY_RESET_ALL ? &none : 0);
+        if (e)
+            return e;
+        make_live(r, &c);
+        r->unsaved = 0;
+        lock(r);
+        return 0;
     }
     r->events |= RD_EV_REBOOT; /* RD_CMD_REBOOT: the response goes out first */
+    return 0;
+}
+
+static uint8_t unlock_write(rd_regs *r, uint16_t w) {
+    if (w == 0) {
+        lock(r);
+        return 0;
+    }
+    uint8_t c = rd_cred_check_factory(&r->cred, w);
+    if (c == RD_CRED_LOCKED_OUT)
+        return rd_regs_reject(r, RD_ERR_LOCKED_OUT, RD_MB_EX_DEVICE_BUSY);
+    if (c != RD_CRED_OK) {
+        lock(r);
+        return rd_regs_reject(r, RD_ERR_BAD_KEY, RD_MB_EX_ILLEGAL_VALUE);
+    }
+    rd_regs_start_session(r);
     return 0;
 }
 
@@ -186,16 +289,16 @@ uint8_t rd_regs_write(void *ctx, uint16_t addr, uint16_t n, const uint8_t *data)
     for (uint16_t i = 0; i < n; i++) {
         uint8_t f = rd_hr_flags((uint16_t)(addr + i));
         if (!(f & RD_REG_F_WRITE))
-            return reject(r, RD_ERR_ADDRESS, RD_MB_EX_ILLEGAL_ADDRESS);
+            return rd_regs_reject(r, RD_ERR_ADDRESS, RD_MB_EX_ILLEGAL_ADDRESS);
         if (f & RD_REG_F_UNLOCK)
             locked_reg = 1;
     }
     uint16_t last = rd_hr_start((uint16_t)(end - 1u));
     if (rd_hr_start(addr) != addr || (uint16_t)(last + rd_hr_count(last)) != end)
-        return reject(r, RD_ERR_PARTIAL_WRITE, RD_MB_EX_ILLEGAL_ADDRESS);
+        return rd_regs_reject(r, RD_ERR_PARTIAL_WRITE, RD_MB_EX_ILLEGAL_ADDRESS);
     /* 01: commissioning registers need the unlock */
     if (locked_reg && !r->unlocked)
-        return reject(r, RD_ERR_LOCKED, RD_MB_EX_ILLEGAL_FUNCTION);
+        return rd_regs_reject(r, RD_ERR_LOCKED, RD_MB_EX_ILLEGAL_FUNCTION);
     /* 03: every value in range, checked on a copy so that nothing is staged on failure */
     rd_config tmp = r->staged;
     for (uint16_t a = addr; a != end; a = (uint16_t)(a + rd_hr_count(a))) {
@@ -208,10 +311,8 @@ uint8_t rd_regs_write(void *ctx, uint16_t addr, uint16_t n, const uint8_t *data)
                 rd_config_set_word(&tmp, (uint16_t)(a + k), w);
         }
         if (!rd_hr_value_ok(a, v))
-            return reject(r, a == RD_HR_COMMAND ? RD_ERR_BAD_COMMAND : RD_ERR_RANGE,
-                          RD_MB_EX_ILLEGAL_VALUE);
-        if (a == RD_HR_UNLOCK && v != 0 && v != RD_UNLOCK_KEY)
-            return reject(r, RD_ERR_BAD_KEY, RD_MB_EX_ILLEGAL_VALUE);
+            return rd_regs_reject(r, a == RD_HR_COMMAND ? RD_ERR_BAD_COMMAND : RD_ERR_RANGE,
+                                  RD_MB_EX_ILLEGAL_VALUE);
     }
     if (addr < RD_CONFIG_WORDS) {
         r->staged = tmp;
@@ -222,16 +323,15 @@ uint8_t rd_regs_write(void *ctx, uint16_t addr, uint16_t n, const uint8_t *data)
     for (uint16_t a = addr; a != end; a++) {
         const uint8_t *p = data + 2u * (a - addr);
         uint16_t w = (uint16_t)(((uint16_t)p[0] << 8) | p[1]);
-        if (a == RD_HR_UNLOCK) {
-            r->unlocked = (uint8_t)(w == RD_UNLOCK_KEY);
-            r->unlock_until_s = r->uptime_s + RD_UNLOCK_TIMEOUT_S;
-        } else if (a == RD_HR_IDENTIFY_SECONDS) {
+        uint8_t e = 0;
+        if (a == RD_HR_UNLOCK)
+            e = unlock_write(r, w);
+        else if (a == RD_HR_IDENTIFY_SECONDS)
             r->identify_seconds = w;
-        } else if (a == RD_HR_COMMAND) {
-            uint8_t e = command(r, w);
-            if (e)
-                return e;
-        }
+        else if (a == RD_HR_COMMAND)
+            e = command(r, w);
+        if (e)
+            return e;
     }
     return 0;
 }

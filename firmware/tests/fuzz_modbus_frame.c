@@ -57,7 +57,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
         b.now += (uint32_t)(flags >> 4) * 500u;
         if (!(flags & 4u)) {
             uint16_t before = b.p.tx_frames;
-            b.now += b.c.mb.t35;
+            b.now += b.c.mb.t_char + b.c.mb.t35; /* the idle end of frame (SPEC §8.1) */
             (void)rd_comm_poll(&b.c, b.now);
             check_response(&b, before);
         }

@@ -58,16 +58,39 @@ static void test_blank_and_basic(void) {
     MT_EQ(rd_store_load(&s, &p.port, &c), RD_STORE_SLOT_A);
     MT_EQ(s.seq, 3);
     MT_CHECK(same(&c, &a));
-    /* saving the same config again rewrites only commit byte, sequence and CRC */
-    MT_EQ(rd_store_save(&s, &a), 0); /* B := a, seq 4 */
+    /* saving what the newest copy already holds writes nothing (EEPROM wear) */
     uint32_t w0 = p.writes;
-    MT_EQ(rd_store_save(&s, &a), 0); /* A (holds a, seq 3) := a, seq 5 */
+    MT_EQ(rd_store_save(&s, &a), 0);
+    MT_EQ(p.writes, w0);
+    MT_EQ(s.wrote, 0);
+    MT_EQ(s.seq, 3);
+    /* b again (B holds b, seq 2) rewrites only commit byte, sequence and CRC */
+    MT_EQ(rd_store_save(&s, &b), 0); /* B := b, seq 4 */
     MT_CHECK(p.writes - w0 <= 6);
+    MT_EQ(s.wrote, 1);
+    MT_EQ(rd_store_save(&s, &a), 0); /* A := a, seq 5 */
+    /* a new key is a change: saved with the config, loaded back, never part of rd_config */
+    rd_store_key k = {1, {1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16}};
+    MT_EQ(rd_store_save_key(&s, &a, &k), 0); /* B := a + key, seq 6 */
+    MT_EQ(s.wrote, 1);
+    MT_EQ(rd_store_load(&s, &p.port, &c), RD_STORE_SLOT_B);
+    MT_EQ(s.key.set, 1);
+    MT_EQ(s.key.key[15], 16);
+    MT_EQ(rd_store_save(&s, &b), 0); /* A := b, key kept, seq 7 */
+    MT_EQ(rd_store_load(&s, &p.port, &c), RD_STORE_SLOT_A);
+    MT_EQ(s.key.set, 1);
+    MT_EQ(s.key.key[0], 1);
+    MT_EQ(rd_store_save(&s, &a), 0); /* B := a, seq 8 */
+    MT_EQ(rd_store_save(&s, &b), 0); /* A := b, seq 9 */
+    MT_EQ(rd_store_save(&s, &a), 0); /* B := a, seq 10 */
+    MT_EQ(rd_store_save(&s, &b), 0); /* A := b, seq 11 */
+    MT_EQ(rd_store_save(&s, &a), 0); /* B := a, seq 12 */
+    MT_EQ(rd_store_save(&s, &a), 0); /* unchanged */
     /* layout: commit byte, version, sequence big-endian, length, payload, CRC low byte first */
     uint16_t base = s.slot == RD_STORE_SLOT_A ? RD_STORE_COPY_A : RD_STORE_COPY_B;
     MT_EQ(p.eeprom[base], RD_STORE_COMMIT);
     MT_EQ(p.eeprom[base + 1], RD_CONFIG_LAYOUT_VERSION);
-    MT_EQ(mt_be16(&p.eeprom[base + 2]), 5);
+    MT_EQ(mt_be16(&p.eeprom[base + 2]), 12);
     MT_EQ(p.eeprom[base + 4], RD_STORE_PAYLOAD);
     MT_EQ(mt_be16(&p.eeprom[base + 5]), a.beacon_id);
     uint16_t crc = rd_crc16(&p.eeprom[base], 5 + RD_STORE_PAYLOAD);
@@ -204,8 +227,45 @@ static void test_powercut_exhaustive(void) {
         (unsigned)cases, (unsigned)olds, (unsigned)news, (unsigned)max_writes);
 }
 
+/* A copy written by firmware 0.1 (payload without the key part) still loads, as "no key". */
+static void test_loads_v1_copy(void) {
+    mt_port p;
+    mt_port_init(&p);
+    rd_config a;
+    rd_config_defaults(&a);
+    a.beacon_id = 77;
+    uint8_t *e = p.eeprom + RD_STORE_COPY_A;
+    e[0] = RD_STORE_COMMIT;
+    e[1] = RD_CONFIG_LAYOUT_VERSION;
+    e[2] = 0;
+    e[3] = 9;
+    e[4] = RD_STORE_PAYLOAD_V1;
+    for (uint16_t i = 0; i < RD_CONFIG_WORDS; i++) {
+        e[5 + 2 * i] = (uint8_t)(rd_config_word(&a, i) >> 8);
+        e[6 + 2 * i] = (uint8_t)rd_config_word(&a, i);
+    }
+    uint16_t crc = rd_crc16(e, 5 + RD_STORE_PAYLOAD_V1);
+    e[5 + RD_STORE_PAYLOAD_V1] = (uint8_t)crc;
+    e[6 + RD_STORE_PAYLOAD_V1] = (uint8_t)(crc >> 8);
+    rd_store s;
+    rd_config c;
+    MT_EQ(rd_store_load(&s, &p.port, &c), RD_STORE_SLOT_A);
+    MT_EQ(c.beacon_id, 77);
+    MT_EQ(s.key.set, 0);
+    MT_EQ(s.seq, 9);
+    uint32_t w0 = p.writes;
+    MT_EQ(rd_store_save(&s, &c), 0); /* same content: not rewritten */
+    MT_EQ(p.writes, w0);
+    c.beacon_id = 78;
+    MT_EQ(rd_store_save(&s, &c), 0); /* the next save is in the current layout, into B */
+    MT_EQ(rd_store_load(&s, &p.port, &c), RD_STORE_SLOT_B);
+    MT_EQ(c.beacon_id, 78);
+    MT_EQ(p.eeprom[RD_STORE_COPY_B + 4], RD_STORE_PAYLOAD);
+}
+
 int main(void) {
     test_blank_and_basic();
+    test_loads_v1_copy();
     test_load_rules();
     test_powercut_exhaustive();
     MT_DONE("modbus_config_store_test");

@@ -16,7 +16,7 @@ static void test_crc(void) {
 
 static void test_timing_constants(void) {
     rd_mb m;
-    rd_mb_handler h = {0, 0, 0};
+    rd_mb_handler h = {0, 0, 0, 0};
     rd_mb_init(&m, 1, 19200, &h);
     MT_EQ(m.t_char, 573); /* 11 bits / 19200 Bd = 572.9 us */
     MT_EQ(m.t15, 859);
@@ -63,9 +63,10 @@ static void test_end_of_frame_needs_t35(void) {
         rd_comm_rx(&b.c, f[i], b.now);
     }
     uint32_t t_last = b.now;
-    b.events |= rd_comm_poll(&b.c, t_last + b.c.mb.t35 - 1);
+    /* idle: t3.5 of silence is proven only one character after t3.5 (a byte may be arriving) */
+    b.events |= rd_comm_poll(&b.c, t_last + b.c.mb.t_char + b.c.mb.t35 - 1);
     MT_EQ(b.p.tx_frames, 0);
-    b.events |= rd_comm_poll(&b.c, t_last + b.c.mb.t35);
+    b.events |= rd_comm_poll(&b.c, t_last + b.c.mb.t_char + b.c.mb.t35);
     MT_EQ(b.p.tx_frames, 1);
     /* a late poll: the next frame's first byte ends the previous frame, both answered */
     b.now = t_last + 10000;
@@ -78,8 +79,35 @@ static void test_end_of_frame_needs_t35(void) {
         b.now += b.c.mb.t35 + 10;
     }
     MT_EQ(b.p.tx_frames, 1); /* the first one, answered when the second started */
-    b.events |= rd_comm_poll(&b.c, b.now);
+    b.events |= rd_comm_poll(&b.c, b.now + b.c.mb.t_char);
     MT_EQ(b.p.tx_frames, 2);
+}
+
+/* One end-of-frame rule (SPEC §8.1): a silence shorter than t3.5 between two bytes never ends the
+ * frame, whether the next byte or a poll comes first. Each silence from t1.5 to t3.5 at 19200 Bd
+ * (polled every 100 us) gives one frame discarded for its gap, never two bad-CRC frames. */
+static void test_one_end_of_frame_rule(void) {
+    mt_bench b;
+    mt_bench_init(&b);
+    uint8_t f[8] = {1, 3, 0, 0, 0, 1};
+    mt_crc(f, 6);
+    uint16_t gaps = 0;
+    for (uint32_t s = b.c.mb.t15 + 10; s < b.c.mb.t35; s += 50) {
+        for (int i = 0; i < 8; i++) {
+            b.now += b.c.mb.t_char + (i == 4 ? s : 0);
+            if (i == 4) /* polls during the silence and during the byte that follows it */
+                for (uint32_t t = b.now - s - b.c.mb.t_char; t + 100 < b.now; t += 100)
+                    b.events |= rd_comm_poll(&b.c, t);
+            rd_comm_rx(&b.c, f[i], b.now);
+        }
+        for (int k = 0; k < 50; k++)
+            mt_poll(&b, 100);
+        gaps++;
+    }
+    MT_CHECK(gaps > 10);
+    MT_EQ(b.c.mb.cnt.frame_gap, gaps);
+    MT_EQ(b.c.mb.cnt.bus_comm_error, 0);
+    MT_EQ(b.p.tx_frames, 0);
 }
 
 static void test_bad_crc_and_short_frames(void) {
@@ -256,12 +284,24 @@ static void test_lock_and_staging(void) {
     MT_EQ(mt_read(&b, 1, 3, RD_HR_UNLOCK), 1);
     mt_poll(&b, 1000000);
     MT_EQ(mt_read(&b, 1, 3, RD_HR_UNLOCK), 0);
+    /* the lapse ended the session: what it staged is gone, staged reads live again */
+    MT_EQ(mt_read(&b, 1, 3, RD_HR_BEACON_ID), RD_HR_BEACON_ID_DEFAULT);
+    MT_EQ(mt_read(&b, 1, 4, RD_IR_STATUS) & RD_STATUS_STAGED_DIRTY, 0);
     MT_EQ(mt_write(&b, 1, RD_HR_BEACON_ID, 79), -1);
-    /* writing 0 locks */
+    /* writing 0 locks and drops the staged values too */
     MT_EQ(mt_write(&b, 1, RD_HR_UNLOCK, RD_UNLOCK_KEY), 0);
+    MT_EQ(mt_write(&b, 1, RD_HR_BEACON_ID, 80), 0);
     MT_EQ(mt_write(&b, 1, RD_HR_UNLOCK, 0), 0);
     MT_EQ(mt_write(&b, 1, RD_HR_BEACON_ID, 79), -1);
-    MT_EQ(mt_read(&b, 1, 3, RD_HR_BEACON_ID), 78);
+    MT_EQ(mt_read(&b, 1, 3, RD_HR_BEACON_ID), RD_HR_BEACON_ID_DEFAULT);
+    /* a new unlock starts a new session: values staged in the old one are not carried over */
+    MT_EQ(mt_write(&b, 1, RD_HR_UNLOCK, RD_UNLOCK_KEY), 0);
+    MT_EQ(mt_write(&b, 1, RD_HR_BEACON_ID, 81), 0);
+    MT_EQ(mt_write(&b, 1, RD_HR_UNLOCK, RD_UNLOCK_KEY), 0);
+    MT_EQ(mt_read(&b, 1, 3, RD_HR_BEACON_ID), RD_HR_BEACON_ID_DEFAULT);
+    MT_EQ(mt_write(&b, 1, RD_HR_COMMAND, RD_CMD_SAVE), 0);
+    mt_boot(&b);
+    MT_EQ(b.live.beacon_id, RD_HR_BEACON_ID_DEFAULT);
 }
 
 static void test_commands(void) {
@@ -271,7 +311,7 @@ static void test_commands(void) {
     MT_EQ(mt_write(&b, 1, RD_HR_COMMAND, RD_CMD_APPLY), -1);
     MT_EQ(mt_write(&b, 1, RD_HR_COMMAND, RD_CMD_SAVE), -1);
     MT_EQ(mt_write(&b, 1, RD_HR_COMMAND, 0), -3);
-    MT_EQ(mt_write(&b, 1, RD_HR_COMMAND, 6), -3);
+    MT_EQ(mt_write(&b, 1, RD_HR_COMMAND, 8), -3);
     MT_EQ(mt_read(&b, 1, 4, RD_IR_LAST_ERROR), RD_ERR_BAD_COMMAND);
     /* identify: no unlock */
     MT_EQ(mt_write(&b, 1, RD_HR_IDENTIFY_SECONDS, 7), 0);
@@ -313,7 +353,10 @@ static void test_commands(void) {
     MT_EQ(mt_read(&b, 1, 4, RD_IR_CONFIG_SEQ), 1);
     MT_EQ(mt_read(&b, 1, 4, RD_IR_CONFIG_SLOT), RD_STORE_SLOT_A);
     MT_EQ(mt_read(&b, 1, 4, RD_IR_SAVE_COUNT), 1);
-    MT_EQ(mt_read(&b, 1, 3, RD_HR_MODBUS_ADDRESS), 9); /* still answering at 1 */
+    MT_EQ(mt_read(&b, 1, 4, RD_IR_EEPROM_WEAR + 1), 1);
+    /* still answering at 1; the save ended the session, staged reads live (address 1) */
+    MT_EQ(mt_read(&b, 1, 3, RD_HR_MODBUS_ADDRESS), 1);
+    MT_CHECK(mt_read(&b, 1, 4, RD_IR_STATUS) & RD_STATUS_UNSAVED);
     /* reboot: answered first, then the event */
     MT_EQ(mt_write(&b, 1, RD_HR_COMMAND, RD_CMD_REBOOT), -1);
     MT_EQ(mt_write(&b, 1, RD_HR_UNLOCK, RD_UNLOCK_KEY), 0);
@@ -334,7 +377,7 @@ static void test_commands(void) {
     MT_EQ(mt_read(&b, 1, 3, RD_HR_BEACON_ID), -1000);
     MT_EQ(mt_read(&b, 9, 3, RD_HR_BEACON_ID), 300);
     MT_CHECK(mt_read(&b, 9, 4, RD_IR_STATUS) & RD_STATUS_FROM_EEPROM);
-    /* factory reset: defaults live, staged and saved */
+    /* factory reset: defaults live, staged and saved, but the address, baud and parity kept */
     uint16_t unlock_reset[2] = {RD_UNLOCK_KEY, RD_CMD_FACTORY_RESET};
     b.events = 0;
     MT_EQ(mt_write_many(&b, 9, RD_HR_UNLOCK, unlock_reset, 2), 0);
@@ -343,8 +386,40 @@ static void test_commands(void) {
     MT_EQ(mt_read(&b, 9, 3, RD_HR_BEACON_ID), RD_HR_BEACON_ID_DEFAULT);
     mt_boot(&b);
     MT_EQ(b.live.beacon_id, RD_HR_BEACON_ID_DEFAULT);
+    MT_EQ(b.live.coding, RD_HR_CODING_DEFAULT);
+    MT_EQ(b.live.modbus_address, 9);
+    MT_EQ(mt_read(&b, 9, 4, RD_IR_CONFIG_SEQ), 2);
+    /* factory_reset_all: the address too */
+    unlock_reset[1] = RD_CMD_FACTORY_RESET_ALL;
+    MT_EQ(mt_write_many(&b, 9, RD_HR_UNLOCK, unlock_reset, 2), 0);
+    mt_boot(&b);
     MT_EQ(b.live.modbus_address, 1);
-    MT_EQ(mt_read(&b, 1, 4, RD_IR_CONFIG_SEQ), 2);
+    MT_EQ(mt_read(&b, 1, 4, RD_IR_CONFIG_SEQ), 3);
+}
+
+/* revert: the live config goes back to the saved one (an applied, unsaved run is rolled back) */
+static void test_revert(void) {
+    mt_bench b;
+    mt_bench_init(&b);
+    MT_EQ(mt_write(&b, 1, RD_HR_UNLOCK, RD_UNLOCK_KEY), 0);
+    MT_EQ(mt_write(&b, 1, RD_HR_BEACON_ID, 5), 0);
+    MT_EQ(mt_write(&b, 1, RD_HR_COMMAND, RD_CMD_APPLY), 0);
+    MT_EQ(mt_write(&b, 1, RD_HR_COMMAND, RD_CMD_SAVE), 0);
+    MT_EQ(mt_read(&b, 1, 4, RD_IR_STATUS) & RD_STATUS_UNSAVED, 0);
+    MT_EQ(mt_write(&b, 1, RD_HR_UNLOCK, RD_UNLOCK_KEY), 0);
+    MT_EQ(mt_write(&b, 1, RD_HR_BEACON_ID, 6), 0);
+    MT_EQ(mt_write(&b, 1, RD_HR_COMMAND, RD_CMD_APPLY), 0);
+    MT_EQ(b.live.beacon_id, 6);
+    MT_CHECK(mt_read(&b, 1, 4, RD_IR_STATUS) & RD_STATUS_UNSAVED);
+    MT_EQ(mt_write(&b, 1, RD_HR_UNLOCK, 0), 0);
+    MT_EQ(mt_write(&b, 1, RD_HR_COMMAND, RD_CMD_REVERT), -1); /* needs the unlock */
+    MT_EQ(mt_write(&b, 1, RD_HR_UNLOCK, RD_UNLOCK_KEY), 0);
+    b.events = 0;
+    MT_EQ(mt_write(&b, 1, RD_HR_COMMAND, RD_CMD_REVERT), 0);
+    MT_CHECK(b.events & RD_EV_APPLY);
+    MT_EQ(b.live.beacon_id, 5);
+    MT_EQ(mt_read(&b, 1, 3, RD_HR_BEACON_ID), 5);
+    MT_EQ(mt_read(&b, 1, 4, RD_IR_STATUS) & (RD_STATUS_UNSAVED | RD_STATUS_STAGED_DIRTY), 0);
 }
 
 /* An EEPROM that does not keep what is written: save answers 04, the old copy still loads. */
@@ -368,19 +443,57 @@ static void test_save_failure_is_exception_04(void) {
     MT_EQ(b.live.beacon_id, 5);
 }
 
+/* Broadcasts never act: not the unlock, config writes, commands, identify or factory reset. */
 static void test_broadcast(void) {
     mt_bench b;
     mt_bench_init(&b);
+    /* the site-wide reset of the issue: unlock + factory reset in one broadcast FC 16 */
+    uint8_t attack[13] = {0x00, 0x10, 0x01, 0x00, 0x00, 0x02, 0x04, 0x52, 0x44, 0x00, 0x04};
+    MT_EQ(mt_req(&b, attack, 11), 0);
+    MT_EQ(b.c.regs.unlocked, 0);
+    MT_EQ(b.p.writes, 0);
     MT_EQ(mt_write(&b, 0, RD_HR_UNLOCK, RD_UNLOCK_KEY), -1000);
     MT_EQ(mt_write(&b, 0, RD_HR_BEACON_ID, 123), -1000);
-    MT_EQ(b.p.tx_frames, 0);
-    MT_EQ(mt_read(&b, 1, 3, RD_HR_BEACON_ID), 123);
-    /* broadcast read: ignored, no reply; broadcast refused write: no reply, not counted */
+    MT_EQ(mt_write(&b, 0, RD_HR_IDENTIFY_SECONDS, 60), -1000);
+    MT_EQ(mt_write(&b, 0, RD_HR_COMMAND, RD_CMD_IDENTIFY), -1000);
+    MT_EQ(b.events & RD_EV_IDENTIFY, 0);
+    /* even inside a unicast-unlocked session a broadcast does nothing */
+    MT_EQ(mt_write(&b, 1, RD_HR_UNLOCK, RD_UNLOCK_KEY), 0);
+    MT_EQ(mt_write(&b, 0, RD_HR_BEACON_ID, 123), -1000);
+    MT_EQ(mt_write(&b, 0, RD_HR_COMMAND, RD_CMD_SAVE), -1000);
+    MT_EQ(mt_read(&b, 1, 3, RD_HR_BEACON_ID), RD_HR_BEACON_ID_DEFAULT);
+    MT_EQ(mt_read(&b, 1, 3, RD_HR_IDENTIFY_SECONDS), RD_HR_IDENTIFY_SECONDS_DEFAULT);
+    /* broadcast read: ignored, no reply */
     MT_EQ(mt_read(&b, 0, 3, RD_HR_BEACON_ID), -1000);
-    MT_EQ(mt_write(&b, 0, RD_HR_ID_BITS, 99), -1000);
     MT_EQ(b.c.mb.cnt.bus_exception, 0);
-    MT_EQ(b.c.mb.cnt.server_no_response, 4);
-    MT_EQ(mt_read(&b, 1, 3, RD_HR_ID_BITS), RD_HR_ID_BITS_DEFAULT);
+    MT_EQ(b.c.mb.cnt.server_no_response, 8);
+    MT_EQ(b.p.writes, 0);
+}
+
+/* Identify: at most 60 s; while locked at most once per RD_IDENTIFY_INTERVAL_S. */
+static void test_identify_bounded(void) {
+    mt_bench b;
+    mt_bench_init(&b);
+    MT_EQ(mt_write(&b, 1, RD_HR_IDENTIFY_SECONDS, 61), -3);
+    MT_EQ(mt_write(&b, 1, RD_HR_IDENTIFY_SECONDS, 3600), -3);
+    MT_EQ(mt_write(&b, 1, RD_HR_IDENTIFY_SECONDS, 60), 0);
+    MT_EQ(mt_write(&b, 1, RD_HR_COMMAND, RD_CMD_IDENTIFY), 0);
+    MT_EQ(mt_write(&b, 1, RD_HR_COMMAND, RD_CMD_IDENTIFY), -6);
+    MT_EQ(mt_read(&b, 1, 4, RD_IR_LAST_ERROR), RD_ERR_RATE_LIMITED);
+    unsigned on = 0, started = 1;
+    for (unsigned s = 0; s < 3600; s++) { /* an hour of trying every second */
+        mt_poll(&b, 1000000);
+        if (mt_read(&b, 1, 4, RD_IR_IDENTIFY_REMAINING) > 0)
+            on++;
+        if (mt_write(&b, 1, RD_HR_COMMAND, RD_CMD_IDENTIFY) == 0)
+            started++;
+    }
+    MT_EQ(started, 3600 / RD_IDENTIFY_INTERVAL_S + 1);
+    MT_CHECK(on <= started * 60u);
+    /* unlocked (commissioning): no rate limit */
+    MT_EQ(mt_write(&b, 1, RD_HR_UNLOCK, RD_UNLOCK_KEY), 0);
+    MT_EQ(mt_write(&b, 1, RD_HR_COMMAND, RD_CMD_IDENTIFY), 0);
+    MT_EQ(mt_write(&b, 1, RD_HR_COMMAND, RD_CMD_IDENTIFY), 0);
 }
 
 static void test_diagnostics(void) {
@@ -455,7 +568,7 @@ static void test_identification(void) {
     /* 43/14 basic stream */
     uint8_t d[8] = {1, 0x2B, 0x0E, 0x01, 0x00};
     mt_req(&b, d, 5);
-    const uint8_t basic[] = {1,   0x2B, 0x0E, 0x01, 0x82, 0,   0,   3,   0,   7,
+    const uint8_t basic[] = {1,   0x2B, 0x0E, 0x01, 0x83, 0,   0,   3,   0,   7,
                              'r', 'i',  'n',  'g',  'd',  'o', 't', 1,   6,   'b',
                              'e', 'a',  'c',  'o',  'n',  2,   3,   '0', '.', '1'};
     MT_CHECK(mt_response_is(&b, basic, sizeof basic));
@@ -475,13 +588,20 @@ static void test_identification(void) {
     MT_EQ(b.p.tx[7], 1);
     MT_EQ(b.p.tx[8], 4);
     MT_CHECK(memcmp(&b.p.tx[10], "ringdot LED beacon", 18) == 0);
-    /* individual unknown object -> 02; read code 3 -> 03; other MEI type -> 01 */
+    /* individual unknown object -> 02; other MEI type -> 01 */
     i4[4] = 0x03;
     mt_req(&b, i4, 5);
     const uint8_t e02[] = {1, 0xAB, 2};
     MT_CHECK(mt_response_is(&b, e02, 3));
+    /* read code 3 (extended) is answered at the device's level (§6.21): the regular stream */
     uint8_t x[8] = {1, 0x2B, 0x0E, 0x03, 0x00};
     mt_req(&b, x, 5);
+    MT_EQ(b.p.tx[1], 0x2B);
+    MT_EQ(b.p.tx[3], 0x03);
+    MT_EQ(b.p.tx[4], 0x83);
+    MT_EQ(b.p.tx[7], 5);
+    uint8_t code5[8] = {1, 0x2B, 0x0E, 0x05, 0x00};
+    mt_req(&b, code5, 5);
     const uint8_t e03[] = {1, 0xAB, 3};
     MT_CHECK(mt_response_is(&b, e03, 3));
     uint8_t can[8] = {1, 0x2B, 0x0D, 0x01, 0x00};
@@ -556,12 +676,15 @@ int main(void) {
     test_timing_constants();
     test_read_holding_exact_bytes();
     test_end_of_frame_needs_t35();
+    test_one_end_of_frame_rule();
     test_bad_crc_and_short_frames();
     test_intra_frame_gap();
     test_overlong_frame();
     test_exceptions_exact_bytes();
     test_lock_and_staging();
     test_commands();
+    test_revert();
+    test_identify_bounded();
     test_save_failure_is_exception_04();
     test_broadcast();
     test_diagnostics();

@@ -1,14 +1,16 @@
 # tests/modbus_tests.mk - commissioning tests (Modbus RTU server, registers, config store).
 #   modbus_rtu_test           framing/timing, exceptions, lock/staging, commands, diagnostics, random frames
 #   modbus_config_store_test  A/B store rules and exhaustive power cuts
+#   modbus_security_test      SipHash, FC 65 serial operations, unlock lockout, save rate, wear
 #   fuzz_modbus_frame         libFuzzer: bytes + timing into rd_comm (ASan/UBSan)
 #   fuzz_config_load          libFuzzer: arbitrary EEPROM content into rd_store_load (ASan/UBSan)
 # `test` runs the unit tests and fuzz-smoke (30 s in total); `fuzz` runs each target for FUZZ_SECONDS.
 MB_TEST_BIN  := $(BUILD)/host/tests
-MB_TESTS     := modbus_rtu_test modbus_config_store_test
+MB_TESTS     := modbus_rtu_test modbus_config_store_test modbus_security_test
 MB_TEST_HDRS := $(FW)/tests/modbus_test.h
 MB_SRCS      := $(addprefix $(FW)/core/,crc16.c modbus_rtu.c config_store.c regs.c commission.c \
-                  program.c encoder.c) $(FW)/core/gen/registers.c
+                  program.c encoder.c siphash.c nv_counter.c credentials.c serial_ops.c) \
+                $(FW)/core/gen/registers.c
 FUZZ_BIN     := $(BUILD)/fuzz
 FUZZ_TARGETS := fuzz_modbus_frame fuzz_config_load
 FUZZ_CC      ?= clang
@@ -29,6 +31,7 @@ $(addprefix $(FUZZ_BIN)/,$(FUZZ_TARGETS)): $(FUZZ_BIN)/%: $(FW)/tests/%.c $(MB_S
 modbus-test: $(addprefix $(MB_TEST_BIN)/,$(MB_TESTS))
 	@$(MB_TEST_BIN)/modbus_rtu_test
 	@$(MB_TEST_BIN)/modbus_config_store_test
+	@$(MB_TEST_BIN)/modbus_security_test
 
 # Each run starts from an empty corpus directory under build/ (kept between `make fuzz` runs).
 modbus-fuzz-smoke: $(addprefix $(FUZZ_BIN)/,$(FUZZ_TARGETS))

@@ -31,7 +31,17 @@ REQUIRED_HOLDING = [
     "hf_half_period",
     "parity",
 ]
-REQUIRED_INPUT = ["fw_version", "config_layout_version", "last_error", "status"]
+REQUIRED_INPUT = [
+    "fw_version",
+    "config_layout_version",
+    "last_error",
+    "status",
+    "serial",
+    "auth_attempts",
+    "auth_failures",
+    "lockout_remaining",
+    "eeprom_wear",
+]
 
 
 def test_generated_files_are_current() -> None:
@@ -50,7 +60,12 @@ def test_required_registers_exist() -> None:
         "reboot": 3,
         "factory_reset": 4,
         "identify": 5,
+        "revert": 6,
+        "factory_reset_all": 7,
     }
+    serial = registers.INPUT["serial"]
+    assert serial.count == 4
+    assert serial.from_words([0x5244, 0, 0x1234, 0x5678]) == 0x5244000012345678
 
 
 def test_every_default_is_accepted_and_fits() -> None:

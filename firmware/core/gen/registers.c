@@ -17,7 +17,7 @@ uint8_t rd_hr_flags(uint16_t addr) {
 
 /* 1 if input register `addr` is mapped, else 0. */
 uint8_t rd_ir_mapped(uint16_t addr) {
-    return (uint8_t)(addr <= 10u || (addr >= 16u && addr <= 27u));
+    return (uint8_t)(addr <= 10u || (addr >= 16u && addr <= 27u) || (addr >= 32u && addr <= 41u));
 }
 
 /* Start address of the holding value containing `addr` (addr if unmapped). */
@@ -159,9 +159,9 @@ uint8_t rd_hr_value_ok(uint16_t addr, uint64_t v) {
     case RD_HR_UNLOCK:
         return (uint8_t)(1);
     case RD_HR_COMMAND:
-        return (uint8_t)(v >= 1u && v <= 5u);
+        return (uint8_t)(v >= 1u && v <= 7u);
     case RD_HR_IDENTIFY_SECONDS:
-        return (uint8_t)(v >= 1u && v <= 3600u);
+        return (uint8_t)(v >= 1u && v <= 60u);
     default:
         return 0;
     }

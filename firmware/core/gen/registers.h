@@ -48,7 +48,9 @@ enum {
     RD_CMD_SAVE = 2,
     RD_CMD_REBOOT = 3,
     RD_CMD_FACTORY_RESET = 4,
-    RD_CMD_IDENTIFY = 5
+    RD_CMD_IDENTIFY = 5,
+    RD_CMD_REVERT = 6,
+    RD_CMD_FACTORY_RESET_ALL = 7
 };
 /* status */
 enum {
@@ -56,7 +58,10 @@ enum {
     RD_STATUS_STAGED_DIRTY = 2,
     RD_STATUS_FROM_EEPROM = 4,
     RD_STATUS_IDENTIFY = 8,
-    RD_STATUS_LISTEN_ONLY = 16
+    RD_STATUS_LISTEN_ONLY = 16,
+    RD_STATUS_KEY_SET = 32,
+    RD_STATUS_UNSAVED = 64,
+    RD_STATUS_LOCKED_OUT = 128
 };
 /* error */
 enum {
@@ -68,6 +73,8 @@ enum {
     RD_ERR_BAD_COMMAND = 5,
     RD_ERR_EEPROM = 6,
     RD_ERR_ADDRESS = 7,
+    RD_ERR_LOCKED_OUT = 8,
+    RD_ERR_RATE_LIMITED = 9,
     RD_ERR_PROGRAM = 256
 };
 /* program_error */
@@ -180,26 +187,28 @@ enum { RD_REG_F_READ = 1, RD_REG_F_WRITE = 2, RD_REG_F_UNLOCK = 4, RD_REG_F_PERS
 #define RD_HR_PARITY_MIN 0u
 #define RD_HR_PARITY_MAX 2u
 #define RD_HR_PARITY_DEFAULT 2u
-/* unlock (u16, 1 word(s), unit -): Write the unlock key (0x5244) to unlock commissioning writes, 0
- * to lock; reads 1 while unlocked, else 0 */
+/* unlock (u16, 1 word(s), unit -): Write the factory unlock key (0x5244; only while no beacon key
+ * is set, else unlock by challenge-response, FC 65) to unlock, 0 to lock; reads 1 while unlocked,
+ * else 0 */
 #define RD_HR_UNLOCK 0x0100u
 #define RD_HR_UNLOCK_COUNT 1u
 #define RD_HR_UNLOCK_MIN 0u
 #define RD_HR_UNLOCK_MAX 65535u
 #define RD_HR_UNLOCK_DEFAULT 0u
-/* command (enum, 1 word(s), unit -): Write 1 apply, 2 save, 3 reboot, 4 factory_reset (these need
- * the unlock), 5 identify (no unlock needed) */
+/* command (enum, 1 word(s), unit -): Write 1 apply, 2 save, 3 reboot, 4 factory_reset (keeps
+ * address, baud, parity, key), 6 revert (live := saved), 7 factory_reset_all (also address and
+ * key): these need the unlock; 5 identify (rate-limited while locked) */
 #define RD_HR_COMMAND 0x0101u
 #define RD_HR_COMMAND_COUNT 1u
 #define RD_HR_COMMAND_MIN 1u
-#define RD_HR_COMMAND_MAX 5u
+#define RD_HR_COMMAND_MAX 7u
 #define RD_HR_COMMAND_DEFAULT 0u
 /* identify_seconds (u16, 1 word(s), unit s): Duration of the identify pattern started by
- * command=identify */
+ * command=identify (at most 60 s; while locked one identify per 600 s) */
 #define RD_HR_IDENTIFY_SECONDS 0x0102u
 #define RD_HR_IDENTIFY_SECONDS_COUNT 1u
 #define RD_HR_IDENTIFY_SECONDS_MIN 1u
-#define RD_HR_IDENTIFY_SECONDS_MAX 3600u
+#define RD_HR_IDENTIFY_SECONDS_MAX 60u
 #define RD_HR_IDENTIFY_SECONDS_DEFAULT 10u
 
 /* Input registers (FC 04) */
@@ -211,7 +220,9 @@ enum { RD_REG_F_READ = 1, RD_REG_F_WRITE = 2, RD_REG_F_UNLOCK = 4, RD_REG_F_PERS
 #define RD_IR_CONFIG_LAYOUT_VERSION 0x0001u
 #define RD_IR_CONFIG_LAYOUT_VERSION_COUNT 1u
 /* status (u16, 1 word(s), unit bitfield): bit0 unlocked, bit1 staged config differs from live,
- * bit2 live config came from EEPROM (0: defaults), bit3 identify running, bit4 listen-only mode */
+ * bit2 live config came from EEPROM (0: defaults), bit3 identify running, bit4 listen-only mode,
+ * bit5 a beacon key is set, bit6 live config differs from the saved one, bit7 unlocking locked out
+ */
 #define RD_IR_STATUS 0x0002u
 #define RD_IR_STATUS_COUNT 1u
 /* app_status (u16, 1 word(s), unit bitfield): Application status bits set by the firmware
@@ -219,8 +230,9 @@ enum { RD_REG_F_READ = 1, RD_REG_F_WRITE = 2, RD_REG_F_UNLOCK = 4, RD_REG_F_PERS
 #define RD_IR_APP_STATUS 0x0003u
 #define RD_IR_APP_STATUS_COUNT 1u
 /* last_error (u16, 1 word(s), unit -): Last rejected write or command: 0 none, 1 value out of
- * range, 2 locked, 3 wrong unlock key, 4 partial multi-register write, 5 unknown command, 6 EEPROM
- * verify failed, 7 address not writable, 256+e rd_program_check error e */
+ * range, 2 locked, 3 wrong unlock key or response, 4 partial multi-register write, 5 unknown
+ * command, 6 EEPROM verify failed, 7 address not writable, 8 unlocking locked out, 9 rate limited,
+ * 256+e rd_program_check error e */
 #define RD_IR_LAST_ERROR 0x0004u
 #define RD_IR_LAST_ERROR_COUNT 1u
 /* config_seq (u16, 1 word(s), unit -): Sequence number (low 16 bits) of the stored config copy in
@@ -284,11 +296,35 @@ enum { RD_REG_F_READ = 1, RD_REG_F_WRITE = 2, RD_REG_F_UNLOCK = 4, RD_REG_F_PERS
  * sets last_error) */
 #define RD_IR_REJECT_COUNT 0x001Bu
 #define RD_IR_REJECT_COUNT_COUNT 1u
+/* serial (u64, 4 word(s), unit -): Unique serial number of this beacon (EEPROM bytes 1016..1023
+ * written by the flasher, else the MCU's own), 4 registers high word first */
+#define RD_IR_SERIAL 0x0020u
+#define RD_IR_SERIAL_COUNT 4u
+/* auth_attempts (u16, 1 word(s), unit -): Unlock attempts since boot (factory key, challenge
+ * responses), right, wrong or refused */
+#define RD_IR_AUTH_ATTEMPTS 0x0024u
+#define RD_IR_AUTH_ATTEMPTS_COUNT 1u
+/* auth_failures (u16, 1 word(s), unit -): Consecutive wrong unlock attempts (persisted; reset by a
+ * right one); from 3 on each adds back-off */
+#define RD_IR_AUTH_FAILURES 0x0025u
+#define RD_IR_AUTH_FAILURES_COUNT 1u
+/* lockout_remaining (u16, 1 word(s), unit s): Seconds until unlocking is accepted again (0: not
+ * locked out) */
+#define RD_IR_LOCKOUT_REMAINING 0x0026u
+#define RD_IR_LOCKOUT_REMAINING_COUNT 1u
+/* eeprom_wear (u32, 2 word(s), unit -): Saves that wrote the EEPROM config copies over the
+ * beacon's life (persisted), 2 registers high word first */
+#define RD_IR_EEPROM_WEAR 0x0027u
+#define RD_IR_EEPROM_WEAR_COUNT 2u
+/* save_tokens (u16, 1 word(s), unit -): Saves accepted now before the rate limit (one more every
+ * 30 s, at most 8) */
+#define RD_IR_SAVE_TOKENS 0x0029u
+#define RD_IR_SAVE_TOKENS_COUNT 1u
 
 /* Size of the persisted block: holding 0 .. RD_CONFIG_WORDS-1 */
 #define RD_CONFIG_WORDS 15u
 /* Input registers are below this address */
-#define RD_IR_END 28u
+#define RD_IR_END 42u
 
 typedef struct rd_config {
     /* -: Beacon identifier; must be < 2^id_bits and legal for the coding (checked by apply) */

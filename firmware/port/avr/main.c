@@ -10,6 +10,7 @@
  * loop into rd_app_rx(); frames are sent with RS-485 DE asserted before the first start bit and
  * released by the transmit-complete interrupt after the last stop bit.
  */
+#include <avr/boot.h>
 #include <avr/eeprom.h>
 #include <avr/interrupt.h>
 #include <avr/io.h>
@@ -198,6 +199,17 @@ static void port_reboot(void *ctx) {
     }
 }
 
+/* The signature row's lot number, wafer and die position (bytes 0x0E..0x17) are unique per chip:
+ * the first eight bytes, with x and y folded into the last two. Used only when the flasher left
+ * the EEPROM serial area blank (SPEC.md §8.9). */
+static void port_read_serial(void *ctx, uint8_t out[8]) {
+    (void)ctx;
+    for (uint8_t i = 0; i < 8; i++)
+        out[i] = boot_signature_byte_get(0x0Eu + i);
+    out[6] ^= boot_signature_byte_get(0x16u);
+    out[7] ^= boot_signature_byte_get(0x17u);
+}
+
 static const rd_port avr_port = {
     .ctx = 0,
     .eeprom_size = RD_BOARD_EEPROM_BYTES,
@@ -207,6 +219,7 @@ static const rd_port avr_port = {
     .uart_config = port_uart_config,
     .set_osccal = port_set_osccal,
     .reboot = port_reboot,
+    .read_serial = port_read_serial,
 };
 
 /* ---------------------------------------------------------------- main */

@@ -25,7 +25,7 @@ BANNER_TEXT = "generated from protocol/registers.yaml by ringdot.codegen.registe
 SPEC_BEGIN = "<!-- registers:begin (generated from protocol/registers.yaml; do not edit) -->"
 SPEC_END = "<!-- registers:end -->"
 
-WORDS = {"u16": 1, "enum": 1, "u32": 2, "u48": 3}
+WORDS = {"u16": 1, "enum": 1, "u32": 2, "u48": 3, "u64": 4}
 CTYPES = {"u8": ("uint8_t", 0xFF), "u16": ("uint16_t", 0xFFFF), "u64": ("uint64_t", (1 << 64) - 1)}
 ACCESS = ("r", "rw", "w")
 
