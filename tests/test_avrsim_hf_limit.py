@@ -10,23 +10,16 @@ from __future__ import annotations
 
 import json
 import subprocess
-import sys
 
 from ringdot import registers
 from ringdot.protocol import default_timing
+from support.cli import ringdot_process
 
-RINGDOT = [sys.executable, "-m", "ringdot.cli.main"]
 PERR = registers.ENUMS["program_error"]
 
 
 def _beacon(port: str, *args: str) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        [*RINGDOT, "beacon", "--port", port, *args],
-        capture_output=True,
-        text=True,
-        timeout=60,
-        check=False,
-    )
+    return ringdot_process("beacon", "--port", port, *args, timeout=60)
 
 
 def _counters(port: str) -> dict[str, int]:

@@ -8,22 +8,21 @@ from __future__ import annotations
 import json
 import shutil
 import subprocess
-import sys
 import time
 
 import numpy as np
 import pytest
 from ringdot.formats.trace import read_trace
 from ringdot.protocol import decode_samples
+from support.cli import ringdot_process
 from support.simulators import Simulator, run_simulator
 from support.traces import read_bus_log, wait_simulated
 
-RINGDOT = [sys.executable, "-m", "ringdot.cli.main"]
 NEW_ID = 0x4D
 
 
 def _ringdot(*args: str) -> dict:
-    r = subprocess.run([*RINGDOT, *args], capture_output=True, text=True, timeout=60, check=False)
+    r = ringdot_process(*args, timeout=60)
     assert r.returncode == 0, r.stderr
     return json.loads(r.stdout) if r.stdout.strip().startswith("{") else {}
 

@@ -11,8 +11,6 @@ from __future__ import annotations
 
 import json
 import shutil
-import subprocess
-import sys
 import time
 
 import numpy as np
@@ -21,11 +19,11 @@ from ringdot.device.intel_hex import read_hex
 from ringdot.formats.trace import read_trace
 from ringdot.protocol import decode_samples
 from support.builds import FAULTS_ELF, HEX, OPTIBOOT, require_build
+from support.cli import ringdot_process
 from support.simulators import Simulator, make_eeprom
 from support.traces import read_bus_log, wait_simulated
 
 ID, BITS = 0x2D, 9
-RINGDOT = [sys.executable, "-m", "ringdot.cli.main"]
 
 
 def _camera_samples(trace, t_start: float, t_end: float, fps: float = 30.0) -> np.ndarray:
@@ -70,33 +68,14 @@ def test_flash_real_hex_through_optiboot(tmp_path):
         lines = HEX.read_text().splitlines()
         lines[5] = lines[5][:-2] + ("00" if lines[5][-2:] != "00" else "01")
         bad.write_text("\n".join(lines) + "\n")
-        r = subprocess.run(
-            [*RINGDOT, "flash", "--port", port, "--firmware", str(bad)],
-            capture_output=True,
-            text=True,
-            timeout=60,
-            check=False,
-        )
+        r = ringdot_process("flash", "--port", port, "--firmware", str(bad), timeout=60)
         assert r.returncode == 2
         assert "checksum" in r.stderr and "Traceback" not in r.stderr
         time.sleep(0.2)
         assert not [e for e in read_bus_log(bus) if e[1] in ("rx", "reset")]
 
-        r = subprocess.run(
-            [
-                *RINGDOT,
-                "flash",
-                "--port",
-                port,
-                "--firmware",
-                str(HEX),
-                "--verify-info",
-                "--json",
-            ],
-            capture_output=True,
-            text=True,
-            timeout=120,
-            check=False,
+        r = ringdot_process(
+            "flash", "--port", port, "--firmware", str(HEX), "--verify-info", "--json", timeout=120
         )
         assert r.returncode == 0, r.stderr
         out = json.loads(r.stdout)
