@@ -182,3 +182,16 @@ def test_run_video_with_the_beacon_views_counts_no_wrong_id(rendered):
     assert s.identification is not None and len(s.identification["identified_ids"]) >= 8
     assert s.identified_ids == s.identification["identified_ids"]
     assert s.errors is not None and s.errors["mean_error_m"] <= 0.05
+
+
+def test_run_prints_one_summary_line_without_json(rendered, tmp_path, capsys):
+    tmp, video, *_ = rendered
+    out = tmp_path / "p.jsonl"
+    args = ["run", "--video", str(video), "--camera-model", str(tmp / "camera.yaml")]
+    args += ["--site", str(tmp / "site.yaml"), "--out", str(out), "--max-frames", "45"]
+    assert main([*args, "--truth", str(tmp / "truth.jsonl")]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0].startswith(tuple(f"{k}/45 frames located (rbl+filter)" for k in range(46)))
+    assert lines[0].endswith(f"-> {out}") and "beacons identified" in lines[0]
+    assert len(lines) == 2 and lines[1].startswith("2D error mean ")
+    assert len(out.read_text().splitlines()) == 45
