@@ -8,7 +8,7 @@ import time
 from ringdot import registers as regmap
 from support.beacon_config import Beacon, decode_trace
 from support.modbus_frames import hexs, write_single
-from support.simulators import Simulator, run_simulator
+from support.simulators import run_simulator
 from support.traces import trace_ticks
 
 UNLOCK = regmap.HOLDING["unlock"].address
@@ -54,9 +54,9 @@ def test_power_cut_after_every_write_of_a_save(tmp_path):
     assert set(decode_trace(trace, Beacon("rupsook", 300, 9, led_keys="ring"), 0.0, 6.5)) == {300}
 
 
-def test_sigterm_ends_a_realtime_run_with_a_complete_trace(tmp_path):
+def test_sigterm_ends_a_realtime_run_with_a_complete_trace(tmp_path, beacon_sim):
     trace = tmp_path / "rt.trace"
-    sim = Simulator("beacon-sim", trace=trace, uart_pty=False)
+    sim = beacon_sim(trace=trace, uart_pty=False)
     time.sleep(0.4)
     assert trace.with_name(trace.name + ".part").exists()  # written while running
     assert sim.stop(timeout=10) == 0  # SIGTERM
