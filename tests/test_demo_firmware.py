@@ -65,7 +65,7 @@ def test_every_demo_beacon_traces_the_same_on_beacon_sim_and_beacon_avrsim(tmp_p
                 realtime=False,
                 uart_pty=False,
                 quiet=True,
-                extra=["--elf", ELF],
+                elf=ELF,
             )
             for i in ids[k : k + 2]
         ]

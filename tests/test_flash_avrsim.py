@@ -50,15 +50,8 @@ def test_flash_real_hex_through_optiboot(tmp_path):
         bus_log=bus,
         duration=60,
         quiet=True,
-        extra=[
-            "--bootloader",
-            OPTIBOOT,
-            "--elf",
-            FAULTS_ELF,
-            "--reset-on-open",
-            "--flash-dump",
-            dump,
-        ],
+        elf=FAULTS_ELF,
+        extra=["--bootloader", OPTIBOOT, "--reset-on-open", "--flash-dump", dump],
         ready_address=None,  # opening the pty would reset into optiboot: the first open is avrdude's
     ) as sim:
         port = sim.port

@@ -7,8 +7,8 @@ Fixtures (tests/conftest.py):
     no_leaked_simulators (autouse, per module)      a simulator still alive after a module is an error
 
 support.simulators:
-    Simulator(kind, *, eeprom=None, trace=None, bus_log=None, count=None, duration=None, realtime=True,
-              uart_pty=True, quiet=False, extra=(), ready_address=1, ready_timeout=30.0)
+    Simulator(kind, *, eeprom=None, trace=None, bus_log=None, elf=None, count=None, duration=None,
+              realtime=True, uart_pty=True, quiet=False, extra=(), ready_address=1, ready_timeout=30.0)
         Starts at construction; with uart_pty, ``.port`` is the pty (from the ``pty: /dev/pts/N`` line)
         and the constructor returns once beacon ``ready_address`` answers a Modbus read (None: no wait).
         ``.stop()`` (SIGTERM, then SIGKILL; returns the exit status), ``.kill()`` (power cut),

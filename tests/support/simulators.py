@@ -60,7 +60,8 @@ def make_eeprom(path: Path, settings: dict[str, object]) -> Path:
 class Simulator:
     """One running simulator. With ``uart_pty`` (the default) ``port`` is its pty, and the constructor
     returns once beacon ``ready_address`` answers (``ready_address=None``: do not wait, e.g. while a
-    bootloader owns the UART). ``extra`` are further options passed as they are."""
+    bootloader owns the UART). ``elf`` and ``bus_log`` are beacon-avrsim's, ``count`` beacon-sim's;
+    ``extra`` are further options, passed as they are (Paths and numbers as strings)."""
 
     def __init__(
         self,
@@ -69,6 +70,7 @@ class Simulator:
         eeprom: Path | None = None,
         trace: Path | None = None,
         bus_log: Path | None = None,
+        elf: Path | None = None,
         count: int | None = None,
         duration: float | None = None,
         realtime: bool = True,
@@ -91,6 +93,7 @@ class Simulator:
             ("--eeprom", eeprom),
             ("--trace", trace),
             ("--bus-log", bus_log),
+            ("--elf", elf),
             ("--count", count),
             ("--duration", duration),
         ):
