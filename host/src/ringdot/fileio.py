@@ -91,7 +91,7 @@ def check_output(
         st = None  # new, or a dangling symlink (its target gets created); the folder is checked below
     except OSError as exc:
         raise fail(exc.strerror or str(exc)) from None
-    if st is not None and _is_stdout(st):  # /dev/stdout, /dev/fd/1, the file stdout goes to
+    if st is not None and given.is_symlink() and _is_stdout(st):  # /dev/stdout, /dev/fd/1
         if folder:
             raise fail("standard output cannot take a folder of files")
         return OutputTarget(text, None, True, label)
