@@ -50,7 +50,7 @@ def test_periodic_trace_round_trip(tmp_path):
         ("# clock_hz=16000000\n0 1 1\n" + "9" * 30 + " 0 0\n", ":3: expected 't_ns ring dot'"),
         ("# clock_hz=16000000\n9223372036854775808 1 1\n", ":2: expected levels 0 or 1 and t_ns"),
         ("# clock_hz=16000000\n100 1 1\n50 0 0\n", ":3: expected edge times not to decrease"),
-        ("0 1 1\n", ":1: expected a '# clock_hz=...' header"),
+        ("0 1 1\n", "trace: expected a '# clock_hz=...' header"),
         ("# clock_hz=-3\n0 1 1\n", ":1: expected clock_hz= a positive number"),
         ("# x=1\n# clock_hz=inf\n0 1 1\n", ":2: expected clock_hz= a positive number"),
         ("# clock_hz=16000000 period_s=nan\n0 1 1\n", ":1: expected period_s= a positive"),

@@ -5,6 +5,7 @@ strict UTF-8, line length cap) and refuses, naming the line:
 
 * ``NaN``, ``Infinity`` and ``-Infinity`` (not JSON; the contracts write ``null`` for "no value");
 * numbers that overflow a float (``1e999``) and integers longer than :data:`MAX_INT_DIGITS` digits;
+* a key repeated within one object (JSON leaves that undefined; Python would keep the last);
 * nesting deeper than :data:`MAX_DEPTH` arrays/objects (checked before parsing, so the parser never
   recurses deeply).
 
@@ -37,6 +38,15 @@ class _Refused(ValueError):
 
 def _parse_constant(name: str) -> Any:
     raise _Refused(f"expected a finite number or null, got {name}")
+
+
+def _object(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for key, val in pairs:
+        if key in out:
+            raise _Refused(f"expected each key once in an object ({key!r} repeats)")
+        out[key] = val
+    return out
 
 
 def _parse_int(text: str) -> int:
@@ -77,6 +87,7 @@ def parse_json_line(text: str, source: str, lineno: int) -> Any:
     try:
         return json.loads(
             text,
+            object_pairs_hook=_object,
             parse_constant=_parse_constant,
             parse_int=_parse_int,
             parse_float=_parse_float,

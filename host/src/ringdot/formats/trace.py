@@ -101,7 +101,7 @@ def read_trace(path: str | os.PathLike) -> EdgeTrace:
         else:
             rows.append((t_ns, r, d))
     if "clock_hz" not in header:
-        raise FormatError(src, 1, "expected a '# clock_hz=...' header line")
+        raise FormatError(src, None, "expected a '# clock_hz=...' header line")
     clock = _header_number(src, header, header_line, "clock_hz")
     period = None
     if "period_s" in header:
