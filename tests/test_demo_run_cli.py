@@ -86,6 +86,7 @@ def test_run_on_a_rendered_video_is_close_to_the_truth(rendered, capsys):
     assert s["method"] == "rbl+filter"
     assert s["poses"] > 0.6 * frames
     assert s["mean_error_m"] <= 0.05 and s["max_error_m"] <= 0.15
+    assert s["wrong_ids"] == 0  # the truth file lists the beacon views: the wrong-ID check ran
     poses = [json.loads(x) for x in (tmp / "poses.jsonl").read_text().splitlines()]
     truth = [json.loads(x) for x in (tmp / "truth.jsonl").read_text().splitlines()]
     assert [p["frame"] for p in poses] == [t["frame"] for t in truth]

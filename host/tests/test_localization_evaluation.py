@@ -100,3 +100,33 @@ def test_a_track_far_from_every_light_with_an_id_is_a_wrong_id_and_hidden_beacon
     tr.views[0].occluded = True
     out = identification([res], [tr], [5])
     assert out["wrong_ids"] == 1 and out["in_view_ids"] == [] and out["identified_ids"] == []
+
+
+def test_ground_truth_files_with_beacon_views_feed_the_identification_check(tmp_path):
+    import json
+
+    from ringdot.errors import FormatError
+    from ringdot.formats.truth import read_truth, truth_views
+
+    view = {"id": 5, "u": 100.0, "v": 100.0, "kind": "beacon", "in_image": True}
+    lines = [
+        {
+            "frame": 0,
+            "t": 0.0,
+            "x": 0,
+            "y": 0,
+            "heading": 0,
+            "beacons": [{**view, "occluded": False}],
+        },
+        {"frame": 1, "t": 0.5, "x": 0, "y": 0, "heading": 0},  # no views listed
+    ]
+    f = tmp_path / "truth.jsonl"
+    f.write_text("".join(json.dumps(x) + "\n" for x in lines))
+    views = truth_views(read_truth(f))
+    assert list(views) == [0] and views[0].views[0].kind == "beacon"
+    res, _ = _frame([_rec(1, 101, 100, 5)], [])
+    out = identification([res], [views[0]], [5])
+    assert out["identified_ids"] == [5] and out["wrong_ids"] == 0
+    f.write_text(json.dumps({**lines[0], "beacons": [{**view, "occluded": "no"}]}) + "\n")
+    with pytest.raises(FormatError, match=r"truth.jsonl:1: beacons\[0\]: occluded"):
+        read_truth(f)

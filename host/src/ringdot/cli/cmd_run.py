@@ -61,11 +61,13 @@ def register(reg: Any) -> None:
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
 
 
-def _read_truth(path: str) -> dict[int, tuple[float, float, float]]:
-    from ringdot.formats.truth import read_truth
+def _read_truth(path: str) -> tuple[dict[int, tuple[float, float, float]], dict[int, Any] | None]:
+    """The truth poses and, when the file lists them, the beacon views (for the wrong-ID check)."""
+    from ringdot.formats.truth import read_truth, truth_views
     from ringdot.localization import truth_table
 
-    return truth_table(read_truth(path))
+    records = read_truth(path)
+    return truth_table(records), truth_views(records) or None
 
 
 def _config(args: argparse.Namespace) -> Any:
@@ -114,7 +116,7 @@ def run(args: argparse.Namespace) -> int:
     config = _config(args)
     site = read_site(args.site)
     camera = load_camera(args.camera_model)
-    truth = _read_truth(args.truth) if args.truth else None
+    truth, truth_frames = _read_truth(args.truth) if args.truth else (None, None)
     source = open_source(video=args.video, camera=args.camera, fps=args.fps or camera.fps)
     if source.fps is None:
         source.fps = camera.fps
@@ -137,6 +139,7 @@ def run(args: argparse.Namespace) -> int:
         config,
         sinks=sinks,
         truth=truth,
+        truth_frames=truth_frames,
         max_frames=args.max_frames,
         keep_on_interrupt=True,
         name=args.video if args.video is not None else f"camera {args.camera}",
@@ -157,6 +160,8 @@ def run(args: argparse.Namespace) -> int:
             f"2D error mean {100 * err['mean_error_m']:.1f} cm, "
             f"p90 {100 * err['p90_error_m']:.1f} cm, "
             f"max {100 * err['max_error_m']:.1f} cm; "
-            f"heading error mean {err['heading_error_deg']:.2f} deg\n"
+            f"heading error mean {err['heading_error_deg']:.2f} deg"
+            + ("" if summary.wrong_ids is None else f"; wrong IDs {summary.wrong_ids}")
+            + "\n"
         )
     return 0
