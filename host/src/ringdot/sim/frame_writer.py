@@ -10,6 +10,7 @@ import shutil
 import sys
 import tempfile
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import cv2
 import numpy as np
@@ -18,7 +19,9 @@ from ringdot.errors import RingdotError
 from ringdot.fileio import commit, temp_beside
 from ringdot.formats.truth import TruthWriter
 from ringdot.progress import bar
-from ringdot.sim.render import Renderer
+
+if TYPE_CHECKING:  # the renderer calls render_to (Renderer.render_to): no import at run time
+    from ringdot.sim.render import Renderer
 
 VIDEO_SUFFIXES = (".mkv",)
 
