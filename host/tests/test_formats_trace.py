@@ -62,3 +62,26 @@ def test_malformed_traces(tmp_path, body, match):
     path.write_text(body)
     with pytest.raises(FormatError, match=match):
         read_trace(path)
+
+
+def test_trace_tail_reads_a_growing_part_file_line_by_line(tmp_path):
+    from ringdot.formats.trace import TraceTail
+
+    final = tmp_path / "b.trace"
+    part = tmp_path / "b.trace.part"
+    tail = TraceTail(final)
+    tail.poll()  # nothing written yet
+    assert tail.last_ns is None
+    part.write_bytes(b"# clock_hz=16000000 id=3\n0 1 1\n2500")
+    tail.poll()
+    assert tail.header == {"clock_hz": "16000000", "id": "3"} and tail.last_ns == 0
+    with open(part, "ab") as fh:
+        fh.write(b"0 0 1\n")
+    tail.poll()  # the partial line completed
+    t, levels = tail.arrays()
+    assert t.tolist() == [0, 25000] and levels.tolist() == [[1, 1], [0, 1]]
+    part.rename(final)
+    with open(final, "ab") as fh:
+        fh.write(b"30000 1 x\n")
+    with pytest.raises(FormatError, match=r"b.trace:4: expected 't_ns ring dot'"):
+        tail.poll()

@@ -10,6 +10,8 @@ Reader rules:
 * at least one edge; ticks are recovered exactly as ``rint(t_ns * clock_hz / 1e9)`` and must be
   strictly increasing;
 * text rules of :mod:`ringdot.formats._text`; the file is streamed (traces can be long).
+
+:class:`TraceTail` reads a trace while a simulator is still writing it, with the same line rules.
 """
 
 from __future__ import annotations
@@ -67,6 +69,29 @@ def _header_number(src: str, header: dict[str, str], lines: dict[str, int], key:
     return val
 
 
+def _header_tokens(line: str) -> list[tuple[str, str]]:
+    """``key=value`` tokens of a ``#`` line."""
+    out = []
+    for tok in line[1:].split():
+        key, sep, val = tok.partition("=")
+        if sep:
+            out.append((key, val))
+    return out
+
+
+def _edge(src: str, lineno: int, line: str) -> tuple[int, int, int]:
+    """(t_ns, ring, dot) of an edge line."""
+    parts = line.split()
+    if len(parts) != 3 or not all(p.isdigit() and len(p) <= 19 for p in parts):
+        raise FormatError(src, lineno, f"{_EDGE}, got {show(line)}")
+    t_ns, r, d = (int(p) for p in parts)
+    if r > 1 or d > 1 or t_ns > T_NS_MAX:
+        raise FormatError(
+            src, lineno, f"expected levels 0 or 1 and t_ns below 2^63, got {show(line)}"
+        )
+    return t_ns, r, d
+
+
 def read_trace(path: str | os.PathLike) -> EdgeTrace:
     """Read an edge-trace file (rules in the module doc)."""
     src = str(path)
@@ -78,20 +103,11 @@ def read_trace(path: str | os.PathLike) -> EdgeTrace:
         if not line:
             continue
         if line.startswith("#"):
-            for tok in line[1:].split():
-                key, sep, val = tok.partition("=")
-                if sep:
-                    header[key] = val
-                    header_line[key] = lineno
+            for key, val in _header_tokens(line):
+                header[key] = val
+                header_line[key] = lineno
             continue
-        parts = line.split()
-        if len(parts) != 3 or not all(p.isdigit() and len(p) <= 19 for p in parts):
-            raise FormatError(src, lineno, f"{_EDGE}, got {show(line)}")
-        t_ns, r, d = (int(p) for p in parts)
-        if r > 1 or d > 1 or t_ns > T_NS_MAX:
-            raise FormatError(
-                src, lineno, f"expected levels 0 or 1 and t_ns below 2^63, got {show(line)}"
-            )
+        t_ns, r, d = _edge(src, lineno, line)
         if rows and t_ns < rows[-1][0]:
             raise FormatError(
                 src, lineno, f"expected edge times not to decrease ({t_ns} < {rows[-1][0]})"
@@ -117,3 +133,59 @@ def read_trace(path: str | os.PathLike) -> EdgeTrace:
         return EdgeTrace(ticks / clock, levels, period, header)
     except RingdotError as exc:
         raise FormatError(src, None, f"expected a consistent trace ({exc})") from None
+
+
+class TraceTail:
+    """Incremental reader of an edge trace a simulator is still writing (``FILE.part`` until the
+    simulator renames it to ``FILE`` on exit): each :meth:`poll` takes the complete lines appended
+    since the last one, with the rules of :func:`read_trace` line by line."""
+
+    def __init__(self, path: str | os.PathLike) -> None:
+        self.path = str(path)
+        self.header: dict[str, str] = {}
+        self._t: list[int] = []
+        self._lv: list[tuple[int, int]] = []
+        self._pending = b""
+        self._pos = 0
+        self._lineno = 0
+
+    def poll(self) -> None:
+        """Take whatever complete lines were appended since the last poll."""
+        path = self.path
+        if not os.path.exists(path) and os.path.exists(path + ".part"):
+            path = path + ".part"
+        try:
+            with open(path, "rb") as fh:
+                fh.seek(self._pos)
+                chunk = fh.read()
+                self._pos = fh.tell()
+        except FileNotFoundError:
+            return
+        *lines, self._pending = (self._pending + chunk).split(b"\n")
+        for raw in lines:
+            self._lineno += 1
+            if b"\x00" in raw:
+                raise FormatError(path, self._lineno, "expected text, found a NUL byte")
+            try:
+                line = raw.decode("utf-8").strip()
+            except UnicodeDecodeError:
+                raise FormatError(path, self._lineno, "expected UTF-8 text") from None
+            if not line:
+                continue
+            if line.startswith("#"):
+                self.header.update(_header_tokens(line))
+                continue
+            t_ns, r, d = _edge(path, self._lineno, line)
+            if self._t and t_ns < self._t[-1]:
+                raise FormatError(path, self._lineno, "expected edge times not to decrease")
+            self._t.append(t_ns)
+            self._lv.append((r, d))
+
+    @property
+    def last_ns(self) -> int | None:
+        return self._t[-1] if self._t else None
+
+    def arrays(self) -> tuple[np.ndarray, np.ndarray]:
+        """Edge times (ns) and levels (K, 2) [ring, dot] read so far."""
+        t = np.asarray(self._t, dtype=np.int64)
+        return t, np.asarray(self._lv, dtype=np.uint8).reshape(-1, 2)

@@ -12,7 +12,6 @@ over Modbus (:func:`config_camera`), sampled at a camera rate of its own (e.g. 2
 from __future__ import annotations
 
 import math
-import os
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -23,6 +22,7 @@ import numpy as np
 from ringdot import sampling
 from ringdot.device.spb_sources import SampleSource
 from ringdot.errors import DeviceError, RingdotError
+from ringdot.formats.trace import TraceTail
 from ringdot.protocol.program import encode
 from ringdot.protocol.registry import get_coding
 from ringdot.protocol.timing import Timing
@@ -76,61 +76,6 @@ class CameraSettings:
         if not s.fps > 0 or not s.exposure_s > 0:
             raise RingdotError("--sim-camera: fps and exposure must be positive")
         return s, trace
-
-
-class TraceTail:
-    """Incremental reader of an edge trace file a simulator is still writing (DESIGN.md)."""
-
-    def __init__(self, path: str) -> None:
-        self.path = path
-        self.header: dict[str, str] = {}
-        self._t: list[int] = []
-        self._lv: list[int] = []
-        self._buf = ""
-        self._pos = 0
-
-    def poll(self) -> None:
-        """Take whatever complete lines were appended since the last poll."""
-        path = self.path
-        if not os.path.exists(path) and os.path.exists(path + ".part"):
-            path = path + ".part"  # beacon-sim writes FILE.part while running, renames it on exit
-        try:
-            with open(path, encoding="ascii", errors="replace") as fh:
-                fh.seek(self._pos)
-                chunk = fh.read()
-                self._pos = fh.tell()
-        except FileNotFoundError:
-            return
-        if not chunk:
-            return
-        data = self._buf + chunk
-        lines = data.split("\n")
-        self._buf = lines.pop()  # a partial last line waits for the next poll
-        for line in lines:
-            line = line.strip()
-            if not line:
-                continue
-            if line.startswith("#"):
-                for item in line[1:].split():
-                    k, sep, v = item.partition("=")
-                    if sep:
-                        self.header[k] = v
-                continue
-            parts = line.split()
-            if len(parts) < 3:
-                continue
-            self._t.append(int(parts[0]))
-            self._lv.append(int(parts[1]) | (int(parts[2]) << 1))
-
-    @property
-    def last_ns(self) -> int | None:
-        return self._t[-1] if self._t else None
-
-    def arrays(self) -> tuple[np.ndarray, np.ndarray]:
-        """Edge times (ns) and levels (K, 2) [ring, dot] read so far."""
-        t = np.asarray(self._t, dtype=np.int64)
-        lv = np.asarray(self._lv, dtype=np.int64)
-        return t, np.column_stack((lv & 1, (lv >> 1) & 1)).astype(np.uint8)
 
 
 def edges_to_trace(t_ns: np.ndarray, levels: np.ndarray, first_s: float, last_s: float) -> Any:
