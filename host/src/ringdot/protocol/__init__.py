@@ -9,9 +9,10 @@ Typical use::
     dets = decode_samples("rupsook", 9, samples)         # [Detection(id=37, sample=...), ...]
     get_coding("tupsook").always_visible                 # a coding's traits, by name
 
-Layers (no module imports one above it; a test walks the package for cycles): packet, timing,
-detection, coding → the coding modules (rupsook, tupsook, upsook, ufsook, lookup, service) →
-registry → program, decoder, edges → trace.
+Layers (no module imports one above it; host/tests/test_import_cycles.py walks the package):
+packet, timing, detection, coding (and the pure SPB math of ringdot.analysis.spb) → the coding
+modules (rupsook, tupsook, upsook, ufsook, lookup, service) → registry → program, decoder, edges →
+trace.
 """
 
 from ringdot.protocol.coding import Coding
