@@ -22,6 +22,8 @@ import sys
 from collections.abc import Callable
 from pathlib import Path
 
+import cv2
+import numpy as np
 import pytest
 from ringdot.camera import equidistant
 from ringdot.errors import FormatError
@@ -173,6 +175,17 @@ CASES: dict[str, dict[str, object]] = {
         "t_not_increasing": b"t,x,y,z,heading\n1,0,0,0,0\n1,0,0,0,0\n",
         "long_line": b"t,x,y,z,heading\n" + b"0" * 10_000 + b"\n",
     },
+    "frame_times": {
+        "non_utf8": b"index,t\n0,0.0\n1,\xff\n",
+        "nul": DEV_ZERO,
+        "nan": b"0,0.0\n1,nan\n",
+        "inf": b"0,inf\n",
+        "huge_int": f"{BIG_INT},0.5\n".encode(),
+        "word": b"0,zero\n",
+        "one_column": b"0\n",
+        "duplicate_index": b"0,0.0\n0,0.1\n",
+        "long_line": b"0," + b"1" * 5000 + b"\n",
+    },
 }
 
 SITE = {"beacons": [{"id": i + 1, "position": [float(i), float(i % 2), 3.0]} for i in range(4)]}
@@ -224,6 +237,8 @@ def _argv(fmt: str, bad: Path, good: dict[str, Path], work: Path) -> tuple[list[
         "trace": lambda: (render + ["--trajectory", str(good["trajectory"]),
                                     "--traces", str(bad.parent)], video),
         "trajectory": lambda: (render + ["--trajectory", str(bad), "--steady"], video),
+        "frame_times": lambda: (["decode", "--video", str(bad.parent), "--site",
+                                 str(good["site"]), "--out", str(out)], out),
     }  # fmt: skip
     return commands[fmt]()
 
@@ -231,7 +246,9 @@ def _argv(fmt: str, bad: Path, good: dict[str, Path], work: Path) -> tuple[list[
 def _bad_file(fmt: str, content: object, work: Path) -> Path:
     folder = work / "in"
     folder.mkdir()
-    path = folder / ("bad.trace" if fmt == "trace" else f"bad.{fmt}")
+    path = folder / {"trace": "bad.trace", "frame_times": "timestamps.txt"}.get(fmt, f"bad.{fmt}")
+    if fmt == "frame_times":  # the times belong to a folder of images
+        cv2.imwrite(str(folder / "frame_000000.png"), np.zeros((8, 8), np.uint8))
     if content is DEV_ZERO:
         path.symlink_to("/dev/zero")
     else:
@@ -342,7 +359,8 @@ def test_poses_reader_refuses_bad_input(tmp_path, case):
 
 def test_the_cases_cover_every_reader():
     assert set(CASES) == {
-        "site", "camera", "bearings", "detections", "truth", "samples", "trace", "trajectory"
+        "site", "camera", "bearings", "detections", "truth", "samples", "trace", "trajectory",
+        "frame_times",
     }  # fmt: skip
     for fmt, cases in CASES.items():
         assert {"non_utf8", "nul"} <= set(cases), fmt

@@ -11,6 +11,7 @@ and its writer — the only place each format is parsed.
 - ``poses``: poses JSONL — ``read_poses`` / ``write_poses``
 - ``truth``: ground-truth JSONL — ``read_truth`` / ``TruthWriter``
 - ``trajectory``: trajectory CSV — ``read_trajectory`` / ``write_trajectory``
+- ``frame_times``: an image folder's ``timestamps.txt`` / ``frames.csv`` — ``read_frame_times``
 - ``jsonl``: JSON lines in general — ``iter_jsonl`` / ``JsonlWriter``, ``write_jsonl``
 
 Shared, hardened building blocks: :mod:`._text` (size and line caps, NUL bytes, strict UTF-8),

@@ -17,7 +17,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from ringdot.errors import FormatError, RingdotError
+from ringdot.errors import RingdotError
+from ringdot.formats.frame_times import read_frame_times
 
 IMAGE_SUFFIXES = (".png", ".pgm", ".tif", ".tiff", ".bmp", ".jpg", ".jpeg")
 
@@ -189,7 +190,7 @@ class ImageFolderSource(FrameSource):
         for name in ("timestamps.txt", "frames.csv"):
             p = self.folder / name
             if p.exists():
-                self.times = _read_times(p)
+                self.times = read_frame_times(p)
                 break
         super().__init__()
 
@@ -205,25 +206,6 @@ class ImageFolderSource(FrameSource):
                 t = float(index)
             img = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
             yield index, t, _gray(img, str(path))
-
-
-def _read_times(path: Path) -> dict[int, float]:
-    out: dict[int, float] = {}
-    for n, line in enumerate(path.read_text().splitlines(), 1):
-        s = line.strip()
-        if (
-            not s
-            or s.startswith("#")
-            or s.lower().startswith("frame")
-            or s.lower().startswith("index")
-        ):
-            continue
-        parts = re.split(r"[,\s]+", s)
-        try:
-            out[int(parts[0])] = float(parts[1])
-        except (ValueError, IndexError):
-            raise FormatError(str(path), n, "expected 'index,t' (frame number, seconds)") from None
-    return out
 
 
 class IteratorSource(FrameSource):
