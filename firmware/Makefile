@@ -1,5 +1,6 @@
 # ringdot firmware build. Each part keeps its rules in its own fragment:
 #   core/core.mk        portable core sources (CORE_SRCS) and generated headers
+#   harness/harness.mk  what both simulators share (trace writer, pty, EEPROM file, options)
 #   port/host/host.mk   native build -> build/host/beacon-sim
 #   port/avr/avr.mk     ATmega328P build -> build/avr/beacon.elf, beacon.hex (size + stack report)
 #   sim/sim.mk          simavr harness -> build/sim/beacon-avrsim
@@ -17,7 +18,7 @@ test:
 fuzz:
 fuzz-smoke:
 
--include $(wildcard $(FW)/core/*.mk $(FW)/port/host/*.mk $(FW)/port/avr/*.mk $(FW)/sim/*.mk $(FW)/tests/*.mk)
+-include $(wildcard $(FW)/core/*.mk $(FW)/harness/*.mk $(FW)/port/host/*.mk $(FW)/port/avr/*.mk $(FW)/sim/*.mk $(FW)/tests/*.mk)
 
 clean:
 	rm -rf $(BUILD)

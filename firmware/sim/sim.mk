@@ -1,15 +1,19 @@
-# simavr harness that runs the real AVR ELF -> $(BUILD)/sim/beacon-avrsim
+# simavr harness that runs the real AVR ELF -> $(BUILD)/sim/beacon-avrsim (files: avrsim.h)
 SIM_DIR    := $(FW)/sim
 SIM_OUT    := $(BUILD)/sim
-SIM_CFLAGS := -std=gnu99 -O2 -g -Wall -Wextra $(shell pkg-config --cflags simavr) \
-              -I$(FW)/port/gen -I$(FW)/port/avr -I$(FW)/core -DBEACON_DEFAULT_ELF='"$(BUILD)/avr/beacon.elf"'
+SIM_SRCS   := $(SIM_DIR)/avrsim_main.c $(SIM_DIR)/avrsim_pins.c $(SIM_DIR)/avrsim_hooks.c \
+              $(SIM_DIR)/avrsim_uart.c $(SIM_DIR)/avrsim_eeprom.c $(SIM_DIR)/avrsim_hex.c \
+              $(HARNESS_SRCS)
+SIM_CFLAGS := -std=gnu99 -O2 -g -Wall -Wextra -Werror $(shell pkg-config --cflags simavr) \
+              -I$(SIM_DIR) -I$(HARNESS_DIR) -I$(FW)/port/gen -I$(FW)/port/avr -I$(FW)/core \
+              -DBEACON_DEFAULT_ELF='"$(BUILD)/avr/beacon.elf"'
 SIM_LIBS   := $(shell pkg-config --libs simavr) -lelf
 
 all: $(SIM_OUT)/beacon-avrsim
 
-$(SIM_OUT)/beacon-avrsim: $(SIM_DIR)/beacon_avrsim.c $(FW)/port/gen/board.h
+$(SIM_OUT)/beacon-avrsim: $(SIM_SRCS) $(wildcard $(SIM_DIR)/*.h) $(HARNESS_HDRS) $(FW)/port/gen/board.h
 	@mkdir -p $(dir $@)
-	$(CC) $(SIM_CFLAGS) -o $@ $< $(SIM_LIBS)
+	$(CC) $(SIM_CFLAGS) -o $@ $(SIM_SRCS) $(SIM_LIBS)
 
 # optiboot for the simulated flashing path, built from the source Debian's arduino-core-avr
 # installs. Debian's prebuilt optiboot_atmega328.hex is 532 bytes (avr-gcc 5.4): its last 20 bytes

@@ -61,6 +61,7 @@ void rd_avr_sim_note_config(rd_app *app) {
     put_kv("hf_half_period", c->hf_half_period);
     put_kv("fps_nominal_centi", c->fps_nominal);
     put_kv("address", c->modbus_address);
+    put_kv("program_error", app->program_error);
     put('\n');
     last_sum = fingerprint(app);
     noted = 1;

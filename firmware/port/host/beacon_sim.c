@@ -24,25 +24,20 @@
 #include "host_bus.h"
 #include "program.h"
 #include "registers.h"
+#include "sim_options.h"
 
-#define EXIT_USAGE 2
+#define PROG "beacon-sim"
+#define EXIT_USAGE RH_EXIT_USAGE
 #define EXIT_POWERCUT 3
 #define POLL_US 100u
 #define MAX_SETS 32
 
-static const char USAGE[] =
+static const char USAGE[] = /* printf format: %s is RH_OPTIONS_HELP */
     "usage: beacon-sim [options]\n"
     "Runs the ringdot beacon firmware core natively: LED edges to a trace file, Modbus RTU on a\n"
     "pseudo-terminal, EEPROM in a file.\n"
     "\n"
-    "  --uart-pty             create a pty for the RS-485 bus; the first stdout line is\n"
-    "                         'pty: /dev/pts/N'. The virtual clock then follows the wall clock.\n"
-    "  --trace FILE           write the LED edge trace (DESIGN.md format: '# key=value' header,\n"
-    "                         then 't_ns ring dot' lines). Written to FILE.part, renamed on exit.\n"
-    "  --eeprom FILE          file-backed EEPROM (1024 bytes, created 0xFF-filled if missing)\n"
-    "  --duration S           run S virtual seconds, then exit 0 (without a pty: as fast as "
-    "possible)\n"
-    "  --realtime             pace the virtual clock to the wall clock (implied by --uart-pty)\n"
+    "%s"
     "  --count N              N beacons on one bus (1..247). Beacon k (1..N) uses FILE.k for\n"
     "                         --eeprom and --trace unless the name contains {n} (k) or, for the\n"
     "                         trace, {address} (its Modbus address at start). Beacons 2..N with "
@@ -90,42 +85,19 @@ static void on_signal(int sig) {
 }
 
 static void on_eeprom_write(hb_beacon *b, uint16_t addr) {
-    (void)b;
     (void)addr;
     g_writes++;
     if (g_powercut_after && g_writes == g_powercut_after) {
+        /* the trace is the observer's, not the beacon's: keep it */
         for (int i = 0; i < g_count; i++)
-            hb_close(&g_beacons[i]); /* the trace is the observer's, not the beacon's: keep it */
+            hb_close(&g_beacons[i], b->now);
         fflush(stdout);
         _exit(EXIT_POWERCUT);
     }
 }
 
 static void usage_error(const char *msg, const char *arg) {
-    fprintf(stderr, "beacon-sim: %s%s%s (see --help)\n", msg, arg ? ": " : "", arg ? arg : "");
-    exit(EXIT_USAGE);
-}
-
-static int parse_u64(const char *s, uint64_t *out) {
-    char *end;
-    errno = 0;
-    if (!*s || *s == '-')
-        return 0;
-    unsigned long long v = strtoull(s, &end, 0);
-    if (errno || *end)
-        return 0;
-    *out = v;
-    return 1;
-}
-
-static int parse_double(const char *s, double *out) {
-    char *end;
-    errno = 0;
-    double v = strtod(s, &end);
-    if (errno || !*s || *end || !isfinite(v))
-        return 0;
-    *out = v;
-    return 1;
+    rh_usage_error(PROG, msg, arg);
 }
 
 static int name_index(const char *const *names, int n, const char *s, uint64_t *out) {
@@ -134,7 +106,7 @@ static int name_index(const char *const *names, int n, const char *s, uint64_t *
             *out = (uint64_t)i;
             return 1;
         }
-    return parse_u64(s, out);
+    return rh_parse_u64(s, out);
 }
 
 /* Applies one --set KEY=VALUE to *c; exits with status 2 on a bad key or value. */
@@ -160,10 +132,10 @@ static void apply_set(rd_config *c, const char *kv, uint32_t tick_hz) {
     int ok;
     if (!strcmp(key, "beacon_id") || !strcmp(key, "id")) {
         reg = RD_HR_BEACON_ID;
-        ok = parse_u64(val, &v) && v <= 0xFFFF;
+        ok = rh_parse_u64(val, &v) && v <= 0xFFFF;
     } else if (!strcmp(key, "id_bits") || !strcmp(key, "bits")) {
         reg = RD_HR_ID_BITS;
-        ok = parse_u64(val, &v);
+        ok = rh_parse_u64(val, &v);
     } else if (!strcmp(key, "coding")) {
         reg = RD_HR_CODING;
         ok = name_index(codings, 8, val, &v);
@@ -175,30 +147,30 @@ static void apply_set(rd_config *c, const char *kv, uint32_t tick_hz) {
         ok = name_index(keys, 3, val, &v);
     } else if (!strcmp(key, "symbol_period") || !strcmp(key, "symbol_period_q16")) {
         reg = RD_HR_SYMBOL_PERIOD;
-        ok = parse_u64(val, &v);
+        ok = rh_parse_u64(val, &v);
     } else if (!strcmp(key, "symbol_period_s")) {
         reg = RD_HR_SYMBOL_PERIOD;
-        ok = parse_double(val, &d) && d > 0 && d < 60;
+        ok = rh_parse_double(val, &d) && d > 0 && d < 60;
         v = ok ? (uint64_t)llround(d * (double)tick_hz * 65536.0) : 0;
     } else if (!strcmp(key, "carrier_n")) {
         reg = RD_HR_CARRIER_N;
-        ok = parse_u64(val, &v);
+        ok = rh_parse_u64(val, &v);
     } else if (!strcmp(key, "hf_half_period")) {
         reg = RD_HR_HF_HALF_PERIOD;
-        ok = parse_u64(val, &v);
+        ok = rh_parse_u64(val, &v);
     } else if (!strcmp(key, "fps_nominal") || !strcmp(key, "fps")) {
         reg = RD_HR_FPS_NOMINAL;
-        ok = parse_double(val, &d) && d > 0 && d < 655.36;
+        ok = rh_parse_double(val, &d) && d > 0 && d < 655.36;
         v = ok ? (uint64_t)llround(d * 100.0) : 0;
     } else if (!strcmp(key, "osccal")) {
         reg = RD_HR_OSCCAL;
-        ok = parse_u64(val, &v);
+        ok = rh_parse_u64(val, &v);
     } else if (!strcmp(key, "modbus_address") || !strcmp(key, "address")) {
         reg = RD_HR_MODBUS_ADDRESS;
-        ok = parse_u64(val, &v);
+        ok = rh_parse_u64(val, &v);
     } else if (!strcmp(key, "baud")) {
         reg = RD_HR_BAUD;
-        ok = parse_u64(val, &v);
+        ok = rh_parse_u64(val, &v);
         if (ok && v >= 9600) /* given in Bd; the register counts 100 Bd */
             v /= 100;
     } else if (!strcmp(key, "parity")) {
@@ -307,7 +279,7 @@ static script_frame *read_script(const char *path, uint32_t tick_hz, int *count)
         if (!tok)
             continue;
         double t;
-        if (!parse_double(tok, &t) || t < 0) {
+        if (!rh_parse_double(tok, &t) || t < 0) {
             fprintf(stderr, "beacon-sim: %s:%u: expected a time in seconds, got '%s'\n", path,
                     lineno, tok);
             exit(EXIT_USAGE);
@@ -401,52 +373,44 @@ static void run_events(sim *s, uint64_t until) {
 }
 
 int main(int argc, char **argv) {
-    const char *trace = NULL, *eeprom = NULL, *script = NULL;
+    const char *script = NULL;
     const char *sets[MAX_SETS];
-    int nsets = 0, want_pty = 0, realtime = 0, count = 1;
-    double duration = -1;
+    int nsets = 0, count = 1;
+    rh_options o;
+    rh_options_init(&o);
     uint32_t tick_hz = RD_REG_CLOCK_HZ;
     for (int i = 1; i < argc; i++) {
-        const char *a = argv[i];
-        const char *next = i + 1 < argc ? argv[i + 1] : NULL;
+        const char *a = argv[i], *val;
         uint64_t v;
         if (!strcmp(a, "--help") || !strcmp(a, "-h")) {
-            fputs(USAGE, stdout);
+            printf(USAGE, RH_OPTIONS_HELP);
             return 0;
-        } else if (!strcmp(a, "--uart-pty"))
-            want_pty = 1;
-        else if (!strcmp(a, "--realtime"))
-            realtime = 1;
-        else if (!strcmp(a, "--trace") && next)
-            trace = argv[++i];
-        else if (!strcmp(a, "--bus-script") && next)
-            script = argv[++i];
-        else if (!strcmp(a, "--eeprom") && next)
-            eeprom = argv[++i];
-        else if (!strcmp(a, "--duration") && next) {
-            if (!parse_double(argv[++i], &duration) || duration < 0 || duration > 1e6)
-                usage_error("--duration expects seconds >= 0", argv[i]);
-        } else if (!strcmp(a, "--count") && next) {
-            if (!parse_u64(argv[++i], &v) || v < 1 || v > 247)
-                usage_error("--count expects 1..247", argv[i]);
+        } else if (rh_options_take(&o, PROG, argc, argv, &i))
+            continue;
+        else if (rh_option_value(PROG, "bus-script", argc, argv, &i, &val))
+            script = val;
+        else if (rh_option_value(PROG, "count", argc, argv, &i, &val)) {
+            if (!rh_parse_u64(val, &v) || v < 1 || v > 247)
+                usage_error("--count expects 1..247", val);
             count = (int)v;
-        } else if (!strcmp(a, "--powercut-after-writes") && next) {
-            if (!parse_u64(argv[++i], &v) || v < 1)
-                usage_error("--powercut-after-writes expects a positive count", argv[i]);
+        } else if (rh_option_value(PROG, "powercut-after-writes", argc, argv, &i, &val)) {
+            if (!rh_parse_u64(val, &v) || v < 1)
+                usage_error("--powercut-after-writes expects a positive count", val);
             g_powercut_after = (unsigned long)v;
-        } else if (!strcmp(a, "--clock-hz") && next) {
-            if (!parse_u64(argv[++i], &v) || v < 1000000 || v > 100000000 || v % 1000000)
-                usage_error("--clock-hz expects a whole number of MHz, 1..100 MHz", argv[i]);
+        } else if (rh_option_value(PROG, "clock-hz", argc, argv, &i, &val)) {
+            if (!rh_parse_u64(val, &v) || v < 1000000 || v > 100000000 || v % 1000000)
+                usage_error("--clock-hz expects a whole number of MHz, 1..100 MHz", val);
             tick_hz = (uint32_t)v;
-        } else if (!strcmp(a, "--set") && next) {
+        } else if (rh_option_value(PROG, "set", argc, argv, &i, &val)) {
             if (nsets == MAX_SETS)
                 usage_error("too many --set options", NULL);
-            sets[nsets++] = argv[++i];
+            sets[nsets++] = val;
         } else
-            usage_error(next || a[0] != '-' ? "unknown argument" : "option needs a value", a);
+            usage_error("unknown argument", a);
     }
-    if (want_pty)
-        realtime = 1;
+    const char *trace = o.trace, *eeprom = o.eeprom;
+    int want_pty = o.uart_pty, realtime = o.realtime;
+    double duration = o.duration;
     if (duration < 0 && !realtime)
         usage_error("give --duration S (or --uart-pty / --realtime to run until SIGTERM)", NULL);
 
@@ -512,10 +476,8 @@ int main(int argc, char **argv) {
     sigaction(SIGINT, &sa, NULL);
     signal(SIGPIPE, SIG_IGN);
 
-    if (want_pty) {
-        printf("pty: %s\n", bus->slave_name);
-        fflush(stdout);
-    }
+    if (want_pty)
+        rh_pty_announce(&bus->pty);
 
     sim s = {b, count, bus, 0, 0, (uint64_t)tick_hz / 1000000u * POLL_US, NULL, 0, 0};
     if (script)
@@ -539,8 +501,8 @@ int main(int argc, char **argv) {
         if (s.now >= end)
             break;
         /* wait for the host (or 1 ms), then put what it wrote on the wire at the present tick */
-        if (bus->master_fd >= 0) {
-            struct pollfd pfd = {bus->master_fd, POLLIN, 0};
+        if (bus->pty.master_fd >= 0) {
+            struct pollfd pfd = {bus->pty.master_fd, POLLIN, 0};
             int r = poll(&pfd, 1, 1);
             if (r > 0 && (pfd.revents & POLLIN)) {
                 uint64_t at = (uint64_t)((double)(wall_ns() - wall0) * (double)tick_hz / 1e9);
@@ -552,7 +514,7 @@ int main(int argc, char **argv) {
             sleep_ns(1000000);
     }
     for (int i = 0; i < count; i++)
-        hb_close(&b[i]);
+        hb_close(&b[i], s.now);
     hb_bus_close(bus);
     free(s.script);
     free(bus);

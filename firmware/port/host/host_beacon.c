@@ -2,12 +2,7 @@
 #define _POSIX_C_SOURCE 200809L
 #include "host_beacon.h"
 
-#include <errno.h>
-#include <fcntl.h>
-#include <stdlib.h>
 #include <string.h>
-#include <sys/stat.h>
-#include <unistd.h>
 
 #include "encoder.h"
 #include "host_bus.h"
@@ -24,8 +19,7 @@ static void port_eeprom_write(void *ctx, uint16_t addr, uint8_t value) {
     if (addr >= HB_EEPROM_SIZE)
         return;
     b->eeprom[addr] = value;
-    if (b->eeprom_fd >= 0 && pwrite(b->eeprom_fd, &value, 1, addr) != 1)
-        fprintf(stderr, "beacon-sim: EEPROM write failed: %s\n", strerror(errno));
+    rh_eeprom_file_write(&b->eeprom_file, addr, &value, 1);
     if (hb_on_eeprom_write)
         hb_on_eeprom_write(b, addr);
 }
@@ -57,38 +51,7 @@ uint64_t hb_char_ticks(const hb_beacon *b) {
 }
 
 int hb_eeprom_open(hb_beacon *b, const char *path) {
-    memset(b->eeprom, 0xFF, sizeof b->eeprom);
-    b->eeprom_fd = -1;
-    if (!path)
-        return 0;
-    int fd = open(path, O_RDWR | O_CREAT, 0644);
-    if (fd < 0) {
-        fprintf(stderr, "beacon-sim: %s: cannot open EEPROM file: %s\n", path, strerror(errno));
-        return -1;
-    }
-    struct stat st;
-    if (fstat(fd, &st) != 0) {
-        close(fd);
-        return -1;
-    }
-    if (st.st_size == 0) { /* new file: an erased EEPROM */
-        if (pwrite(fd, b->eeprom, sizeof b->eeprom, 0) != (ssize_t)sizeof b->eeprom) {
-            fprintf(stderr, "beacon-sim: %s: cannot initialise EEPROM file\n", path);
-            close(fd);
-            return -1;
-        }
-    } else if (st.st_size != HB_EEPROM_SIZE) {
-        fprintf(stderr, "beacon-sim: %s: EEPROM file has %lld bytes, expected %u\n", path,
-                (long long)st.st_size, HB_EEPROM_SIZE);
-        close(fd);
-        return -1;
-    } else if (pread(fd, b->eeprom, sizeof b->eeprom, 0) != (ssize_t)sizeof b->eeprom) {
-        fprintf(stderr, "beacon-sim: %s: cannot read EEPROM file\n", path);
-        close(fd);
-        return -1;
-    }
-    b->eeprom_fd = fd;
-    return 0;
+    return rh_eeprom_file_open(&b->eeprom_file, "beacon-sim", path, b->eeprom, sizeof b->eeprom);
 }
 
 static void fetch(hb_beacon *b, uint8_t ch) {
@@ -120,45 +83,26 @@ void hb_boot(hb_beacon *b, uint64_t now) {
     }
 }
 
-/* floor(tick * 10^9 / clock + 1/2) without overflow (SPEC §5). */
-static uint64_t tick_to_ns(uint64_t tick, uint32_t clock) {
-    uint64_t q = tick / clock, r = tick % clock;
-    return q * 1000000000ull + (2u * r * 1000000000ull + clock) / (2u * (uint64_t)clock);
-}
-
 int hb_trace_open(hb_beacon *b, const char *path) {
-    size_t n = strlen(path);
-    b->trace_path = strdup(path);
-    b->trace_part = (char *)malloc(n + 6);
-    if (!b->trace_path || !b->trace_part)
+    if (rh_trace_open(&b->trace, "beacon-sim", path, b->tick_hz) != 0)
         return -1;
-    memcpy(b->trace_part, path, n);
-    memcpy(b->trace_part + n, ".part", 6);
-    b->trace = fopen(b->trace_part, "w");
-    if (!b->trace) {
-        fprintf(stderr, "beacon-sim: %s: cannot write trace: %s\n", path, strerror(errno));
-        return -1;
-    }
     const rd_config *c = &b->app.live;
-    fprintf(b->trace, "# ringdot edge trace source=beacon-sim beacon=%d\n", b->index + 1);
-    fprintf(b->trace, "# clock_hz=%lu address=%u\n", (unsigned long)b->tick_hz,
-            (unsigned)c->modbus_address);
-    fprintf(b->trace, "# coding=%s id=%u bits=%u header=%s led_keys=%s\n",
-            rd_coding_name(c->coding), (unsigned)c->beacon_id, (unsigned)c->id_bits,
-            rd_header_name(c->header), rd_keys_name(c->led_keys));
-    fprintf(
-        b->trace, "# symbol_period_q16=%llu carrier_n=%u hf_half_period=%u fps_nominal=%u.%02u\n",
-        (unsigned long long)c->symbol_period, (unsigned)c->carrier_n, (unsigned)c->hf_half_period,
-        (unsigned)(c->fps_nominal / 100u), (unsigned)(c->fps_nominal % 100u));
-    fprintf(b->trace, "# program_error=%u\n", (unsigned)b->app.program_error);
+    rh_trace_config tc = {
+        .address = c->modbus_address,
+        .coding = rd_coding_name(c->coding),
+        .header = rd_header_name(c->header),
+        .led_keys = rd_keys_name(c->led_keys),
+        .beacon_id = c->beacon_id,
+        .id_bits = c->id_bits,
+        .symbol_period_q16 = c->symbol_period,
+        .carrier_n = c->carrier_n,
+        .hf_half_period = c->hf_half_period,
+        .fps_nominal_centi = c->fps_nominal,
+        .program_error = b->app.program_error,
+    };
+    /* every beacon boots at virtual tick 0, which is its program tick 0 */
+    rh_trace_header(&b->trace, "beacon-sim", b->index + 1, 0, &tc);
     return 0;
-}
-
-static void trace_row(hb_beacon *b, uint64_t t) {
-    if (b->trace)
-        fprintf(b->trace, "%llu %u %u\n", (unsigned long long)tick_to_ns(t, b->tick_hz),
-                b->level[0], b->level[1]);
-    b->traced_any = 1;
 }
 
 uint64_t hb_next_edge(const hb_beacon *b) {
@@ -170,14 +114,12 @@ void hb_run_edges(hb_beacon *b, uint64_t t) {
         uint64_t te = hb_next_edge(b);
         if (te > t)
             return;
-        uint8_t r = b->level[0], d = b->level[1];
         for (uint8_t ch = 0; ch < 2; ch++)
             if (b->edge_tick[ch] == te) {
                 b->level[ch] = b->edge_level[ch];
                 fetch(b, ch);
             }
-        if (!b->traced_any || r != b->level[0] || d != b->level[1])
-            trace_row(b, te);
+        rh_trace_levels(&b->trace, te, b->level[0], b->level[1]);
     }
 }
 
@@ -188,8 +130,10 @@ static uint32_t to_us(const hb_beacon *b, uint64_t t) {
 void hb_poll(hb_beacon *b, uint64_t now) {
     b->now = now;
     rd_app_poll(&b->app, to_us(b, now));
-    if (b->reboot_requested)
+    if (b->reboot_requested) {
+        b->reboots++;
         hb_boot(b, now); /* watchdog reset: the program restarts with tick 0 = now */
+    }
 }
 
 void hb_rx(hb_beacon *b, uint8_t byte, uint64_t t) {
@@ -198,22 +142,14 @@ void hb_rx(hb_beacon *b, uint8_t byte, uint64_t t) {
 }
 
 void hb_flush(hb_beacon *b) {
-    if (b->trace)
-        fflush(b->trace);
+    rh_trace_flush(&b->trace);
 }
 
-void hb_close(hb_beacon *b) {
-    if (b->trace) {
-        int bad = fclose(b->trace) != 0;
-        b->trace = NULL;
-        if (bad || rename(b->trace_part, b->trace_path) != 0)
-            fprintf(stderr, "beacon-sim: %s: cannot finish trace: %s\n", b->trace_path,
-                    strerror(errno));
+void hb_close(hb_beacon *b, uint64_t end) {
+    if (b->trace.f) {
+        rh_trace_summary(&b->trace, "end_ns", rh_ns_of_ticks(end, b->tick_hz));
+        rh_trace_summary(&b->trace, "resets", b->reboots);
     }
-    free(b->trace_path);
-    free(b->trace_part);
-    b->trace_path = b->trace_part = NULL;
-    if (b->eeprom_fd >= 0)
-        close(b->eeprom_fd);
-    b->eeprom_fd = -1;
+    rh_trace_close(&b->trace);
+    rh_eeprom_file_close(&b->eeprom_file);
 }

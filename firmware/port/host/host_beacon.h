@@ -5,16 +5,17 @@
  * byte to a file (pwrite per eeprom_write, so a simulated power cut leaves exactly the bytes
  * written so far). UART frames the core sends are handed to the bus (host_bus.h). LED edges are
  * pulled from rd_app_next_edge() one at a time per channel, like the AVR compare interrupt does,
- * and the level changes go to the beacon's edge trace (DESIGN.md / SPEC §5 format).
+ * and the level changes go to the beacon's edge trace (harness/trace_writer.h, SPEC §5).
  */
 #ifndef RD_HOST_BEACON_H
 #define RD_HOST_BEACON_H
 
 #include <stdint.h>
-#include <stdio.h>
 
 #include "app.h"
+#include "eeprom_file.h"
 #include "port.h"
+#include "trace_writer.h"
 
 #define HB_EEPROM_SIZE 1024u
 
@@ -25,7 +26,7 @@ typedef struct hb_beacon {
     rd_port port;
     rd_app app;
     uint8_t eeprom[HB_EEPROM_SIZE];
-    int eeprom_fd; /* -1: EEPROM in memory only */
+    rh_eeprom_file eeprom_file;
     struct hb_bus *bus;
     uint32_t tick_hz;
     uint64_t boot_tick;    /* virtual tick of the beacon's timer tick 0 */
@@ -34,14 +35,12 @@ typedef struct hb_beacon {
     uint32_t edge_last32[2]; /* last edge tick as the core gave it (beacon timer, wrapping) */
     uint64_t edge_base[2];   /* virtual tick of edge_last32 */
     uint8_t level[2];        /* present LED levels */
-    uint8_t traced_any;      /* a trace row has been written */
     uint32_t baud;           /* from uart_config */
     uint8_t parity;
     uint8_t reboot_requested;
-    uint64_t now; /* virtual tick of the current callback */
-    FILE *trace;
-    char *trace_path; /* final name; written as trace_path + ".part", renamed at close */
-    char *trace_part;
+    uint64_t now;     /* virtual tick of the current callback */
+    unsigned reboots; /* watchdog resets since power-on (trace summary) */
+    rh_trace trace;   /* closed (f == NULL) without --trace */
 } hb_beacon;
 
 /* Callback from the port's eeprom_write: counts writes for power-cut injection (host_sim). */
@@ -70,8 +69,9 @@ void hb_poll(hb_beacon *b, uint64_t now);
 /* A received UART byte whose stop bit ended at virtual tick `t`. */
 void hb_rx(hb_beacon *b, uint8_t byte, uint64_t t);
 
-/* Flushes and renames the trace, closes files. */
-void hb_close(hb_beacon *b);
+/* Finishes the trace (summary lines: end_ns of virtual tick `end`, resets; rename), closes files.
+ */
+void hb_close(hb_beacon *b, uint64_t end);
 
 /* Flushes the trace to its .part file (used before a power-cut exit). */
 void hb_flush(hb_beacon *b);

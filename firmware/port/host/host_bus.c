@@ -1,53 +1,15 @@
 /* host_bus.c - pseudo-terminal and wire queue of beacon-sim (see host_bus.h). */
-#define _XOPEN_SOURCE 600
-#define _DEFAULT_SOURCE
 #include "host_bus.h"
 
-#include <errno.h>
-#include <fcntl.h>
-#include <stdio.h>
-#include <stdlib.h>
-#include <string.h>
-#include <termios.h>
-#include <unistd.h>
-
 int hb_bus_open(hb_bus *bus, hb_beacon *beacons, int count, int with_pty) {
-    bus->master_fd = -1;
-    bus->slave_name[0] = '\0';
+    bus->pty.master_fd = -1;
     bus->free_tick = 0;
     bus->head = bus->tail = 0;
     bus->beacons = beacons;
     bus->count = count;
     bus->dropped = 0;
-    if (!with_pty)
-        return 0;
-    int fd = posix_openpt(O_RDWR | O_NOCTTY);
-    if (fd < 0 || grantpt(fd) != 0 || unlockpt(fd) != 0) {
-        fprintf(stderr, "beacon-sim: cannot create a pseudo-terminal: %s\n", strerror(errno));
-        if (fd >= 0)
-            close(fd);
-        return -1;
-    }
-    const char *name = ptsname(fd);
-    if (!name || strlen(name) >= sizeof bus->slave_name) {
-        fprintf(stderr, "beacon-sim: ptsname failed\n");
-        close(fd);
-        return -1;
-    }
-    strcpy(bus->slave_name, name);
-    /* Raw mode on the slave side so no byte is translated or echoed before the host sets it up. */
-    int s = open(name, O_RDWR | O_NOCTTY);
-    if (s >= 0) {
-        struct termios t;
-        if (tcgetattr(s, &t) == 0) {
-            cfmakeraw(&t);
-            tcsetattr(s, TCSANOW, &t);
-        }
-        close(s);
-    }
-    fcntl(fd, F_SETFL, fcntl(fd, F_GETFL) | O_NONBLOCK);
-    bus->master_fd = fd;
-    return 0;
+    /* raw at once: every bus byte goes to the master, and a cooked slave would echo it back */
+    return with_pty ? rh_pty_open(&bus->pty, "beacon-sim", 1) : 0;
 }
 
 void hb_bus_send(hb_bus *bus, int src, const uint8_t *data, uint32_t n, uint64_t now,
@@ -83,39 +45,29 @@ void hb_bus_deliver(hb_bus *bus, uint64_t t) {
         for (int i = 0; i < bus->count; i++)
             if (i != w->src)
                 hb_rx(&bus->beacons[i], w->byte, w->tick);
-        if (w->src != HB_SRC_HOST && bus->master_fd >= 0) {
+        if (w->src != HB_SRC_HOST && bus->pty.master_fd >= 0) {
             out[nout++] = w->byte;
-            if (nout == sizeof out) {
-                if (write(bus->master_fd, out, nout) < 0) { /* no host: the bytes are lost */
-                }
+            if (nout == sizeof out) { /* without a host the bytes are lost */
+                rh_pty_write(&bus->pty, out, nout);
                 nout = 0;
             }
         }
         bus->head++;
     }
-    if (nout && bus->master_fd >= 0) {
-        if (write(bus->master_fd, out, nout) < 0) {
-        }
-    }
+    if (nout)
+        rh_pty_write(&bus->pty, out, nout);
 }
 
 int hb_bus_read_host(hb_bus *bus, uint64_t now) {
-    if (bus->master_fd < 0)
-        return -1;
     uint8_t buf[512];
-    ssize_t n = read(bus->master_fd, buf, sizeof buf);
+    ssize_t n = rh_pty_read(&bus->pty, buf, sizeof buf);
     if (n > 0) {
         uint64_t ct = bus->count ? hb_char_ticks(&bus->beacons[0]) : 1;
         hb_bus_send(bus, HB_SRC_HOST, buf, (uint32_t)n, now, ct);
-        return (int)n;
     }
-    if (n < 0 && (errno == EAGAIN || errno == EINTR))
-        return 0;
-    return -1; /* EIO: nobody has the slave side open */
+    return (int)n;
 }
 
 void hb_bus_close(hb_bus *bus) {
-    if (bus->master_fd >= 0)
-        close(bus->master_fd);
-    bus->master_fd = -1;
+    rh_pty_close(&bus->pty);
 }

@@ -12,6 +12,7 @@
 #include <stdint.h>
 
 #include "host_beacon.h"
+#include "pty.h"
 
 #define HB_BUS_QUEUE 8192u /* bytes on the wire at once (power of two) */
 #define HB_SRC_HOST (-1)
@@ -23,9 +24,8 @@ typedef struct hb_wire_byte {
 } hb_wire_byte;
 
 typedef struct hb_bus {
-    int master_fd;        /* pty master, -1 without --uart-pty */
-    char slave_name[128]; /* /dev/pts/N */
-    uint64_t free_tick;   /* the wire is busy until this tick */
+    rh_pty pty;         /* master_fd -1 without --uart-pty */
+    uint64_t free_tick; /* the wire is busy until this tick */
     hb_wire_byte q[HB_BUS_QUEUE];
     uint32_t head, tail;
     hb_beacon *beacons;

@@ -1,0 +1,135 @@
+/* avrsim_uart.c - USART0 <-> the pty (--uart-pty), with character timing on the wire.
+ *
+ * Host -> MCU: bytes read from the pty go onto the simulated wire one character time apart (start
+ * bit to start bit, from the UBRR0/UCSR0A/UCSR0C the firmware wrote). MCU -> host: a byte reaches
+ * the pty when its last stop bit has left (start = max(UDR write, previous end)). --reset-on-open
+ * emulates the DTR auto-reset of an Arduino-style board: after the host opens the pty, an external
+ * reset precedes its first byte (a pty has no DTR line).
+ */
+#include <stdlib.h>
+
+#include "avr_ioport.h"
+#include "avr_uart.h"
+#include "sim_irq.h"
+
+#include "avrsim.h"
+#include "pty.h"
+
+static rh_pty pty = {.master_fd = -1};
+static int host_was_attached;
+static int reset_pending; /* the host opened the port: reset at its first byte */
+
+static uint8_t rxq[65536];
+static size_t rxq_head, rxq_tail; /* bytes from the host, waiting for the wire */
+static uint64_t rx_next_cycle;    /* when the next start bit may begin */
+static avr_irq_t *uart_in;
+
+typedef struct tx_byte {
+    uint64_t done; /* cycle at which its last stop bit has left */
+    uint8_t b;
+} tx_byte;
+static tx_byte txq[4096];
+static size_t txq_head, txq_tail;
+static uint64_t tx_wire_free;
+
+/* One character on the wire, in CPU cycles, from the USART0 configuration. */
+static uint64_t frame_cycles(void) {
+    uint8_t c = avr->data[A_UCSR0C];
+    unsigned ubrr = (unsigned)(avr->data[A_UBRR0L] | (avr->data[A_UBRR0H] & 0x0Fu) << 8);
+    unsigned bit = (ubrr + 1u) * ((avr->data[A_UCSR0A] & 0x02u) ? 8u : 16u);
+    unsigned data_bits = 5u + ((c >> 1) & 3u);
+    unsigned parity = (c & 0x20u) ? 1u : 0u;
+    unsigned stop = (c & 0x08u) ? 2u : 1u;
+    return (uint64_t)bit * (1u + data_bits + parity + stop);
+}
+
+static void on_uart_out(struct avr_irq_t *irq, uint32_t value, void *param) {
+    (void)irq, (void)param;
+    uint64_t start = avr->cycle > tx_wire_free ? avr->cycle : tx_wire_free;
+    uint64_t done = start + frame_cycles();
+    tx_wire_free = done;
+    if (bus_log)
+        fprintf(bus_log, "%llu tx 0x%02x %llu %llu\n", (unsigned long long)avrsim_ns(avr->cycle),
+                value & 0xFFu, (unsigned long long)avrsim_ns(start),
+                (unsigned long long)avrsim_ns(done));
+    size_t next = (txq_tail + 1) % (sizeof txq / sizeof txq[0]);
+    if (next != txq_head) {
+        txq[txq_tail] = (tx_byte){done, (uint8_t)value};
+        txq_tail = next;
+    }
+}
+
+static void on_de(struct avr_irq_t *irq, uint32_t value, void *param) {
+    (void)irq, (void)param;
+    static int last = -1;
+    int v = (int)(value & 1u);
+    if (bus_log && v != last)
+        fprintf(bus_log, "%llu de %d\n", (unsigned long long)avrsim_ns(avr->cycle), v);
+    last = v;
+}
+
+void uart_inject_rx(void) {
+    if (rxq_head == rxq_tail || avr->cycle < rx_next_cycle)
+        return;
+    if (reset_pending) {
+        reset_pending = 0;
+        hooks_external_reset();
+        rx_next_cycle = avr->cycle + CLOCK_HZ / 1000u; /* the bootloader sets up its UART */
+        return;
+    }
+    uint8_t b = rxq[rxq_head];
+    rxq_head = (rxq_head + 1) % sizeof rxq;
+    if (bus_log)
+        fprintf(bus_log, "%llu rx 0x%02x\n", (unsigned long long)avrsim_ns(avr->cycle), b);
+    avr_raise_irq(uart_in, b);
+    rx_next_cycle = avr->cycle + frame_cycles();
+}
+
+void uart_service(void) {
+    if (pty.master_fd < 0)
+        return;
+    int attached = rh_pty_host_attached(&pty);
+    if (!host_was_attached && attached && opt.reset_on_open)
+        reset_pending = 1;
+    if (!attached) {
+        reset_pending = 0;
+        rh_pty_restore_fresh(&pty);
+    }
+    host_was_attached = attached;
+    if (attached) {
+        uint8_t buf[512];
+        for (;;) {
+            size_t room = (rxq_head + sizeof rxq - rxq_tail - 1) % sizeof rxq;
+            if (room == 0)
+                break;
+            ssize_t n = rh_pty_read(&pty, buf, room < sizeof buf ? room : sizeof buf);
+            if (n <= 0)
+                break;
+            for (ssize_t i = 0; i < n; i++) {
+                rxq[rxq_tail] = buf[i];
+                rxq_tail = (rxq_tail + 1) % sizeof rxq;
+            }
+        }
+    }
+    while (txq_head != txq_tail && txq[txq_head].done <= avr->cycle) {
+        if (attached && rh_pty_write(&pty, &txq[txq_head].b, 1) == 0)
+            break; /* the pty is full: try again next slice */
+        txq_head = (txq_head + 1) % (sizeof txq / sizeof txq[0]);
+    }
+}
+
+void uart_attach(void) {
+    uint32_t flags = 0; /* no console echo, no polling sleeps */
+    avr_ioctl(avr, AVR_IOCTL_UART_SET_FLAGS('0'), &flags);
+    uart_in = avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_INPUT);
+    avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_OUTPUT),
+                            on_uart_out, NULL);
+    avr_irq_register_notify(
+        avr_io_getirq(avr, AVR_IOCTL_IOPORT_GETIRQ(RD_PIN_RS485_DE_LETTER), RD_PIN_RS485_DE_BIT),
+        on_de, NULL);
+    if (opt.common.uart_pty) {
+        if (rh_pty_open(&pty, PROG, 0) != 0)
+            exit(1);
+        rh_pty_announce(&pty);
+    }
+}
