@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from ringdot.errors import RingdotError
+from ringdot.fileio import check_output
 
 
 def register(reg: Any) -> None:
@@ -40,9 +40,11 @@ def run(args: argparse.Namespace) -> int:
     from ringdot.demo.scenario import warehouse
 
     out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise RingdotError(f"--out {out}: exists and is not a folder")
-    out.mkdir(parents=True, exist_ok=True)
+    if out.is_dir():  # a folder of an earlier run: its files are replaced one by one
+        check_output(out / "summary.json", "--out")
+    else:
+        check_output(out, "--out", folder=True)
+        out.mkdir()
     scenario = warehouse(short=args.short, seed=args.seed)
     demo = run_demo(
         scenario,

@@ -8,6 +8,7 @@ import argparse
 import sys
 from typing import Any
 
+from ringdot.cli.outputs import writes
 from ringdot.errors import RingdotError
 
 
@@ -97,6 +98,7 @@ def _config(args: argparse.Namespace) -> Any:
     return config
 
 
+@writes("--out", "--plot", "--detections", "--bearings")
 def run(args: argparse.Namespace) -> int:
     from ringdot.camera import load as load_camera
     from ringdot.cli.main import print_json
