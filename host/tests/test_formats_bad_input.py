@@ -113,6 +113,7 @@ CASES: dict[str, dict[str, object]] = {
         "bad_yaml": b"model: equidistant\nwidth: [64\n",
         "control_char": b"model: equidistant\nwidth: \x07\n",
         "python_tag": b"model: !!python/object/apply:os.system [true]\n",
+        "opencv_bad": b"%YAML:1.0\n---\nK: [\n",
     },
     "bearings": {
         **JSONL_COMMON,

@@ -6,6 +6,8 @@ OpenCV's fisheye distortion is the Kannala-Brandt polynomial, so the calibration
 
 from __future__ import annotations
 
+import re
+
 import cv2
 import numpy as np
 
@@ -43,10 +45,13 @@ def read_opencv_fisheye(
     """
     try:
         fs = cv2.FileStorage(str(path), cv2.FILE_STORAGE_READ)
-    except cv2.error as exc:
-        raise FormatError(
-            path, None, f"an OpenCV FileStorage file ({str(exc).strip().splitlines()[-1]})"
-        ) from None
+    except (cv2.error, SystemError) as exc:
+        # malformed YAML makes some OpenCV builds raise SystemError wrapping cv2.error
+        cause = exc.__cause__ or exc
+        text = (str(cause).strip().splitlines() or [type(cause).__name__])[-1]
+        at = re.search(r"\((\d+)\): (.*?)'?$", text)  # OpenCV names "file(line): problem"
+        where, problem = (int(at.group(1)), at.group(2)) if at else (None, text)
+        raise FormatError(path, where, f"expected an OpenCV FileStorage file ({problem})") from None
     if not fs.isOpened():
         raise FormatError(path, None, "an OpenCV FileStorage file that can be opened")
     try:
