@@ -5,8 +5,8 @@ Rays with a positive optical-axis component (z > ``min_z``) become normalised im
 (x/z, y/z) for an identity camera matrix; rays at or beyond 90 deg from the axis cannot be used
 (that is one reason the azimuth-only methods exist). OpenCV's camera frame and ours have the same
 axes (x, y in the image plane, z along the optical axis), so R, t from OpenCV give the camera
-centre C = -R^T t and the camera x axis in the world R^T e_x, whose horizontal direction is the
-heading.
+centre C = -R^T t and R^T = R_world_from_camera, split into heading and tilt as in
+:mod:`ringdot.position.rotation` (so a PnP pose is a full-attitude one, unweighted).
 """
 
 from __future__ import annotations
@@ -20,6 +20,7 @@ from .angles import wrap
 from .backproject import bearings_to_rays
 from .observations import prepare
 from .pose import Pose
+from .rotation import attitude_of
 
 METHOD = "pnp"
 
@@ -85,8 +86,7 @@ def locate_pnp(
         return Pose.invalid("OpenCV PnP found no solution", METHOD, n)
     rot, _ = cv2.Rodrigues(rvec)
     centre = -rot.T @ tvec.ravel()
-    xaxis = rot[0, :]  # camera x axis in world coordinates (row 0 of R = column 0 of R^T)
-    heading = math.atan2(xaxis[1], xaxis[0])
+    heading, tilt_x, tilt_y = attitude_of(rot.T)  # R^T = R_world_from_camera
     proj = obj @ rot.T + tvec.ravel()
     err = proj[:, :2] / proj[:, 2:3] - img
     rms = float(np.sqrt(np.mean(np.sum(err[inl_rows] ** 2, axis=1)))) if inl_rows.size else math.nan
@@ -100,4 +100,6 @@ def locate_pnp(
         outliers=obs.outliers_of(front_rows),
         residual_rms=rms,
         method=METHOD,
+        solution="full-attitude",
+        tilt=(tilt_x, tilt_y),
     )

@@ -28,11 +28,14 @@ from typing import Any
 
 import numpy as np
 
+from ringdot.position.attitude import tangent_bases
 from ringdot.position.backproject import bearings_to_rays, predict_bearings
+from ringdot.position.error_model import AngularErrorModel
 from ringdot.position.hial import locate_hial
 from ringdot.position.mex import locate_mex
 from ringdot.position.pnp import locate_pnp
 from ringdot.position.rbl import locate_least_squares, locate_rbl_batch
+from ringdot.position.rotation import rotation_world_from_camera
 from ringdot.progress import progress
 
 # --------------------------------------------------------------------------- RBL study (§7.3.1)
@@ -82,9 +85,87 @@ def rbl_measurements(
         k = rng.integers(len(az))
         az[k] += rng.choice([-1.0, 1.0]) * math.radians(rng.uniform(10.0, 170.0))
     elif n_outliers >= 2:
-        sel = rng.choice(len(az), n_outliers, replace=False)
-        az[sel] = az[np.roll(sel, 1)]  # cyclic swap: every selected beacon gets another's angle
+        az = shuffle_outliers(az, n_outliers, rng)[0]
     return (az + np.pi) % (2 * np.pi) - np.pi
+
+
+def shuffle_outliers(
+    measurements: np.ndarray, n_outliers: int, rng: np.random.Generator
+) -> tuple[np.ndarray, np.ndarray]:
+    """§7.3.1's K >= 2 outliers: the measurements (rows) of K beacons swapped among them, as with
+    wrong identifications (a cyclic shift, so each of the K gets another's). Returns the new
+    array and the K row indices."""
+    out = np.array(measurements, dtype=float, copy=True)
+    if n_outliers < 2:
+        return out, np.zeros(0, dtype=int)
+    sel = rng.choice(len(out), n_outliers, replace=False)
+    out[sel] = out[np.roll(sel, 1)]
+    return out, np.sort(sel)
+
+
+def perturb_rays(
+    rays: np.ndarray, distance: np.ndarray, model: AngularErrorModel, rng: np.random.Generator
+) -> np.ndarray:
+    """Unit rays (N, 3) with the error of eq. 7.3 in both directions of each ray's tangent plane:
+    uniform +-delta_alpha_d (eq. 7.1) plus uniform +-atan2(W/2, D_i) (eq. 7.2)."""
+    r = np.asarray(rays, dtype=float)
+    basis = tangent_bases(r)
+    bound_c = model.occlusion_bound(np.asarray(distance, dtype=float))
+    shift = rng.uniform(-1.0, 1.0, (len(r), 2)) * model.delta_alpha_d
+    shift = shift + rng.uniform(-1.0, 1.0, (len(r), 2)) * bound_c[:, None]
+    out = r + shift[:, :1] * basis[:, 0] + shift[:, 1:] * basis[:, 1]
+    return out / np.linalg.norm(out, axis=1, keepdims=True)
+
+
+@dataclass(frozen=True)
+class HallScene:
+    """Beacons a camera sees in a warehouse hall, the camera pose and its rays (noise-free)."""
+
+    beacons: np.ndarray  # (N, 3)
+    camera: np.ndarray  # (3,)
+    heading: float
+    tilt: tuple[float, float]
+    rays: np.ndarray  # (N, 3) camera frame
+    distance: np.ndarray  # (N,) metres
+
+
+def hall_scene(
+    rng: np.random.Generator,
+    tilt: float = 0.0,
+    spacing: float = 4.0,
+    size: tuple[float, float] = (40.0, 28.0),
+    reach: float = 15.0,
+    camera_height: float = 1.5,
+    n_beacons: int | None = None,
+) -> HallScene:
+    """A beacon grid (``spacing`` m) under a 6-8 m ceiling (one height per scene, +-5 cm per
+    fixture); the camera, at a random place and heading, tilted by ``tilt`` radians in a random
+    direction, sees the beacons within ``reach`` metres horizontally (or its ``n_beacons``
+    nearest)."""
+    gx = np.arange(-size[0] / 2, size[0] / 2 + 1e-9, spacing)
+    gy = np.arange(-size[1] / 2, size[1] / 2 + 1e-9, spacing)
+    ceiling = rng.uniform(6.0, 8.0)
+    b = np.array([(x, y, ceiling) for x in gx for y in gy])
+    b[:, 2] += rng.uniform(-0.05, 0.05, len(b))
+    cam = np.array(
+        [
+            rng.uniform(-size[0] / 2 + 2, size[0] / 2 - 2),
+            rng.uniform(-size[1] / 2 + 2, size[1] / 2 - 2),
+            camera_height,
+        ]
+    )
+    horizontal = np.hypot(b[:, 0] - cam[0], b[:, 1] - cam[1])
+    if n_beacons is None:
+        b = b[horizontal <= reach]
+    else:
+        b = b[np.argsort(horizontal)[:n_beacons]]
+    heading = rng.uniform(-math.pi, math.pi)
+    direction = rng.uniform(0.0, 2.0 * math.pi)
+    tx, ty = tilt * math.cos(direction), tilt * math.sin(direction)
+    w = b - cam
+    d = np.linalg.norm(w, axis=1)
+    rays = (w / d[:, None]) @ rotation_world_from_camera(heading, tx, ty)  # R^T (P - C) / |P - C|
+    return HallScene(b, cam, heading, (tx, ty), rays, d)
 
 
 def rbl_study(cfg: RblStudyConfig | None = None) -> dict[str, Any]:
