@@ -187,6 +187,54 @@ def test_bad_second_output_leaves_no_first_output(d, capsys):
     assert not (d / "p.jsonl").exists()
 
 
+# every command that writes files, with inputs that do not exist: the destinations are checked first
+EVERY_WRITER = {
+    "run": (
+        ["run", "--video", "no.mkv", "--camera-model", "no.yaml", "--site", "no.yaml"]
+        + ["--out", "{ok}", "--detections", "{ok2}", "--plot", "{bad}"],
+        "--plot",
+    ),
+    "decode": (
+        ["decode", "--video", "no.mkv", "--site", "no.yaml", "--out", "{ok}"]
+        + ["--annotate", "{bad}"],
+        "--annotate",
+    ),
+    "locate": (
+        ["locate", "--bearings", "no.jsonl", "--site", "no.yaml", "--out", "{ok}"]
+        + ["--plot", "{bad}"],
+        "--plot",
+    ),
+    "sim render": (
+        ["sim", "render", "--site", "no.yaml", "--camera", "no.yaml", "--trajectory", "no.csv"]
+        + ["--steady", "--duration", "1", "--out", "{ok}", "--truth", "{bad}"],
+        "--truth",
+    ),
+    "sim per-map": (
+        ["sim", "per-map", "--bits", "5", "--fps", "30", "--exposure", "1e-4", "--low", "40"]
+        + ["--high", "160", "--spb", "3", "--thresholds", "100", "--plot", "{bad}"],
+        "--plot",
+    ),
+    "sim montecarlo": (["sim", "montecarlo", "rbl", "--plot", "{bad}"], "--plot"),
+    "spb measure": (["spb", "measure", "--samples", "no.txt", "--plot", "{bad}"], "--plot"),
+    "protocol encode": (
+        ["protocol", "encode", "--coding", "rupsook", "--bits", "5", "--trace", "{bad}"],
+        "--trace",
+    ),
+    "analyze ufsook-ber": (ber_plot(Path("."), "{bad}"), "--plot"),
+    "demo": (["demo", "--short", "--out", "{bad}"], "--out"),
+}
+
+
+@pytest.mark.parametrize("command", EVERY_WRITER)
+def test_every_writer_checks_its_destinations_before_reading_any_input(d, capsys, command):
+    template, option = EVERY_WRITER[command]
+    names = {"{ok}": str(d / "a.out"), "{ok2}": str(d / "b.out"), "{bad}": str(d / "no" / "x.out")}
+    before = files(d)
+    rc, _, err = run([names.get(a, a) for a in template], capsys)
+    assert_one_line_error(rc, err, f"{option} {d / 'no' / 'x.out'}: folder")
+    assert files(d) == before
+
+
 def test_one_file_for_two_outputs_is_refused(d, capsys):
     rc, _, err = run(locate(d, d / "p.jsonl", d / "p.jsonl"), capsys)
     assert_one_line_error(rc, err, "same destination as --out")
