@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..angles import wrap
-from .inliers import angle_errors, inlier_tolerance
+from .inliers import angle_errors, supporting
 from .linear import initial_estimates
 from .normalise import Normaliser
 from .options import RblOptions
@@ -28,7 +28,7 @@ class FrameKernels:
 
     def supporters(self, x, y, phi):
         eps, dist = angle_errors(self.xy, self.az, x, y, phi)
-        return np.abs(eps) <= inlier_tolerance(dist * self.scale, self.model)  # NaN: False
+        return supporting(eps, dist * self.scale, self.model)
 
     def search(self, triplets: np.ndarray, stop_early: bool) -> Hypotheses:
         opts, az = self.opts, self.az
@@ -36,7 +36,7 @@ class FrameKernels:
         x0, y0, phi, ok = initial_estimates(self.xy, az, triplets, opts.sin_eps, opts.det_eps)
         # step 3: supporters of every hypothesis (F, T, N)
         eps, dist = angle_errors(self.xy, az[:, None, :], x0, y0, phi)
-        sup = np.abs(eps) <= inlier_tolerance(dist * self.scale, self.model)
+        sup = supporting(eps, dist * self.scale, self.model)
         # The triplet's own beacons support it by construction (eq. 7.26 note) -- except that
         # the linear estimate depends on the angle differences only through cot(alpha_ij), which
         # is blind to one azimuth being off by exactly pi (a beacon seen in the opposite
