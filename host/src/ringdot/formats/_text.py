@@ -5,8 +5,8 @@ Every file contract is UTF-8 text. Readers here refuse, with ``file:line: expect
 * NUL bytes (binary files, ``/dev/zero``): caught in the first block read, so an endless device
   fails at once instead of filling memory;
 * bytes that are not UTF-8, reported at the line where they occur;
-* lines longer than ``max_line`` and whole files larger than ``max_bytes`` (both checked while
-  reading, never after reading everything).
+* lines longer than ``max_line`` (default :data:`MAX_LINE`, 16 MiB) and whole files larger than
+  ``max_bytes`` (both checked while reading, never after reading everything).
 """
 
 from __future__ import annotations

@@ -6,9 +6,10 @@ Python's recursion limit, and a 5000-digit integer raises a bare ``ValueError``.
 
 * refuses aliases (``*name``) outright: no contract needs them, so there is nothing to expand;
 * refuses a key that appears twice in one mapping, naming both lines;
-* refuses nesting deeper than :data:`MAX_DEPTH` collections;
-* refuses integers longer than :data:`MAX_INT_DIGITS` digits;
-* reads through :func:`ringdot.formats._text.read_text` (size cap, NUL bytes, strict UTF-8).
+* refuses nesting deeper than :data:`MAX_DEPTH` (32) collections;
+* refuses integers longer than :data:`MAX_INT_DIGITS` (64) digits;
+* reads through :func:`ringdot.formats._text.read_text`: at most :data:`MAX_BYTES` (1 MiB), no NUL
+  bytes, strict UTF-8.
 
 Mappings and lists come back as :class:`YamlMap` / :class:`YamlList` (plain ``dict``/``list``
 subclasses) that remember the line of each key and item, so validators can report

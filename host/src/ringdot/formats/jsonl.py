@@ -4,13 +4,15 @@ Reading (:func:`iter_jsonl`) goes through :func:`ringdot.formats._text.iter_line
 strict UTF-8, line length cap) and refuses, naming the line:
 
 * ``NaN``, ``Infinity`` and ``-Infinity`` (not JSON; the contracts write ``null`` for "no value");
-* numbers that overflow a float (``1e999``) and integers longer than :data:`MAX_INT_DIGITS` digits;
+* numbers that overflow a float (``1e999``) and integers longer than :data:`MAX_INT_DIGITS` (64)
+  digits;
 * a key repeated within one object (JSON leaves that undefined; Python would keep the last);
-* nesting deeper than :data:`MAX_DEPTH` arrays/objects (checked before parsing, so the parser never
-  recurses deeply).
+* nesting deeper than :data:`MAX_DEPTH` (32) arrays/objects (checked before parsing, so the parser
+  never recurses deeply).
 
-Blank lines are skipped. Writing (:class:`JsonlWriter`, :func:`write_jsonl`) goes to a temporary
-file renamed over the destination only when complete; NaN and infinities are written as ``null``.
+Blank lines are skipped, so an empty file is a valid file of no records. Writing
+(:class:`JsonlWriter`, :func:`write_jsonl`) goes to a temporary file renamed over the destination
+only when complete; NaN and infinities are written as ``null``.
 """
 
 from __future__ import annotations
