@@ -1,5 +1,6 @@
 # ringdot beacon board: the single source for pins, clock, LED geometry and driver timing.
-# `python -m ringdot.codegen` turns it into firmware/port/gen/board.h (checked for staleness by `make check`).
+# `python -m ringdot.codegen` turns it into firmware/port/gen/board.h and host/src/ringdot/board.py (checked for
+# staleness by `make check`).
 # Units: Hz, seconds, metres. Pins are "P<port><bit>" names of the ATmega328P.
 board: ringdot-beacon-r1
 mcu:
@@ -34,6 +35,13 @@ driver:
   turn_off_delay_s: 120.0e-9   # t_d(off)
   fall_time_s: 90.0e-9         # t_f
   led_response_s: 100.0e-9     # LED optical rise/fall (phosphor-less die; white phosphor adds ~ 0.5 us, see driver.md)
+port_limits:
+  # What the AVR port's interrupts can serve (firmware/port/avr/README.md); rd_program_check refuses faster
+  # programs on apply/save (avr.mk builds the core with RD_MIN_HF_TICKS / RD_MIN_CHIP_TICKS from these).
+  # The compare interrupts keep up with HF on both LEDs down to H = 350 ticks; chips shorter than ~3000 ticks
+  # on both LEDs leave the main loop no time (Modbus). Timer ticks of clock_hz.
+  min_hf_half_period_ticks: 400
+  min_chip_ticks: 4000
 uart:
   default_baud: 19200
   bauds: [9600, 19200, 38400, 57600, 115200]

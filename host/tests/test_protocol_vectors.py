@@ -82,7 +82,9 @@ def reference_edges(coding, bid, bits, header, keys, timing, packets):
 
 def test_vectors_are_fresh():
     stale = [p.name for p, text in outputs(ROOT) if not p.exists() or p.read_text() != text]
-    assert stale == [], f"stale vectors (run python -m ringdot.codegen): {stale}"
+    assert stale == [], (
+        f"stale vectors (re-baseline deliberately: python -m ringdot.codegen --vectors): {stale}"
+    )
 
 
 def test_vector_set_covers_the_issue():

@@ -18,15 +18,17 @@ AVR_CORE_INC  := -I$(AVR_DIR)/stub
 AVR_CORE_DEF  := -DRD_STUB_CORE
 endif
 AVR_SRCS   := $(AVR_DIR)/main.c $(AVR_DIR)/edge_arm.c $(AVR_DIR)/simnote.c $(AVR_CORE_SRCS)
-# Port limits checked by `apply` (program.h): the compare interrupts keep up with HF on both LEDs down
-# to H = 350 ticks; chips shorter than ~3000 ticks on both LEDs leave the main loop no time (Modbus)
-AVR_LIMITS := -DRD_MIN_HF_TICKS=400u -DRD_MIN_CHIP_TICKS=4000u
-AVR_CFLAGS := -mmcu=$(AVR_MCU) -DF_CPU=16000000UL $(AVR_LIMITS) -std=c99 -Os -g -Wall -Wextra \
+# Port limits checked by `apply` (program.h), from board.yaml `port_limits` through the generated
+# board.h (read when a recipe runs, after board.h is regenerated).
+board_value = $(shell sed -n 's/^\#define $(1) \([0-9]*\)U*L*$$/\1/p' $(FW)/port/gen/board.h)
+AVR_LIMITS  = -DRD_MIN_HF_TICKS=$(call board_value,RD_BOARD_MIN_HF_TICKS)u \
+              -DRD_MIN_CHIP_TICKS=$(call board_value,RD_BOARD_MIN_CHIP_TICKS)u
+AVR_CFLAGS  = -mmcu=$(AVR_MCU) -DF_CPU=$(call board_value,RD_BOARD_CLOCK_HZ)UL $(AVR_LIMITS) -std=c99 -Os -g -Wall -Wextra \
               -ffunction-sections -fdata-sections -fstack-usage $(AVR_CORE_DEF) \
               $(AVR_CORE_INC) -I$(FW)/core -I$(FW)/core/gen -I$(FW)/port/gen -I$(AVR_DIR)
 AVR_LDFLAGS:= -mmcu=$(AVR_MCU) -Wl,--gc-sections
-AVR_FLASH_LIMIT = $(shell sed -n 's/^\#define RD_BOARD_APP_FLASH_LIMIT \([0-9]*\)UL/\1/p' $(FW)/port/gen/board.h)
-AVR_RAM_BYTES   = $(shell sed -n 's/^\#define RD_BOARD_RAM_BYTES \([0-9]*\)U/\1/p' $(FW)/port/gen/board.h)
+AVR_FLASH_LIMIT = $(call board_value,RD_BOARD_APP_FLASH_LIMIT)
+AVR_RAM_BYTES   = $(call board_value,RD_BOARD_RAM_BYTES)
 
 avr_objs = $(patsubst $(FW)/%.c,$(AVR_OUT)/$(1)/%.o,$(AVR_SRCS)) $(AVR_OUT)/$(1)/early_init.o
 AVR_OBJS        := $(call avr_objs,app)

@@ -27,6 +27,7 @@ from typing import Any
 
 import numpy as np
 
+from ringdot import board
 from ringdot.errors import RingdotError
 from ringdot.protocol.packet import HEADERS as HEADERS  # re-exported for the site reader
 from ringdot.protocol.packet import LED_KEYS as LED_KEYS
@@ -37,10 +38,10 @@ from ringdot.protocol.timing import Timing
 #: the codings a site beacon may run (those that carry an ID), headers and LED keys (SPEC §2–§3)
 CODINGS = ID_CODINGS
 
-# Same values as hardware/board.yaml `led:` (a test checks they agree).
-DEFAULT_DOT_DIAMETER = 0.020
-DEFAULT_RING_INNER = 0.060
-DEFAULT_RING_OUTER = 0.080
+# hardware/board.yaml `led:` (generated into ringdot.board)
+DEFAULT_DOT_DIAMETER = board.LED_DOT_DIAMETER
+DEFAULT_RING_INNER = board.LED_RING_INNER_DIAMETER
+DEFAULT_RING_OUTER = board.LED_RING_OUTER_DIAMETER
 DEFAULT_NORMAL = (0.0, 0.0, -1.0)
 
 

@@ -8,16 +8,15 @@ import time
 from pathlib import Path
 from typing import Any
 
+from ringdot import board
 from ringdot.errors import DeviceError
 
 
 def _default_firmware() -> str:
-    try:
-        from ringdot.codegen import repo_root
-
-        return str(repo_root() / "firmware" / "build" / "avr" / "beacon.hex")
-    except Exception:
-        return "firmware/build/avr/beacon.hex"
+    """The hex of this checkout's build (the package is installed in editable mode from host/src),
+    else ``firmware/build/avr/beacon.hex`` relative to the working directory."""
+    built = Path(__file__).resolve().parents[4] / "firmware" / "build" / "avr" / "beacon.hex"
+    return str(built) if built.exists() else "firmware/build/avr/beacon.hex"
 
 
 def register(reg: Any) -> None:
@@ -31,7 +30,11 @@ def register(reg: Any) -> None:
         "--firmware", default=None, help="Intel HEX file (default firmware/build/avr/beacon.hex)"
     )
     p.add_argument("--baud", type=int, default=115200, help="bootloader bit rate (default 115200)")
-    p.add_argument("--part", default="m328p", help="avrdude part name (default m328p)")
+    p.add_argument(
+        "--part",
+        default=board.AVRDUDE_PART,
+        help=f"avrdude part name (default {board.AVRDUDE_PART}, hardware/board.yaml)",
+    )
     p.add_argument("--avrdude", default=None, help="avrdude program (default: from PATH)")
     p.add_argument("--check-only", action="store_true", help="validate the hex file, write nothing")
     p.add_argument(

@@ -1,12 +1,15 @@
-"""Generator for ``firmware/port/gen/board.h`` from ``hardware/board.yaml``.
+"""Generator for ``firmware/port/gen/board.h`` and ``host/src/ringdot/board.py`` from
+``hardware/board.yaml``.
 
-The board file is the only place where pins, clock, memory sizes, LED geometry and driver timing
-are written down; the AVR port, the simavr harness and host tools read them from here (C through
-the generated header, Python through :func:`load_board`).
+The board file is the only place where pins, clock, memory sizes, LED geometry, driver timing and
+the AVR port's limits are written down; the AVR port and the simavr harness read them through the
+generated header, the host tools through the generated module :mod:`ringdot.board` (runtime code
+never imports this generator).
 """
 
 from __future__ import annotations
 
+import json
 import re
 from dataclasses import dataclass
 from pathlib import Path
@@ -18,6 +21,7 @@ from ringdot.errors import FormatError
 
 SOURCE = "hardware/board.yaml"
 TARGET = "firmware/port/gen/board.h"
+PY_TARGET = "host/src/ringdot/board.py"
 BANNER = "generated from hardware/board.yaml by ringdot.codegen.board; do not edit"
 
 PIN_RE = re.compile(r"^P([B-D])([0-7])$")
@@ -64,6 +68,8 @@ class Board:
     driver: dict[str, float]
     default_baud: int
     bauds: tuple[int, ...]
+    min_hf_half_period_ticks: int
+    min_chip_ticks: int
 
     @property
     def app_flash_limit(self) -> int:
@@ -150,6 +156,12 @@ def parse_board(data: Any) -> Board:
     bauds = _need(uart, "bauds", list, "uart")
     if not bauds or not all(isinstance(b, int) and 300 <= b <= 1_000_000 for b in bauds):
         raise FormatError(SOURCE, "uart.bauds", "expected a list of integer baud rates")
+    limits = _need(data, "port_limits", dict, "board")
+    min_hf = _need(limits, "min_hf_half_period_ticks", int, "port_limits")
+    min_chip = _need(limits, "min_chip_ticks", int, "port_limits")
+    for key, value in (("min_hf_half_period_ticks", min_hf), ("min_chip_ticks", min_chip)):
+        if not 1 <= value <= 65535:
+            raise FormatError(SOURCE, f"port_limits.{key}", f"expected 1..65535 ticks, got {value}")
     flash = _need(mcu, "flash_bytes", int, "mcu")
     boot = _need(mcu, "bootloader_bytes", int, "mcu")
     if not 0 <= boot < flash:
@@ -169,6 +181,8 @@ def parse_board(data: Any) -> Board:
         driver=driver,
         default_baud=_need(uart, "default_baud", int, "uart"),
         bauds=tuple(bauds),
+        min_hf_half_period_ticks=min_hf,
+        min_chip_ticks=min_chip,
     )
 
 
@@ -219,6 +233,12 @@ def render_header(board: Board) -> str:
     for k in DRIVER_TIMES:
         lines.append(f"#define RD_DRIVER_{k[:-2].upper()}_NS {round(board.driver[k] * 1e9)}U")
     lines.append(f"#define RD_DRIVER_UNSAFE_WIDTH_NS {round(board.unsafe_width_s() * 1e9)}U")
+    lines += [
+        "",
+        "/* AVR port limits, timer ticks (avr.mk: RD_MIN_HF_TICKS, RD_MIN_CHIP_TICKS). */",
+        f"#define RD_BOARD_MIN_HF_TICKS {board.min_hf_half_period_ticks}U",
+        f"#define RD_BOARD_MIN_CHIP_TICKS {board.min_chip_ticks}U",
+    ]
     lines += ["", f"#define RD_BOARD_DEFAULT_BAUD {board.default_baud}UL"]
     lines.append(f"#define RD_BOARD_BAUD_COUNT {len(board.bauds)}")
     lines.append(f"#define RD_BOARD_BAUDS {{{', '.join(f'{b}UL' for b in board.bauds)}}}")
@@ -226,6 +246,54 @@ def render_header(board: Board) -> str:
     return "\n".join(lines)
 
 
+def _py_str(text: str) -> str:
+    """A Python string literal as ruff format writes it (double quotes)."""
+    return json.dumps(text)
+
+
+def render_python(board: Board) -> str:
+    """The Python module text for ``board`` (``ringdot.board``)."""
+    on, off = board.edge_delay_s()
+    lines = [
+        f"# {BANNER}",
+        '"""Facts of the beacon board (hardware/board.yaml) for the host tools."""',
+        "",
+        f"NAME = {_py_str(board.name)}",
+        f"MCU_PART = {_py_str(board.part)}",
+        f"AVRDUDE_PART = {_py_str(board.avrdude_part)}",
+        f"CLOCK_HZ = {board.clock_hz}",
+        f"FLASH_BYTES = {board.flash_bytes}",
+        f"BOOTLOADER_BYTES = {board.bootloader_bytes}",
+        "#: bytes the application may use below the bootloader",
+        f"APP_FLASH_LIMIT = {board.app_flash_limit}",
+        f"RAM_BYTES = {board.ram_bytes}",
+        f"EEPROM_BYTES = {board.eeprom_bytes}",
+        "",
+        "#: default LED geometry of one fixture, metres (site.yaml may override it per beacon)",
+    ]
+    for k in LED_FIELDS:
+        lines.append(f"LED_{k.upper()} = {board.led[k]!r}")
+    lines += ["", "#: MOSFET driver timing, seconds"]
+    for k in DRIVER_TIMES:
+        lines.append(f"DRIVER_{k.upper()} = {board.driver[k]!r}")
+    lines += [
+        "#: pin edge -> LED at 50 % light, (turn-on, turn-off)",
+        f"DRIVER_EDGE_DELAY_S = ({on!r}, {off!r})",
+        "#: extra width of the unsafe region at a symbol boundary (adds to lambda, eq. 5.12 ff.)",
+        f"DRIVER_UNSAFE_WIDTH_S = {board.unsafe_width_s()!r}",
+        "",
+        f"DEFAULT_BAUD = {board.default_baud}",
+        f"BAUDS = {tuple(board.bauds)!r}",
+        "",
+        "#: AVR port limits, timer ticks: the AVR build's rd_program_check refuses faster programs",
+        f"MIN_HF_HALF_PERIOD_TICKS = {board.min_hf_half_period_ticks}",
+        f"MIN_CHIP_TICKS = {board.min_chip_ticks}",
+        "",
+    ]
+    return "\n".join(lines)
+
+
 def outputs(root: Path) -> list[tuple[Path, str]]:
-    """The generated board header (see :mod:`ringdot.codegen`)."""
-    return [(root / TARGET, render_header(load_board(root)))]
+    """The generated board header and Python module (see :mod:`ringdot.codegen`)."""
+    board = load_board(root)
+    return [(root / TARGET, render_header(board)), (root / PY_TARGET, render_python(board))]

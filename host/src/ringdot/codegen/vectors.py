@@ -199,6 +199,10 @@ def render(case: VectorCase) -> str:
     return "\n".join(lines) + "\n"
 
 
+#: reference data for the C and Python implementations: rewritten only by ``--vectors``
+BASELINE = True
+
+
 def outputs(root: Path) -> list[tuple[Path, str]]:
     vec_dir = root / "protocol" / "vectors"
     return [(vec_dir / f"{c.name}.vec", render(c)) for c in cases()]

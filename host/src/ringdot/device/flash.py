@@ -19,22 +19,11 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+from ringdot import board
 from ringdot.device.intel_hex import HexImage, check_application, read_hex
 from ringdot.errors import DeviceError
 
-DEFAULT_APP_LIMIT = 32768 - 512  # ATmega328P flash minus the optiboot boot section (board.yaml)
-DEFAULT_PART = "m328p"
-
-
-def app_flash_limit() -> int:
-    """Bytes available below the bootloader, from hardware/board.yaml when it can be found."""
-    try:
-        from ringdot.codegen import repo_root
-        from ringdot.codegen.board import load_board
-
-        return load_board(repo_root()).app_flash_limit
-    except Exception:  # installed without the repository: the board's known value
-        return DEFAULT_APP_LIMIT
+DEFAULT_PART = board.AVRDUDE_PART
 
 
 @dataclass(frozen=True)
@@ -105,7 +94,7 @@ def find_avrdude(explicit: str | None = None) -> str:
 def load_firmware(path: str | Path, app_limit: int | None = None) -> HexImage:
     """Parse and validate a firmware hex file (raises FormatError before anything is written)."""
     image = read_hex(path)
-    check_application(image, app_limit if app_limit is not None else app_flash_limit())
+    check_application(image, board.APP_FLASH_LIMIT if app_limit is None else app_limit)
     return image
 
 
