@@ -4,12 +4,13 @@ PyYAML's ``safe_load`` alone accepts inputs that hurt: a few hundred bytes of ne
 to gigabytes ("billion laughs"), a repeated key silently replaces the first, deep nesting hits
 Python's recursion limit, and a 5000-digit integer raises a bare ``ValueError``. This loader:
 
-* refuses aliases (``*name``) outright: no contract needs them, so there is nothing to expand;
+* refuses aliases (``*name``) outright: no contract needs them, so nothing is ever expanded or
+  shared;
 * refuses a key that appears twice in one mapping, naming both lines;
 * refuses nesting deeper than :data:`MAX_DEPTH` (32) collections;
 * refuses integers longer than :data:`MAX_INT_DIGITS` (64) digits;
-* reads through :func:`ringdot.formats._text.read_text`: at most :data:`MAX_BYTES` (1 MiB), no NUL
-  bytes, strict UTF-8.
+* reads through :func:`ringdot.formats._text.read_text`: at most :data:`MAX_BYTES` (512 KiB,
+  about 8000 beacons, parsed well within a second), no NUL bytes, strict UTF-8.
 
 Mappings and lists come back as :class:`YamlMap` / :class:`YamlList` (plain ``dict``/``list``
 subclasses) that remember the line of each key and item, so validators can report
@@ -27,7 +28,7 @@ import yaml
 from ringdot.errors import FormatError
 from ringdot.formats._text import MiB, read_text, show
 
-MAX_BYTES = 1 * MiB
+MAX_BYTES = MiB // 2
 MAX_DEPTH = 32
 MAX_INT_DIGITS = 64
 
@@ -50,31 +51,32 @@ class YamlSyntaxError(FormatError):
     """The text is not YAML at all (as opposed to YAML this reader refuses)."""
 
 
-class _Loader(yaml.SafeLoader):
-    source = "<yaml>"
+# libyaml's parser when PyYAML has it (5x faster than the pure-Python one; it also caps nesting
+# at its own limit); the constructors below are Python either way.
+_Base: Any = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 
+
+class _Loader(_Base):
     def __init__(self, stream: str, source: str) -> None:
         super().__init__(stream)
         self.source = source
         self._depth = 0
 
-    def compose_node(self, parent: Any, index: Any) -> Any:
-        if self.check_event(yaml.AliasEvent):
-            event = self.peek_event()
+    def construct_object(self, node: yaml.Node, deep: bool = False) -> Any:
+        if node in self.constructed_objects or node in self.recursive_objects:
+            # a node reached twice is an alias (*name) of an anchored node (&name)
             raise FormatError(
                 self.source,
-                event.start_mark.line + 1,
-                f"expected no YAML aliases (*{event.anchor} refers back to an anchor)",
+                _line(node),
+                "expected no YAML aliases (the anchored node here is referred to again)",
             )
         self._depth += 1
         try:
             if self._depth > MAX_DEPTH:
                 raise FormatError(
-                    self.source,
-                    self.peek_event().start_mark.line + 1,
-                    f"expected at most {MAX_DEPTH} nested levels",
+                    self.source, _line(node), f"expected at most {MAX_DEPTH} nested levels"
                 )
-            return super().compose_node(parent, index)
+            return super().construct_object(node, deep)
         finally:
             self._depth -= 1
 
@@ -102,12 +104,25 @@ def _construct_map(loader: _Loader, node: yaml.MappingNode) -> YamlMap:
                 _line(key_node),
                 f"expected each key once ({show(key)} is also on line {out.key_line[key]})",
             )
+        if value_node in loader.constructed_objects:
+            raise FormatError(
+                loader.source,
+                _line(key_node),
+                f"expected no YAML aliases ({show(key)} refers back to an anchor)",
+            )
         out[key] = loader.construct_object(value_node, deep=True)
         out.key_line[key] = _line(key_node)
     return out
 
 
 def _construct_list(loader: _Loader, node: yaml.SequenceNode) -> YamlList:
+    for child in node.value:
+        if child in loader.constructed_objects:
+            raise FormatError(
+                loader.source,
+                _line(node),
+                "expected no YAML aliases (an item of this list refers back to an anchor)",
+            )
     out = YamlList(loader.construct_object(child, deep=True) for child in node.value)
     out.line = _line(node)
     out.item_line = [_line(child) for child in node.value]
@@ -149,6 +164,8 @@ def parse_yaml(text: str, source: str) -> Any:
         ) from None
     except yaml.YAMLError as exc:
         raise YamlSyntaxError(source, None, f"expected valid YAML ({exc})") from None
+    except RecursionError:  # the pure-Python composer, before the constructors can count
+        raise FormatError(source, None, f"expected at most {MAX_DEPTH} nested levels") from None
     finally:
         if loader is not None:
             loader.dispose()

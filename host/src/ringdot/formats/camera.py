@@ -1,7 +1,7 @@
 """``camera.yaml`` (DESIGN.md): the YAML document of a camera model. Building the model from it
 (fields, defaults, calibration files) is :mod:`ringdot.camera.loader`'s job.
 
-Reader rules: at most :data:`MAX_BYTES`, UTF-8 without NUL bytes; the YAML rules of
+Reader rules: at most :data:`MAX_BYTES` (512 KiB), UTF-8 without NUL bytes; the YAML rules of
 :mod:`ringdot.formats._yaml` (no aliases, no duplicate keys, bounded depth and integers). A file
 that is not YAML, or YAML that is not a mapping, is another calibration format (an OCamCalib
 ``calib_results.txt``), for which :func:`read_camera_doc` returns None — unless it has a
@@ -18,10 +18,11 @@ from typing import Any
 import yaml
 
 from ringdot.fileio import write_text
-from ringdot.formats._text import MiB, read_text
+from ringdot.formats._text import read_text
+from ringdot.formats._yaml import MAX_BYTES as YAML_MAX_BYTES
 from ringdot.formats._yaml import YamlMap, YamlSyntaxError, parse_yaml
 
-MAX_BYTES = 1 * MiB
+MAX_BYTES = YAML_MAX_BYTES
 _MODEL_LINE = re.compile(r"^model\s*:", re.MULTILINE)
 
 

@@ -5,7 +5,10 @@ objects come from :meth:`ringdot.position.pose.Pose.to_record`.
 Reader rules: the JSON-lines rules of :mod:`ringdot.formats.jsonl`, then per line: ``frame`` an
 integer or null; ``t, x, y, z, heading, residual_rms`` numbers or null (``z`` may be absent);
 ``method`` and ``reason`` strings or null; ``inliers`` and ``outliers`` lists of beacon ids
-(integers) or light names (strings). The records are returned as validated dicts.
+(integers) or light names (strings). Optional: ``solution`` ("level", "full-attitude" or
+"level-fallback: <reason>") a string or null; ``tilt`` [tilt_x, tilt_y] (radians) or null;
+``covariance`` null or ``{axes: [names], matrix: [[numbers]]}`` with a square matrix over the axes
+(x, y, heading and, with a tilt, tilt_x, tilt_y). The records are returned as validated dicts.
 """
 
 from __future__ import annotations
@@ -43,7 +46,7 @@ def parse_pose_record(rec: Any, src: str, line: int) -> dict[str, Any]:
     for key in _NUMBERS:
         if rec.get(key) is not None and not _is_num(rec[key]):
             raise fail(f"{key}: expected a number or null, got {show(rec[key])}")
-    for key in ("method", "reason"):
+    for key in ("method", "reason", "solution"):
         if rec.get(key) is not None and not isinstance(rec[key], str):
             raise fail(f"{key}: expected a string or null, got {show(rec[key])}")
     for key in ("inliers", "outliers"):
@@ -52,6 +55,29 @@ def parse_pose_record(rec: Any, src: str, line: int) -> dict[str, Any]:
             isinstance(i, (int, str)) and not isinstance(i, bool) for i in ids
         ):
             raise fail(f"{key}: expected a list of beacon ids, got {show(ids)}")
+    tilt = rec.get("tilt")
+    if tilt is not None and not (
+        isinstance(tilt, list) and len(tilt) == 2 and all(_is_num(v) for v in tilt)
+    ):
+        raise fail(f"tilt: expected [tilt_x, tilt_y] or null, got {show(tilt)}")
+    cov = rec.get("covariance")
+    if cov is not None:
+        axes = cov.get("axes") if isinstance(cov, dict) else None
+        matrix = cov.get("matrix") if isinstance(cov, dict) else None
+        if not (
+            isinstance(axes, list)
+            and all(isinstance(a, str) for a in axes)
+            and isinstance(matrix, list)
+            and len(matrix) == len(axes)
+            and all(
+                isinstance(row, list) and len(row) == len(axes) and all(_is_num(v) for v in row)
+                for row in matrix
+            )
+        ):
+            raise fail(
+                "covariance: expected {axes: [names], matrix: [[numbers]]} (square, one row"
+                f" per axis) or null, got {show(cov)}"
+            )
     return rec
 
 

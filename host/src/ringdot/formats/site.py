@@ -1,6 +1,6 @@
 """``site.yaml`` (DESIGN.md; the model and an example are in :mod:`ringdot.site`).
 
-Reader rules: the YAML rules of :mod:`ringdot.formats._yaml` (at most 1 MiB, no aliases, no
+Reader rules: the YAML rules of :mod:`ringdot.formats._yaml` (at most 512 KiB, no aliases, no
 duplicate keys, at most 32 levels, integers of at most 64 digits, UTF-8), then every field is
 checked: unknown keys are refused, numbers must be finite, ids unique and below ``2^bits``, bus
 addresses unique and 1..247, geometry diameters ordered. Every refusal reads
