@@ -211,8 +211,8 @@ def test_outliers_are_kept_out_of_the_full_attitude_fit():
     rng = np.random.default_rng(17)
     errs = []
     for _ in range(20):
-        s = hall_scene(rng, tilt=math.radians(1.5), n_beacons=12)
-        rays, bad = shuffle_outliers(perturb_rays(s.rays, s.distance, MODEL, rng), 3, rng)
+        s = hall_scene(rng, tilt=math.radians(1.5), n_beacons=20)
+        rays, bad = shuffle_outliers(perturb_rays(s.rays, s.distance, MODEL, rng), 6, rng)
         pose = locate(s.beacons, rays)
         assert pose.valid and pose.solution == "full-attitude"
         assert set(bad.tolist()) <= set(pose.outliers.tolist())
@@ -232,3 +232,30 @@ def test_azimuths_only_is_level_fallback_and_bad_arguments_raise():
         locate(s.beacons, s.rays, refine="tilted")
     with pytest.raises(ValueError):
         locate(s.beacons)
+
+
+def test_poses_file_round_trip_with_the_new_fields(tmp_path):
+    import json
+
+    from ringdot.errors import FormatError
+    from ringdot.formats.poses import read_poses, write_poses
+
+    rng = np.random.default_rng(23)
+    s = hall_scene(rng, tilt=math.radians(1.0))
+    ids = list(range(len(s.beacons)))
+    records = [
+        locate(s.beacons, s.rays).to_record(ids, frame=0, t=0.0),
+        locate(s.beacons, s.rays, refine="level").to_record(ids, frame=1, t=0.1),
+        locate(s.beacons[:2], s.rays[:2]).to_record(ids[:2], frame=2, t=0.2),
+    ]
+    path = tmp_path / "poses.jsonl"
+    write_poses(path, records)
+    back = read_poses(path)
+    assert [r["solution"] for r in back] == ["full-attitude", "level", ""]
+    assert back[0]["covariance"]["matrix"] == records[0]["covariance"]["matrix"]
+    assert back[2]["covariance"] is None and back[2]["reason"]
+    for field, bad in (("tilt", [1.0]), ("covariance", {"axes": ["x"], "matrix": [[1, 2]]})):
+        rec = dict(records[0], **{field: bad})
+        path.write_text(json.dumps(rec) + "\n")
+        with pytest.raises(FormatError, match=field):
+            read_poses(path)

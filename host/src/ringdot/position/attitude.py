@@ -46,7 +46,9 @@ class AttitudeOptions:
     loss_scale: float = 3.0  # sigmas where the robust loss starts to flatten
     gravity_std: float = math.radians(0.5)  # angular std of a gravity reading (IMU at rest)
     height_std: float = 0.05  # metres, std of a height prior
-    max_tilt_std: float = math.radians(1.0)  # worse: tilt not observable -> level fallback
+    # worse: tilt not observable -> level fallback. Vehicles tilt by 1-2 deg; a tilt known to
+    # worse than half of that moves the position by as much as the tilt it corrects (4 beacons)
+    max_tilt_std: float = math.radians(0.5)
     max_tilt: float = math.radians(20.0)  # a larger estimate is a failed fit -> level fallback
     # False ("full-attitude" asked for explicitly): keep the joint solution unless the tilt is
     # not determined at all (std above singular_tilt_std: collinear beacons)
