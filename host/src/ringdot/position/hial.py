@@ -25,8 +25,9 @@ from typing import Any
 import numpy as np
 
 from .angles import circular_mean, wrap
-from .observations import geometry_problem, height_from_elevations, prepare
+from .observations import height_from_elevations, prepare
 from .pose import Pose
+from .rbl.refine import geometry_problem
 
 METHOD = "hial"
 

@@ -30,9 +30,10 @@ import numpy as np
 
 from .angles import TWO_PI, circular_mean, wrap
 from .mex import default_bounds
-from .observations import geometry_problem, height_from_elevations, prepare
+from .observations import height_from_elevations, prepare
 from .pose import Pose
 from .rbl import refine_lm
+from .rbl.refine import geometry_problem
 
 METHOD = "lookup"
 DEFAULT_ANGLE_TOL = math.radians(0.5)  # per-beacon angle error bound (replaces eq. 21)

@@ -112,26 +112,3 @@ def height_from_elevations(
     if not heights:
         return None
     return float(statistics.median(heights))
-
-
-def geometry_problem(
-    xy: np.ndarray, rows: np.ndarray, x: float, y: float, max_std: float = 1.0
-) -> str:
-    """Reason string when the angles of beacons ``rows`` do not pin down (x, y), else "".
-
-    Uses the RBL information-matrix check (position std for 0.4 deg angle noise, see
-    :func:`ringdot.position.rbl.position_std`): infinite on the circle through the beacons or on
-    their common line.
-    """
-    from .rbl import position_std
-
-    rows = np.asarray(rows, dtype=int)
-    if rows.size < 3:
-        return "fewer than 3 consistent beacons"
-    std = position_std(xy, rows, x, y, float(np.deg2rad(0.4)))
-    if not std <= max_std:
-        return (
-            "position not determined by the angles (beacons and camera on one line or circle;"
-            f" std {std:.3g} m)"
-        )
-    return ""

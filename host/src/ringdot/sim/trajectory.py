@@ -18,18 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-
-def rotation_world_from_camera(
-    heading: float, tilt_x: float = 0.0, tilt_y: float = 0.0
-) -> np.ndarray:
-    """3x3 rotation whose columns are the camera axes in world coordinates."""
-    ch, sh = math.cos(heading), math.sin(heading)
-    cx, sx = math.cos(tilt_x), math.sin(tilt_x)
-    cy, sy = math.cos(tilt_y), math.sin(tilt_y)
-    rz = np.array([[ch, -sh, 0.0], [sh, ch, 0.0], [0.0, 0.0, 1.0]])
-    rx = np.array([[1.0, 0.0, 0.0], [0.0, cx, -sx], [0.0, sx, cx]])
-    ry = np.array([[cy, 0.0, sy], [0.0, 1.0, 0.0], [-sy, 0.0, cy]])
-    return rz @ rx @ ry
+from ringdot.position.rotation import rotation_world_from_camera  # the one definition
 
 
 @dataclass(frozen=True)

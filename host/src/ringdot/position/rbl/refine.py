@@ -227,6 +227,26 @@ def position_std(xy: np.ndarray, rows: np.ndarray, x: float, y: float, angle_std
     return float(angle_std / math.sqrt(lmin))
 
 
+def geometry_problem(
+    xy: np.ndarray, rows: np.ndarray, x: float, y: float, max_std: float = 1.0
+) -> str:
+    """Reason string when the angles of beacons ``rows`` do not pin down (x, y), else "".
+
+    The information-matrix check of :func:`position_std` for 0.4 deg angle noise: infinite on
+    the circle through the beacons or on their common line. Used by HIAL and Lookup.
+    """
+    rows = np.asarray(rows, dtype=int)
+    if rows.size < 3:
+        return "fewer than 3 consistent beacons"
+    std = position_std(xy, rows, x, y, float(np.deg2rad(0.4)))
+    if not std <= max_std:
+        return (
+            "position not determined by the angles (beacons and camera on one line or circle;"
+            f" std {std:.3g} m)"
+        )
+    return ""
+
+
 def level_covariance(
     xy: np.ndarray,
     az: np.ndarray,
