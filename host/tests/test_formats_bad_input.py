@@ -187,6 +187,13 @@ CASES: dict[str, dict[str, object]] = {
         "duplicate_index": b"0,0.0\n0,0.1\n",
         "long_line": b"0," + b"1" * 5000 + b"\n",
     },
+    "firmware_hex": {
+        "non_ascii": b":00000001FF\n\xc3\xa9\n",
+        "non_utf8": b":00000001FF\n\xff\n",
+        "nul": DEV_ZERO,
+        "oversize": b":00000001FF\n" * 500_000,
+        "not_hex": b":0000000Z01FF\n",
+    },
 }
 
 SITE = {"beacons": [{"id": i + 1, "position": [float(i), float(i % 2), 3.0]} for i in range(4)]}
@@ -238,6 +245,8 @@ def _argv(fmt: str, bad: Path, good: dict[str, Path], work: Path) -> tuple[list[
         "trace": lambda: (render + ["--trajectory", str(good["trajectory"]),
                                     "--traces", str(bad.parent)], video),
         "trajectory": lambda: (render + ["--trajectory", str(bad), "--steady"], video),
+        "firmware_hex": lambda: (["flash", "--port", str(work / "no-port"), "--check-only",
+                                  "--firmware", str(bad)], None),
         "frame_times": lambda: (["decode", "--video", str(bad.parent), "--site",
                                  str(good["site"]), "--out", str(out)], out),
     }  # fmt: skip
@@ -361,7 +370,7 @@ def test_poses_reader_refuses_bad_input(tmp_path, case):
 def test_the_cases_cover_every_reader():
     assert set(CASES) == {
         "site", "camera", "bearings", "detections", "truth", "samples", "trace", "trajectory",
-        "frame_times",
+        "frame_times", "firmware_hex",
     }  # fmt: skip
     for fmt, cases in CASES.items():
         assert {"non_utf8", "nul"} <= set(cases), fmt

@@ -11,6 +11,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ringdot.errors import FormatError
+from ringdot.formats._text import MiB, read_text
+
+MAX_HEX_BYTES = 4 * MiB
 
 RECORD_TYPES = {
     0: "data",
@@ -152,12 +155,14 @@ def parse_hex(text: str, source: str = "<hex>") -> HexImage:
 
 def read_hex(path: str | Path) -> HexImage:
     """Read and parse an Intel HEX file."""
-    p = Path(path)
-    try:
-        text = p.read_text(encoding="ascii")
-    except UnicodeDecodeError:
-        raise FormatError(str(p), None, "not an Intel HEX text file (non-ASCII bytes)") from None
-    return parse_hex(text, str(p))
+    src = str(path)
+    # bounded read: a 32 KB flash is ~90 KB of HEX; /dev/zero or a binary fails at once
+    text = read_text(path, MAX_HEX_BYTES)
+    if not text.isascii():
+        bad = next(i for i, c in enumerate(text) if not c.isascii())
+        line = text.count("\n", 0, bad) + 1
+        raise FormatError(src, line, "expected an Intel HEX text file (ASCII only)")
+    return parse_hex(text, src)
 
 
 def check_application(image: HexImage, app_limit: int) -> None:
