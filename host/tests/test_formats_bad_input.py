@@ -114,6 +114,7 @@ CASES: dict[str, dict[str, object]] = {
         "control_char": b"model: equidistant\nwidth: \x07\n",
         "python_tag": b"model: !!python/object/apply:os.system [true]\n",
         "opencv_bad": b"%YAML:1.0\n---\nK: [\n",
+        "calib_results_nul": b"model: ocam\ncalib_results: /dev/zero\n",
     },
     "bearings": {
         **JSONL_COMMON,
@@ -267,6 +268,7 @@ def _bad_file(fmt: str, content: object, work: Path) -> Path:
 
 
 NO_LINE = {"empty", "only_header", "no_clock"}  # nothing to point at
+NAMED = {("camera", "calib_results_nul"): "/dev/zero"}  # the calibration camera.yaml names
 # Run as a real process too: the console entry point, the hostile inputs that used to hang or
 # exhaust memory.
 SUBPROCESS = {(fmt, "nul") for fmt in CASES} | {("site", "alias_bomb"), ("camera", "deep")}
@@ -321,7 +323,8 @@ def test_reader_refuses_bad_input_in_one_line(tmp_path, good, capsys, monkeypatc
     assert rc == 2, err
     assert "Traceback" not in err and err.count("\n") == 1, err
     line = "" if case in NO_LINE else r"\d+:"
-    assert re.match(rf"ringdot: error: {re.escape(str(bad))}:{line} .*expected", err), err
+    named = NAMED.get((fmt, case), str(bad))
+    assert re.match(rf"ringdot: error: {re.escape(named)}:{line} .*expected", err), err
     if output is not None:
         assert not output.exists()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["in"]  # no partial or temp files

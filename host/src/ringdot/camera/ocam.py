@@ -23,6 +23,7 @@ import numpy as np
 
 from ringdot.camera.model import CameraModel, as_points, normalize_rays, off_axis_angle
 from ringdot.errors import FormatError
+from ringdot.formats._text import iter_lines
 
 _TABLE_SIZE = 4096
 _NEWTON_STEPS = 6
@@ -190,15 +191,12 @@ def read_calib_results(path: str, **timing: float) -> OcamModel:
     ``height width``.
     """
     tokens: list[tuple[str, int]] = []
-    try:
-        with open(path, encoding="utf-8") as fh:
-            for lineno, line in enumerate(fh, 1):
-                s = line.strip()
-                if not s or s.startswith("#"):
-                    continue
-                tokens.extend((tok, lineno) for tok in s.split())
-    except UnicodeDecodeError as exc:
-        raise FormatError(path, None, f"a text file ({exc.reason})") from None
+    # bounded strict lines (ringdot.formats._text): /dev/zero or a binary file fails at its line
+    for lineno, line in iter_lines(path, max_line=64 * 1024):
+        s = line.strip()
+        if not s or s.startswith("#"):
+            continue
+        tokens.extend((tok, lineno) for tok in s.split())
     return _parse_ocam_tokens(path, tokens, **timing)
 
 
