@@ -127,16 +127,24 @@ def test_out_of_range_write_is_exception_03_and_stages_nothing(bus: RawBus) -> N
     bus.transact(write_single(1, HR["unlock"], 0))
 
 
-def test_broadcast_write_is_applied_and_not_answered(bus: RawBus) -> None:
+def test_broadcast_is_never_acted_on(bus: RawBus) -> None:
+    """Broadcasts (address 0) are neither answered nor acted on (SPEC §8.9): the issue's one-frame
+    site reset (factory unlock value + factory_reset in one FC 16), an unlock, config writes, an
+    identify. The beacon keeps its address, ID and coding."""
+    before = {n: bus.read_hr(n) for n in ("beacon_id", "coding", "modbus_address")}
+    attack = bytes.fromhex("0010010000020452440004")
+    c = crc16(attack)
+    assert bus.expect_silence(attack + bytes([c & 0xFF, c >> 8])) == b""
     assert bus.expect_silence(write_single(0, HR["unlock"], UNLOCK_KEY)) == b""
-    new_id = (bus.read_hr("beacon_id") + 5) % 500
-    assert bus.expect_silence(write_single(0, HR["beacon_id"], new_id)) == b""
-    assert bus.expect_silence(write_multiple(0, HR["identify_seconds"], [4])) == b""
-    assert bus.read_hr("beacon_id") == new_id
-    assert bus.read_hr("identify_seconds") == 4
+    assert bus.expect_silence(write_single(0, HR["beacon_id"], before["beacon_id"] + 5)) == b""
+    assert bus.expect_silence(write_multiple(0, HR["identify_seconds"], [60])) == b""
+    assert bus.expect_silence(write_single(0, HR["command"], registers.COMMANDS["identify"])) == b""
+    assert bus.read_ir("identify_remaining") == 0
+    assert bus.read_hr("unlock") == 0
+    assert {n: bus.read_hr(n) for n in before} == before
+    assert bus.read_hr("identify_seconds") != 60
     # a broadcast read does nothing and is not answered either
     assert bus.expect_silence(read_req(0, 3, 0, 1)) == b""
-    bus.transact(write_single(1, HR["unlock"], 0))
 
 
 def test_intra_frame_gap_discards_the_frame(bus: RawBus) -> None:
@@ -169,7 +177,10 @@ def test_diagnostics_and_identification(bus: RawBus) -> None:
     r = bus.transact(frame(1, 0x2B, 0x0E, 0x01, 0x00))
     ver = b"%d.%d" % (registers.FW_VERSION_MAJOR, registers.FW_VERSION_MINOR)
     objs = bytes([0, 7]) + b"ringdot" + bytes([1, 6]) + b"beacon" + bytes([2, len(ver)]) + ver
-    assert r == frame(1, 0x2B, 0x0E, 0x01, 0x82, 0x00, 0x00, 3, objs)
+    assert r == frame(1, 0x2B, 0x0E, 0x01, 0x83, 0x00, 0x00, 3, objs)
+    # read code 03 (extended) is answered at the beacon's level, regular: all 5 objects (§6.21)
+    r = bus.transact(frame(1, 0x2B, 0x0E, 0x03, 0x00))
+    assert r[:8] == bytes([1, 0x2B, 0x0E, 0x03, 0x83, 0x00, 0x00, 5]) and crc16(r) == 0
     # counters: 0x0B bus message count equals the input register (read after, +1 for the read)
     r = bus.transact(frame(1, 8, u16(0x0B), u16(0)))
     assert r[:4] == bytes([1, 8, 0, 0x0B]) and crc16(r) == 0
@@ -262,9 +273,8 @@ def test_ten_thousand_random_frames_then_commissioning(tmp_path: Path) -> None:
             body[-2:] = bytes([c & 0xFF, c >> 8])
         lines.append(f"{t:.6f} " + " ".join(f"{b:02x}" for b in body) + f"  # {i}")
         t += size * t_char + 0.004
-    for f in (
+    for f in (  # still the session of the first unlock: its staged markers are saved too
         frame(1, 8, u16(0x01), u16(0)),  # leave listen-only mode, if the noise set it
-        write_single(1, HR["unlock"], UNLOCK_KEY),
         write_single(1, HR["beacon_id"], 321),
         write_single(1, HR["command"], registers.COMMANDS["save"]),
     ):

@@ -49,18 +49,20 @@ uint8_t rd_store_read_copy(const rd_port *port, uint16_t base, rd_config *out, u
         crc = rd_crc16_update(rd_crc16_update(crc, hi), lo);
         rd_config_set_word(out, i, (uint16_t)(((uint16_t)hi << 8) | lo));
     }
-    key->set = 0;
+    uint8_t key_set = 0;
     for (uint16_t k = RD_STORE_PAYLOAD_V1; k < payload; k++) {
         uint8_t b = port->eeprom_read(port->ctx, (uint16_t)(base + 5u + k));
         crc = rd_crc16_update(crc, b);
         if (k == RD_STORE_PAYLOAD_V1)
-            key->set = b;
-        else
+            key_set = b;
+        else if (key)
             key->key[k - 1u - RD_STORE_PAYLOAD_V1] = b;
     }
+    if (key)
+        key->set = key_set;
     uint8_t c0 = port->eeprom_read(port->ctx, (uint16_t)(base + 5u + payload));
     uint8_t c1 = port->eeprom_read(port->ctx, (uint16_t)(base + 6u + payload));
-    if (crc != (uint16_t)(((uint16_t)c1 << 8) | c0) || !rd_config_fields_ok(out) || key->set > 1u)
+    if (crc != (uint16_t)(((uint16_t)c1 << 8) | c0) || !rd_config_fields_ok(out) || key_set > 1u)
         return 0;
     *seq = (uint16_t)(((uint16_t)hdr[2] << 8) | hdr[3]);
     return 1;
@@ -96,30 +98,36 @@ uint8_t rd_store_load(rd_store *s, const rd_port *port, rd_config *out) {
 }
 
 void rd_store_read_newest(const rd_store *s, rd_config *out) {
-    rd_store_key k;
     uint16_t seq;
     uint16_t base = s->slot == RD_STORE_SLOT_A ? RD_STORE_COPY_A : RD_STORE_COPY_B;
-    if (s->slot == RD_STORE_NONE || !rd_store_read_copy(s->port, base, out, &seq, &k))
+    if (s->slot == RD_STORE_NONE || !rd_store_read_copy(s->port, base, out, &seq, 0))
         rd_config_defaults(out);
 }
 
-/* 1 if copy `base` holds exactly cfg + key with sequence seq (any seq when check_seq is 0) */
+/* CRC of the image of cfg + key with sequence seq (all bytes before the CRC) */
+static uint16_t image_crc(const rd_config *cfg, const rd_store_key *key, uint16_t seq) {
+    uint16_t crc = RD_CRC16_INIT;
+    for (uint16_t k = 0; k < 5u + RD_STORE_PAYLOAD; k++)
+        crc = rd_crc16_update(crc, image_byte(cfg, key, seq, 0, k));
+    return crc;
+}
+
+/* 1 if copy `base` is byte for byte the image of cfg + key with sequence seq. Compared in place:
+ * no config copy on the stack (the save runs deep inside the Modbus handler). */
 static uint8_t copy_holds(const rd_port *port, uint16_t base, const rd_config *cfg,
-                          const rd_store_key *key, uint16_t seq, uint8_t check_seq) {
-    rd_config back;
-    rd_store_key kb;
-    uint16_t bseq;
-    if (!rd_store_read_copy(port, base, &back, &bseq, &kb) || (check_seq && bseq != seq))
-        return 0;
-    if (kb.set != key->set)
-        return 0;
-    for (uint8_t i = 0; key->set && i < RD_STORE_KEY_BYTES; i++)
-        if (kb.key[i] != key->key[i])
-            return 0;
-    for (uint16_t i = 0; i < RD_CONFIG_WORDS; i++)
-        if (rd_config_word(&back, i) != rd_config_word(cfg, i))
+                          const rd_store_key *key, uint16_t seq) {
+    uint16_t crc = image_crc(cfg, key, seq);
+    for (uint16_t k = 0; k < RD_STORE_COPY_SIZE; k++)
+        if (port->eeprom_read(port->ctx, (uint16_t)(base + k)) != image_byte(cfg, key, seq, crc, k))
             return 0;
     return 1;
+}
+
+uint8_t rd_store_is_newest(const rd_store *s, const rd_config *cfg) {
+    if (s->slot == RD_STORE_NONE || s->port->eeprom_size < RD_STORE_EEPROM_MIN)
+        return 0;
+    uint16_t newest = s->slot == RD_STORE_SLOT_A ? RD_STORE_COPY_A : RD_STORE_COPY_B;
+    return copy_holds(s->port, newest, cfg, &s->key, s->seq);
 }
 
 static void write_if_different(rd_store *s, uint16_t addr, uint8_t v) {
@@ -135,21 +143,17 @@ uint8_t rd_store_save_key(rd_store *s, const rd_config *cfg, const rd_store_key 
     if (port->eeprom_size < RD_STORE_EEPROM_MIN)
         return 1;
     uint16_t newest = s->slot == RD_STORE_SLOT_A ? RD_STORE_COPY_A : RD_STORE_COPY_B;
-    if (s->slot != RD_STORE_NONE && copy_holds(port, newest, cfg, key, 0, 0)) {
-        s->key = *key;
+    if (s->slot != RD_STORE_NONE && copy_holds(port, newest, cfg, key, s->seq))
         return 0; /* already stored: no EEPROM wear */
-    }
     uint16_t base = s->slot == RD_STORE_SLOT_A ? RD_STORE_COPY_B : RD_STORE_COPY_A;
     uint16_t seq = (uint16_t)(s->seq + 1u);
-    uint16_t crc = RD_CRC16_INIT;
-    for (uint16_t k = 0; k < 5u + RD_STORE_PAYLOAD; k++)
-        crc = rd_crc16_update(crc, image_byte(cfg, key, seq, 0, k));
+    uint16_t crc = image_crc(cfg, key, seq);
     /* (1) invalidate, (2) everything but the commit byte, (3) commit */
     write_if_different(s, base, 0x00);
     for (uint16_t k = 1; k < RD_STORE_COPY_SIZE; k++)
         write_if_different(s, (uint16_t)(base + k), image_byte(cfg, key, seq, crc, k));
     write_if_different(s, base, RD_STORE_COMMIT);
-    if (!copy_holds(port, base, cfg, key, seq, 1))
+    if (!copy_holds(port, base, cfg, key, seq))
         return 1;
     s->seq = seq;
     s->slot = base == RD_STORE_COPY_A ? RD_STORE_SLOT_A : RD_STORE_SLOT_B;
@@ -158,6 +162,5 @@ uint8_t rd_store_save_key(rd_store *s, const rd_config *cfg, const rd_store_key 
 }
 
 uint8_t rd_store_save(rd_store *s, const rd_config *cfg) {
-    rd_store_key k = s->key;
-    return rd_store_save_key(s, cfg, &k);
+    return rd_store_save_key(s, cfg, &s->key);
 }

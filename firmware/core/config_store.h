@@ -53,12 +53,15 @@ uint8_t rd_store_save(rd_store *s, const rd_config *cfg);
 /* As rd_store_save(), with `key` replacing the stored key (s->key changes only on success). */
 uint8_t rd_store_save_key(rd_store *s, const rd_config *cfg, const rd_store_key *key);
 
-/* Check one copy at EEPROM offset `base`: 1 if valid (then *out, *seq and *key hold it), else 0
- * (then *out may hold anything: it is used as the work area). */
+/* Check one copy at EEPROM offset `base`: 1 if valid (then *out, *seq and *key hold it; key may be
+ * NULL), else 0 (then *out may hold anything: it is used as the work area). */
 uint8_t rd_store_read_copy(const rd_port *port, uint16_t base, rd_config *out, uint16_t *seq,
                            rd_store_key *key);
 
 /* The newest stored config into *out (factory defaults when none is stored). */
 void rd_store_read_newest(const rd_store *s, rd_config *out);
+
+/* 1 if the newest copy holds exactly *cfg with the current key (0 when none is stored). */
+uint8_t rd_store_is_newest(const rd_store *s, const rd_config *cfg);
 
 #endif

@@ -60,40 +60,57 @@ static void put32(uint8_t *p, uint32_t v) {
     p[3] = (uint8_t)v;
 }
 
+/* The epoch a nonce shows: the committed one, else the one the first check will commit (so a SCAN
+ * writes nothing; a request never checked may be shown again after a reset, and replaying it
+ * can only do what its sender asked). */
+static uint32_t epoch_of(const rd_cred *c) {
+    if (c->epoch)
+        return c->epoch;
+    uint32_t e = c->nv_epoch.value + 1u;
+    return e ? e : 1u;
+}
+
 void rd_cred_nonce(rd_cred *c, uint8_t out[RD_CRED_NONCE_BYTES]) {
-    if (c->epoch == 0) {
-        uint32_t e = c->nv_epoch.value + 1u;
-        if (e == 0)
-            e = 1;
-        rd_nv_store(&c->nv_epoch, c->port, e);
-        c->epoch = e;
-    }
-    put32(out, c->epoch);
+    put32(out, epoch_of(c));
     put32(out + 4, c->count);
 }
 
-static void mac_start(rd_cred *c, rd_sip *s, uint8_t op) {
-    uint8_t nonce[RD_CRED_NONCE_BYTES];
-    rd_cred_nonce(c, nonce);
-    if (c->store->key.set) {
-        rd_sip_init(s, c->store->key.key);
-    } else {
-        uint8_t k[16];
-        rd_cred_factory_key(c->serial, k);
-        rd_sip_init(s, k);
+/* Before the first check of a boot: persist the epoch, so no later boot shows these nonces again.
+ */
+static void commit_epoch(rd_cred *c) {
+    if (c->epoch == 0) {
+        c->epoch = epoch_of(c);
+        rd_nv_store(&c->nv_epoch, c->port, c->epoch);
     }
-    rd_sip_byte(s, op);
-    rd_sip_bytes(s, c->serial, RD_CRED_SERIAL_BYTES);
-    rd_sip_bytes(s, nonce, RD_CRED_NONCE_BYTES);
 }
 
-void rd_cred_keystream(rd_cred *c, uint8_t i, uint8_t out[8]) {
+static void sip_u32(rd_sip *s, uint32_t v) {
+    for (uint8_t k = 24;; k = (uint8_t)(k - 8u)) {
+        rd_sip_byte(s, (uint8_t)(v >> k));
+        if (k == 0)
+            break;
+    }
+}
+
+/* MAC state after op || serial || nonce, under the beacon key or the factory key (serial twice) */
+static void mac_start(rd_cred *c, rd_sip *s, uint8_t op) {
+    if (c->store->key.set)
+        rd_sip_init(s, c->store->key.key);
+    else
+        rd_sip_init2(s, c->serial, c->serial);
+    rd_sip_byte(s, op);
+    rd_sip_bytes(s, c->serial, RD_CRED_SERIAL_BYTES);
+    sip_u32(s, epoch_of(c));
+    sip_u32(s, c->count);
+}
+
+void rd_cred_keystream_xor(rd_cred *c, uint8_t i, uint8_t *buf) {
     rd_sip s;
     mac_start(c, &s, 'K');
     rd_sip_byte(&s, i);
     uint64_t m = rd_sip_final(&s);
     for (uint8_t k = 0; k < 8; k++)
-        out[k] = (uint8_t)(m >> (8u * k));
+        buf[k] ^= (uint8_t)(m >> (8u * k));
 }
 
 /* Counts a right or wrong answer (the count is persisted only when it changes). */
@@ -108,6 +125,7 @@ uint8_t rd_cred_check(rd_cred *c, uint8_t op, const uint8_t *args, uint8_t n, co
     c->attempts++;
     if (rd_cred_locked_out(c))
         return RD_CRED_LOCKED_OUT;
+    commit_epoch(c);
     rd_sip s;
     mac_start(c, &s, op);
     rd_sip_bytes(&s, args, n);

@@ -4,8 +4,8 @@
  * The beacon key (16 bytes, kept with the config, never readable) is derived by the host from the
  * site key and this beacon's serial; until one is set, the public factory key applies. A
  * request that needs the key carries tag = SipHash-2-4(key, op || serial || nonce || arguments);
- * the nonce is (epoch, count): epoch is a persisted counter drawn once per boot when the first
- * nonce is needed, count advances after every check, so a nonce is never used twice. Wrong
+ * the nonce is (epoch, count): epoch is a persisted counter, committed once per boot by the first
+ * check, count advances after every check, so no nonce is ever checked twice. Wrong
  * answers are counted in EEPROM; from the third on each one blocks checks for 2^(n-3) s (at most
  * an hour), also after a reset.
  */
@@ -53,7 +53,7 @@ void rd_cred_init(rd_cred *c, const rd_port *port, const rd_store *store);
 /* Advance the clock (seconds since boot). */
 void rd_cred_tick(rd_cred *c, uint32_t now_s);
 
-/* The current nonce (draws the epoch on first use: one EEPROM counter update per boot). */
+/* The current nonce (writes nothing; the first check of a boot commits its epoch). */
 void rd_cred_nonce(rd_cred *c, uint8_t out[RD_CRED_NONCE_BYTES]);
 
 /* 1 while wrong answers block checks */
@@ -69,8 +69,8 @@ uint8_t rd_cred_check(rd_cred *c, uint8_t op, const uint8_t *args, uint8_t n, co
  * Counted and locked out like rd_cred_check(). */
 uint8_t rd_cred_check_factory(rd_cred *c, uint16_t value);
 
-/* Key stream block `i` (8 bytes) for a key sent encrypted under the current key and nonce: the
- * MAC of 'K' || serial || nonce || i. Call before rd_cred_check() consumes the nonce. */
-void rd_cred_keystream(rd_cred *c, uint8_t i, uint8_t out[8]);
+/* XOR key stream block `i` into buf[0..7] (a key sent encrypted under the current key and nonce):
+ * the MAC of 'K' || serial || nonce || i. Call before rd_cred_check() consumes the nonce. */
+void rd_cred_keystream_xor(rd_cred *c, uint8_t i, uint8_t *buf);
 
 #endif

@@ -63,8 +63,9 @@ typedef struct rd_mb_handler {
     /* n (1..123) holding registers from `addr`, all or nothing */
     uint8_t (*write)(void *ctx, uint16_t addr, uint16_t n, const uint8_t *data);
     /* FC 65: pdu[0] is the function code, pdu[1 .. dlen] its data; the response PDU is written in
-     * place (at most RD_MB_MAX_ADU - 3 bytes). Returns its length, 0 for no response, or
-     * RD_MB_USER_EXCEPTION(code). NULL: FC 65 is an illegal function. */
+     * place (at most RD_MB_MAX_ADU - 3 bytes), and all of pdu[0 .. RD_MB_MAX_ADU - 4] may be used
+     * as scratch. Returns the response length, 0 for no response, or RD_MB_USER_EXCEPTION(code).
+     * NULL: FC 65 is an illegal function. */
     uint16_t (*user)(void *ctx, uint8_t *pdu, uint16_t dlen);
 } rd_mb_handler;
 

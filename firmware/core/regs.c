@@ -28,8 +28,7 @@ void rd_regs_init(rd_regs *r, rd_config *live, const rd_port *port, rd_store *st
     r->events = 0;
 }
 
-/* The session is over: whatever it staged and did not apply is dropped. */
-static void lock(rd_regs *r) {
+void rd_regs_end_session(rd_regs *r) {
     r->unlocked = 0;
     r->staged = *r->live;
 }
@@ -44,7 +43,7 @@ void rd_regs_tick(rd_regs *r, uint32_t uptime_s) {
     r->uptime_s = uptime_s;
     rd_cred_tick(&r->cred, uptime_s);
     if (r->unlocked && (int32_t)(uptime_s - r->unlock_until_s) >= 0)
-        lock(r);
+        rd_regs_end_session(r);
     while ((int32_t)(uptime_s - r->refill_s) >= 0) {
         r->refill_s += RD_SAVE_REFILL_S;
         if (r->save_tokens < RD_SAVE_BURST)
@@ -202,7 +201,7 @@ uint8_t rd_regs_persist(rd_regs *r, const rd_config *cfg, const rd_store_key *ke
     return 0;
 }
 
-/* Factory defaults; `keep_bus`: with this beacon's address, baud and parity. */
+/* Factory defaults into *c; `keep_bus`: with this beacon's address, baud and parity. */
 static void factory_config(const rd_regs *r, rd_config *c, uint8_t keep_bus) {
     rd_config_defaults(c);
     if (keep_bus) {
@@ -212,6 +211,8 @@ static void factory_config(const rd_regs *r, rd_config *c, uint8_t keep_bus) {
     }
 }
 
+/* Commands work on r->staged (no config copy on the stack: this runs deep in the Modbus
+ * handler on a 2 KiB MCU); the ones that replace it end the session. */
 static uint8_t command(rd_regs *r, uint16_t cmd) {
     if (cmd == RD_CMD_IDENTIFY) {
         if (!r->unlocked && (int32_t)(r->uptime_s - r->identify_next_s) < 0)
@@ -231,34 +232,31 @@ static uint8_t command(rd_regs *r, uint16_t cmd) {
         if (cmd == RD_CMD_SAVE) {
             uint8_t s = rd_regs_persist(r, &r->staged, 0);
             if (s == 0)
-                lock(r);
+                rd_regs_end_session(r);
             return s;
         }
         make_live(r, &r->staged);
-        rd_config saved;
-        rd_store_read_newest(r->store, &saved);
-        r->unsaved = configs_differ(r->live, &saved);
+        r->unsaved = (uint8_t)!rd_store_is_newest(r->store, r->live);
         r->apply_count++;
         return 0;
     }
     if (cmd == RD_CMD_REVERT) {
-        rd_config saved;
-        rd_store_read_newest(r->store, &saved);
-        make_live(r, &saved);
-        r->staged = saved;
+        rd_store_read_newest(r->store, &r->staged);
+        make_live(r, &r->staged);
         r->unsaved = 0;
         return 0;
     }
     if (cmd == RD_CMD_FACTORY_RESET || cmd == RD_CMD_FACTORY_RESET_ALL) {
-        rd_config c;
-        rd_store_key none = {0, {0}};
-        factory_config(r, &c, (uint8_t)(cmd == RD_CMD_FACTORY_RESET));
-        uint8_t e = rd_regs_persist(r, &c, cmd == RD_CMD_FACTORY_RESET_ALL ? &none : 0);
-        if (e)
+        static const rd_store_key none = {0, {0}};
+        factory_config(r, &r->staged, (uint8_t)(cmd == RD_CMD_FACTORY_RESET));
+        uint8_t e = rd_regs_persist(r, &r->staged, cmd == RD_CMD_FACTORY_RESET_ALL ? &none : 0);
+        if (e) {
+            rd_regs_end_session(r);
             return e;
-        make_live(r, &c);
+        }
+        make_live(r, &r->staged);
         r->unsaved = 0;
-        lock(r);
+        rd_regs_end_session(r);
         return 0;
     }
     r->events |= RD_EV_REBOOT; /* RD_CMD_REBOOT: the response goes out first */
@@ -267,18 +265,32 @@ static uint8_t command(rd_regs *r, uint16_t cmd) {
 
 static uint8_t unlock_write(rd_regs *r, uint16_t w) {
     if (w == 0) {
-        lock(r);
+        rd_regs_end_session(r);
         return 0;
     }
     uint8_t c = rd_cred_check_factory(&r->cred, w);
     if (c == RD_CRED_LOCKED_OUT)
         return rd_regs_reject(r, RD_ERR_LOCKED_OUT, RD_MB_EX_DEVICE_BUSY);
-    if (c != RD_CRED_OK) {
-        lock(r);
+    if (c != RD_CRED_OK) /* a wrong guess does not end someone's session */
         return rd_regs_reject(r, RD_ERR_BAD_KEY, RD_MB_EX_ILLEGAL_VALUE);
-    }
     rd_regs_start_session(r);
     return 0;
+}
+
+/* Start address of the first value in [addr, end) outside its range, or `end`. Out of line: its
+ * 64-bit temporaries stay off the stack of the commands (the deepest Modbus path). */
+static __attribute__((noinline)) uint16_t first_bad_value(uint16_t addr, uint16_t end,
+                                                          const uint8_t *data) {
+    for (uint16_t a = addr; a != end; a = (uint16_t)(a + rd_hr_count(a))) {
+        uint64_t v = 0;
+        for (uint16_t k = 0; k < rd_hr_count(a); k++) {
+            const uint8_t *p = data + 2u * (a - addr + k);
+            v = (v << 16) | (uint16_t)(((uint16_t)p[0] << 8) | p[1]);
+        }
+        if (!rd_hr_value_ok(a, v))
+            return a;
+    }
+    return end;
 }
 
 uint8_t rd_regs_write(void *ctx, uint16_t addr, uint16_t n, const uint8_t *data) {
@@ -299,23 +311,16 @@ uint8_t rd_regs_write(void *ctx, uint16_t addr, uint16_t n, const uint8_t *data)
     /* 01: commissioning registers need the unlock */
     if (locked_reg && !r->unlocked)
         return rd_regs_reject(r, RD_ERR_LOCKED, RD_MB_EX_ILLEGAL_FUNCTION);
-    /* 03: every value in range, checked on a copy so that nothing is staged on failure */
-    rd_config tmp = r->staged;
-    for (uint16_t a = addr; a != end; a = (uint16_t)(a + rd_hr_count(a))) {
-        uint64_t v = 0;
-        for (uint16_t k = 0; k < rd_hr_count(a); k++) {
-            const uint8_t *p = data + 2u * (a - addr + k);
-            uint16_t w = (uint16_t)(((uint16_t)p[0] << 8) | p[1]);
-            v = (v << 16) | w;
-            if (a < RD_CONFIG_WORDS)
-                rd_config_set_word(&tmp, (uint16_t)(a + k), w);
-        }
-        if (!rd_hr_value_ok(a, v))
-            return rd_regs_reject(r, a == RD_HR_COMMAND ? RD_ERR_BAD_COMMAND : RD_ERR_RANGE,
-                                  RD_MB_EX_ILLEGAL_VALUE);
-    }
+    /* 03: every value in range, all checked before anything is staged */
+    uint16_t bad = first_bad_value(addr, end, data);
+    if (bad != end)
+        return rd_regs_reject(r, bad == RD_HR_COMMAND ? RD_ERR_BAD_COMMAND : RD_ERR_RANGE,
+                              RD_MB_EX_ILLEGAL_VALUE);
     if (addr < RD_CONFIG_WORDS) {
-        r->staged = tmp;
+        for (uint16_t a = addr; a != end; a++) {
+            const uint8_t *p = data + 2u * (a - addr);
+            rd_config_set_word(&r->staged, a, (uint16_t)(((uint16_t)p[0] << 8) | p[1]));
+        }
         r->unlock_until_s = r->uptime_s + RD_UNLOCK_TIMEOUT_S;
         return 0;
     }

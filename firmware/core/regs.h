@@ -69,10 +69,12 @@ uint8_t rd_regs_write(void *ctx, uint16_t addr, uint16_t n, const uint8_t *data)
 /* Events since the last call, then cleared. */
 uint8_t rd_regs_take_events(rd_regs *r);
 
-/* For serial_ops.c: start an unlock session (staged := live); reject with last_error `err`
+/* For serial_ops.c: start an unlock session (staged := live) or end it (the same, locked); reject
+ * with last_error `err`
  * (returns `exception`); store cfg with key (NULL: the current one), rate-limited; returns 0 or
  * an exception code. */
 void rd_regs_start_session(rd_regs *r);
+void rd_regs_end_session(rd_regs *r);
 uint8_t rd_regs_reject(rd_regs *r, uint16_t err, uint8_t exception);
 uint8_t rd_regs_persist(rd_regs *r, const rd_config *cfg, const rd_store_key *key);
 

@@ -44,39 +44,43 @@ static uint16_t set_address(rd_regs *r, uint8_t *pdu) {
         rd_cred_check(&r->cred, RD_SOP_SET_ADDRESS, &pdu[2 + SERIAL_LEN], 1, &pdu[3 + SERIAL_LEN]);
     if (c != RD_CRED_OK)
         return check_result(r, c);
-    /* the saved config with the new address: an applied, unsaved config stays unsaved */
-    rd_config saved;
-    rd_store_read_newest(r->store, &saved);
-    saved.modbus_address = a;
+    /* the saved config with the new address (built in staged: the session ends), so an applied,
+     * unsaved config stays unsaved */
+    rd_store_read_newest(r->store, &r->staged);
+    r->staged.modbus_address = a;
     uint8_t unsaved = r->unsaved;
-    uint8_t e = rd_regs_persist(r, &saved, 0);
+    uint8_t e = rd_regs_persist(r, &r->staged, 0);
+    if (e == 0) {
+        r->unsaved = unsaved; /* only the address changed, in live and saved alike */
+        r->live->modbus_address = a;
+        r->mb->address = a; /* answers at the new address from the next request on */
+    }
+    rd_regs_end_session(r);
     if (e)
         return RD_MB_USER_EXCEPTION(e);
-    r->unsaved = unsaved; /* only the address changed, in live and saved alike */
-    r->live->modbus_address = a;
-    r->staged.modbus_address = a;
-    r->mb->address = a; /* answers at the new address from the next request on */
     return 2u + SERIAL_LEN + 1u;
 }
 
+/* The decrypted key is built in the request buffer behind the request (scratch, see
+ * rd_mb_handler.user), not on the stack. */
+#define KEY_SCRATCH 40u
+
 static uint16_t set_key(rd_regs *r, uint8_t *pdu) {
-    uint8_t *enc = &pdu[2 + SERIAL_LEN];
-    rd_store_key k;
-    k.set = 1;
-    for (uint8_t b = 0; b < 2; b++) { /* decrypt with the nonce the tag is checked against */
-        uint8_t ks[8];
-        rd_cred_keystream(&r->cred, b, ks);
-        for (uint8_t i = 0; i < 8; i++)
-            k.key[8u * b + i] = (uint8_t)(enc[8u * b + i] ^ ks[i]);
-    }
+    const uint8_t *enc = &pdu[2 + SERIAL_LEN];
+    rd_store_key *k = (rd_store_key *)(void *)&pdu[KEY_SCRATCH]; /* bytes only: no alignment */
+    k->set = 1;
+    for (uint8_t i = 0; i < RD_STORE_KEY_BYTES; i++)
+        k->key[i] = enc[i];
+    for (uint8_t b = 0; b < 2; b++) /* with the nonce the tag is checked against */
+        rd_cred_keystream_xor(&r->cred, b, &k->key[8u * b]);
     uint8_t c = rd_cred_check(&r->cred, RD_SOP_SET_KEY, enc, RD_STORE_KEY_BYTES,
                               &pdu[2 + SERIAL_LEN + RD_STORE_KEY_BYTES]);
     if (c != RD_CRED_OK)
         return check_result(r, c);
-    rd_config saved;
-    rd_store_read_newest(r->store, &saved);
+    rd_store_read_newest(r->store, &r->staged); /* work area: the session ends */
     uint8_t unsaved = r->unsaved;
-    uint8_t e = rd_regs_persist(r, &saved, &k);
+    uint8_t e = rd_regs_persist(r, &r->staged, k);
+    rd_regs_end_session(r);
     if (e)
         return RD_MB_USER_EXCEPTION(e);
     r->unsaved = unsaved; /* the saved config itself is unchanged */

@@ -1,22 +1,33 @@
 /* siphash.c - SipHash-2-4, see siphash.h. */
 #include "siphash.h"
 
-static uint64_t rotl(uint64_t x, uint8_t b) {
-    return (x << b) | (x >> (64u - b));
+/* The round is built from small out-of-line steps on the state in memory: avr-gcc otherwise keeps
+ * several 64-bit temporaries in a 42-byte stack frame, and the MAC runs deep in the Modbus path. */
+static __attribute__((noinline)) void add(uint64_t *a, const uint64_t *b) {
+    *a += *b;
 }
 
-/* SipRound, written once and called in loops to keep the AVR code small */
+/* *x = rotl(*x, n) ^ *y */
+static __attribute__((noinline)) void rotl_xor(uint64_t *x, uint8_t n, const uint64_t *y) {
+    *x = ((*x << n) | (*x >> (64u - n))) ^ *y;
+}
+
+static __attribute__((noinline)) void rotl32(uint64_t *x) {
+    *x = (*x << 32) | (*x >> 32);
+}
+
+/* SipRound */
 static void sip_round(uint64_t *v) {
-    v[0] += v[1];
-    v[1] = rotl(v[1], 13) ^ v[0];
-    v[0] = rotl(v[0], 32);
-    v[2] += v[3];
-    v[3] = rotl(v[3], 16) ^ v[2];
-    v[0] += v[3];
-    v[3] = rotl(v[3], 21) ^ v[0];
-    v[2] += v[1];
-    v[1] = rotl(v[1], 17) ^ v[2];
-    v[2] = rotl(v[2], 32);
+    add(&v[0], &v[1]);
+    rotl_xor(&v[1], 13, &v[0]);
+    rotl32(&v[0]);
+    add(&v[2], &v[3]);
+    rotl_xor(&v[3], 16, &v[2]);
+    add(&v[0], &v[3]);
+    rotl_xor(&v[3], 21, &v[0]);
+    add(&v[2], &v[1]);
+    rotl_xor(&v[1], 17, &v[2]);
+    rotl32(&v[2]);
 }
 
 static void compress(rd_sip *s, uint64_t m, uint8_t rounds) {
@@ -34,7 +45,11 @@ static uint64_t le64(const uint8_t *p) {
 }
 
 void rd_sip_init(rd_sip *s, const uint8_t key[16]) {
-    uint64_t k0 = le64(key), k1 = le64(key + 8);
+    rd_sip_init2(s, key, key + 8);
+}
+
+void rd_sip_init2(rd_sip *s, const uint8_t k0_bytes[8], const uint8_t k1_bytes[8]) {
+    uint64_t k0 = le64(k0_bytes), k1 = le64(k1_bytes);
     s->v[0] = k0 ^ UINT64_C(0x736f6d6570736575);
     s->v[1] = k1 ^ UINT64_C(0x646f72616e646f6d);
     s->v[2] = k0 ^ UINT64_C(0x6c7967656e657261);

@@ -16,6 +16,8 @@ typedef struct rd_sip {
 } rd_sip;
 
 void rd_sip_init(rd_sip *s, const uint8_t key[16]);
+/* the same with the key given as its two 8-byte halves */
+void rd_sip_init2(rd_sip *s, const uint8_t k0[8], const uint8_t k1[8]);
 void rd_sip_byte(rd_sip *s, uint8_t b);
 void rd_sip_bytes(rd_sip *s, const uint8_t *p, uint8_t n);
 uint64_t rd_sip_final(rd_sip *s);

@@ -253,13 +253,13 @@ static void test_loads_v1_copy(void) {
     MT_EQ(c.beacon_id, 77);
     MT_EQ(s.key.set, 0);
     MT_EQ(s.seq, 9);
-    uint32_t w0 = p.writes;
-    MT_EQ(rd_store_save(&s, &c), 0); /* same content: not rewritten */
-    MT_EQ(p.writes, w0);
-    c.beacon_id = 78;
-    MT_EQ(rd_store_save(&s, &c), 0); /* the next save is in the current layout, into B */
+    MT_EQ(rd_store_save(&s, &c), 0); /* the same content, rewritten in the current layout, B */
+    MT_EQ(s.wrote, 1);
     MT_EQ(rd_store_load(&s, &p.port, &c), RD_STORE_SLOT_B);
-    MT_EQ(c.beacon_id, 78);
+    MT_EQ(c.beacon_id, 77);
+    uint32_t w0 = p.writes;
+    MT_EQ(rd_store_save(&s, &c), 0); /* now nothing to write */
+    MT_EQ(p.writes, w0);
     MT_EQ(p.eeprom[RD_STORE_COPY_B + 4], RD_STORE_PAYLOAD);
 }
 

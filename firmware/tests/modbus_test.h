@@ -165,7 +165,8 @@ static inline void mt_poll(mt_bench *b, uint32_t dt_us) {
     b->events |= rd_comm_poll(&b->c, b->now);
 }
 
-/* Send bytes at full line speed (one character time apart), then wait 5 ms polling every 100 us.
+/* Send bytes at full line speed (one character time apart), then wait for the end of the frame
+ * (one character + t3.5 of silence) and 1 ms more, polling every 100 us: 5 ms at 19200 Bd.
  * Returns the length of the response (0: none); the response is at b->p.tx (tx is reset first). */
 static inline uint16_t mt_xfer(mt_bench *b, const uint8_t *f, uint16_t n) {
     b->p.tx_len = 0;
@@ -174,7 +175,8 @@ static inline uint16_t mt_xfer(mt_bench *b, const uint8_t *f, uint16_t n) {
         b->now += b->c.mb.t_char;
         rd_comm_rx(&b->c, f[i], b->now);
     }
-    for (int k = 0; k < 50; k++)
+    uint32_t polls = (b->c.mb.t_char + b->c.mb.t35 + 1000u) / 100u;
+    for (uint32_t k = 0; k < (polls > 50u ? polls : 50u); k++)
         mt_poll(b, 100);
     return b->p.tx_frames != frames ? b->p.tx_len : 0;
 }

@@ -73,6 +73,11 @@ def function_addresses(elf: Path) -> dict[int, str]:
     return out
 
 
+# Indirect calls whose targets are set in code, so their addresses are not in the data image: the
+# Modbus server calls the register handlers through rd_mb_handler, which commission.c fills in.
+CODE_POINTER_CALLS = {"rd_mb_process": ("rd_regs_read", "rd_regs_write", "rd_serial_ops")}
+
+
 def pointer_targets(elf: Path, addrs: dict[int, str]) -> set[str]:
     """Functions whose word address appears as a 16-bit little-endian value in .data/.rodata."""
     text = run(["avr-objdump", "-s", "-j", ".data", str(elf)]) if _has(elf, ".data") else ""
@@ -81,12 +86,29 @@ def pointer_targets(elf: Path, addrs: dict[int, str]) -> set[str]:
         m = re.match(r"^\s*[0-9a-f]+ ((?:[0-9a-f]{2,8} ?){1,4})", line)
         if m:
             data += bytes.fromhex(m.group(1).replace(" ", ""))
+    text_bytes = _string_bytes(data)
     found = set()
     for i in range(len(data) - 1):
+        if i in text_bytes or i + 1 in text_bytes:
+            continue  # inside a string literal (e.g. "t-" of "ringdot-beacon" looked like one)
         word = data[i] | (data[i + 1] << 8)
         if word in addrs and not addrs[word].startswith("__"):  # not vectors or runtime
             found.add(addrs[word])
     return found
+
+
+def _string_bytes(data: bytearray) -> set[int]:
+    """Offsets of bytes in NUL-terminated runs of at least 4 printable ASCII characters: C string
+    literals (AVR keeps them in .data), not function pointers."""
+    out: set[int] = set()
+    start = 0
+    for i, b in enumerate(data):
+        if 0x20 <= b <= 0x7E:
+            continue
+        if b == 0 and i - start >= 4:
+            out.update(range(start, i))
+        start = i + 1
+    return out
 
 
 def _has(elf: Path, section: str) -> bool:
@@ -135,7 +157,8 @@ def analyse(elf: Path, su_dir: Path) -> tuple[int, int, str, int, str, list[str]
             elif mnem in ("icall", "eicall"):
                 if not icall_targets:
                     warnings.append(f"{name}: indirect call with no known targets")
-                callees += [(t, RETURN_ADDRESS) for t in sorted(icall_targets) if t != name]
+                targets = icall_targets | set(CODE_POINTER_CALLS.get(name, ()))
+                callees += [(t, RETURN_ADDRESS) for t in sorted(targets) if t != name]
             for callee, extra in callees:
                 if extra == 0 and callee in active:
                     continue  # a tail jump back into a running function: its frame is already counted
