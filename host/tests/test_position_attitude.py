@@ -259,3 +259,34 @@ def test_poses_file_round_trip_with_the_new_fields(tmp_path):
         path.write_text(json.dumps(rec) + "\n")
         with pytest.raises(FormatError, match=field):
             read_poses(path)
+
+
+def test_full_attitude_covariance_matches_the_spread():
+    rng = np.random.default_rng(29)
+    s = hall_scene(rng, tilt=math.radians(1.0), n_beacons=16)
+    est, covs = [], []
+    for _ in range(150):
+        pose = locate(s.beacons, perturb_rays(s.rays, s.distance, MODEL, rng))
+        assert pose.solution == "full-attitude"
+        est.append([pose.x, pose.y, pose.heading, *pose.tilt])
+        covs.append(pose.covariance)
+    ratio = np.diag(np.mean(covs, axis=0)) / np.diag(np.cov(np.array(est).T))
+    assert np.all((ratio > 0.5) & (ratio < 2.0)), ratio
+
+
+def test_site_input_and_filtered_covariance():
+    from ringdot.position import filter_poses
+    from ringdot.site import Beacon, Site
+
+    rng = np.random.default_rng(31)
+    s = hall_scene(rng, tilt=math.radians(0.5))
+    ids = [10 + i for i in range(len(s.beacons))]
+    site = Site(beacons=[Beacon(id=i, position=p) for i, p in zip(ids, s.beacons, strict=True)])
+    order = rng.permutation(len(ids))  # observations in any order, named by id
+    pose = locate(site, s.rays[order], ids=[ids[k] for k in order])
+    assert pose.solution == "full-attitude" and xy_error(pose, s) < 1e-6
+    with pytest.raises(ValueError):
+        locate(site, s.rays)  # a site needs the ids
+    filtered = filter_poses([0.0, 0.1], [pose, pose])
+    assert filtered[1].covariance.shape == (3, 3)
+    assert filtered[1].covariance[0, 0] < 0.03**2 + 1e-12  # the filter's own state

@@ -78,7 +78,16 @@ class PoseFilter:
             valid=True,
             reason=reason,
             method=template.method + "+filter",
+            covariance=self.covariance(),  # the filter's own, not the measurement's
         )
+
+    def covariance(self) -> np.ndarray:
+        """Covariance (3, 3) of the filtered (x, y, heading); position and heading are two
+        independent filters."""
+        cov = np.zeros((3, 3))
+        cov[:2, :2] = self.pp[:2, :2]
+        cov[2, 2] = self.ph[0, 0]
+        return cov
 
     def update(self, t: float, pose: Pose) -> Pose:
         """Fold in the pose measured at time ``t`` (seconds) and return the filtered pose."""
