@@ -123,14 +123,17 @@ def test_text_reader_reports_the_line_and_column_of_a_bad_byte(tmp_path):
         read_text(path, 3)
 
 
-def test_text_reader_finds_a_line_break_split_across_blocks(tmp_path):
+def test_text_reader_handles_lines_and_characters_split_across_blocks(tmp_path):
     from ringdot.formats import _text
 
     path = tmp_path / "f.txt"
-    line = "x" * (_text.BLOCK - 1)
-    path.write_text(f"{line}\n{line}\n\u00e9\n")  # the 2-byte char straddles nothing, lines do
-    got = list(iter_lines(path))
-    assert [n for n, _ in got] == [1, 2, 3] and got[2][1] == "\u00e9"
+    first = "x" * (_text.BLOCK - 1) + "\u00e9"  # the 2-byte character straddles the block edge
+    second = "y" * (3 * _text.BLOCK)  # a line longer than a block
+    path.write_text(f"{first}\n{second}\n\u00e9")
+    assert list(iter_lines(path)) == [(1, first), (2, second), (3, "\u00e9")]
+    path.write_bytes(b"a\n" * _text.BLOCK + b"\x00")
+    with pytest.raises(FormatError, match=rf"f.txt:{_text.BLOCK + 1}: expected text, found a NUL"):
+        list(iter_lines(path))
 
 
 def test_yaml_lines_of_fields():

@@ -36,6 +36,11 @@ def _check_block(src: str, block: bytes, first_line: int) -> None:
         raise FormatError(src, line, "expected text, found a NUL byte (a binary file?)")
 
 
+def _check_length(src: str, line: int, length: int, max_line: int) -> None:
+    if length > max_line:
+        raise FormatError(src, line, f"expected lines of at most {max_line} bytes")
+
+
 def _decode(src: str, data: bytes, first_line: int) -> str:
     try:
         return data.decode("utf-8")
@@ -72,24 +77,22 @@ def iter_lines(path: str | os.PathLike, max_line: int = MAX_LINE) -> Iterator[tu
     """(line number, text without the line break) for every line, streamed block by block."""
     src = str(path)
     lineno = 1
-    pending = b""
+    pending = bytearray()  # the unfinished line; grows by appending (linear, even for long lines)
     with open(path, "rb") as fh:
         while True:
             block = fh.read(BLOCK)
             if not block:
                 break
             _check_block(src, block, lineno)
-            data = pending + block
-            start = 0
-            while True:
-                end = data.find(b"\n", start)
-                if end < 0:
-                    break
-                yield lineno, _decode(src, data[start:end], lineno).rstrip("\r")
-                lineno += 1
-                start = end + 1
-            pending = data[start:]
-            if len(pending) > max_line:
-                raise FormatError(src, lineno, f"expected lines of at most {max_line} bytes")
+            pending += block
+            if b"\n" in block:
+                cut = pending.rfind(b"\n")
+                text = _decode(src, bytes(pending[:cut]), lineno)  # all complete lines at once
+                del pending[: cut + 1]
+                for line in text.split("\n"):
+                    yield lineno, line.rstrip("\r")
+                    lineno += 1
+            # the unfinished line is held to max_line (a complete one fits in max_line + BLOCK)
+            _check_length(src, lineno, len(pending), max_line)
     if pending:
-        yield lineno, _decode(src, pending, lineno).rstrip("\r")
+        yield lineno, _decode(src, bytes(pending), lineno).rstrip("\r")
