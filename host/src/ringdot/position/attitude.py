@@ -76,6 +76,20 @@ def tangent_bases(rays: np.ndarray) -> np.ndarray:
     return np.stack([e1, e2], axis=1)
 
 
+@dataclass
+class _State:
+    p: np.ndarray
+    rz: np.ndarray
+    rx: np.ndarray
+    ry: np.ndarray
+    rot: np.ndarray  # R_world_from_camera
+    s: np.ndarray  # (N, 3) unit world directions camera -> beacon
+    d: np.ndarray  # (N,) distances
+    v: np.ndarray  # (N, 3) predicted rays in the camera frame
+    sig: np.ndarray  # (N,) error-model std
+    r: np.ndarray  # (N, 2) whitened tangent-plane residuals
+
+
 class _Problem:
     """Whitened residuals and their Jacobian for the parameters (x, y, z, heading, tx, ty)."""
 
@@ -92,36 +106,38 @@ class _Problem:
         self.up = up
         self.up_basis = None if up is None else tangent_bases(up[None, :])[0]
         self.height, self.height_std = height, height_std
+        self._last: _State | None = None
 
-    def _geometry(self, p: np.ndarray):
+    def _state(self, p: np.ndarray) -> _State:
+        """Everything residuals and Jacobian share at ``p`` (least_squares asks for both at the
+        same point: computed once)."""
+        if self._last is not None and np.array_equal(self._last.p, p):
+            return self._last
         rz = rotation_world_from_camera(p[3])
         rx = rotation_world_from_camera(0.0, p[4])
         ry = rotation_world_from_camera(0.0, 0.0, p[5])
+        rot = rz @ rx @ ry
         w = self.xyz - p[:3]
-        d = np.linalg.norm(w, axis=1)
+        d = np.sqrt(np.einsum("nj,nj->n", w, w))
         s = w / d[:, None]
-        return rz, rx, ry, s, d
-
-    def sigma(self, d: np.ndarray) -> np.ndarray:
-        return self.opts.error_model.std(d)
+        v = s @ rot  # rows: R^T s_i
+        sig = self.opts.error_model.std(d)
+        r = np.einsum("nkj,nj->nk", self.basis, v) / sig[:, None]
+        self._last = _State(p.copy(), rz, rx, ry, rot, s, d, v, sig, r)
+        return self._last
 
     def residuals(self, p: np.ndarray) -> np.ndarray:
-        rz, rx, ry, s, d = self._geometry(p)
-        v = s @ (rz @ rx @ ry)  # rows: R^T s_i
-        r = np.einsum("nkj,nj->nk", self.basis, v) / self.sigma(d)[:, None]
-        out = [r.ravel()]
+        st = self._state(p)
+        out = [st.r.ravel()]
         if self.up is not None:
-            n = (rz @ rx @ ry)[2, :]  # R^T e_z
-            out.append(self.up_basis @ n / self.opts.gravity_std)
+            out.append(self.up_basis @ st.rot[2, :] / self.opts.gravity_std)  # R^T e_z
         if self.height is not None:
             out.append(np.array([(p[2] - self.height) / self.height_std]))
         return np.concatenate(out)
 
     def jacobian(self, p: np.ndarray) -> np.ndarray:
-        rz, rx, ry, s, d = self._geometry(p)
-        rot = rz @ rx @ ry
-        v = s @ rot
-        sig = self.sigma(d)
+        st = self._state(p)
+        rz, rx, ry, rot, s, d, v, sig = st.rz, st.rx, st.ry, st.rot, st.s, st.d, st.v, st.sig
         m = len(s)
         dv = np.empty((m, 3, 6))
         # d v / d C = -R^T (I - s s^T) / d
@@ -139,8 +155,7 @@ class _Problem:
         half_w = 0.5 * self.opts.error_model.beacon_width
         c = self.opts.error_model.occlusion_bound(d)
         dsig = c * (-half_w / (d * d + half_w * half_w)) / (3.0 * sig)
-        r = np.einsum("nkj,nj->nk", self.basis, v) / sig[:, None]
-        jac[:, :, :3] += (r * (dsig / sig)[:, None])[:, :, None] * s[:, None, :]
+        jac[:, :, :3] += (st.r * (dsig / sig)[:, None])[:, :, None] * s[:, None, :]
         rows = [jac.reshape(2 * m, 6)]
         if self.up is not None:
             # n = R^T e_z: the rotation derivatives of v with s replaced by e_z
@@ -160,9 +175,8 @@ class _Problem:
 
     def angle_errors(self, p: np.ndarray, rays: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Angles (radians) between predicted and observed rays, and the beacon distances."""
-        _, _, _, s, d = self._geometry(p)
-        rot = rotation_world_from_camera(p[3], p[4], p[5])
-        v = s @ rot
+        st = self._state(p)
+        v, d = st.v, st.d
         u = rays / np.linalg.norm(rays, axis=1, keepdims=True)
         return np.arctan2(np.linalg.norm(np.cross(u, v), axis=1), np.sum(u * v, axis=1)), d
 
