@@ -166,7 +166,8 @@ def test_errors_name_file_line_field_and_expectation(tmp_path, text, field, what
 
 
 def test_field_errors_point_at_the_line_of_the_field(tmp_path):
-    text = "protocol:\n  bits: 9\nbeacons:\n  - id: 1\n    position:\n      - 0\n      - .inf\n      - 3\n"
+    text = "protocol:\n  bits: 9\nbeacons:\n  - id: 1\n    position:\n      - 0\n      - .inf\n"
+    text += "      - 3\n"
     with pytest.raises(FormatError) as info:
         read_site(write(tmp_path, text))
     assert str(info.value) == (

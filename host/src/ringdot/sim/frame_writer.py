@@ -1,6 +1,6 @@
-"""Lossless frame output of the renderer: FFV1 in Matroska (.mkv) or a folder of PNG files,
-plus the ground-truth JSONL (:mod:`ringdot.formats.truth`). Every output is written under a temporary name and renamed at the end,
-so an interrupted run never leaves a half-written file behind."""
+"""Lossless frame output of the renderer: FFV1 in Matroska (.mkv) or a folder of PNG files, plus
+the ground-truth JSONL (:mod:`ringdot.formats.truth`). Every output is written under a temporary
+name and renamed at the end, so an interrupted run never leaves a half-written file behind."""
 
 from __future__ import annotations
 
