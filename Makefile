@@ -4,7 +4,7 @@ VENV  := .venv
 PY    := $(VENV)/bin/python
 # Debian packages the build and the tests use (installed by `make setup` when running as root).
 APT_PACKAGES := gcc-avr avr-libc binutils-avr simavr libsimavr-dev libelf-dev avrdude arduino-core-avr mbpoll \
-                clang clang-format libclang-rt-14-dev pkg-config gcc make
+                clang clang-format libclang-rt-14-dev pkg-config gcc make mosquitto
 
 .PHONY: setup sysdeps venv firmware test test-c test-py check format bench fuzz demo clean
 

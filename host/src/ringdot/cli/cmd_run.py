@@ -5,6 +5,7 @@ filter). This module only parses the options, builds the objects and prints the 
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from typing import Any
 
@@ -30,7 +31,35 @@ def register(reg: Any) -> None:
         help="camera.yaml or OCamCalib calib_results.txt (pixels -> rays)",
     )
     p.add_argument("--site", metavar="S", required=True, help="site.yaml with the beacon positions")
-    p.add_argument("--out", metavar="poses.jsonl", required=True, help="poses JSONL to write")
+    p.add_argument(
+        "--out",
+        metavar="poses.jsonl",
+        help="poses JSONL, one line per frame as it is computed ('-': standard output, the "
+        "summary then goes to stderr)",
+    )
+    p.add_argument(
+        "--mqtt",
+        metavar="mqtt://HOST:PORT/TOPIC",
+        help="also publish every pose to this MQTT broker under TOPIC/VEHICLE/pose, with a "
+        "retained TOPIC/VEHICLE/status",
+    )
+    p.add_argument("--vehicle", metavar="NAME", help="vehicle name for --mqtt (default: host name)")
+    p.add_argument(
+        "--mqtt-queue",
+        type=int,
+        default=300,
+        metavar="N",
+        help="poses kept while the broker is unreachable (default 300; newer ones are dropped)",
+    )
+    p.add_argument(
+        "--mcap",
+        metavar="run.mcap",
+        help="also record poses, beacons and observations as MCAP (Foxglove schemas)",
+    )
+    p.add_argument(
+        "--mcap-images", action="store_true", help="with --mcap: add the annotated frames (JPEG)"
+    )
+    p.add_argument("--annotate", metavar="out.mkv", help="also write an annotated video")
     p.add_argument("--plot", metavar="map.png", help="also write a map of beacons and poses")
     p.add_argument("--detections", metavar="D.jsonl", help="also write the detections JSONL")
     p.add_argument("--bearings", metavar="B.jsonl", help="also write the bearings JSONL")
@@ -98,7 +127,58 @@ def _config(args: argparse.Namespace) -> Any:
     return config
 
 
-@writes("--out", "--plot", "--detections", "--bearings")
+def _live_sinks(args: argparse.Namespace, site: Any, fps: Any) -> list[Any]:
+    """Openers of the options of live use (--out streamed, --mqtt, --mcap, --annotate); ``fps()``
+    is the frame rate of the source (known once it is open)."""
+    from ringdot.localization.annotate_sink import AnnotatedVideoSink
+    from ringdot.localization.mcap_sink import McapSink
+    from ringdot.localization.stream import PoseStreamSink
+
+    openers: list[Any] = []
+    if args.out is not None:
+        openers.append(lambda: PoseStreamSink(args.out))
+    if args.mqtt is not None:
+        from ringdot.fleet.topics import check_vehicle, default_vehicle, parse_broker_url
+        from ringdot.localization.mqtt_sink import MqttPoseSink
+
+        url = parse_broker_url(args.mqtt)
+        vehicle = check_vehicle(args.vehicle) if args.vehicle else default_vehicle()
+        if args.mqtt_queue < 1:
+            raise RingdotError("--mqtt-queue: expected a positive count")
+        openers.append(lambda: MqttPoseSink(url, vehicle, queue=args.mqtt_queue))
+    elif args.vehicle is not None:
+        raise RingdotError("--vehicle: only with --mqtt")
+    if args.mcap is not None:
+        openers.append(lambda: McapSink(args.mcap, site, images=args.mcap_images))
+    elif args.mcap_images:
+        raise RingdotError("--mcap-images: only with --mcap")
+    if args.annotate is not None:
+        openers.append(lambda: AnnotatedVideoSink(args.annotate, fps()))
+    return openers
+
+
+def _check_live_outputs(args: argparse.Namespace) -> None:
+    """--out streams outside the command's output set: it must not be another output too."""
+    import os
+
+    if args.out is None and args.mqtt is None and args.mcap is None:
+        raise RingdotError("give --out, --mqtt or --mcap (where the poses go)")
+    if args.out is None:
+        return
+    for option in ("--plot", "--detections", "--bearings", "--mcap", "--annotate"):
+        other = getattr(args, option[2:])
+        if other is None:
+            continue
+        same = other == args.out or (
+            args.out != "-"
+            and other != "-"
+            and os.path.realpath(other) == os.path.realpath(args.out)
+        )
+        if same:
+            raise RingdotError(f"--out {args.out}: same destination as {option}")
+
+
+@writes("--plot", "--detections", "--bearings", "--mcap", "--annotate")
 def run(args: argparse.Namespace) -> int:
     from ringdot.camera import load as load_camera
     from ringdot.cli.main import print_json
@@ -108,21 +188,21 @@ def run(args: argparse.Namespace) -> int:
         MapPlotSink,
         bearings_file,
         open_sinks,
-        poses_file,
         run_video,
     )
     from ringdot.vision.sources import open_source
 
     if args.max_frames is not None and args.max_frames < 1:
         raise RingdotError("--max-frames: expected a positive count")
+    _check_live_outputs(args)
     config = _config(args)
     site = read_site(args.site)
     camera = load_camera(args.camera_model)
     truth, truth_frames = _read_truth(args.truth) if args.truth else (None, None)
+    openers = _live_sinks(args, site, lambda: source.fps)
     source = open_source(video=args.video, camera=args.camera, fps=args.fps or camera.fps)
     if source.fps is None:
         source.fps = camera.fps
-    openers = [lambda: poses_file(args.out)]
     if args.detections:
         openers.append(lambda: DetectionsFileSink(args.detections))
     if args.bearings:
@@ -147,14 +227,20 @@ def run(args: argparse.Namespace) -> int:
         name=args.video if args.video is not None else f"camera {args.camera}",
     )
     result = {**summary.to_json(), "out": args.out}
+    out = sys.stderr if args.out == "-" else sys.stdout  # stdout carries the poses
     if args.json:
-        print_json(result)
+        if args.out == "-":
+            from ringdot.jsonable import jsonable
+
+            out.write(json.dumps(jsonable(result), separators=(",", ":")) + "\n")
+        else:
+            print_json(result)
         return 0
-    out = sys.stdout
+    where = [w for w in (args.out, args.mqtt, args.mcap) if w is not None]
     out.write(
         f"{summary.frames_located}/{summary.frames} frames located ({summary.method}), "
         f"{summary.identified}/{summary.beacons} beacons identified, "
-        f"{summary.fps or 0.0:.1f} frames/s -> {args.out}\n"
+        f"{summary.fps or 0.0:.1f} frames/s -> {', '.join(where)}\n"
     )
     err = summary.errors
     if err is not None and err["poses"]:

@@ -59,6 +59,7 @@ class _Parser(argparse.ArgumentParser):
 # One-line descriptions of the command groups whose members come from several modules.
 GROUP_HELP = {
     "analyze": "predict link behaviour: RUPSOOK design, UPSOOK outages, UFSOOK bit error rate",
+    "fleet": "many vehicles over MQTT: record every vehicle's poses and status",
     "protocol": "encode beacon IDs to symbols, decode per-frame sample files",
     "sim": "simulations: PER maps, scene rendering, Monte Carlo positioning studies",
     "spb": "samples-per-bit bench: measure SPB, calibrate a beacon's symbol clock",

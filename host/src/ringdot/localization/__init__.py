@@ -4,7 +4,11 @@
   pose filter), :class:`LocalizerConfig`, :class:`FrameResult`;
 - :mod:`.naming`: beacon IDs on tracks: decoded IDs and the back-projection rule;
 - :mod:`.run`: :func:`run_video` over a frame source, returning a :class:`RunSummary`;
-- :mod:`.sinks`: the :class:`PoseSink` protocol and the poses / bearings / detections file sinks;
+- :mod:`.sinks`: the :class:`PoseSink` and :class:`ImageSink` protocols and the atomic poses /
+  bearings / detections file sinks;
+- live sinks, one module each: :mod:`.stream` (poses JSONL streamed to stdout or a growing file),
+  :mod:`.mqtt_sink` (poses to an MQTT broker), :mod:`.mcap_sink` (an MCAP recording with the
+  Foxglove schemas of :mod:`.foxglove`), :mod:`.annotate_sink` (annotated video);
 - :mod:`.evaluation`: pose errors and identification against ground truth;
 - :mod:`.plot`: the map of a run (matplotlib imported when drawing).
 
@@ -23,6 +27,7 @@ from ringdot.localization.plot import MapPlotSink, plot_map
 from ringdot.localization.run import RunSummary, run_video
 from ringdot.localization.sinks import (
     DetectionsFileSink,
+    ImageSink,
     JsonlFileSink,
     PoseSink,
     ResultList,
@@ -35,6 +40,7 @@ __all__ = [
     "DetectionsFileSink",
     "FrameResult",
     "IdentificationTally",
+    "ImageSink",
     "JsonlFileSink",
     "Localizer",
     "LocalizerConfig",

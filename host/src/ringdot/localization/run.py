@@ -27,8 +27,9 @@ from ringdot.localization.evaluation import (
     error_stats,
     pose_errors,
 )
+from ringdot.localization.gravity import GravityEstimator
 from ringdot.localization.localizer import FrameResult, Localizer, LocalizerConfig
-from ringdot.localization.sinks import PoseSink
+from ringdot.localization.sinks import ImageSink, PoseSink
 from ringdot.progress import bar
 from ringdot.site import Site
 from ringdot.vision.sources import Frame
@@ -158,6 +159,7 @@ def run_video(
     truth: TruthPoses | None = None,
     truth_frames: Mapping[int, TruthFrame] | None = None,
     max_frames: int | None = None,
+    imu: GravityEstimator | None = None,
     keep_on_interrupt: bool = False,
     name: str = "source",
     progress: str | None = "decode + locate",
@@ -166,12 +168,15 @@ def run_video(
     iterable of :class:`~ringdot.vision.sources.Frame`), hand each result to ``sinks``.
 
     ``truth`` (frame -> true x, y, heading) adds the pose errors to the summary, ``truth_frames``
-    (frame -> beacon views) the identification check (wrong IDs). ``keep_on_interrupt``: Ctrl-C
+    (frame -> beacon views) the identification check (wrong IDs). ``imu`` gives each frame its
+    gravity (:mod:`ringdot.localization.gravity`). ``keep_on_interrupt``: Ctrl-C
     ends the run normally (a live camera is stopped that way) instead of raising. The source is
     closed at the end (if it has ``close``). A run without a single frame raises
     ``RingdotError("<name>: no frames could be read")`` and aborts the sinks.
     """
-    localizer = Localizer(site, camera, config)
+    localizer = Localizer(site, camera, config, imu=imu)
+    image_sinks = [s for s in sinks if isinstance(s, ImageSink)]
+    pose_sinks = [s for s in sinks if not isinstance(s, ImageSink)]
     tally = _Tally(truth, truth_frames, site.ids)
     total = getattr(source, "length", None)
     if max_frames is not None:
@@ -187,8 +192,10 @@ def run_video(
                 res = localizer.process(frame.index, frame.t, frame.image, frame.dropped_before)
                 localize_s += time.perf_counter() - t0
                 tally.add(res)
-                for sink in sinks:
+                for sink in pose_sinks:
                     sink.write(res)
+                for image_sink in image_sinks:
+                    image_sink.write_image(res, frame.image)
                 if bar_ is not None:
                     bar_.update(1)
                 if max_frames is not None and tally.frames >= max_frames:

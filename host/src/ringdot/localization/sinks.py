@@ -1,5 +1,7 @@
-"""Where per-frame results go while a run is going: the :class:`PoseSink` protocol and the file
-sinks of ``ringdot run`` (poses, bearings and detections JSONL).
+"""Where per-frame results go while a run is going: the :class:`PoseSink` and :class:`ImageSink`
+protocols and the atomic file sinks (poses, bearings and detections JSONL). The live sinks of
+``ringdot run`` have a module each: :mod:`.stream`, :mod:`.mqtt_sink`, :mod:`.mcap_sink`,
+:mod:`.annotate_sink`.
 
 :func:`ringdot.localization.run.run_video` hands every :class:`FrameResult` to each sink as soon as
 it is computed, calls :meth:`PoseSink.close` after the last frame of a run that produced frames and
@@ -13,7 +15,9 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any, Protocol
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
 
 from ringdot.formats.detections import DetectionsWriter
 from ringdot.formats.jsonl import JsonlWriter
@@ -30,6 +34,18 @@ class PoseSink(Protocol):
 
     def abort(self) -> None:
         """The run failed or produced nothing: discard the output."""
+
+
+@runtime_checkable
+class ImageSink(Protocol):
+    """A sink that also needs the frame's image (annotated video, images in a recording):
+    :func:`~ringdot.localization.run.run_video` calls :meth:`write_image` instead of ``write``."""
+
+    def write_image(self, result: FrameResult, image: np.ndarray) -> None: ...
+
+    def close(self) -> None: ...
+
+    def abort(self) -> None: ...
 
 
 class JsonlFileSink:
