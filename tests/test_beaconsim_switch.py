@@ -189,9 +189,7 @@ def test_pymodbus_and_mbpoll_on_the_pty(tmp_path):
     fast = default_timing("rupsook", 120.0, 9, spb=3.6)  # a 120 fps design keeps the wait short
     cfg = Beacon("rupsook", 37, 9, timing=fast)
     trace = tmp_path / "p.trace"
-    sim = Simulator(
-        "beacon-sim", trace=trace, eeprom=tmp_path / "p.eep", realtime=False, extra=cfg.set_args()
-    )
+    sim = Simulator("beacon-sim", trace=trace, eeprom=tmp_path / "p.eep", extra=cfg.set_args())
     try:
         port = sim.port
         client = ModbusSerialClient(port=port, baudrate=19200, parity="N", stopbits=1, timeout=2)

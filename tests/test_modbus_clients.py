@@ -28,8 +28,8 @@ STATUS = registers.ENUMS["status"]
 
 @pytest.fixture(params=KINDS)
 def sim(request: pytest.FixtureRequest, tmp_path: Path, start_simulator) -> Simulator:
-    """An answering simulator in virtual time; the client under test opens the pty itself."""
-    return start_simulator(request.param, eeprom=tmp_path / "eeprom.bin", realtime=False)
+    """An answering simulator; the client under test opens the pty itself."""
+    return start_simulator(request.param, eeprom=tmp_path / "eeprom.bin")
 
 
 def pymodbus_client(sim: Simulator) -> ModbusSerialClient:

@@ -34,10 +34,9 @@ KINDS = ["beacon-sim", "beacon-avrsim"]
 def bus(
     request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory
 ) -> Iterator[RawBus]:
-    """One simulator per kind for the module. Without --realtime beacon-sim on a pty still follows the
-    wall clock; beacon-avrsim runs as fast as simavr can."""
+    """One simulator per kind for the whole module."""
     eeprom = tmp_path_factory.mktemp(request.param) / "eeprom.bin"
-    with Simulator(request.param, eeprom=eeprom, realtime=False) as sim, sim.open_bus() as bus:
+    with Simulator(request.param, eeprom=eeprom) as sim, sim.open_bus() as bus:
         yield bus
 
 
@@ -331,7 +330,7 @@ def test_reply_waits_t35_on_the_real_binary(tmp_path: Path) -> None:
     19200 Bd) after the last byte of the request (the end-of-frame detection), and soon after it."""
     log = tmp_path / "bus.log"
     with (
-        Simulator("beacon-avrsim", eeprom=tmp_path / "e.eep", bus_log=log, realtime=False) as sim,
+        Simulator("beacon-avrsim", eeprom=tmp_path / "e.eep", bus_log=log) as sim,
         sim.open_bus() as bus,
     ):
         for start in range(5):

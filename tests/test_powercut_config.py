@@ -41,7 +41,7 @@ def save_new(bus: RawBus) -> bytes:
 
 def boot(eeprom: Path, *extra: str, trace: Path | None = None) -> Simulator:
     """beacon-sim on its pty (following the wall clock), answering at address 1."""
-    return Simulator("beacon-sim", eeprom=eeprom, trace=trace, realtime=False, extra=extra)
+    return Simulator("beacon-sim", eeprom=eeprom, trace=trace, extra=extra)
 
 
 def boot_and_read(eeprom: Path, trace: Path) -> tuple[dict[str, int], dict[str, str], int]:

@@ -60,8 +60,9 @@ def make_eeprom(path: Path, settings: dict[str, object]) -> Path:
 class Simulator:
     """One running simulator. With ``uart_pty`` (the default) ``port`` is its pty, and the constructor
     returns once beacon ``ready_address`` answers (``ready_address=None``: do not wait, e.g. while a
-    bootloader owns the UART). ``elf`` and ``bus_log`` are beacon-avrsim's, ``count`` beacon-sim's;
-    ``extra`` are further options, passed as they are (Paths and numbers as strings)."""
+    bootloader owns the UART). ``realtime`` paces virtual time to the wall clock (both simulators do
+    so anyway on a pty: the host's Modbus timeouts are wall-clock). ``elf`` and ``bus_log`` are
+    beacon-avrsim's, ``count`` beacon-sim's; ``extra`` are further options, passed as they are."""
 
     def __init__(
         self,
