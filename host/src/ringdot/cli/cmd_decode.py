@@ -25,6 +25,11 @@ def register(reg: Any) -> None:
         "--out", metavar="detections.jsonl", required=True, help="output detections JSONL"
     )
     p.add_argument("--annotate", metavar="out.mkv", help="also write an annotated video")
+    p.add_argument(
+        "--samples-out",
+        metavar="DIR",
+        help="also write one samples file per track into this new folder (for protocol decode)",
+    )
     p.add_argument("--fps", type=float, help="frame rate when the source does not report one")
     p.add_argument("--threshold", type=float, help="binarisation level Q (LSB), default 40")
     p.add_argument("--d-max", type=float, help="tracker gate (px), default 40")
@@ -39,7 +44,7 @@ def register(reg: Any) -> None:
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
 
 
-@writes("--out", "--annotate")
+@writes("--out", "--annotate", "--samples-out", folders=("--samples-out",))
 def _run(args: argparse.Namespace) -> int:
     from ringdot.cli.main import print_json
     from ringdot.formats.detections import DetectionsWriter
@@ -50,6 +55,7 @@ def _run(args: argparse.Namespace) -> int:
     from ringdot.vision.identifier import IdentifierConfig
     from ringdot.vision.pipeline import Pipeline
     from ringdot.vision.sources import open_source
+    from ringdot.vision.track_samples import TrackSamples
     from ringdot.vision.tracker import TrackerConfig
 
     site = read_site(args.site)
@@ -83,6 +89,7 @@ def _run(args: argparse.Namespace) -> int:
         include_hidden=args.include_hidden,
     )
     writer = DetectionsWriter(args.out)
+    samples = TrackSamples(site, source.fps) if args.samples_out else None
     video = AnnotatedVideoWriter(args.annotate, source.fps or 30.0) if args.annotate else None
     total = source.length
     if args.max_frames is not None:
@@ -93,6 +100,8 @@ def _run(args: argparse.Namespace) -> int:
         for frame in source:
             fd = pipe.process(frame.index, frame.t, frame.image, frame.dropped_before)
             writer.write(fd)
+            if samples is not None:
+                samples.add(fd)
             if video is not None:
                 video.write(frame.image, fd)
             progress.update(1)
@@ -107,13 +116,18 @@ def _run(args: argparse.Namespace) -> int:
     finally:
         progress.close()
         source.close()
-    writer.close()
-    if video is not None:
-        video.close()
     if pipe.frames == 0:
+        writer.abort()
+        if video is not None:
+            video.abort()
         raise RingdotError(
             f"{args.video if args.video is not None else args.camera}: no frames could be read"
         )
+    writer.close()
+    if video is not None:
+        video.close()
+    if samples is not None:
+        _write_samples(samples, args.samples_out)
 
     summary = pipe.summary()
     summary["out"] = str(args.out)
@@ -137,5 +151,24 @@ def _run(args: argparse.Namespace) -> int:
             f"conflicts {ev['conflict']}, duplicate IDs {ev['duplicate']}, "
             f"IDs not in the site {ev['unknown_id']}\n"
         )
-    out.write(f"wrote {args.out}\n")
+    out.write(
+        f"wrote {args.out}" + (f" and {args.samples_out}/" if args.samples_out else "") + "\n"
+    )
     return 0
+
+
+def _write_samples(samples: Any, folder: str) -> None:
+    """The per-track files into a temporary folder that becomes ``folder`` when the command ends."""
+    import tempfile
+    from pathlib import Path
+
+    from ringdot.fileio import commit, discard
+
+    parent = Path(folder).absolute().parent
+    tmp = Path(tempfile.mkdtemp(prefix=f".{Path(folder).name}-", dir=parent))
+    try:
+        samples.write(tmp)
+        commit(tmp, folder)
+    except BaseException:
+        discard(tmp)
+        raise

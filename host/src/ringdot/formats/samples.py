@@ -66,8 +66,14 @@ def _fmt(v: float) -> str:
     return str(int(v)) if float(v).is_integer() and abs(v) < 2**53 else repr(float(v))
 
 
-def write_samples(path: str | os.PathLike, values: np.ndarray, fps: float | None = None) -> None:
-    """Write a samples file atomically (values with full float precision)."""
+def write_samples(
+    path: str | os.PathLike,
+    values: np.ndarray,
+    fps: float | None = None,
+    notes: dict[str, object] | None = None,
+) -> None:
+    """Write a samples file atomically (values with full float precision); ``notes`` become
+    ``key=value`` tokens of the header comment (readers ignore every token but ``fps=``)."""
     arr = np.asarray(values, dtype=np.float64).reshape(-1)
     if arr.size == 0 or not np.all(np.isfinite(arr)):
         raise RingdotError("write_samples: expected at least one value, all finite")
@@ -76,5 +82,10 @@ def write_samples(path: str | os.PathLike, values: np.ndarray, fps: float | None
         if not (fps > 0 and math.isfinite(fps)):
             raise RingdotError(f"write_samples: expected a positive finite fps, got {fps!r}")
         lines.append(f"# fps={_fmt(fps)}")
+    if notes:
+        tokens = [f"{key}={val}" for key, val in notes.items()]
+        if "fps" in notes or any(len(tok.split()) != 1 for tok in tokens):
+            raise RingdotError("write_samples: expected notes without spaces (and fps= apart)")
+        lines.append("# " + " ".join(tokens))
     lines += [_fmt(v) for v in arr.tolist()]
     write_text(path, "\n".join(lines) + "\n")
