@@ -221,18 +221,23 @@ def refine_full_attitude(
     else:
         tilt0 = level.tilt if level.tilt is not None else (0.0, 0.0)
     p = np.array([level.x, level.y, z0, level.heading, *tilt0], dtype=float)
+    if not np.all(np.isfinite(p)):
+        return fallback("the level pose gives no finite start")
     res = None
     for _ in range(2 if opts.reclassify else 1):
         prob = _Problem(xyz[rows], r[rows], opts, up, height_prior, opts.height_std)
-        res = least_squares(
-            prob.residuals,
-            p,
-            jac=prob.jacobian,
-            loss=opts.loss,
-            f_scale=opts.loss_scale,
-            method="trf",
-            x_scale="jac",
-        )
+        try:
+            res = least_squares(
+                prob.residuals,
+                p,
+                jac=prob.jacobian,
+                loss=opts.loss,
+                f_scale=opts.loss_scale,
+                method="trf",
+                x_scale="jac",
+            )
+        except ValueError:  # residuals not finite at the start: camera at a beacon
+            return fallback("the joint fit has no finite start (camera at a beacon)")
         p = res.x
         if not opts.reclassify:
             break

@@ -86,6 +86,8 @@ def locate_pnp(
         return Pose.invalid("OpenCV PnP found no solution", METHOD, n)
     rot, _ = cv2.Rodrigues(rvec)
     centre = -rot.T @ tvec.ravel()
+    if not (np.all(np.isfinite(centre)) and np.all(np.isfinite(rot))):
+        return Pose.invalid("OpenCV PnP gave a non-finite pose", METHOD, n)
     heading, tilt_x, tilt_y = attitude_of(rot.T)  # R^T = R_world_from_camera
     proj = obj @ rot.T + tvec.ravel()
     err = proj[:, :2] / proj[:, 2:3] - img
