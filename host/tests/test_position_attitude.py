@@ -290,3 +290,30 @@ def test_site_input_and_filtered_covariance():
     filtered = filter_poses([0.0, 0.1], [pose, pose])
     assert filtered[1].covariance.shape == (3, 3)
     assert filtered[1].covariance[0, 0] < 0.03**2 + 1e-12  # the filter's own state
+
+
+def test_degenerate_inputs_never_raise():
+    """Coincident beacons, camera at a beacon, NaN or zero rays, 0-8 beacons on a coarse grid."""
+    rng = np.random.default_rng(37)
+    for _ in range(150):
+        n = int(rng.integers(0, 9))
+        kind = int(rng.integers(0, 5))
+        b = np.column_stack([rng.integers(-3, 4, (n, 2)).astype(float), np.full(n, 7.0)])
+        if kind == 1 and n:
+            b[:] = b[0]
+        cam = np.array([*rng.integers(-3, 4, 2).astype(float), 1.5])
+        if kind == 2 and n:
+            cam[:2] = b[0, :2]
+        w = b - cam
+        d = np.linalg.norm(w, axis=1, keepdims=True)
+        rays = np.divide(w, d, out=np.zeros_like(w), where=d > 0)
+        if kind == 3 and n:
+            rays[rng.integers(n)] = np.nan
+        if kind == 4 and n:
+            rays[rng.integers(n)] = 0.0
+        for method in ("rbl", "pnp-ransac", "lookup"):
+            for refine in ("auto", "full-attitude"):
+                pose = locate(b, rays, method=method, refine=refine)
+                assert pose.valid or pose.reason
+                if pose.valid:
+                    assert all(math.isfinite(v) for v in (pose.x, pose.y, pose.heading))
