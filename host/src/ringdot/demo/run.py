@@ -130,8 +130,8 @@ def demo_config(scenario: Scenario) -> LocalizerConfig:
 def make_renderer(scenario: Scenario, sources: dict[int, EdgeTrace]) -> Renderer:
     """The scenario's renderer (frames and ground truth) driven by ``sources``."""
     return Renderer(
-        scenario.site,
-        scenario.camera,
+        scenario.render_site,
+        scenario.render_camera,
         scenario.trajectory,
         sources,
         scenario.settings,

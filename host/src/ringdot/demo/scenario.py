@@ -30,19 +30,36 @@
 
 ``--short`` keeps everything but the duration (the first 9 s of the same path; the hidden interval
 is scaled into it), so the test and CI run the same code path on fewer frames.
+
+:func:`field_warehouse` is the same bay as a vehicle meets it (the ``field`` scenario of
+``ringdot demo``):
+
+- the AGV waits 2 s, then drives the same route with real accelerations (0.8 m/s^2 up,
+  1 m/s^2 braking), at 2 m/s on the long straights and 1 m/s in the turns, and its body
+  pitches and rolls with the accelerations, the turns and the floor joints, up to +-1.5 deg
+  (:mod:`ringdot.demo.vehicle`);
+- the lens' principal point is 2 px away from the calibration the localiser is given;
+- the site survey is off by up to +-2 cm per axis and beacon;
+- more read noise (4 DN), 2 % of the frames dropped;
+- besides the glossy wall, the south faces of both racks (sheet metal) mirror the beacons of their
+  aisle;
+- a simulated IMU on the camera (200 Hz, noise, bias, 5 ms lag; :mod:`ringdot.sim.imu`) for the
+  run with an IMU.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from ringdot.camera import equidistant
 from ringdot.camera.model import CameraModel
+from ringdot.demo.vehicle import drive
 from ringdot.formats.site import site_from_dict
 from ringdot.protocol import Timing, default_timing
+from ringdot.sim.imu import ImuNoise
 from ringdot.sim.scene import Hidden, Mirror, Occluder, RenderSettings
 from ringdot.sim.trajectory import PathBuilder, Trajectory
 from ringdot.site import Site
@@ -86,6 +103,18 @@ HIDDEN_FRACTION = (0.40, 0.60)  # of the run's duration
 SHORT_DURATION = 9.0
 MIRROR_REFLECTANCE = 0.35
 
+# field scenario
+FIELD_SPEEDS = (2.0, 1.0, 1.0, 1.0, 2.0)  # m/s limits of the five legs of agv_path()
+FIELD_PRINCIPAL_POINT_ERROR_PX = (1.6, -1.2)  # true minus calibrated (2 px)
+FIELD_SURVEY_ERROR_M = 0.02  # uniform +-, per axis
+FIELD_READ_NOISE = 4.0
+FIELD_DROP_PROB = 0.02
+FIELD_SHORT_DURATION = 8.0
+FIELD_START_PAUSE = 2.0  # s at rest before the AGV sets off (it waits for its first fix)
+RACK_FACE_REFLECTANCE = 0.25
+# rack south faces (y, the beacons whose reflection lands on the face from the aisle)
+RACK_FACES = ((6.0, (57, 88)), (12.8, (199, 236)))
+
 
 @dataclass(frozen=True, eq=False)
 class Scenario:
@@ -106,6 +135,20 @@ class Scenario:
     glossy_wall_y: float | None = None
     """The mirror wall's line y = const (for the map)."""
     notes: dict = field(default_factory=dict)
+    true_site: Site | None = None
+    """Where the beacons really are (rendered); None: as surveyed in ``site``."""
+    true_camera: CameraModel | None = None
+    """The lens as it really is (rendered); None: as calibrated in ``camera``."""
+    imu: ImuNoise | None = None
+    """The simulated IMU of the run with an IMU; None: the scenario has no IMU."""
+
+    @property
+    def render_site(self) -> Site:
+        return self.true_site if self.true_site is not None else self.site
+
+    @property
+    def render_camera(self) -> CameraModel:
+        return self.true_camera if self.true_camera is not None else self.camera
 
     @property
     def frames(self) -> int:
@@ -212,3 +255,94 @@ def warehouse(short: bool = False, seed: int = 0) -> Scenario:
         glossy_wall_y=GLOSSY_WALL_Y,
         notes={"hidden": {"id": HIDDEN_ID, "t_start": h0, "t_end": h1}, "seed": int(seed)},
     )
+
+
+def surveyed_site(site: Site, error_m: float, seed: int) -> Site:
+    """``site`` with every beacon position off by a uniform +-``error_m`` per axis."""
+    rng = np.random.default_rng([seed, 7])
+    doc = {
+        "protocol": {
+            "coding": CODING,
+            "bits": BITS,
+            "header": HEADER,
+            "fps_nominal": FPS,
+            "led_keys": LED_KEYS,
+        },
+        "geometry": dict(FIXTURE),
+        "beacons": [
+            {
+                "id": b.id,
+                "position": [
+                    float(v) for v in np.asarray(b.position) + rng.uniform(-1, 1, 3) * error_m
+                ],
+                "address": k + 1,
+            }
+            for k, b in enumerate(site.beacons)
+        ],
+    }
+    return site_from_dict(doc, source="<demo warehouse, surveyed>")
+
+
+def field_path() -> Trajectory:
+    """The AGV route of :func:`agv_path` driven with accelerations, 2 m/s straights, pitch and
+    roll (:func:`ringdot.demo.vehicle.drive`)."""
+    geometry = (
+        PathBuilder(4.5, 3.8, z=CAMERA_HEIGHT, direction=0.0, dt=0.02)
+        .straight(17.5, speed=1.0)
+        .turn(math.pi / 2, radius=1.6)
+        .straight(3.0)
+        .turn(math.pi / 2, radius=1.6)
+        .straight(8.0)
+        .build()
+    )
+    arc = 1.6 * math.pi / 2
+    legs = list(zip((17.5, arc, 3.0, arc, 8.0), FIELD_SPEEDS, strict=True))
+    return drive(geometry, legs, stops={3: 3.0}, start_pause=FIELD_START_PAUSE)
+
+
+def field_warehouse(short: bool = False, seed: int = 0) -> Scenario:
+    """The ``field`` scenario (module doc): the warehouse as a vehicle meets it."""
+    base = warehouse(short=False, seed=seed)
+    path = field_path()
+    duration = FIELD_SHORT_DURATION if short else float(path.t[-1])
+    h0, h1 = (f * duration for f in HIDDEN_FRACTION)
+    calibrated = base.camera
+    du, dv = FIELD_PRINCIPAL_POINT_ERROR_PX
+    true_camera = replace(calibrated, cx=calibrated.cx + du, cy=calibrated.cy + dv)
+    faces = tuple(
+        Mirror(
+            point=np.array([0.0, y, 0.0]),
+            normal=np.array([0.0, -1.0, 0.0]),
+            reflectance=RACK_FACE_REFLECTANCE,
+            ids=frozenset(ids),
+        )
+        for y, ids in RACK_FACES
+    )
+    settings = replace(
+        base.settings, read_noise=FIELD_READ_NOISE, drop_prob=FIELD_DROP_PROB, seed=int(seed)
+    )
+    return replace(
+        base,
+        name="field-short" if short else "field",
+        site=surveyed_site(base.site, FIELD_SURVEY_ERROR_M, seed),
+        true_site=base.site,
+        true_camera=true_camera,
+        trajectory=path,
+        duration=duration,
+        settings=settings,
+        mirrors=base.mirrors + faces,
+        hidden=(Hidden(HIDDEN_ID, h0, h1),),
+        notes={
+            "hidden": {"id": HIDDEN_ID, "t_start": h0, "t_end": h1},
+            "seed": int(seed),
+            "principal_point_error_px": list(FIELD_PRINCIPAL_POINT_ERROR_PX),
+            "survey_error_m": FIELD_SURVEY_ERROR_M,
+            "max_tilt_deg": float(np.degrees(np.max(np.abs(path.tilt)))),
+            "max_speed_m_s": max(FIELD_SPEEDS),
+        },
+        imu=ImuNoise(seed=int(seed)),
+    )
+
+
+SCENARIOS = {"ideal": warehouse, "field": field_warehouse}
+"""The scenarios ``ringdot demo`` runs, by name."""

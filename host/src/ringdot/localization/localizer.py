@@ -7,10 +7,13 @@ Per frame (DESIGN.md host data flow):
 2. naming (:mod:`ringdot.localization.naming`): the decoded site IDs, corrected and completed by
    back-projecting every beacon from the pose predicted for this frame (constant velocity and turn
    rate from the last two output poses);
-3. every named track becomes a bearing (camera model ``pixel_to_ray``, azimuth/elevation,
-   tilt-compensated when a gravity vector is given, Lookup eq. 3-4);
-4. RBL (dissertation §7) estimates (x, y, heading) with RANSAC over beacon triplets, so mirror
-   images and partly hidden blobs end up as outliers;
+3. every named track becomes a ray (camera model ``pixel_to_ray``) and a bearing (azimuth and
+   elevation, tilt-compensated when a gravity vector is given, Lookup eq. 3-4);
+4. the positioner (:func:`ringdot.position.locate`): a level method with outlier rejection (RBL,
+   dissertation §7, by default; PnP-RANSAC, HIAL or Lookup), so mirror images and partly hidden
+   blobs end up as outliers, then the full-attitude refinement of position, heading and camera
+   tilt from the inlier rays (gravity, when given, is a prior), falling back to the level pose
+   where the tilt is not observable; the pose says which in ``solution``;
 5. the constant-velocity pose filter smooths the run and bridges frames without a fix.
 
 ::
@@ -27,19 +30,22 @@ Per frame (DESIGN.md host data flow):
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
 
 from ringdot.camera.model import CameraModel
+from ringdot.localization.gravity import GravityEstimator, up_from_tilt
 from ringdot.localization.naming import backproject_names, identified_observations
-from ringdot.position import locate_rbl
+from ringdot.position import LEVEL_METHODS, REFINEMENTS, AttitudeOptions, locate
 from ringdot.position.angles import wrap
 from ringdot.position.backproject import predict_pixels
 from ringdot.position.bearings import rays_to_bearings, tilt_matrix
+from ringdot.position.error_model import AngularErrorModel
 from ringdot.position.filter import FilterConfig, PoseFilter
 from ringdot.position.pose import Pose
+from ringdot.position.rotation import rotation_world_from_camera
 from ringdot.site import Site
 from ringdot.vision.detections import FrameDetections
 from ringdot.vision.detector import DetectorConfig
@@ -47,7 +53,9 @@ from ringdot.vision.identifier import IdentifierConfig
 from ringdot.vision.pipeline import Pipeline
 from ringdot.vision.tracker import TrackerConfig
 
-METHOD = "rbl"
+METHODS = ("rbl", "pnp-ransac", "hial", "lookup")
+"""The level methods ``ringdot run --method`` offers (:data:`ringdot.position.LEVEL_METHODS`
+also has MEX and plain PnP, references without outlier rejection)."""
 
 
 @dataclass(frozen=True)
@@ -57,6 +65,17 @@ class LocalizerConfig:
     detector: DetectorConfig = field(default_factory=DetectorConfig)
     tracker: TrackerConfig = field(default_factory=TrackerConfig)
     identifier: IdentifierConfig = field(default_factory=IdentifierConfig)
+    method: str = "rbl"
+    """Level method with outlier rejection (one of :data:`METHODS`)."""
+    refine: str = "auto"
+    """``"auto"``: full attitude (position, heading, tilt) where the tilt is observable, else the
+    level pose; ``"full-attitude"``; ``"level"`` (the level method's pose as it is)."""
+    height_prior: float | None = None
+    """Camera height (metres) when it is known (a vehicle-mounted camera), a prior of the joint
+    solution; None: estimated from the rays alone."""
+    attitude: AttitudeOptions = field(default_factory=AttitudeOptions)
+    """Tuning of the full-attitude refinement (robust loss, priors, fallback limits); its
+    ``gravity_std`` is replaced by the IMU's own (:attr:`GravityEstimator.std`) with an IMU."""
     angle_error_deg: float = 0.4
     """RBL d_alpha_d (eq. 7.1): bound of the centre-detection angle error."""
     beacon_width: float = 0.03
@@ -66,9 +85,20 @@ class LocalizerConfig:
     backproject_gate_px: float | None = 12.0
     """Back-projection gate (pixels) around each beacon's predicted image position; None: off."""
     min_beacons: int = 3
-    """Fewest named beacons for an RBL fix."""
+    """Fewest named beacons for a fix."""
     filter: FilterConfig | None = field(default_factory=FilterConfig)
-    """Pose filter settings; None: raw RBL poses are the output."""
+    """Pose filter settings; None: raw single-frame poses are the output."""
+
+    def __post_init__(self) -> None:
+        if self.method not in LEVEL_METHODS:
+            raise ValueError(f"method: expected one of {', '.join(METHODS)}, got {self.method!r}")
+        if self.refine not in REFINEMENTS:
+            raise ValueError(f"refine: expected one of {', '.join(REFINEMENTS)}")
+
+    @property
+    def error_model(self) -> AngularErrorModel:
+        """The angular error model (eq. 7.1-7.3) of these settings."""
+        return AngularErrorModel(math.radians(self.angle_error_deg), self.beacon_width)
 
 
 @dataclass
@@ -79,7 +109,7 @@ class FrameResult:
     t: float
     detections: FrameDetections
     ids: list[int]
-    """Beacon IDs of the observations handed to RBL (order of ``azimuth``)."""
+    """Beacon IDs of the observations handed to the positioner (order of ``azimuth``)."""
     tracks: list[int]
     """Track number of each observation."""
     azimuth: np.ndarray
@@ -88,20 +118,24 @@ class FrameResult:
     backprojected: list[int]
     """IDs whose track was named by back-projection in this frame (not decoded on that track)."""
     raw: Pose
-    """RBL result of this frame alone."""
+    """The positioner's result of this frame alone."""
     pose: Pose
     """Output pose (filtered when the filter is on)."""
+    gravity: np.ndarray | None = None
+    """The gravity reading used for this frame (camera frame), when an IMU gave one."""
 
     def record(self) -> dict[str, Any]:
         """The poses JSONL object of the output pose (DESIGN.md), IDs for inliers/outliers."""
         return self.pose.to_record(self.ids, frame=self.frame, t=self.t)
 
     def raw_record(self) -> dict[str, Any]:
-        """The poses JSONL object of this frame's own RBL result (before the filter)."""
+        """The poses JSONL object of this frame's own pose (before the filter)."""
         return self.raw.to_record(self.ids, frame=self.frame, t=self.t)
 
     def bearings_record(self, gravity: np.ndarray | None = None) -> dict[str, Any]:
-        """The bearings JSONL object of this frame (DESIGN.md)."""
+        """The bearings JSONL object of this frame (DESIGN.md); ``gravity`` defaults to the
+        frame's own."""
+        gravity = self.gravity if gravity is None else gravity
         obs = []
         for k, bid in enumerate(self.ids):
             o: dict[str, Any] = {"id": bid, "azimuth": float(self.azimuth[k])}
@@ -116,10 +150,18 @@ class FrameResult:
 
 
 class Localizer:
-    """Detector, tracker, identifier, bearings, RBL and pose filter for one camera."""
+    """Detector, tracker, identifier, bearings, positioner and pose filter for one camera."""
 
-    def __init__(self, site: Site, camera: CameraModel, config: LocalizerConfig | None = None):
+    def __init__(
+        self,
+        site: Site,
+        camera: CameraModel,
+        config: LocalizerConfig | None = None,
+        imu: GravityEstimator | None = None,
+    ):
         self.site = site
+        self.imu = imu
+        """Gravity per frame from IMU samples (``--imu``), when there is an IMU."""
         self.camera = camera
         self.config = config or LocalizerConfig()
         c = self.config
@@ -141,24 +183,26 @@ class Localizer:
         rays = self.camera.pixel_to_ray(uv)
         return rays_to_bearings(rays, gravity)
 
-    def locate(self, ids: list[int], azimuth: np.ndarray, elevation: np.ndarray) -> Pose:
-        """RBL (§7) on one frame's identified bearings."""
-        if len(ids) < max(3, self.config.min_beacons):
+    def locate(self, ids: list[int], rays: np.ndarray, gravity: np.ndarray | None = None) -> Pose:
+        """The positioner (:func:`ringdot.position.locate`) on one frame's identified rays."""
+        c = self.config
+        need = max(3, c.min_beacons)
+        if len(ids) < need:
             n = len(ids)
-            return Pose.invalid(
-                f"{n} named beacon(s), at least {max(3, self.config.min_beacons)} needed",
-                METHOD,
-                n,
-            )
-        xyz = self.site.positions(ids)
-        el = elevation if np.any(np.isfinite(elevation)) else None
-        return locate_rbl(
-            xyz,
-            azimuth,
-            el,
+            return Pose.invalid(f"{n} named beacon(s), at least {need} needed", c.method, n)
+        attitude = c.attitude
+        if gravity is not None and self.imu is not None:
+            attitude = replace(attitude, gravity_std=self.imu.std)
+        return locate(
+            self.site.positions(ids),
+            rays,
             ids=ids,
-            delta_alpha_d=math.radians(self.config.angle_error_deg),
-            beacon_width=self.config.beacon_width,
+            method=c.method,
+            refine=c.refine,
+            gravity=gravity,
+            height_prior=c.height_prior,
+            error_model=c.error_model,
+            attitude=attitude,
         )
 
     def predicted_pose(self, t: float) -> tuple[float, float, float, float] | None:
@@ -183,12 +227,23 @@ class Localizer:
     def predicted_pixels(
         self, t: float, gravity: np.ndarray | None = None
     ) -> dict[int, np.ndarray]:
-        """Beacon ID -> predicted pixel for the beacons that project onto the sensor."""
+        """Beacon ID -> predicted pixel for the beacons that project onto the sensor.
+
+        The camera's attitude: from ``gravity`` when given, else the last estimated tilt, else
+        level."""
         pose = self.predicted_pose(t)
         if pose is None:
             return {}
-        tilt = tilt_matrix(gravity) if gravity is not None else None
-        uv = predict_pixels(self.camera, self.site.positions(), *pose, tilt=tilt)
+        x, y, z, heading = pose
+        tilt = self._history[-1][1].tilt
+        world = self.site.positions()
+        if gravity is None and tilt is not None:
+            rot = rotation_world_from_camera(heading, *tilt)
+            rays = (world - np.array([x, y, z])) @ rot  # rows R^T (P - C)
+            uv = np.asarray(self.camera.ray_to_pixel(rays), dtype=float)
+        else:
+            level = tilt_matrix(gravity) if gravity is not None else None
+            uv = predict_pixels(self.camera, world, x, y, z, heading, tilt=level)
         ok = np.all(np.isfinite(uv), axis=1) & self.camera.contains(uv)
         return {b.id: uv[k] for k, b in enumerate(self.site.beacons) if ok[k]}
 
@@ -200,7 +255,9 @@ class Localizer:
         dropped_before: int = 0,
         gravity: np.ndarray | None = None,
     ) -> FrameResult:
-        """Run one frame through every stage."""
+        """Run one frame through every stage; ``gravity`` (camera frame) overrides the IMU's."""
+        if gravity is None and self.imu is not None:
+            gravity = self.imu.gravity_at(float(t))
         fd = self.pipeline.process(index, t, image, dropped_before)
         named = identified_observations(fd.tracks, self.known)
         renamed: list[int] = []
@@ -212,15 +269,36 @@ class Localizer:
                 self.backprojected += len(renamed)
         ids = sorted(named)
         uv = np.array([[named[i].u, named[i].v] for i in ids], dtype=float).reshape(-1, 2)
-        az, el = self.bearings(uv, gravity)
-        raw = self.locate(ids, az, el)
+        rays = self.camera.pixel_to_ray(uv) if len(uv) else np.zeros((0, 3))
+        az, el = rays_to_bearings(rays, gravity) if len(uv) else (np.zeros(0), np.zeros(0))
+        raw = self.locate(ids, rays, gravity)
         pose = self.filter.update(float(t), raw) if self.filter is not None else raw
+        if self.imu is not None:
+            self._teach_imu(float(t), raw, pose)
         if pose.valid and math.isfinite(pose.x) and math.isfinite(pose.heading):
             if pose.z is None and raw.valid:
                 pose.z = raw.z
+            if pose.tilt is None and raw.valid:
+                pose.tilt = raw.tilt
             self._history = (self._history + [(float(t), pose)])[-2:]
         tracks = [named[i].track for i in ids]
-        return FrameResult(index, float(t), fd, ids, tracks, az, el, uv, sorted(renamed), raw, pose)
+        return FrameResult(
+            index, float(t), fd, ids, tracks, az, el, uv, sorted(renamed), raw, pose, gravity
+        )
+
+    def _teach_imu(self, t: float, raw: Pose, pose: Pose) -> None:
+        """The IMU learns its alignment from confident full-attitude poses and the vehicle's
+        acceleration from the output poses (:mod:`ringdot.localization.gravity`)."""
+        assert self.imu is not None
+        if raw.valid and raw.tilt is not None and raw.covariance is not None:
+            axes = raw.covariance_axes
+            if "tilt_x" in axes:
+                k = axes.index("tilt_x")
+                block = np.asarray(raw.covariance)[k : k + 2, k : k + 2]
+                std = math.sqrt(max(float(np.max(np.linalg.eigvalsh(block))), 0.0))
+                self.imu.calibrate(t, up_from_tilt(*raw.tilt), std)
+        if pose.valid:
+            self.imu.observe(t, pose.x, pose.y, pose.heading)
 
     def summary(self) -> dict[str, Any]:
         """The vision pipeline's summary (frames, dropped, tracks, identified IDs, events)."""
