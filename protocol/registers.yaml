@@ -376,3 +376,21 @@ input:
     type: u16
     unit: "-"
     doc: "Saves accepted now before the rate limit (one more every 30 s, at most 8)"
+
+# ---- CANopen variant (board.yaml bus: can): the object dictionary derived from the tables above ----
+# Read by ringdot.codegen.canopen only (firmware/core/gen/canopen_od.[ch], protocol/gen/beacon.eds,
+# host/src/ringdot/canopen_objects.py). Holding register at address a = object holding_base + a,
+# input register at a = object input_base + a (sub-index 0, value little-endian as CANopen sends it).
+canopen:
+  vendor_id: 0x00000052 # placeholder until a CiA vendor ID is assigned ("R")
+  product_code: 0x00000001 # ring/dot beacon
+  device_name: "ringdot beacon"
+  holding_base: 0x2000
+  input_base: 0x2200
+  credentials_base: 0x2300 # nonce, unlock response, set key (SPEC §9)
+  heartbeat_ms: 1000 # default producer heartbeat time (object 0x1017)
+  sdo_timeout_ms: 1000 # a segmented transfer idle this long is aborted (0x05040000)
+  # registers of the RS-485 bus that a CAN beacon does not have
+  exclude: [modbus_address, baud, parity, bus_message_count, bus_comm_error_count, bus_exception_count,
+            server_message_count, server_no_response_count, server_nak_count, server_busy_count,
+            bus_char_overrun_count, frame_gap_count]

@@ -5,6 +5,13 @@
 
 enum { WANT_APPLY = 1, WANT_IDENTIFY = 2 };
 
+#ifdef RD_BUS_CAN /* the CAN variant's commissioning API (canopen.h) */
+#define rd_comm_init rd_co_init
+#define rd_comm_poll rd_co_poll
+#define rd_comm_identify_seconds rd_co_identify_seconds
+#define rd_comm_set_status rd_co_set_status
+#endif
+
 static uint8_t bit(uint8_t slot) {
     return (uint8_t)(1u << slot);
 }
@@ -146,9 +153,15 @@ void rd_app_init(rd_app *app, const rd_port *port) {
     publish_status(app);
 }
 
+#ifdef RD_BUS_CAN
+void rd_app_can_rx(rd_app *app, const rd_can_frame *f) {
+    rd_co_rx(&app->comm, f);
+}
+#else
 void rd_app_rx(rd_app *app, uint8_t byte, uint32_t t_us) {
     rd_comm_rx(&app->comm, byte, t_us);
 }
+#endif
 
 void rd_app_poll(rd_app *app, uint32_t now_us) {
     uint8_t ev = rd_comm_poll(&app->comm, now_us);

@@ -23,11 +23,17 @@
 
 #include <stdint.h>
 
-#include "commission.h"
 #include "edgegen.h"
 #include "port.h"
 #include "program.h"
 #include "registers.h"
+#ifdef RD_BUS_CAN /* CAN variant: the CANopen node (canopen.h) serves commissioning */
+#include "canopen.h"
+typedef rd_co rd_app_comm;
+#else
+#include "commission.h"
+typedef rd_comm rd_app_comm;
+#endif
 
 #define RD_APP_SLOTS 3 /* live config, identify, and one being prepared */
 /* Packet decisions kept for the trailing channel (power of two): the two channels may be at most
@@ -53,7 +59,7 @@ typedef struct rd_app {
     const rd_port *port;
     uint32_t tick_hz;
     rd_config live; /* the configuration rd_comm made live */
-    rd_comm comm;
+    rd_app_comm comm;
     rd_program prog[RD_APP_SLOTS];
     uint16_t limit[RD_APP_SLOTS]; /* packets to run before then_slot takes over; 0: forever */
     uint8_t then_slot[RD_APP_SLOTS];
@@ -80,6 +86,11 @@ void rd_app_init(rd_app *app, const rd_port *port);
 /* Every received UART byte with its arrival time (µs, wrapping). Call it from the main loop, never
  * from the RX interrupt: it may complete a frame and send the reply (the ISR only queues bytes). */
 void rd_app_rx(rd_app *app, uint8_t byte, uint32_t t_us);
+
+#ifdef RD_BUS_CAN
+/* CAN variant: every received frame, from the main loop (the ISR only queues frames). */
+void rd_app_can_rx(rd_app *app, const rd_can_frame *f);
+#endif
 
 /* Main-loop step: commissioning, then any program change waiting for a free slot. */
 void rd_app_poll(rd_app *app, uint32_t now_us);

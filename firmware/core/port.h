@@ -9,6 +9,14 @@
 
 #include <stdint.h>
 
+/* One classic CAN data or remote frame (11-bit identifier), for the CAN variant (canopen.h). */
+typedef struct rd_can_frame {
+    uint16_t id;
+    uint8_t dlc; /* 0..8 */
+    uint8_t rtr; /* 1: remote frame (no data) */
+    uint8_t data[8];
+} rd_can_frame;
+
 typedef struct rd_port {
     void *ctx;
     uint16_t eeprom_size; /* bytes */
@@ -28,6 +36,10 @@ typedef struct rd_port {
     /* The MCU's own unique serial number (AVR: signature row), used when the EEPROM serial area
      * (RD_CRED_SERIAL_EEPROM, written by the flasher) is blank; NULL: none. */
     void (*read_serial)(void *ctx, uint8_t out[8]);
+    /* CAN variant only (RD_BUS_CAN): queue one frame for transmission (the controller retries
+     * until it is acknowledged or the node goes bus-off); set the bit rate (bit/s). */
+    void (*can_send)(void *ctx, const rd_can_frame *f);
+    void (*can_config)(void *ctx, uint32_t bitrate);
 } rd_port;
 
 /* One LED edge: at timer tick `tick` the channel's level becomes `level` (0 or 1). */
