@@ -258,9 +258,14 @@ def in_view_throughout(truths) -> set[int]:
     return ids
 
 
-def latency_bound(scn: Scenario) -> float:
+def latency_bound(scn: Scenario, rate_adaptive: bool = False) -> float:
+    """Worst-case identification time: the run-length decoder with its prefix database within the
+    design's response time (almost two packets, §5.3.4); the frame-rate-adaptive decoder (the
+    default) needs its fold to hold every symbol twice, which takes at most two packets plus the
+    header run, the design's ``response_time_decoder_s``."""
     if scn.coding == "rupsook":
-        return float(design(FPS, BITS, "long")["response_time_s"])
+        key = "response_time_decoder_s" if rate_adaptive else "response_time_s"
+        return float(design(FPS, BITS, "long")[key])
     m = (
         5 + 2 * BITS
     )  # TUPSOOK: one symbol per frame; worst case a header just missed + packet + footer
@@ -282,7 +287,17 @@ def test_every_beacon_identified_correctly_within_the_response_time(
     scn: Scenario,
 ) -> None:
     rendered = render(scn)
-    fds, truths, pipe = decode(scn, rendered)
+    # the default decoders (frame-rate-adaptive RUPSOOK)
+    fds, truths, _ = decode(scn, rendered)
+    ev = evaluate(fds, truths)
+    assert ev["wrong"] == []
+    expected = in_view_throughout(truths)
+    assert expected <= set(ev["first"]), f"not identified: {sorted(expected - set(ev['first']))}"
+    lat_adaptive = {i: ev["first"][i] for i in expected}
+    assert max(lat_adaptive.values()) <= latency_bound(scn, rate_adaptive=True), lat_adaptive
+
+    # the early-ID mode: run-length RUPSOOK decoder with the prefix database
+    fds, truths, pipe = decode(scn, rendered, rate_adaptive=False)
     if scn.moving:  # the beacons really move through the image (1 m/s and the turn)
         paths = np.array([[truth.centre_of(i) for i in IDS] for truth in truths], dtype=float)
         travelled = np.hypot(*np.diff(paths, axis=0).transpose(2, 0, 1)).sum(axis=0)
@@ -297,7 +312,7 @@ def test_every_beacon_identified_correctly_within_the_response_time(
     assert max(lat.values()) <= bound, lat
 
     # The same frames without the prefix database: later or equal, never earlier.
-    fds_np, _, _ = decode(scn, rendered, use_prefix=False)
+    fds_np, _, _ = decode(scn, rendered, use_prefix=False, rate_adaptive=False)
     ev_np = evaluate(fds_np, truths)
     assert ev_np["wrong"] == []
     saved = {i: ev_np["first"][i] - lat[i] for i in expected if i in ev_np["first"]}
@@ -305,7 +320,8 @@ def test_every_beacon_identified_correctly_within_the_response_time(
     assert np.mean(list(saved.values())) > 0
     vals = np.array(sorted(lat.values()))
     print(
-        f"\n{scn.name}: latency s min {vals.min():.3f} median {np.median(vals):.3f} "
+        f"\n{scn.name}: adaptive latency max {max(lat_adaptive.values()):.3f} s; early-ID mode: "
+        f"latency s min {vals.min():.3f} median {np.median(vals):.3f} "
         f"max {vals.max():.3f} "
         f"(bound {bound:.3f}); prefix database saves mean {np.mean(list(saved.values())):.3f} s, "
         f"max {max(saved.values()):.3f} s; tracks {pipe.summary()['tracks']}"

@@ -49,10 +49,13 @@ Identification:
   fraction of agreeing packets keeps it, ties broken by the brighter track (a reflection is dimmer
   than its beacon), then by the earlier identification; the other shows no ID and the clash is
   reported.
-- **dropped frames** (reported by the frame source): the equivalent-sampling step of RUPSOOK (eq.
-  5.3–5.4) and the one-sample-per-symbol codings assume one sample per frame period, so every
-  decoder is reset (the IDs already found are kept; the tracker bridges the gap with its
-  prediction). Garbage from a gap therefore never reaches a decoder.
+- **frame times and dropped frames**: the frame-rate-adaptive RUPSOOK decoder (the default,
+  ``IdentifierConfig.rate_adaptive``) is given every sample with its frame time; it estimates the
+  beacon's symbol rate as the camera clock sees it (eq. 5.3–5.4, 5.23) and places each sample at
+  its phase, so a dropped frame or an occluded sample is a gap in the times and nothing is reset.
+  The run-length RUPSOOK rules and the one-sample-per-symbol codings assume one sample per frame
+  period, so those decoders are reset on a dropped frame reported by the frame source (the IDs
+  already found are kept; the tracker bridges the gap with its prediction).
 """
 
 from __future__ import annotations
@@ -105,6 +108,10 @@ class CodingGroup:
     header: str = "long"
     led_keys: str = "ring_dot"
     ids: frozenset[int] = frozenset()
+    fps: float | None = None
+    """Nominal camera frame rate the beacons' timing is designed for (None: the coding default)."""
+    symbol_period_s: float | None = None
+    """The beacons' nominal symbol period T_B (None: the coding's design for ``fps``)."""
 
     @property
     def always_visible(self) -> bool:
@@ -181,6 +188,14 @@ class IdentifierConfig:
     """
     decoder_options: dict[str, Any] = field(default_factory=dict)
     """Extra keyword arguments for ``make_decoder`` (e.g. ``window=10, gamma=1.25``)."""
+    rate_adaptive: bool = True
+    """RUPSOOK tracks decode with the frame-rate-adaptive decoder
+    (:mod:`ringdot.protocol.rate_adaptive`): it measures each beacon's sampling rate from the
+    track's samples and frame times, so camera frame-rate errors of a few per cent, beacon clock
+    errors and dropped frames (a gap in the times, not a reset) do not stop decoding. It reports
+    full packets only (no prefix). False: the run-length decoder of SPEC §6.5.2 with prefix
+    identification, which needs SPB within its band (about ±0.2 % frame-rate error at 30 fps)
+    and resets on a dropped frame, but can name a beacon within the first packet."""
 
     def __post_init__(self) -> None:
         if self.confirm_packets < 1:
@@ -299,8 +314,14 @@ class Identifier:
     # -- bookkeeping -------------------------------------------------------------------------
     def _new_state(self, track: int) -> TrackIdentity:
         decs = {}
-        opts = self.config.decoder_options
         for g in self.groups:
+            opts = dict(self.config.decoder_options)
+            if self.config.rate_adaptive and g.coding == "rupsook":
+                opts["rate_adaptive"] = True
+                if g.fps is not None:
+                    opts.setdefault("fps", g.fps)
+                if g.symbol_period_s is not None:
+                    opts.setdefault("symbol_period_s", g.symbol_period_s)
             try:
                 dec = self._factory(
                     g.coding, g.bits, header=g.header, confirm=self.config.decoder_confirm, **opts
@@ -311,10 +332,13 @@ class Identifier:
         return TrackIdentity(track=track, decoders=decs)
 
     def reset_decoders(self) -> None:
-        """Reset every decoder (a dropped frame); the IDs found so far stay."""
+        """Reset every decoder that counts samples, not time (a dropped frame); a decoder that
+        takes frame times (``takes_time``) sees the gap in the times and keeps its state. The IDs
+        found so far stay."""
         for st in self.states.values():
             for ch in st.decoders.values():
-                ch.reset()
+                if not getattr(ch.decoder, "takes_time", False):
+                    ch.reset()
 
     def forget(self, tracks: Iterable[Track]) -> None:
         for tr in tracks:
@@ -345,14 +369,16 @@ class Identifier:
 
     def _feed(self, frame: int, t: float, st: TrackIdentity, g: CodingGroup, tr: Track) -> None:
         ch = st.decoders[g.key]
+        timed = getattr(ch.decoder, "takes_time", False)
         if tr.blob is None:
             if g.always_visible:
-                ch.reset()
+                if not timed:  # a timed decoder sees the missing sample as a gap in the times
+                    ch.reset()
                 return
             x = 0.0
         else:
             x = float(tr.blob.area) if g.signal == "area" else tr.blob.intensity_sum
-        dets = ch.decoder.push(x) or ()
+        dets = (ch.decoder.push(x, t) if timed else ch.decoder.push(x)) or ()
         ch.samples += 1
         for det in dets:
             did = _decoded_id(det)

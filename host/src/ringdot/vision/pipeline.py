@@ -48,6 +48,7 @@ def groups_from_site(site: Any) -> list[CodingGroup]:
     d_header = _field(proto, "header", "long")
     d_keys = _field(proto, "led_keys")
     groups: dict[tuple, set[int]] = {}
+    timing: dict[tuple, tuple[float | None, float | None]] = {}
     beacons = _field(site, "beacons", []) or []
     for i, b in enumerate(beacons):
         c = _field(b, "coding")
@@ -68,9 +69,24 @@ def groups_from_site(site: Any) -> list[CodingGroup]:
         keys = c.effective_led_keys(None if keys is None else str(keys).lower())
         key = (coding, int(bits), str(header), keys)
         groups.setdefault(key, set()).add(int(_field(b, "id")))
+        if key not in timing:
+            timing[key] = _nominal_timing(site, int(_field(b, "id")))
     if not groups:
         raise RingdotError("site: no beacons to identify")
-    return [CodingGroup(k[0], k[1], k[2], k[3], frozenset(v)) for k, v in sorted(groups.items())]
+    return [
+        CodingGroup(k[0], k[1], k[2], k[3], frozenset(v), *timing[k])
+        for k, v in sorted(groups.items())
+    ]
+
+
+def _nominal_timing(site: Any, beacon_id: int) -> tuple[float | None, float | None]:
+    """(fps_nominal, symbol period in s) a beacon's program is designed with, when the site can
+    say (a parsed :class:`~ringdot.site.Site`); (None, None) otherwise."""
+    program_of = getattr(site, "program_of", None)
+    if program_of is None:
+        return None, None
+    fps = float(site.protocol.fps_nominal)
+    return fps, float(program_of(beacon_id).timing.symbol_period_s)
 
 
 def dark_frames_bound(groups: Iterable[CodingGroup], base: int = 8) -> int:
