@@ -127,6 +127,7 @@ def equidistant(
     *,
     fps: float = 30.0,
     exposure_s: float = 1e-3,
+    mount_tilt: tuple[float, float] = (0.0, 0.0),
 ) -> KannalaBrandtModel:
     """An ideal equidistant fisheye (r = f theta) for simulations, e.g. the 185 degree lens.
 
@@ -145,4 +146,5 @@ def equidistant(
         fov_deg=float(fov_deg),
         fps=fps,
         exposure_s=exposure_s,
+        mount_tilt=mount_tilt,
     )

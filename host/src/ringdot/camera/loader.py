@@ -8,6 +8,7 @@ camera.yaml (DESIGN.md)::
     height: 1024
     fps: 60                          # defaults 30 fps, 1 ms when absent
     exposure_s: 0.0005
+    mount_tilt: [0.001, -0.002]      # optional: camera tilt on the vehicle [tilt_x, tilt_y], rad
 
     model: kannala_brandt            # fx, fy, cx, cy, k1..k4 [, alpha, fov_deg]
     model: equidistant               # fov_deg (default 185) [, image_circle_px]
@@ -30,7 +31,9 @@ from ringdot.formats._yaml import line_of
 from ringdot.formats.camera import read_camera_doc
 
 MODELS = ("ocam", "kannala_brandt", "equidistant", "opencv_fisheye")
-_COMMON_KEYS = {"model", "width", "height", "fps", "exposure_s"}
+_COMMON_KEYS = {"model", "width", "height", "fps", "exposure_s", "mount_tilt"}
+# the IMU mounting, read by ringdot.formats.imu.read_imu_rotation (R_camera_from_imu, 3 rows)
+_IMU_KEYS = {"imu_rotation"}
 _KEYS = {
     "ocam": {"calib_results", "pol", "invpol", "center", "affine"},
     "kannala_brandt": {"fx", "fy", "cx", "cy", "k1", "k2", "k3", "k4", "alpha", "fov_deg"},
@@ -98,13 +101,14 @@ def camera_from_dict(doc: dict[str, Any], path: str = "camera.yaml") -> CameraMo
     model = doc.get("model")
     if model not in MODELS:
         raise _fail(path, doc, "model", f"one of {', '.join(MODELS)}, got {model!r}")
-    unknown = set(doc) - _COMMON_KEYS - _KEYS[model]
+    unknown = set(doc) - _COMMON_KEYS - _IMU_KEYS - _KEYS[model]
     if unknown:
         raise _fail(
             path,
             doc,
             sorted(unknown)[0],
-            f"a known key for model {model} ({', '.join(sorted(_KEYS[model] | _COMMON_KEYS))})",
+            f"a known key for model {model} "
+            f"({', '.join(sorted(_KEYS[model] | _COMMON_KEYS | _IMU_KEYS))})",
         )
     timing = {
         "fps": _number(path, doc, "fps", DEFAULT_FPS, positive=True),
@@ -117,6 +121,11 @@ def camera_from_dict(doc: dict[str, Any], path: str = "camera.yaml") -> CameraMo
             "exposure_s",
             f"at most one frame period (1/fps = {1.0 / timing['fps']:.6g} s)",
         )
+    if doc.get("mount_tilt") is not None:
+        tilt = _numbers(path, doc, "mount_tilt", 2)
+        if max(abs(v) for v in tilt) >= math.pi / 2:
+            raise _fail(path, doc, "mount_tilt", "tilts below pi/2 (radians)")
+        timing["mount_tilt"] = (tilt[0], tilt[1])
     base = Path(path).parent
 
     def resolve(key: str) -> str:

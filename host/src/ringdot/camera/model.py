@@ -5,6 +5,12 @@ increasing u (image column), +y toward increasing v (image row); right-handed. P
 (u, v) = (column, row) with (0, 0) at the centre of the top-left pixel.
 
 Fisheye lenses see more than a hemisphere, so rays are unit vectors and no code path divides by z.
+
+The mount: ``mount_tilt`` = (tilt_x, tilt_y), radians, is the camera's tilt on the vehicle,
+R_vehicle_from_camera = Rx(tilt_x) Ry(tilt_y) (the attitude convention of
+``ringdot.position.rotation`` with heading 0; a yaw on the mount is part of the heading). Poses
+are the vehicle's: :meth:`CameraModel.on_vehicle` is the model whose rays are in the vehicle frame;
+``pixel_to_ray`` / ``ray_to_pixel`` of the model itself are the bare camera.
 """
 
 from __future__ import annotations
@@ -54,6 +60,7 @@ class CameraModel(ABC):
     height: int
     fps: float = field(default=DEFAULT_FPS, kw_only=True)
     exposure_s: float = field(default=DEFAULT_EXPOSURE_S, kw_only=True)
+    mount_tilt: tuple[float, float] = field(default=(0.0, 0.0), kw_only=True)
 
     @property
     @abstractmethod
@@ -83,6 +90,26 @@ class CameraModel(ABC):
             exposure_s=self.exposure_s if exposure_s is None else float(exposure_s),
         )
 
+    @property
+    def mount_rotation(self) -> np.ndarray:
+        """R_vehicle_from_camera = Rx(tilt_x) Ry(tilt_y) of :attr:`mount_tilt`."""
+        tx, ty = (float(v) for v in self.mount_tilt)
+        cx, sx, cy, sy = np.cos(tx), np.sin(tx), np.cos(ty), np.sin(ty)
+        rx = np.array([[1.0, 0.0, 0.0], [0.0, cx, -sx], [0.0, sx, cx]])
+        ry = np.array([[cy, 0.0, sy], [0.0, 1.0, 0.0], [-sy, 0.0, cy]])
+        return rx @ ry
+
+    def on_vehicle(self) -> CameraModel:
+        """The camera seen from the vehicle: a model whose rays are in the vehicle frame (the
+        mount applied); this model itself when the mount is level."""
+        if not any(self.mount_tilt):
+            return self
+        from ringdot.camera.mount import MountedCamera
+
+        return MountedCamera(
+            self.width, self.height, fps=self.fps, exposure_s=self.exposure_s, camera=self
+        )
+
     def contains(self, uv: np.ndarray) -> np.ndarray:
         """(N,) bool: the pixel lies on the sensor (pixel centres span 0..width-1, 0..height-1)."""
         uv = as_points(uv, 2, "uv")
@@ -100,9 +127,12 @@ class CameraModel(ABC):
         return float(np.degrees(2.0 * self.max_angle))
 
     def _timing_dict(self) -> dict:
-        return {
+        d = {
             "width": int(self.width),
             "height": int(self.height),
             "fps": float(self.fps),
             "exposure_s": float(self.exposure_s),
         }
+        if any(self.mount_tilt):
+            d["mount_tilt"] = [float(v) for v in self.mount_tilt]
+        return d

@@ -81,7 +81,7 @@ def _frames_from_detections(path: str, camera_path: str | None) -> list[dict[str
 
     if not camera_path:
         raise RingdotError("--detections needs --camera-model C (camera.yaml)")
-    cam = load_camera(camera_path)
+    cam = load_camera(camera_path).on_vehicle()  # poses of the vehicle (mount_tilt)
     out = []
     for lineno, det in iter_detections(path):
         # tracks not identified yet are not usable for positioning

@@ -162,7 +162,7 @@ class Localizer:
         self.site = site
         self.imu = imu
         """Gravity per frame from IMU samples (``--imu``), when there is an IMU."""
-        self.camera = camera
+        self.camera = camera.on_vehicle()  # rays and poses in the vehicle frame (mount_tilt)
         self.config = config or LocalizerConfig()
         c = self.config
         self.pipeline = Pipeline(

@@ -327,7 +327,7 @@ class Renderer:
         s = self.settings
         t = float(self.frame_time[frame_pos])
         pose = self.pose_at(t)
-        rot = pose.rotation  # world_from_camera
+        rot = pose.rotation @ self.camera.mount_rotation  # world_from_camera (pose: vehicle)
         origin = np.asarray(pose.position, dtype=float)
         image = self._background()
         cam = self.camera
@@ -493,7 +493,7 @@ class Renderer:
         views = []
         if emitters:
             centres = np.array([e.centre for e in emitters])
-            uv = self.camera.ray_to_pixel((centres - origin) @ pose.rotation)
+            uv = self.camera.on_vehicle().ray_to_pixel((centres - origin) @ pose.rotation)
             for e, c in zip(emitters, uv, strict=True):
                 view = self._centre_view(e, c, origin, occluders)
                 if view is not None:
@@ -535,4 +535,4 @@ def _merge_boxes(boxes: list[tuple[int, int, int, int]]) -> list[tuple[int, int,
 def project_point(camera: CameraModel, pose: Pose, point: np.ndarray) -> np.ndarray:
     """Pixel (u, v) of a world point seen from ``pose`` (NaN outside the field of view)."""
     rays = (np.asarray(point, dtype=float).reshape(1, 3) - pose.position) @ pose.rotation
-    return camera.ray_to_pixel(rays)[0]
+    return camera.on_vehicle().ray_to_pixel(rays)[0]
