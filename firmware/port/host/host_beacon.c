@@ -24,11 +24,13 @@ static void port_eeprom_write(void *ctx, uint16_t addr, uint8_t value) {
         hb_on_eeprom_write(b, addr);
 }
 
+#ifndef RD_BUS_CAN /* the CAN variant's frames go through setup_port's can_send */
 static void port_uart_send(void *ctx, const uint8_t *data, uint16_t len) {
     hb_beacon *b = (hb_beacon *)ctx;
     if (b->bus)
         hb_bus_send(b->bus, b->index, data, len, b->now, hb_char_ticks(b));
 }
+#endif
 
 static void port_uart_config(void *ctx, uint32_t baud, uint8_t parity) {
     hb_beacon *b = (hb_beacon *)ctx;
@@ -67,7 +69,9 @@ void hb_boot(hb_beacon *b, uint64_t now) {
     b->port.eeprom_size = HB_EEPROM_SIZE;
     b->port.eeprom_read = port_eeprom_read;
     b->port.eeprom_write = port_eeprom_write;
+#ifndef RD_BUS_CAN
     b->port.uart_send = port_uart_send;
+#endif
     b->port.uart_config = port_uart_config;
     b->port.set_osccal = port_set_osccal;
     b->port.reboot = port_reboot;
@@ -75,6 +79,8 @@ void hb_boot(hb_beacon *b, uint64_t now) {
     b->boot_tick = now;
     b->now = now;
     b->reboot_requested = 0;
+    if (b->setup_port)
+        b->setup_port(b);
     rd_app_init(&b->app, &b->port);
     for (uint8_t ch = 0; ch < 2; ch++) {
         b->edge_last32[ch] = 0;
@@ -136,10 +142,12 @@ void hb_poll(hb_beacon *b, uint64_t now) {
     }
 }
 
+#ifndef RD_BUS_CAN
 void hb_rx(hb_beacon *b, uint8_t byte, uint64_t t) {
     b->now = t;
     rd_app_rx(&b->app, byte, to_us(b, t));
 }
+#endif
 
 void hb_flush(hb_beacon *b) {
     rh_trace_flush(&b->trace);

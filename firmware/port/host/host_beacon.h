@@ -41,6 +41,10 @@ typedef struct hb_beacon {
     uint64_t now;     /* virtual tick of the current callback */
     unsigned reboots; /* watchdog resets since power-on (trace summary) */
     rh_trace trace;   /* closed (f == NULL) without --trace */
+    /* Called by hb_boot() before the core starts: the CAN simulator (can_sim.c) adds its port
+     * callbacks here; `user` is its per-beacon data. */
+    void (*setup_port)(struct hb_beacon *b);
+    void *user;
 } hb_beacon;
 
 /* Callback from the port's eeprom_write: counts writes for power-cut injection (host_sim). */
@@ -66,8 +70,10 @@ uint64_t hb_next_edge(const hb_beacon *b);
 /* Main-loop step at virtual tick `now`; handles a requested reboot. */
 void hb_poll(hb_beacon *b, uint64_t now);
 
+#ifndef RD_BUS_CAN
 /* A received UART byte whose stop bit ended at virtual tick `t`. */
 void hb_rx(hb_beacon *b, uint8_t byte, uint64_t t);
+#endif
 
 /* Finishes the trace (summary lines: end_ns of virtual tick `end`, resets; rename), closes files.
  */
