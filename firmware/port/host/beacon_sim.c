@@ -64,6 +64,8 @@ static const char USAGE[] = /* printf format: %s is RH_OPTIONS_HELP */
     "                           baud (Bd, e.g. 19200), parity (none odd even)\n"
     "  --clock-hz HZ          timer tick rate of the simulated beacons (default 16000000, the\n"
     "                         board; register values in ticks keep their meaning in ticks)\n"
+    "  --can                  the CAN variant instead: a simulated CAN bus with an SLCAN\n"
+    "                         adapter on a pty (options: beacon-sim --can --help)\n"
     "  --help                 this text\n"
     "\n"
     "The simulated bus does not model parity: a host may open the pty 8N1 (pyserial must, as this\n"
@@ -372,7 +374,26 @@ static void run_events(sim *s, uint64_t until) {
     }
 }
 
+/* --can: the CAN variant is its own program beside this one (the core is built for one bus). */
+static int run_can_sim(char **argv) {
+    char path[4096];
+    ssize_t n = readlink("/proc/self/exe", path, sizeof path - 32);
+    char *slash = n > 0 ? memchr(path, '/', (size_t)n) : NULL;
+    if (!slash) {
+        fprintf(stderr, "beacon-sim: --can: cannot find this program's folder\n");
+        return 1;
+    }
+    path[n] = '\0';
+    strcpy(strrchr(path, '/') + 1, "beacon-sim-can");
+    execv(path, argv);
+    fprintf(stderr, "beacon-sim: --can: cannot run %s: %s\n", path, strerror(errno));
+    return 1;
+}
+
 int main(int argc, char **argv) {
+    for (int i = 1; i < argc; i++)
+        if (!strcmp(argv[i], "--can"))
+            return run_can_sim(argv);
     const char *script = NULL;
     const char *sets[MAX_SETS];
     int nsets = 0, count = 1;
