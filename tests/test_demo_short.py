@@ -1,5 +1,6 @@
-"""The reduced demo (``ringdot demo --short``: the first 9 s of the embedded warehouse scenario,
-same code path as the full demo and ``make demo DEMO_ARGS=--short`` in CI).
+"""The reduced demo (``ringdot demo --short``: the first 9 s of the embedded warehouse scenario
+``ideal`` and the first 8 s of ``field``, same code path as the full demo and
+``make demo DEMO_ARGS=--short`` in CI).
 
 End to end: beacon-sim traces for all 12 beacons -> rendered 185 deg fisheye frames with noise, a
 glossy wall's mirror images and a hidden beacon -> decode / track / identify -> bearings -> RBL ->
@@ -19,10 +20,54 @@ from ringdot.demo.report import summary_table
 from ringdot.demo.scenario import HIDDEN_ID
 
 
-def test_short_demo_meets_the_accuracy_and_identification_targets(tmp_path, capsys):
-    out = tmp_path / "demo-out"
-    assert main(["demo", "--short", "--json", "--out", str(out)]) == 0
-    summary = json.loads(capsys.readouterr().out)
+@pytest.fixture(scope="module")
+def short_demo(tmp_path_factory):
+    """``ringdot demo --short --json`` once for the module: (output folder, printed summaries)."""
+    import contextlib
+    import io
+
+    out = tmp_path_factory.mktemp("demo") / "demo-out"
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        assert main(["demo", "--short", "--json", "--out", str(out)]) == 0
+    return out, json.loads(buf.getvalue())
+
+
+def test_short_demo_prints_and_writes_both_scenarios(short_demo):
+    out, both = short_demo
+    assert set(both) == {"ideal", "field"}
+    assert json.loads((out / "summary.json").read_text()).keys() == both.keys()
+    for name in both:
+        assert (out / name / "poses.jsonl").is_file()
+    assert "with_imu" in both["field"] and "with_imu" not in both["ideal"]
+    assert (out / "field" / "imu.csv").read_text().startswith("t,ax,ay,az,gx,gy,gz\n")
+
+
+def test_short_field_demo_holds_under_tilt_lens_and_survey_errors(short_demo):
+    out, both = short_demo
+    field = both["field"]
+    assert field["conditions"]["max_tilt_deg"] > 1.0
+    assert field["mean_error_m"] <= 0.03
+    assert field["heading_error_deg"] <= 0.2
+    assert field["wrong_ids"] == 0
+    assert field["identified"] == field["beacons"]
+    # the full-attitude pose is what the run gives by default
+    assert field["solutions"].get("full-attitude", 0) > 0.9 * sum(field["solutions"].values())
+    imu = field["with_imu"]
+    assert imu["mean_error_m"] <= 0.03
+    assert imu["wrong_ids"] == 0
+    poses = [json.loads(line) for line in (out / "field" / "poses.jsonl").read_text().splitlines()]
+    located = [p for p in poses if p["x"] is not None]
+    assert all(p["solution"] == "full-attitude" for p in located[-50:])
+    assert all(
+        p["covariance"]["axes"] == ["x", "y", "heading", "tilt_x", "tilt_y"] for p in located[-50:]
+    )
+
+
+def test_short_demo_meets_the_accuracy_and_identification_targets(short_demo):
+    root, both = short_demo
+    out = root / "ideal"
+    summary = both["ideal"]
 
     # the contract keys of `ringdot demo --json`
     for key in (

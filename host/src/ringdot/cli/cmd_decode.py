@@ -6,6 +6,7 @@ import argparse
 import sys
 from typing import Any
 
+from ringdot.cli.imu_options import add_imu_arguments, open_imu
 from ringdot.cli.outputs import writes
 from ringdot.errors import RingdotError
 
@@ -41,6 +42,7 @@ def register(reg: Any) -> None:
         help="also list tracks not seen in a frame, at their predicted position (visible: false)",
     )
     p.add_argument("--max-frames", type=int, help="stop after this many frames")
+    add_imu_arguments(p)  # each frame's gravity goes into the detections
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
 
 
@@ -88,6 +90,7 @@ def _run(args: argparse.Namespace) -> int:
         identifier=IdentifierConfig(**id_kw),
         include_hidden=args.include_hidden,
     )
+    imu = open_imu(args, args.camera_model, vehicle_poses=False)
     writer = DetectionsWriter(args.out)
     samples = TrackSamples(site, source.fps) if args.samples_out else None
     video = AnnotatedVideoWriter(args.annotate, source.fps or 30.0) if args.annotate else None
@@ -99,6 +102,9 @@ def _run(args: argparse.Namespace) -> int:
         n = 0
         for frame in source:
             fd = pipe.process(frame.index, frame.t, frame.image, frame.dropped_before)
+            if imu is not None:
+                gravity = imu.gravity_at(float(frame.t))
+                fd.gravity = None if gravity is None else tuple(float(g) for g in gravity)
             writer.write(fd)
             if samples is not None:
                 samples.add(fd)

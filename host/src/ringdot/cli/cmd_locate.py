@@ -1,4 +1,11 @@
-"""``ringdot locate``: bearings (or detections + camera model) and a site file -> poses JSONL."""
+"""``ringdot locate``: bearings (or detections + camera model) and a site file -> poses JSONL.
+
+Every frame goes through the positioner :func:`ringdot.position.locate`: the ``--method``'s level
+pose with outlier rejection, then (``--attitude auto``, the default) the full-attitude refinement
+from the rays where the tilt is observable. Rays exist for detections and for bearings with
+elevations; bearings without elevations give the level pose. Gravity: a frame's own ``gravity``,
+else ``--imu`` at the frame's time (bearings that carry ``gravity`` are already levelled).
+"""
 
 from __future__ import annotations
 
@@ -8,15 +15,21 @@ from typing import Any
 
 import numpy as np
 
+from ringdot.cli.imu_options import add_imu_arguments, open_imu
 from ringdot.cli.outputs import writes
 from ringdot.errors import FormatError, RingdotError
 
-METHOD_NAMES = ("rbl", "hial", "lookup", "mex", "pnp")
+# = ringdot.position.LEVEL_METHODS (mex and pnp: references without outlier rejection)
+METHOD_NAMES = ("rbl", "pnp-ransac", "hial", "lookup", "mex", "pnp")
+ATTITUDES = {"auto": "auto", "full": "full-attitude", "level": "level"}
 
 
 def register(reg: Any) -> None:
     p = reg.command(
-        "locate", "estimate camera poses from beacon bearings (RBL, HIAL, Lookup, MEX, PnP)", run
+        "locate",
+        "estimate camera poses from beacon bearings (RBL, PnP-RANSAC, HIAL, Lookup, MEX, PnP; "
+        "full-attitude refinement)",
+        run,
     )
     src = p.add_mutually_exclusive_group(required=True)
     src.add_argument(
@@ -35,8 +48,16 @@ def register(reg: Any) -> None:
         "--method", choices=METHOD_NAMES, default="rbl", help="positioning method (default rbl)"
     )
     p.add_argument(
+        "--attitude",
+        choices=tuple(ATTITUDES),
+        default="auto",
+        help="auto (default): position, heading and camera tilt where the tilt is observable, "
+        "else the level pose; full: always the joint solution; level: the method's level pose",
+    )
+    p.add_argument(
         "--filter", action="store_true", help="smooth with the constant-velocity pose filter"
     )
+    add_imu_arguments(p)
     p.add_argument("--out", required=True, metavar="poses.jsonl", help="poses JSONL to write")
     p.add_argument("--plot", metavar="map.png", help="write a map of beacons and the trajectory")
     p.add_argument("--json", action="store_true", help="print a JSON summary")
@@ -46,7 +67,11 @@ def register(reg: Any) -> None:
     p.add_argument(
         "--beacon-width", type=float, default=0.03, help="RBL beacon width W (eq. 7.2), metres"
     )
-    p.add_argument("--camera-z", type=float, default=0.0, help="Lookup: camera height (metres)")
+    p.add_argument(
+        "--camera-z",
+        type=float,
+        help="camera height (metres): Lookup's camera plane and a prior of the full-attitude pose",
+    )
     p.add_argument(
         "--compass-heading-deg", type=float, help="Lookup 1-beacon case: compass heading, degrees"
     )
@@ -68,7 +93,9 @@ def _frames_from_bearings(path: str) -> list[dict[str, Any]]:
                 "ids": fr.ids,
                 "azimuth": fr.azimuth,
                 "elevation": el,
-                "rays": rays,
+                "rays": rays if np.all(np.isfinite(el)) else None,
+                "gravity": None,
+                "levelled": fr.gravity is not None,
             }
         )
     return out
@@ -101,13 +128,17 @@ def _frames_from_detections(path: str, camera_path: str | None) -> list[dict[str
                 "azimuth": az,
                 "elevation": el,
                 "rays": rays,
+                "gravity": grav,
+                "levelled": False,
             }
         )
     return out
 
 
-def _locate_frame(fr: dict[str, Any], site: Any, args: argparse.Namespace):
-    from ringdot.position import locate_hial, locate_lookup, locate_mex, locate_pnp, locate_rbl
+def _locate_frame(fr: dict[str, Any], site: Any, args: argparse.Namespace, gravity: Any = None):
+    """The positioner on one frame; inliers/outliers index the frame's observation list."""
+    from ringdot.position import locate
+    from ringdot.position.error_model import AngularErrorModel
     from ringdot.position.pose import Pose
 
     table = site.by_id
@@ -120,42 +151,82 @@ def _locate_frame(fr: dict[str, Any], site: Any, args: argparse.Namespace):
     if not known:
         return Pose.invalid("no identified beacon of this site in the frame", args.method, n)
     xyz = np.array([table[_key(ids[k])].position for k in known], dtype=float).reshape(-1, 3)
-    az = fr["azimuth"][known]
-    el = fr["elevation"][known]
-    el_arg = el if np.any(np.isfinite(el)) else None
     m = args.method
-    if m == "rbl":
-        pose = locate_rbl(
-            xyz,
-            az,
-            el_arg,
-            delta_alpha_d=math.radians(args.angle_error_deg),
-            beacon_width=args.beacon_width,
-            refine=args.refine,
-        )
-    elif m == "hial":
-        pose = locate_hial(xyz, az, el_arg)
-    elif m == "lookup":
-        ch = None if args.compass_heading_deg is None else math.radians(args.compass_heading_deg)
-        pose = locate_lookup(xyz, az, el_arg, compass_heading=ch, camera_z=args.camera_z)
+    options: dict[str, Any] = {}
+    if m == "lookup":
+        if args.compass_heading_deg is not None:
+            options["compass_heading"] = math.radians(args.compass_heading_deg)
+        if args.camera_z is None:
+            options["camera_z"] = 0.0
     elif m == "mex":
         allpos = site.positions()
         margin = 2.0
-        bounds = (
+        options["bounds"] = (
             allpos[:, 0].min() - margin,
             allpos[:, 0].max() + margin,
             allpos[:, 1].min() - margin,
             allpos[:, 1].max() + margin,
         )
-        pose = locate_mex(xyz, az, el_arg, bounds=bounds)
+    model = AngularErrorModel(math.radians(args.angle_error_deg), args.beacon_width)
+    common: dict[str, Any] = {
+        "ids": [ids[k] for k in known],
+        "method": m,
+        "refine": ATTITUDES[args.attitude],
+        "height_prior": args.camera_z,
+        "error_model": model,
+    }
+    if m == "rbl" and args.refine != "lm":
+        pose = _rbl_nelder_mead(fr, known, xyz, gravity, model, args)
+    elif fr["rays"] is not None:
+        grav = None if fr["levelled"] else (fr["gravity"] if fr["gravity"] is not None else gravity)
+        pose = locate(xyz, fr["rays"][known], gravity=grav, **common, **options)
     else:
-        pose = locate_pnp(xyz, rays=fr["rays"][known])
+        el = fr["elevation"][known]
+        pose = locate(
+            xyz,
+            azimuths=fr["azimuth"][known],
+            elevations=el if np.any(np.isfinite(el)) else None,
+            **common,
+            **options,
+        )
     # map indices back to the frame's observation list
     kn = np.array(known, dtype=int)
     pose.inliers = kn[np.asarray(pose.inliers, dtype=int)] if len(kn) else pose.inliers
     inl = set(pose.inliers.tolist())
     pose.outliers = np.array([k for k in range(n) if k not in inl], dtype=int)
     return pose
+
+
+def _rbl_nelder_mead(fr, known, xyz, gravity, model, args):
+    """RBL with the thesis' Nelder-Mead refinement (``--refine nelder-mead``), then the
+    full-attitude step: ``position.locate`` has its own ``refine`` keyword, so RBL's cannot go
+    through it."""
+    from dataclasses import replace
+
+    from ringdot.position import AttitudeOptions, locate_rbl, refine_full_attitude
+    from ringdot.position.bearings import rays_to_bearings
+
+    rays = fr["rays"][known] if fr["rays"] is not None else None
+    grav = None if fr["levelled"] else (fr["gravity"] if fr["gravity"] is not None else gravity)
+    if rays is not None:
+        az, el = rays_to_bearings(rays, grav)
+    else:
+        az, el = fr["azimuth"][known], fr["elevation"][known]
+    el_arg = el if np.any(np.isfinite(el)) else None
+    level = locate_rbl(
+        xyz,
+        az,
+        el_arg,
+        delta_alpha_d=model.delta_alpha_d,
+        beacon_width=model.beacon_width,
+        refine="nelder-mead",
+    )
+    if not level.valid or args.attitude == "level":
+        return replace(level, solution="level") if level.valid else level
+    if rays is None:
+        return replace(level, solution="level-fallback: no rays given (azimuths only)")
+    opts = AttitudeOptions(error_model=model, check_observable=args.attitude == "auto")
+    return refine_full_attitude(xyz, rays, level, grav, args.camera_z, opts)
 
 
 def _key(i: Any) -> Any:
@@ -205,17 +276,22 @@ def run(args: argparse.Namespace) -> int:
         raise RingdotError(
             f"--beacon-width: expected a non-negative number, got {args.beacon_width}"
         )
-    if not math.isfinite(args.camera_z):
+    if args.camera_z is not None and not math.isfinite(args.camera_z):
         raise RingdotError("--camera-z: expected a finite number")
     site = read_site(args.site)
     if args.bearings:
         frames = _frames_from_bearings(args.bearings)
     else:
         frames = _frames_from_detections(args.detections, args.camera_model)
+    imu = open_imu(args, args.camera_model, vehicle_poses=False)
     filt = PoseFilter() if args.filter else None
     records, poses = [], []
     for k, fr in enumerate(frames):
-        pose = _locate_frame(fr, site, args)
+        t_frame = fr["t"] if isinstance(fr["t"], (int, float)) else None
+        gravity = (
+            imu.gravity_at(float(t_frame)) if imu is not None and t_frame is not None else None
+        )
+        pose = _locate_frame(fr, site, args, gravity)
         if filt is not None:
             t = fr["t"] if isinstance(fr["t"], (int, float)) else float(k) / 30.0
             pose = filt.update(float(t), pose)

@@ -1,6 +1,7 @@
 """``ringdot run``: video (file, image folder, GStreamer) or a live camera + camera model + site
--> poses JSONL, through :func:`ringdot.localization.run_video` (decode, identify, bearings, RBL,
-filter). This module only parses the options, builds the objects and prints the summary."""
+-> poses JSONL, through :func:`ringdot.localization.run_video` (decode, identify, bearings, RBL
+or another --method, full-attitude refinement, filter; gravity from --imu). This module only
+parses the options, builds the objects and prints the summary."""
 
 from __future__ import annotations
 
@@ -9,14 +10,19 @@ import json
 import sys
 from typing import Any
 
+from ringdot.cli.imu_options import add_imu_arguments, open_imu
 from ringdot.cli.outputs import writes
 from ringdot.errors import RingdotError
+
+METHODS = ("rbl", "pnp-ransac", "hial", "lookup")  # = ringdot.localization.localizer.METHODS
+ATTITUDES = {"auto": "auto", "full": "full-attitude", "level": "level"}
 
 
 def register(reg: Any) -> None:
     p = reg.command(
         "run",
-        "decode beacon IDs and locate the camera (RBL + pose filter) from a video or camera",
+        "decode beacon IDs and locate the camera (RBL, full attitude, pose filter) from a video "
+        "or camera",
         run,
     )
     src = p.add_mutually_exclusive_group(required=True)
@@ -71,7 +77,28 @@ def register(reg: Any) -> None:
     )
     p.add_argument("--fps", type=float, help="frame rate when the source does not report one")
     p.add_argument("--max-frames", type=int, help="stop after this many frames")
-    p.add_argument("--no-filter", action="store_true", help="write raw single-frame RBL poses")
+    p.add_argument("--no-filter", action="store_true", help="write raw single-frame poses")
+    p.add_argument(
+        "--method",
+        choices=METHODS,
+        default="rbl",
+        help="level method with outlier rejection before the full-attitude refinement "
+        "(default rbl; pnp-ransac uses the RBL inlier tolerance at 5 m as its threshold)",
+    )
+    p.add_argument(
+        "--attitude",
+        choices=tuple(ATTITUDES),
+        default="auto",
+        help="auto (default): position, heading and camera tilt where the tilt is observable, "
+        "else the level pose; full: always the joint solution; level: the level method's pose",
+    )
+    p.add_argument(
+        "--camera-height",
+        type=float,
+        metavar="M",
+        help="known camera height (metres), a prior of the full-attitude pose",
+    )
+    add_imu_arguments(p)
     p.add_argument(
         "--angle-error-deg", type=float, default=0.4, help="RBL d_alpha_d (eq. 7.1), degrees"
     )
@@ -112,7 +139,15 @@ def _config(args: argparse.Namespace) -> Any:
         raise RingdotError("--angle-error-deg: expected a positive number of degrees")
     if args.min_beacons < 3:
         raise RingdotError(f"--min-beacons: expected at least 3, got {args.min_beacons}")
-    config = LocalizerConfig(angle_error_deg=args.angle_error_deg, min_beacons=args.min_beacons)
+    if args.camera_height is not None and not math.isfinite(args.camera_height):
+        raise RingdotError("--camera-height: expected a finite height in metres")
+    config = LocalizerConfig(
+        method=args.method,
+        refine=ATTITUDES[args.attitude],
+        height_prior=args.camera_height,
+        angle_error_deg=args.angle_error_deg,
+        min_beacons=args.min_beacons,
+    )
     if args.threshold is not None:
         if not (args.threshold >= 0 and math.isfinite(args.threshold)):
             raise RingdotError("--threshold: expected a non-negative level (LSB)")
@@ -198,6 +233,7 @@ def run(args: argparse.Namespace) -> int:
     config = _config(args)
     site = read_site(args.site)
     camera = load_camera(args.camera_model)
+    imu = open_imu(args, args.camera_model, vehicle_poses=True)
     truth, truth_frames = _read_truth(args.truth) if args.truth else (None, None)
     openers = _live_sinks(args, site, lambda: source.fps)
     source = open_source(video=args.video, camera=args.camera, fps=args.fps or camera.fps)
@@ -223,6 +259,7 @@ def run(args: argparse.Namespace) -> int:
         truth=truth,
         truth_frames=truth_frames,
         max_frames=args.max_frames,
+        imu=imu,
         keep_on_interrupt=True,
         name=args.video if args.video is not None else f"camera {args.camera}",
     )

@@ -83,8 +83,42 @@ def demo_summary(run: Any) -> dict[str, Any]:
         "dropped_frames": loc.dropped_frames,
         "hidden": sc.notes.get("hidden"),
         "seed": sc.notes.get("seed"),
+        "solutions": _solutions(results),
+        "conditions": {k: v for k, v in sc.notes.items() if k not in ("hidden", "seed")},
     }
+    if run.imu is not None:
+        summary["with_imu"] = variant_summary(run.imu, table, truths, sc.site.ids)
     return summary
+
+
+def _solutions(results: Sequence[FrameResult]) -> dict[str, int]:
+    """How many single-frame poses each solution kind gave (full-attitude, level fallbacks)."""
+    counts: dict[str, int] = {}
+    for r in results:
+        if r.raw.valid:
+            kind = r.raw.solution or "level"
+            counts[kind] = counts.get(kind, 0) + 1
+    return dict(sorted(counts.items()))
+
+
+def variant_summary(
+    variant: Any,
+    table: Mapping[int, tuple[float, float, float]],
+    truths: Sequence[FrameTruth],
+    ids: Sequence[int],
+) -> dict[str, Any]:
+    """Errors and identification of a second localisation of the same frames (with an IMU)."""
+    results = variant.results
+    n = len(results)
+    _, e2d, eh = pose_errors((r.record() for r in results), table)
+    ident = identification(results, truths, ids)
+    return {
+        **error_stats(e2d, eh, n),
+        "wrong_ids": ident["wrong_ids"],
+        "identified": len(ident["identified_ids"]),
+        "method": variant.summary.method,
+        "solutions": _solutions(results),
+    }
 
 
 def _cm(v: float | None) -> str:
@@ -98,14 +132,23 @@ def _s(v: float | None) -> str:
 def summary_table(s: Mapping[str, Any]) -> str:
     """Human-readable summary of :func:`demo_summary`."""
     raw = s.get("raw_rbl", {})
+    imu = s.get("with_imu")
+    imu_lines = []
+    if imu is not None:
+        imu_lines = [
+            f"  with the simulated IMU: 2D error mean {_cm(imu['mean_error_m'])}, "
+            f"p90 {_cm(imu['p90_error_m'])}, max {_cm(imu['max_error_m'])}; heading "
+            f"{imu['heading_error_deg']:.3f} deg; wrong IDs {imu['wrong_ids']}"
+        ]
     lines = [
         f"ringdot demo: {s['scenario']}, {s['duration_s']:.1f} s, {s['frames']} frames, "
         f"{s['beacons']} beacons",
         f"  2D error ({s['method']}): mean {_cm(s['mean_error_m'])}, p90 {_cm(s['p90_error_m'])}, "
-        f"max {_cm(s['max_error_m'])}   (single-frame RBL: mean {_cm(raw.get('mean_error_m'))}, "
+        f"max {_cm(s['max_error_m'])}   (single-frame: mean {_cm(raw.get('mean_error_m'))}, "
         f"p90 {_cm(raw.get('p90_error_m'))}, max {_cm(raw.get('max_error_m'))})",
         f"  heading error: mean {s['heading_error_deg']:.3f} deg, "
         f"p90 {s['p90_heading_error_deg']:.3f} deg, max {s['max_heading_error_deg']:.3f} deg",
+        *imu_lines,
         f"  poses: {s['poses']}/{s['frames']} frames ({100 * s['pose_fraction']:.1f} %), "
         f"first fix at {_s(s['first_fix_s'])}",
         f"  identified {s['identified']}/{s['beacons']} beacons "
@@ -274,6 +317,12 @@ def write_report(run: Any, out: Path) -> dict[str, Any]:
     write_poses(out / "poses.jsonl", records)
     write_detections(out / "detections.jsonl", (r.detections for r in run.results))
     write_jsonl(out / "truth.jsonl", (t.to_json() for t in run.truths))
+    if run.imu is not None:
+        from ringdot.formats.imu import write_imu
+
+        write_poses(out / "poses-imu.jsonl", [r.record() for r in run.imu.results])
+        if run.imu.samples is not None:
+            write_imu(run.imu.samples, out / "imu.csv")
     write_site(sc.site, out / "site.yaml")
     write_camera(sc.camera, out / "camera.yaml")
     write_trajectory(sc.trajectory, out / "trajectory.csv")
@@ -302,6 +351,8 @@ def write_report(run: Any, out: Path) -> dict[str, Any]:
         "trajectory": str(out / "trajectory.csv"),
         "traces": str(out / "traces"),
         "video": str(run.video) if run.video is not None else None,
+        "poses_imu": str(out / "poses-imu.jsonl") if run.imu is not None else None,
+        "imu": str(out / "imu.csv") if run.imu is not None else None,
     }
     write_json(out / "summary.json", summary)
     return summary

@@ -8,15 +8,19 @@
    exposure and draws the fisheye frames with noise, the glossy wall's mirror images, the racks and
    the hidden beacon; it also gives the ground truth. Optionally the frames go to a lossless video.
 3. **Localise**: :func:`ringdot.localization.run_video` (decode, track, identify, bearings, RBL,
-   pose filter) on the rendered frames, the same call ``ringdot run`` makes on real video.
+   full-attitude refinement, pose filter) on the rendered frames, the same call ``ringdot run``
+   makes on real video. A scenario with an IMU (``field``) is localised a second time on the same
+   frames, in a thread, with the simulated IMU's samples (:mod:`ringdot.sim.imu`, written to
+   ``imu.csv``) as ``ringdot run --imu`` would use them.
 """
 
 from __future__ import annotations
 
-import math
 import os
+import queue
 import shutil
 import subprocess
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -25,11 +29,13 @@ import numpy as np
 
 from ringdot.demo.scenario import Scenario
 from ringdot.errors import RingdotError
+from ringdot.formats.imu import ImuSamples
 from ringdot.formats.trace import read_trace
 from ringdot.localization import FrameResult, LocalizerConfig, ResultList, RunSummary, run_video
-from ringdot.position.filter import FilterConfig
+from ringdot.localization.gravity import GravityEstimator
 from ringdot.progress import bar
 from ringdot.protocol.trace import EdgeTrace
+from ringdot.sim.imu import simulate_imu
 from ringdot.sim.render import FrameTruth, Renderer
 from ringdot.vision.detector import DetectorConfig
 from ringdot.vision.sources import Frame
@@ -116,15 +122,9 @@ def demo_config(scenario: Scenario) -> LocalizerConfig:
       horizon above the threshold, so their tracks and decoders do not restart;
     - a fix needs 4 named beacons, so that RBL always has one to spare for outlier rejection
       (with 3 every observation is an inlier, whatever its error);
-    - a pose filter whose measurement noise matches single-frame RBL at this resolution
-      (millimetres, not the generic 3 cm) and whose acceleration noise covers the AGV's stops
-      and turn entries.
+    and otherwise what ``ringdot run`` does (full-attitude poses, the run's pose filter).
     """
-    return LocalizerConfig(
-        detector=DetectorConfig(threshold=30.0),
-        min_beacons=4,
-        filter=FilterConfig(accel_std=2.0, position_std=0.01, heading_std=math.radians(0.3)),
-    )
+    return LocalizerConfig(detector=DetectorConfig(threshold=30.0), min_beacons=4)
 
 
 def make_renderer(scenario: Scenario, sources: dict[int, EdgeTrace]) -> Renderer:
@@ -187,6 +187,55 @@ class DemoRun:
     snapshot: tuple[np.ndarray, FrameResult, FrameTruth] | None = None
     """(image, result, truth) of the frame chosen for the annotated PNG."""
     video: Path | None = None
+    imu: DemoVariant | None = None
+    """The same frames localised with the simulated IMU, when the scenario has one."""
+
+
+@dataclass
+class DemoVariant:
+    """A second localisation of the same rendered frames (e.g. with an IMU)."""
+
+    name: str
+    results: list[FrameResult]
+    summary: RunSummary
+    samples: ImuSamples | None = None
+
+
+class _FrameTee:
+    """Hands every frame of the main run to a second run in a thread (bounded queue), so both
+    localise the same rendered frames without keeping them all."""
+
+    _END = object()
+
+    def __init__(self, frames, depth: int = 8) -> None:
+        self.frames = frames
+        self.length = getattr(frames, "length", None)
+        self.queue: queue.Queue = queue.Queue(maxsize=depth)
+        self.stopped = False
+
+    def __iter__(self):
+        try:
+            for frame in self.frames:
+                self._put(frame)
+                yield frame
+        finally:
+            self._put(self._END)
+
+    def _put(self, item) -> None:
+        while not self.stopped:
+            try:
+                self.queue.put(item, timeout=0.1)
+                return
+            except queue.Full:
+                continue
+
+    def follower(self):
+        """The frames again, for the second run."""
+        while True:
+            item = self.queue.get()
+            if item is self._END:
+                return
+            yield item
 
 
 def snapshot_time(scenario: Scenario) -> float:
@@ -204,7 +253,8 @@ def run_demo(
     config: LocalizerConfig | None = None,
     video: Path | None = None,
 ) -> DemoRun:
-    """Firmware traces into ``workdir/traces``, then render and localise every frame."""
+    """Firmware traces into ``workdir/traces``, then render and localise every frame (twice,
+    without and with the simulated IMU, when the scenario has one)."""
     seconds: dict[str, float] = {}
     t0 = time.perf_counter()
     sources = firmware_traces(scenario, workdir / "traces")
@@ -218,23 +268,32 @@ def run_demo(
         writer = FrameSink(video, scenario.camera.width, scenario.camera.height, renderer.fps, 8)
     frames = RenderedFrames(renderer, snapshot_time(scenario), writer)
     results = ResultList()
+    tee = _FrameTee(frames) if scenario.imu is not None else None
+    follower = _ImuRun(scenario, config, tee) if tee is not None else None
     try:
         summary = run_video(
-            frames,
+            tee if tee is not None else frames,
             scenario.site,
             scenario.camera,
             config,
             sinks=[results],
             name=f"demo scenario {scenario.name}",
-            progress="render + localise",
+            progress="render + localise" + (" (+ with IMU)" if tee is not None else ""),
         )
+        imu_run = follower.join() if follower is not None else None
     except BaseException:
+        if tee is not None:
+            tee.stopped = True
+        if follower is not None:
+            follower.thread.join()
         if writer is not None:
             writer.abort()
         raise
     written = writer.close() if writer is not None else None
     seconds["render"] = frames.seconds
     seconds["localize"] = summary.localize_seconds
+    if imu_run is not None:
+        seconds["localize_imu"] = imu_run.summary.localize_seconds
     snapshot = None
     if frames.snapshot is not None:
         image, k = frames.snapshot
@@ -247,4 +306,45 @@ def run_demo(
         seconds=seconds,
         snapshot=snapshot,
         video=written,
+        imu=imu_run,
     )
+
+
+class _ImuRun:
+    """The run with the simulated IMU, in a thread fed by a :class:`_FrameTee`."""
+
+    def __init__(self, scenario: Scenario, config: LocalizerConfig | None, tee: _FrameTee):
+        assert scenario.imu is not None
+        self.samples = simulate_imu(
+            scenario.trajectory, scenario.imu, t_end=scenario.duration + TRACE_MARGIN_S
+        )
+        self.results = ResultList()
+        self.error: BaseException | None = None
+        self.summary: RunSummary | None = None
+        imu = GravityEstimator(self.samples, vehicle_poses=True)
+
+        def work() -> None:
+            try:
+                self.summary = run_video(
+                    tee.follower(),
+                    scenario.site,
+                    scenario.camera,
+                    config,
+                    sinks=[self.results],
+                    imu=imu,
+                    name=f"demo scenario {scenario.name} with IMU",
+                    progress=None,
+                )
+            except BaseException as exc:  # handed to the main thread by join()
+                self.error = exc
+                tee.stopped = True
+
+        self.thread = threading.Thread(target=work, name="demo-imu-run", daemon=True)
+        self.thread.start()
+
+    def join(self) -> DemoVariant:
+        self.thread.join()
+        if self.error is not None:
+            raise self.error
+        assert self.summary is not None
+        return DemoVariant("imu", list(self.results), self.summary, self.samples)

@@ -9,7 +9,8 @@ One header line, then one row per sample; three layouts::
 ``t`` seconds in the camera's time base (the frames' ``t``; a constant offset is the
 ``--imu-offset`` option); ``ax, ay, az`` the specific force in m/s^2 as accelerometers report it
 (+9.81 along the IMU's up axis at rest); ``gx, gy, gz`` angular rate in rad/s; all in the IMU's
-own axes (the camera-to-IMU rotation is ``imu_rotation`` in camera.yaml). ``tilt_x, tilt_y``
+own axes (the camera-to-IMU rotation is ``imu_rotation`` in camera.yaml, read by
+:func:`read_imu_rotation`). ``tilt_x, tilt_y``
 (radians) are the IMU's tilt in the trajectory convention R = Rz(heading) Rx(tilt_x) Ry(tilt_y)
 (:mod:`ringdot.sim.trajectory`).
 
@@ -18,6 +19,10 @@ Reader rules: ``#`` lines and blank lines are ignored; the header is one of the 
 numbers; ``t`` strictly increasing; accelerations not all zero in a row; at least one row and at
 most :data:`MAX_ROWS`; the text rules of :mod:`ringdot.formats._text` (UTF-8, no NUL bytes,
 bounded lines), streamed.
+
+camera.yaml ``imu_rotation``: three rows of three finite numbers, R_camera_from_imu (its columns
+are the IMU's axes in the camera frame), orthonormal with determinant +1 within 1e-3; absent: the
+IMU's axes are the camera's.
 """
 
 from __future__ import annotations
@@ -31,6 +36,8 @@ import numpy as np
 from ringdot.errors import FormatError
 from ringdot.fileio import write_text
 from ringdot.formats._text import iter_lines, show
+from ringdot.formats._yaml import line_of
+from ringdot.formats.camera import read_camera_doc
 
 ACCEL = ("t", "ax", "ay", "az")
 GYRO = ("gx", "gy", "gz")
@@ -138,3 +145,39 @@ def write_imu(samples: ImuSamples, path: str | os.PathLike) -> None:
     lines = [",".join(samples.columns)]
     lines += [",".join(f"{v:.9g}" for v in row) for row in samples.table()]
     write_text(path, "\n".join(lines) + "\n")
+
+
+def read_imu_rotation(camera_path: str | os.PathLike) -> np.ndarray | None:
+    """R_camera_from_imu from camera.yaml's ``imu_rotation`` (module doc), or None without it
+    (also for the calibration formats that are not camera.yaml)."""
+    src = str(camera_path)
+    doc = read_camera_doc(camera_path)
+    if doc is None or doc.get("imu_rotation") is None:
+        return None
+    val = doc["imu_rotation"]
+
+    def fail(what: str) -> FormatError:
+        line = line_of(doc, "imu_rotation")
+        if line is None:
+            return FormatError(src, "imu_rotation", what)
+        return FormatError(src, line, f"imu_rotation: {what}")
+
+    ok = (
+        isinstance(val, list)
+        and len(val) == 3
+        and all(
+            isinstance(row, list)
+            and len(row) == 3
+            and all(
+                isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+                for v in row
+            )
+            for row in val
+        )
+    )
+    if not ok:
+        raise fail(f"expected 3 rows of 3 finite numbers, got {show(val)}")
+    rot = np.array(val, dtype=float)
+    if not (np.allclose(rot.T @ rot, np.eye(3), atol=1e-3) and np.linalg.det(rot) > 0):
+        raise fail("expected a rotation (orthonormal rows, determinant +1)")
+    return rot

@@ -58,6 +58,13 @@ METHODS = ("rbl", "pnp-ransac", "hial", "lookup")
 also has MEX and plain PnP, references without outlier rejection)."""
 
 
+RUN_FILTER = FilterConfig(accel_std=2.0, position_std=0.01, heading_std=math.radians(0.3))
+"""The pose filter of a run: its measurement noise matches single-frame poses of a fisheye
+camera (about a centimetre, not the generic 3 cm) and its acceleration noise covers a vehicle's
+braking and turn entries, so at 2 m/s it follows the vehicle instead of lagging behind
+(the generic settings double the error there)."""
+
+
 @dataclass(frozen=True)
 class LocalizerConfig:
     """Settings of every stage; the defaults are those of the individual stages."""
@@ -86,7 +93,7 @@ class LocalizerConfig:
     """Back-projection gate (pixels) around each beacon's predicted image position; None: off."""
     min_beacons: int = 3
     """Fewest named beacons for a fix."""
-    filter: FilterConfig | None = field(default_factory=FilterConfig)
+    filter: FilterConfig | None = field(default_factory=lambda: RUN_FILTER)
     """Pose filter settings; None: raw single-frame poses are the output."""
 
     def __post_init__(self) -> None:
@@ -273,6 +280,8 @@ class Localizer:
         az, el = rays_to_bearings(rays, gravity) if len(uv) else (np.zeros(0), np.zeros(0))
         raw = self.locate(ids, rays, gravity)
         pose = self.filter.update(float(t), raw) if self.filter is not None else raw
+        if pose is not raw:
+            pose = _with_tilt_covariance(pose, raw)
         if self.imu is not None:
             self._teach_imu(float(t), raw, pose)
         if pose.valid and math.isfinite(pose.x) and math.isfinite(pose.heading):
@@ -303,3 +312,18 @@ class Localizer:
     def summary(self) -> dict[str, Any]:
         """The vision pipeline's summary (frames, dropped, tracks, identified IDs, events)."""
         return self.pipeline.summary()
+
+
+def _with_tilt_covariance(filtered: Pose, raw: Pose) -> Pose:
+    """The filter's (x, y, heading) covariance extended by the frame's own tilt block, so a
+    filtered pose that carries the frame's tilt also carries its uncertainty."""
+    cov, axes = raw.covariance, raw.covariance_axes
+    if not (filtered.valid and raw.valid and cov is not None and "tilt_x" in axes):
+        return filtered
+    if filtered.covariance is None or len(filtered.covariance) != 3:
+        return filtered
+    out = np.zeros((5, 5))
+    out[:3, :3] = filtered.covariance
+    k = axes.index("tilt_x")
+    out[3:, 3:] = np.asarray(cov)[k : k + 2, k : k + 2]
+    return replace(filtered, tilt=raw.tilt, covariance=out)
