@@ -91,7 +91,7 @@ def test_out_dash_streams_poses_while_the_run_goes_on(long_video):
     assert proc.returncode == 0, err
     lines = [json.loads(x) for x in rest.splitlines()]
     assert [r["frame"] for r in lines] == list(range(2, 2 + len(lines)))
-    summary = err.strip().splitlines()[-1]
+    summary = next(x for x in err.splitlines() if " frames located " in x)
     assert f"/{2 + len(lines)} frames located" in summary and summary.endswith("-> -")
 
 

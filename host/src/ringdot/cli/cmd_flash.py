@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 import time
 from pathlib import Path
 from typing import Any
 
 from ringdot import board
-from ringdot.errors import DeviceError
+from ringdot.errors import ConfigError, DeviceError
 
 
 def _default_firmware() -> str:
@@ -36,6 +37,13 @@ def register(reg: Any) -> None:
         help=f"avrdude part name (default {board.AVRDUDE_PART}, hardware/board.yaml)",
     )
     p.add_argument("--avrdude", default=None, help="avrdude program (default: from PATH)")
+    p.add_argument(
+        "--sync-timeout",
+        type=float,
+        default=3.0,
+        metavar="S",
+        help="seconds to wait for the bootloader's answer after the reset (default 3)",
+    )
     p.add_argument("--check-only", action="store_true", help="validate the hex file, write nothing")
     p.add_argument(
         "--verify-info",
@@ -58,6 +66,8 @@ def run(args: argparse.Namespace) -> int:
     from ringdot.cli.main import print_json
     from ringdot.device.flash import flash_firmware, load_firmware
 
+    if not (args.sync_timeout > 0 and math.isfinite(args.sync_timeout)):
+        raise ConfigError("--sync-timeout: expected a positive number of seconds")
     firmware = args.firmware or _default_firmware()
     if not Path(firmware).exists():
         raise DeviceError(f"{firmware}: no such firmware file (build it with: make firmware)")
@@ -88,6 +98,7 @@ def run(args: argparse.Namespace) -> int:
             part=args.part,
             avrdude=args.avrdude,
             on_progress=on_progress,
+            sync_timeout_s=args.sync_timeout,
         )
     finally:
         for bar in bars.values():

@@ -267,6 +267,7 @@ def run(args: argparse.Namespace) -> int:
     from ringdot.formats.poses import write_poses
     from ringdot.formats.site import read_site
     from ringdot.position.filter import PoseFilter
+    from ringdot.progress import progress
 
     if not (args.angle_error_deg >= 0 and math.isfinite(args.angle_error_deg)):
         raise RingdotError(
@@ -286,7 +287,8 @@ def run(args: argparse.Namespace) -> int:
     imu = open_imu(args, args.camera_model, vehicle_poses=False)
     filt = PoseFilter() if args.filter else None
     records, poses = [], []
-    for k, fr in enumerate(frames):
+    located = progress(frames, len(frames), f"locate ({args.method})", "frames")
+    for k, fr in enumerate(located):
         t_frame = fr["t"] if isinstance(fr["t"], (int, float)) else None
         gravity = (
             imu.gravity_at(float(t_frame)) if imu is not None and t_frame is not None else None

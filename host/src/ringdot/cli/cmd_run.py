@@ -279,6 +279,8 @@ def run(args: argparse.Namespace) -> int:
         f"{summary.identified}/{summary.beacons} beacons identified, "
         f"{summary.fps or 0.0:.1f} frames/s -> {', '.join(where)}\n"
     )
+    if summary.no_pose_reason is not None:
+        out.write(f"no frame located: {summary.no_pose_reason}\n")
     err = summary.errors
     if err is not None and err["poses"]:
         out.write(

@@ -117,6 +117,7 @@ def _measure_source(args: argparse.Namespace) -> Any:
 
 @writes("--plot")
 def _cmd_measure(args: argparse.Namespace) -> int:
+    from ringdot.progress import status
     from ringdot.protocol.packet import check_bits
     from ringdot.protocol.rupsook import packet_length
 
@@ -125,20 +126,22 @@ def _cmd_measure(args: argparse.Namespace) -> int:
         raise RingdotError(f"--frames: expected at least 8, got {args.frames}")
     if args.fps is not None and not args.fps > 0:
         raise RingdotError(f"--fps: expected a positive frame rate, got {args.fps}")
-    with _measure_source(args) as source:
+    with _measure_source(args) as source, status("spb measure: reading frames"):
         source.start()
         n = args.frames if args.camera is not None else 10**9
         x = source.read(n)
         fps = args.fps or source.fps
     if x.size < 8:
         raise RingdotError(f"only {x.size} frames; the measurement needs at least 8")
-    result = spb.measure(x, m_symbols=m, fps=fps, threshold=args.threshold)
+    with status(f"spb measure: estimating SPB from {x.size} frames"):
+        result = spb.measure(x, m_symbols=m, fps=fps, threshold=args.threshold)
     doc = result.as_dict()
     levels = spb.binarize(x, result.threshold)
-    doc["frames_to_0.01"] = {
-        "count": spb.frames_to_reach(levels, 0.01, "count"),
-        "phase_fit": spb.frames_to_reach(levels, 0.01, "phase_fit", **result.params),
-    }
+    with status("spb measure: frames needed for +-0.01"):
+        doc["frames_to_0.01"] = {
+            "count": spb.frames_to_reach(levels, 0.01, "count"),
+            "phase_fit": spb.frames_to_reach(levels, 0.01, "phase_fit", **result.params),
+        }
     if args.plot:
         _plot(args.plot, x, result)
         doc["plot"] = args.plot

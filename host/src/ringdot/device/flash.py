@@ -75,6 +75,9 @@ _ERRORS: list[tuple[re.Pattern[str], str]] = [
         "{port}: verify mismatch after writing{detail}: flash not written correctly; try again",
     ),
 ]
+# avrdude got an answer from the bootloader (printed right after the sync)
+_SYNCED = re.compile(r"AVR device initialized|[Dd]evice signature =|Reading \||Writing \|")
+SYNC_TIMEOUT_S = 3.0  # optiboot itself gives up 1 s after a reset
 _SIGNATURE = re.compile(r"[Dd]evice signature = (0x[0-9a-fA-F]+)")
 _MISMATCH = re.compile(r"first mismatch at byte (0x[0-9a-fA-F]+)")
 _BYTES = re.compile(r"(\d+) bytes of flash (?:written|verified)")
@@ -123,11 +126,14 @@ def flash_firmware(
     app_limit: int | None = None,
     on_progress: Callable[[str, int], None] | None = None,
     timeout_s: float = 120.0,
+    sync_timeout_s: float = SYNC_TIMEOUT_S,
 ) -> FlashResult:
     """Validate ``firmware`` and write + verify it through the bootloader on ``port``.
 
     ``on_progress(phase, percent)`` is called as avrdude reports progress (phase ``write`` or
-    ``verify``). Raises FormatError for a bad file, DeviceError for everything avrdude reports.
+    ``verify``). A bootloader that has not answered within ``sync_timeout_s`` is "no sync" (avrdude
+    alone would retry for a minute). Raises FormatError for a bad file, DeviceError for everything
+    avrdude reports.
     """
     image = load_firmware(firmware, app_limit)
     exe = find_avrdude(avrdude)
@@ -147,11 +153,18 @@ def flash_firmware(
             port,
             "-b",
             str(int(baud)),
+            "-x",
+            "attempts=1",  # one sync attempt; the watchdog below bounds its wait
             "-U",
             f"flash:w:{checked}:i",
         ]
-        output = _run_with_progress(cmd, on_progress, timeout_s)
+        output = _run_with_progress(cmd, on_progress, timeout_s, sync_timeout_s)
     code, text = output
+    if code is None:
+        raise DeviceError(
+            f"{port}: no sync with the bootloader within {sync_timeout_s:g} s (board not reset "
+            "into optiboot, wrong port, or wrong --baud; optiboot on ATmega328P uses 115200)"
+        )
     if code != 0:
         raise DeviceError(_explain(text, port))
     sig = _SIGNATURE.search(text)
@@ -167,9 +180,13 @@ def flash_firmware(
 
 
 def _run_with_progress(
-    cmd: list[str], on_progress: Callable[[str, int], None] | None, timeout_s: float
-) -> tuple[int, str]:
-    """Run avrdude, following its '#' progress bars; returns (exit status, all output)."""
+    cmd: list[str],
+    on_progress: Callable[[str, int], None] | None,
+    timeout_s: float,
+    sync_timeout_s: float,
+) -> tuple[int | None, str]:
+    """Run avrdude, following its '#' progress bars; returns (exit status, all output), with
+    status None when avrdude was stopped because the bootloader gave no sync in time."""
     try:
         proc = subprocess.Popen(
             cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL
@@ -181,8 +198,14 @@ def _run_with_progress(
     out = bytearray()
     phase: str | None = None
     hashes = 0
-    deadline = time.monotonic() + timeout_s
+    start = time.monotonic()
+    deadline = start + timeout_s
+    synced = False
     while True:
+        if not synced and time.monotonic() - start > sync_timeout_s:
+            proc.kill()
+            proc.wait()
+            return None, out.decode(errors="replace")
         left = deadline - time.monotonic()
         if left <= 0:
             proc.kill()
@@ -190,12 +213,14 @@ def _run_with_progress(
             raise DeviceError(
                 f"avrdude did not finish within {timeout_s:.0f} s (board stopped answering?)"
             )
-        ready, _, _ = select.select([fd], [], [], min(left, 1.0))
+        ready, _, _ = select.select([fd], [], [], min(left, 0.1))
         if not ready:
             continue
         chunk = os.read(fd, 256)
         if not chunk:
             break
+        if not synced:
+            synced = bool(_SYNCED.search((out + chunk).decode(errors="replace")))
         for byte in chunk:
             ch = bytes([byte])
             out += ch

@@ -11,6 +11,7 @@ keeps nothing but counts; a caller that wants the results passes a
 
 from __future__ import annotations
 
+import sys
 import time
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -20,6 +21,7 @@ import numpy as np
 
 from ringdot.camera.model import CameraModel
 from ringdot.errors import RingdotError
+from ringdot.localization.diagnosis import RunEvidence, no_pose_reason
 from ringdot.localization.evaluation import (
     IdentificationTally,
     TruthFrame,
@@ -65,6 +67,8 @@ class RunSummary:
     """:func:`~ringdot.localization.evaluation.error_stats` against the ground-truth poses."""
     identification: dict[str, Any] | None = None
     """:class:`~ringdot.localization.evaluation.IdentificationTally` against truth beacon views."""
+    no_pose_reason: str | None = None
+    """When no frame got a pose: the check that failed (:mod:`.diagnosis`)."""
 
     @property
     def identified(self) -> int:
@@ -98,6 +102,8 @@ class RunSummary:
         }
         if self.errors is not None:
             out.update(self.errors)  # "poses" becomes the poses matched to a truth frame
+        if self.no_pose_reason is not None:
+            out["no_pose_reason"] = self.no_pose_reason
         if self.identification is not None:
             out["wrong_ids"] = self.wrong_ids
             out["wrong_id_frames"] = self.identification["wrong_id_frames"]
@@ -112,6 +118,7 @@ class _Tally:
         truth: TruthPoses | None,
         truth_frames: Mapping[int, TruthFrame] | None,
         beacon_ids: Sequence[int],
+        camera_size: tuple[int, int],
     ) -> None:
         self.frames = 0
         self.located = 0
@@ -125,6 +132,25 @@ class _Tally:
         self.eh: list[float] = []
         self.truth_frames = truth_frames
         self.ident = IdentificationTally(beacon_ids) if truth_frames is not None else None
+        self.evidence = RunEvidence()
+        self.camera_size = camera_size
+
+    def look(self, image: np.ndarray, res: FrameResult) -> None:
+        """What :func:`no_pose_reason` needs, while no frame has been located."""
+        ev = self.evidence
+        if ev.image_size is None:
+            ev.image_size = (int(image.shape[1]), int(image.shape[0]))
+            if ev.image_size != self.camera_size:
+                sys.stderr.write(
+                    f"ringdot: warning: the frames are {ev.image_size[0]}x{ev.image_size[1]} "
+                    f"pixels, the camera model is for {self.camera_size[0]}x{self.camera_size[1]}\n"
+                )
+        if self.located:
+            return
+        ev.peak_level = max(ev.peak_level, float(image.max()))
+        if any(r.visible for r in res.detections.tracks):
+            ev.frames_with_blobs += 1
+        ev.most_named = max(ev.most_named, len(res.ids))
 
     def add(self, res: FrameResult) -> None:
         self.frames += 1
@@ -177,11 +203,11 @@ def run_video(
     localizer = Localizer(site, camera, config, imu=imu)
     image_sinks = [s for s in sinks if isinstance(s, ImageSink)]
     pose_sinks = [s for s in sinks if not isinstance(s, ImageSink)]
-    tally = _Tally(truth, truth_frames, site.ids)
+    tally = _Tally(truth, truth_frames, site.ids, (camera.width, camera.height))
     total = getattr(source, "length", None)
     if max_frames is not None:
         total = min(total, max_frames) if total else max_frames
-    bar_ = bar(total, desc=progress) if progress else None
+    bar_ = bar(total, desc=progress, unit="frames") if progress else None
     interrupted = False
     localize_s = 0.0
     start = time.perf_counter()
@@ -192,6 +218,7 @@ def run_video(
                 res = localizer.process(frame.index, frame.t, frame.image, frame.dropped_before)
                 localize_s += time.perf_counter() - t0
                 tally.add(res)
+                tally.look(frame.image, res)
                 for sink in pose_sinks:
                     sink.write(res)
                 for image_sink in image_sinks:
@@ -220,6 +247,18 @@ def run_video(
         raise
     seconds = time.perf_counter() - start
     vision = localizer.summary()
+    reason = None
+    if tally.located == 0:
+        cfg = localizer.config
+        reason = no_pose_reason(
+            tally.evidence,
+            (camera.width, camera.height),
+            cfg.detector.threshold,
+            len(vision["identified"]),
+            cfg.min_beacons,
+            getattr(source, "fps", None),
+            site.protocol.fps_nominal,
+        )
     return RunSummary(
         frames=tally.frames,
         frames_located=tally.located,
@@ -239,4 +278,5 @@ def run_video(
         if truth is None
         else error_stats(np.array(tally.e2d), np.array(tally.eh), tally.frames),
         identification=None if tally.ident is None else tally.ident.to_json(),
+        no_pose_reason=reason,
     )

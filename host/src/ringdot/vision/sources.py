@@ -9,7 +9,9 @@ larger than 1.5 nominal periods.
 
 from __future__ import annotations
 
+import os
 import re
+import sys
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -102,6 +104,11 @@ class VideoCaptureSource(FrameSource):
     (``CAP_PROP_POS_FRAMES`` is used when the backend reports a jump).
     """
 
+    frames_read: int | None = None
+    """Frames read when the video ended (None while reading)."""
+    truncated_at: int | None = None
+    """The frame where a truncated video stopped (None: complete, or a live source)."""
+
     def __init__(self, spec: int | str, fps: float | None = None) -> None:
         self.spec = spec
         _quiet_opencv()
@@ -133,6 +140,7 @@ class VideoCaptureSource(FrameSource):
         while True:
             ok, img = self.cap.read()
             if not ok:
+                self._check_end(count)
                 break
             ms = self.cap.get(cv2.CAP_PROP_POS_MSEC)
             pos = int(self.cap.get(cv2.CAP_PROP_POS_FRAMES))
@@ -147,16 +155,35 @@ class VideoCaptureSource(FrameSource):
             count += 1
             yield index, t, _gray(img, str(self.spec))
 
+    def _check_end(self, count: int) -> None:
+        """A file that ends well before the frame count its container announced is truncated or
+        damaged: say where it stopped (one frame of slack for containers that round the count)."""
+        self.frames_read = count
+        if isinstance(self.spec, str) and self.length is not None and count < self.length - 1:
+            self.truncated_at = count
+            sys.stderr.write(
+                f"ringdot: warning: {self.spec}: the video stops at frame {count} of the "
+                f"{self.length} its container announces (truncated or damaged file)\n"
+            )
+            sys.stderr.flush()
+
     def close(self) -> None:
         self.cap.release()
 
 
 def _quiet_opencv() -> None:
-    """Silence OpenCV's own warnings on failed opens; the error is reported as one line."""
+    """OpenCV's and FFmpeg's own log lines off: they would break the one-line error rule, and
+    ringdot reports what matters itself (a source that cannot be opened, a video that stops early).
+    The FFmpeg level is read when OpenCV first starts FFmpeg, so this runs at import too."""
+    os.environ.setdefault("OPENCV_FFMPEG_LOGLEVEL", "-8")  # AV_LOG_QUIET
+    os.environ.setdefault("OPENCV_LOG_LEVEL", "SILENT")
     try:
-        cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_ERROR)
+        cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_SILENT)
     except AttributeError:  # pragma: no cover - very old OpenCV
         pass
+
+
+_quiet_opencv()
 
 
 def _has_gstreamer() -> bool:
