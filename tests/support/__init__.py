@@ -28,4 +28,8 @@ support.traces: trace_ticks(path) -> (header, ticks, levels) with exact ticks, m
 support.beacon_config: Beacon (a configuration: set_args, packet, reference_edges), config_words,
     decode_trace (host decoder through the camera model), ideal_start, CLOCK_HZ, FPS, WEIGHTS
 support.cli: ringdot(*args) in-process, ringdot_process(*args), mbpoll_holding(port, address, start, count)
+support.mosquitto: Mosquitto(folder, port=None) — a real broker on loopback (own config file, free port;
+    .url(prefix), .stop(), .start() on the same port); missing mosquitto skips locally, fails in CI; free_port()
+support.example_run: render_example(folder, duration) -> video of examples/ (site, camera, trajectory),
+    run_args(video, *extra) -> `ringdot run` arguments for it, EXAMPLES
 """
