@@ -1,0 +1,91 @@
+"""``ringdot calibrate camera`` on a rendered drive (renderer + encoder-driven beacons): the demo
+warehouse seen through a camera whose principal point is 2.6 / -1.7 px off, focal length 0.6 %
+longer and tilted 0.7 / -0.45 degrees on its mount, while the camera file says ideal. From the
+detections of the drive, calibration recovers the principal point within 0.3 px and the mount
+within 0.05 degrees, and ``ringdot run`` with the refined file is as accurate as with the true
+camera."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+
+import pytest
+from ringdot.camera import load
+from ringdot.cli.main import main
+from ringdot.demo.run import make_renderer
+from ringdot.demo.scenario import warehouse
+from ringdot.formats.camera import write_camera
+from ringdot.formats.site import write_site
+from ringdot.formats.truth import TruthWriter
+from ringdot.sim.frame_writer import FrameSink
+from ringdot.sim.sources import encoder_sources
+
+DURATION = 3.0
+
+
+@pytest.fixture(scope="module")
+def rendered(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("calib")
+    sc = warehouse(short=True, seed=5)
+    nominal = sc.camera
+    true = dataclasses.replace(
+        nominal,
+        cx=nominal.cx + 2.6,
+        cy=nominal.cy - 1.7,
+        fx=nominal.fx * 1.006,
+        fy=nominal.fy * 1.006,
+        mount_tilt=(math.radians(0.7), math.radians(-0.45)),
+    )
+    sc = dataclasses.replace(
+        sc,
+        duration=DURATION,
+        true_camera=true,
+        settings=dataclasses.replace(sc.settings, jitter_s=0.0),
+    )
+    renderer = make_renderer(sc, encoder_sources(sc.site))
+    write_site(sc.site, tmp / "site.yaml")
+    write_camera(nominal, tmp / "nominal.yaml")
+    write_camera(true, tmp / "true.yaml")
+    sink = FrameSink(tmp / "v.mkv", true.width, true.height, renderer.fps)
+    truth = TruthWriter(tmp / "truth.jsonl")
+    for image, tr in renderer.frames_with_truth():
+        sink.write(image)
+        truth.write(tr.to_json())
+    video = sink.close()
+    truth.close()
+    return tmp, video, true
+
+
+def _json(capsys, argv):
+    assert main(argv) == 0
+    return json.loads(capsys.readouterr().out)
+
+
+def test_calibration_from_a_rendered_drive(rendered, capsys):
+    tmp, video, true = rendered
+    site, out = str(tmp / "site.yaml"), str(tmp / "refined.yaml")
+
+    def run(camera: str, *extra: str) -> dict:
+        return _json(capsys, ["run", "--video", str(video), "--camera-model", camera, "--site",
+                              site, "--out", str(tmp / "p.jsonl"), "--truth",
+                              str(tmp / "truth.jsonl"), "--no-filter", "--json", *extra])  # fmt: skip
+
+    with_true = run(str(tmp / "true.yaml"), "--detections", str(tmp / "det.jsonl"))
+    report = _json(capsys, ["calibrate", "camera", "--detections", str(tmp / "det.jsonl"),
+                            "--site", site, "--camera-model", str(tmp / "nominal.yaml"),
+                            "--out", out, "--truth", str(tmp / "truth.jsonl"), "--json"])  # fmt: skip
+    refined = load(out)
+    assert abs(refined.cx - true.cx) <= 0.3 and abs(refined.cy - true.cy) <= 0.3
+    for got, want in zip(refined.mount_tilt, true.mount_tilt, strict=True):
+        assert abs(math.degrees(got - want)) <= 0.05
+    assert refined.fx / true.fx == pytest.approx(1.0, abs=1e-3)
+    rms = report["reprojection_rms_px"]
+    assert rms["after"] < 0.5 * rms["before"]
+    err = report["pose_error"]
+    assert err["after"]["mean_m"] < 0.25 * err["before"]["mean_m"]
+    with_refined = run(out)
+    assert with_refined["poses"] == with_true["poses"] > 0
+    assert with_refined["mean_error_m"] <= with_true["mean_error_m"] + 0.002
+    assert with_refined["max_error_m"] <= with_true["max_error_m"] + 0.005
