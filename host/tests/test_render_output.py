@@ -61,7 +61,7 @@ def test_mkv_round_trips_bit_exact_and_truth_matches(tmp_path):
         assert d["t"] == t.t and d["x"] == pytest.approx(t.pose.position[0])
         ids = {b["id"] for b in d["beacons"]}
         assert ids == {3, 9}
-    assert sorted(os.listdir(tmp_path)) == ["truth.jsonl", "v.mkv"]
+    assert sorted(os.listdir(tmp_path)) == ["truth.jsonl", "v.mkv", "v.timestamps.txt"]
 
 
 def test_png_folder_holds_16_bit_frames(tmp_path):

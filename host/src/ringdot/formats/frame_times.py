@@ -1,5 +1,8 @@
-"""Frame-time files of an image folder (``timestamps.txt`` or ``frames.csv`` next to the images):
-one ``index,t`` pair per line (frame number, seconds), comma or whitespace separated.
+"""Frame-time files: one ``index,t`` pair per line (frame number, seconds), comma or whitespace
+separated — ``timestamps.txt`` (or ``frames.csv``) inside an image folder, and the sidecar
+``NAME.timestamps.txt`` beside a video ``NAME.mkv`` (:func:`video_times_path`), because OpenCV's
+video writer cannot store a time per frame. The renderer writes them (:func:`format_frame_times`),
+so a dropped frame shows as a gap in the indices and the times are the true exposure starts.
 
 Reader rules: blank lines, ``#`` lines and a header line starting with ``frame`` or ``index`` are
 skipped; every other line starts with an integer index and a finite number of seconds (further
@@ -11,11 +14,28 @@ from __future__ import annotations
 import math
 import os
 import re
+from pathlib import Path
 
 from ringdot.errors import FormatError
 from ringdot.formats._text import iter_lines, show
 
 MAX_LINE = 4096
+FOLDER_TIMES = "timestamps.txt"
+"""The frame-time file inside an image folder."""
+
+
+def video_times_path(video: str | os.PathLike) -> Path:
+    """The frame-time sidecar of a video: ``NAME.timestamps.txt`` beside ``NAME.ext``."""
+    p = Path(video)
+    return p.with_name(p.stem + ".timestamps.txt")
+
+
+def format_frame_times(rows) -> str:
+    """The text of a frame-time file for ``(index, t)`` rows (t in seconds, 9 decimals: ns)."""
+    lines = ["index,t_s"] + [f"{int(i)},{float(t):.9f}" for i, t in rows]
+    return "\n".join(lines) + "\n"
+
+
 _SPLIT = re.compile(r"[,\s]+")
 
 

@@ -17,6 +17,7 @@ import numpy as np
 
 from ringdot.errors import RingdotError
 from ringdot.fileio import commit, temp_beside
+from ringdot.formats.frame_times import FOLDER_TIMES, format_frame_times, video_times_path
 from ringdot.formats.truth import TruthWriter
 from ringdot.progress import bar
 
@@ -79,6 +80,9 @@ class FrameSink:
     ) -> None:
         self.path = Path(path)
         self.count = 0
+        self.fps = float(fps)
+        self.times: list[tuple[int, float]] = []
+        """(sensor frame index, exposure start s) of every frame written."""
         self.is_video = self.path.suffix.lower() in VIDEO_SUFFIXES
         if self.is_video and bit_depth > 8:
             raise RingdotError(
@@ -112,19 +116,38 @@ class FrameSink:
                 raise RingdotError(f"{self.path}: expected a new or empty folder for PNG frames")
             self._tmp = Path(tempfile.mkdtemp(prefix=f".{self.path.name}-", dir=parent))
 
-    def write(self, image: np.ndarray) -> None:
+    def write(self, image: np.ndarray, index: int | None = None, t: float | None = None) -> None:
+        """Append a frame: ``index`` the sensor frame number (default: frames written so far),
+        ``t`` its exposure start in s (default: index / fps)."""
+        index = self.count if index is None else int(index)
+        t = index / self.fps if t is None else float(t)
+        if self.times and index <= self.times[-1][0]:
+            raise RingdotError(f"{self.path}: frame index {index} after {self.times[-1][0]}")
         if self.is_video:
             self._writer.write(np.ascontiguousarray(image, dtype=np.uint8))
         else:
-            if not cv2.imwrite(str(self._tmp / f"frame_{self.count:06d}.png"), image):
-                raise RingdotError(f"{self.path}: cannot write PNG frame {self.count}")
+            if not cv2.imwrite(str(self._tmp / f"frame_{index:06d}.png"), image):
+                raise RingdotError(f"{self.path}: cannot write PNG frame {index}")
+        self.times.append((index, t))
         self.count += 1
 
+    @property
+    def times_path(self) -> Path:
+        """Where the frame times go: inside the PNG folder, or beside the video."""
+        return self.path / FOLDER_TIMES if not self.is_video else video_times_path(self.path)
+
     def close(self) -> Path:
-        """Finish and move the output into place; returns the final path."""
+        """Finish and move the output (and its frame times) into place; returns the final path."""
+        text = format_frame_times(self.times)
         if self.is_video:
             self._writer.release()
-        elif self.path.exists():
+            times_tmp = temp_beside(self.times_path, ".txt")
+            times_tmp.write_text(text, encoding="utf-8")
+            commit(self._tmp, self.path)
+            commit(times_tmp, self.times_path)
+            return self.path
+        (self._tmp / FOLDER_TIMES).write_text(text, encoding="utf-8")
+        if self.path.exists():
             self.path.rmdir()
         commit(self._tmp, self.path)
         return self.path
@@ -158,7 +181,7 @@ def render_to(
     progress = bar(len(renderer), "render") if progress_bar else None
     try:
         for image, frame_truth in renderer.frames_with_truth():
-            sink.write(image)
+            sink.write(image, frame_truth.frame, frame_truth.t)
             if truth is not None:
                 truth.write(frame_truth)
             if progress is not None:

@@ -20,7 +20,7 @@ import cv2
 import numpy as np
 
 from ringdot.errors import RingdotError
-from ringdot.formats.frame_times import read_frame_times
+from ringdot.formats.frame_times import read_frame_times, video_times_path
 
 IMAGE_SUFFIXES = (".png", ".pgm", ".tif", ".tiff", ".bmp", ".jpg", ".jpeg")
 
@@ -99,9 +99,12 @@ class FrameSource:
 class VideoCaptureSource(FrameSource):
     """OpenCV VideoCapture: a camera index (V4L2), a video file or a GStreamer pipeline string.
 
-    Timestamps: the container / driver timestamp (``CAP_PROP_POS_MSEC``) when it advances, else
-    index / fps. Indices count the frames read, so gaps show up only in the timestamps
-    (``CAP_PROP_POS_FRAMES`` is used when the backend reports a jump).
+    Timestamps: a video file with a frame-time sidecar ``NAME.timestamps.txt``
+    (:func:`ringdot.formats.frame_times.video_times_path`, written by the renderer) gives each frame
+    read, in order, its sensor index and time from it, so dropped frames are index gaps and the
+    times are the camera's. Otherwise the container / driver timestamp (``CAP_PROP_POS_MSEC``) when
+    it advances, else index / fps; indices count the frames read, so gaps show up only in the
+    timestamps (``CAP_PROP_POS_FRAMES`` is used when the backend reports a jump).
     """
 
     frames_read: int | None = None
@@ -133,6 +136,11 @@ class VideoCaptureSource(FrameSource):
         self.fps = fps or (reported if reported and reported > 0 else None)
         n = int(cap.get(cv2.CAP_PROP_FRAME_COUNT))
         self.length = n if n > 0 else None
+        self.frame_times: list[tuple[int, float]] | None = None
+        """(index, t) of the frames in file order, from the sidecar (None: no sidecar)."""
+        sidecar = video_times_path(spec) if isinstance(spec, str) and "!" not in spec else None
+        if sidecar is not None and sidecar.is_file():
+            self.frame_times = sorted(read_frame_times(sidecar).items())
         super().__init__()
 
     def _raw(self) -> Iterator[tuple[int, float, np.ndarray]]:
@@ -142,6 +150,11 @@ class VideoCaptureSource(FrameSource):
             if not ok:
                 self._check_end(count)
                 break
+            if self.frame_times is not None and count < len(self.frame_times):
+                index, t = self.frame_times[count]
+                count += 1
+                yield index, t, _gray(img, str(self.spec))
+                continue
             ms = self.cap.get(cv2.CAP_PROP_POS_MSEC)
             pos = int(self.cap.get(cv2.CAP_PROP_POS_FRAMES))
             index = pos - 1 if pos > 0 else count
