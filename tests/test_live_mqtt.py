@@ -201,16 +201,19 @@ def test_status_is_retained_and_the_last_will_says_offline(broker, results):
     for res in results[:3]:
         done.write(res)
     done.close()
-    gone = MqttPoseSink(url, "gone")
-    gone._client._sock.close()  # the vehicle vanishes without a DISCONNECT
-    gone._client.loop_stop()
+    vanish = (  # a vehicle process that dies without a DISCONNECT (power cut, crash)
+        "import os, sys; from ringdot.fleet.topics import parse_broker_url; "
+        "from ringdot.localization.mqtt_sink import MqttPoseSink; "
+        "MqttPoseSink(parse_broker_url(sys.argv[1]), 'gone', keepalive=1); os._exit(0)"
+    )
+    subprocess.run([str(PYTHON_BIN / "python"), "-c", vanish, broker.url()], check=True, timeout=30)
     sub = Subscriber(broker.port, "ringdot/+/status")  # subscribed after both: retained messages
     sub.wait_for(
         lambda m: (
             {t for t, msg, _ in m if msg["state"] in ("finished", "offline")}
             >= {"ringdot/done/status", "ringdot/gone/status"}
         ),
-        timeout=30,  # the broker notices the lost client after 1.5 keep-alive periods
+        timeout=20,  # the broker notices the lost client after 1.5 keep-alive periods
     )
     last = {t: (msg, r) for t, msg, r in sub.messages}
     assert last["ringdot/done/status"][0]["state"] == "finished"
@@ -226,7 +229,7 @@ def test_no_broker_is_one_line_within_the_timeout(example):
     res = ringdot(*run_args(video, "--mqtt", url, "--max-frames", "3"))
     assert res.returncode == 2 and res.stderr.count("\n") == 1
     assert "cannot connect to the MQTT broker" in res.stderr and url in res.stderr
-    assert time.monotonic() - start < 8
+    assert time.monotonic() - start < 5
     res = ringdot("fleet", "record", "--mqtt", url, "--out", "-", "--connect-timeout", "1")
     assert res.returncode == 2 and "cannot subscribe" in res.stderr
 

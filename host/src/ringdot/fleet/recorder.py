@@ -61,6 +61,7 @@ class FleetRecorder:
         client = make_client(url, f"ringdot-fleet-{uuid.uuid4().hex[:8]}")
         client.reconnect_delay_set(min_delay=1, max_delay=10)
         client.on_connect = self._on_connect
+        client.on_connect_fail = self._on_connect_fail
         client.on_subscribe = self._on_subscribe
         client.on_message = self._on_message
         self._client = client
@@ -81,6 +82,11 @@ class FleetRecorder:
             self._subscribed.set()
             return
         client.subscribe([(topic, 1) for topic in self.url.subscriptions()])
+
+    def _on_connect_fail(self, client: Any, userdata: Any) -> None:
+        if not self._subscribed.is_set():  # later failures are retried by the network thread
+            self._refused = "connection refused or broker unreachable"
+            self._subscribed.set()
 
     def _on_subscribe(self, client: Any, userdata: Any, mid: Any, reasons: Any, props: Any) -> None:
         failed = [r for r in reasons if r.is_failure]

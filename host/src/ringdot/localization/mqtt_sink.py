@@ -7,7 +7,8 @@ re-established by paho's network thread (back-off 0.5 s .. ``max_backoff``), whi
 in paho's outgoing queue (QoS 1). The queue is bounded (``queue``); when it is full, newer poses
 are dropped and counted in the status message (``dropped_messages``) rather than growing memory
 on a vehicle that lost the network for an hour. The broker holds a retained status per vehicle,
-with a last will of ``offline``.
+with a last will of ``offline`` (sent by the broker 1.5 ``keepalive`` periods after the vehicle
+went silent).
 """
 
 from __future__ import annotations
@@ -56,6 +57,7 @@ class MqttPoseSink:
         connect_timeout: float = 5.0,
         max_backoff: float = 10.0,
         flush_timeout: float = 5.0,
+        keepalive: int = 10,
     ) -> None:
         self.url = url
         self.vehicle = vehicle
@@ -66,6 +68,7 @@ class MqttPoseSink:
         self._last_status = 0.0
         self._connected = threading.Event()
         self._refused: str | None = None
+        self._first = True  # until the first connection: a failure ends the run
         client = make_client(url, f"ringdot-{vehicle}-{uuid.uuid4().hex[:8]}")
         client.max_queued_messages_set(queue)
         client.reconnect_delay_set(min_delay=1, max_delay=max(1, int(max_backoff)))
@@ -73,10 +76,11 @@ class MqttPoseSink:
             url.status_topic(vehicle), _payload(status_message(vehicle, "offline")), 1, True
         )
         client.on_connect = self._on_connect
+        client.on_connect_fail = self._on_connect_fail
         client.on_disconnect = self._on_disconnect
         self._client = client
         try:
-            client.connect_async(url.host, url.port, keepalive=10)
+            client.connect_async(url.host, url.port, keepalive=keepalive)
         except (OSError, ValueError) as exc:
             raise DeviceError(f"{url}: cannot connect to the MQTT broker ({exc})") from None
         client.loop_start()
@@ -84,6 +88,7 @@ class MqttPoseSink:
             why = self._refused or f"no answer within {connect_timeout:g} s"
             self._stop()
             raise DeviceError(f"{url}: cannot connect to the MQTT broker ({why})")
+        self._first = False
 
     # paho's network thread
     def _on_connect(self, client: Any, userdata: Any, flags: Any, reason: Any, props: Any) -> None:
@@ -92,6 +97,11 @@ class MqttPoseSink:
         self._connected.set()
         if not reason.is_failure:  # a reconnect: the status the broker kept may be "offline"
             self._status("running")
+
+    def _on_connect_fail(self, client: Any, userdata: Any) -> None:
+        if self._first:  # later failures are retried by the network thread
+            self._refused = "connection refused or broker unreachable"
+            self._connected.set()
 
     def _on_disconnect(
         self, client: Any, userdata: Any, flags: Any, reason: Any, props: Any
