@@ -97,7 +97,7 @@ def _run(args: argparse.Namespace) -> int:
     total = source.length
     if args.max_frames is not None:
         total = min(total, args.max_frames) if total else args.max_frames
-    progress = bar(total, desc="decode")
+    progress = bar(total, desc="decode", unit="frames")
     try:
         n = 0
         for frame in source:

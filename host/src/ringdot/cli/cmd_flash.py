@@ -86,7 +86,7 @@ def run(args: argparse.Namespace) -> int:
         bar = bars.get(phase)
         if bar is None:
             bar = bars[phase] = progress.bar(
-                100, desc="writing" if phase == "write" else "verifying"
+                100, desc="writing" if phase == "write" else "verifying", unit="%"
             )
         bar.update(percent - bar.n)
 

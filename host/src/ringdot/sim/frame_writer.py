@@ -178,7 +178,7 @@ def render_to(
         renderer.settings.bit_depth,
     )
     truth = TruthWriter(truth_path) if truth_path else None
-    progress = bar(len(renderer), "render") if progress_bar else None
+    progress = bar(len(renderer), "render", unit="frames") if progress_bar else None
     try:
         for image, frame_truth in renderer.frames_with_truth():
             sink.write(image, frame_truth.frame, frame_truth.t)

@@ -190,7 +190,7 @@ def rbl_study(cfg: RblStudyConfig | None = None) -> dict[str, Any]:
     }
     for k in cfg.outliers:
         errs = {m: np.full((len(pts), cfg.realisations), np.nan) for m in cfg.methods}
-        for p, cam in enumerate(progress(pts, total=len(pts), desc=f"RBL study, {k} outliers")):
+        for p, cam in enumerate(progress(pts, len(pts), f"RBL study, {k} outliers", "points")):
             heading = rng.uniform(-np.pi, np.pi)
             az = np.array(
                 [
