@@ -1,7 +1,7 @@
 """``ringdot run`` on a rendered video: the first 4 s of the demo warehouse rendered losslessly to an
 .mkv in a temporary folder, then decoded and located from the file.
 
-- the poses JSONL (DESIGN.md) is close to the renderer's ground truth (mean 2D error <= 5 cm);
+- the poses JSONL (docs/formats.md) is close to the renderer's ground truth (mean 2D error <= 5 cm);
 - it is the demo's pipeline: the single-frame poses from the file equal the in-process
   :class:`ringdot.localization.Localizer` on the very same frames (FFV1 is lossless);
 - :func:`ringdot.localization.run_video` given the renderer's beacon views finds no wrong ID;

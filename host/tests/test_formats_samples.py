@@ -1,5 +1,5 @@
-"""Samples files (ringdot.formats.samples; DESIGN.md): round trips, malformed input, and the one
-behaviour both the SPB bench and ``protocol decode`` get."""
+"""Samples files (ringdot.formats.samples; docs/formats.md): round trips, malformed input, and the
+one behaviour both the SPB bench and ``protocol decode`` get."""
 
 from __future__ import annotations
 

@@ -1,4 +1,5 @@
-"""Edge-trace files (ringdot.formats.trace; DESIGN.md, SPEC §5): round trips and malformed input."""
+"""Edge-trace files (ringdot.formats.trace; docs/formats.md, SPEC §5): round trips and malformed
+input."""
 
 from __future__ import annotations
 

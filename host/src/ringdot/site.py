@@ -1,4 +1,4 @@
-"""The site file (``site.yaml``, DESIGN.md): where the beacons are, how they look and code.
+"""The site file (``site.yaml``, docs/formats.md): where the beacons are, how they look and code.
 
 ::
 

@@ -1,7 +1,7 @@
 """Camera models: pixel <-> unit bearing ray, for fisheye lenses beyond 180 degrees.
 
-``load(path)`` reads ``camera.yaml`` (DESIGN.md), an OCamCalib ``calib_results.txt`` or an OpenCV
-``cv2.fisheye`` FileStorage file. ``level_rays`` removes camera tilt using a gravity vector.
+``load(path)`` reads ``camera.yaml`` (docs/formats.md), an OCamCalib ``calib_results.txt`` or an
+OpenCV ``cv2.fisheye`` FileStorage file. ``level_rays`` removes camera tilt using a gravity vector.
 """
 
 from ringdot.camera.kannala_brandt import KannalaBrandtModel, equidistant

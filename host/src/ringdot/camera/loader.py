@@ -1,6 +1,6 @@
 """``ringdot.camera.load``: a model from ``camera.yaml``, ``calib_results.txt`` or cv2.fisheye YAML.
 
-camera.yaml (DESIGN.md)::
+camera.yaml (docs/formats.md)::
 
     model: ocam                      # calib_results: path (relative to this file), or inline
     calib_results: calib_results.txt # pol: [..], invpol: [..], center: [row, col], affine: [c,d,e]

@@ -1,5 +1,5 @@
-"""ringdot.formats: the file contracts of DESIGN.md, one module per contract, each with its reader
-and its writer — the only place each format is parsed.
+"""ringdot.formats: the file contracts of docs/formats.md, one module per contract, each with its
+reader and its writer — the only place each format is parsed.
 
 - ``site``: ``site.yaml`` — ``read_site`` / ``write_site`` (``site_from_dict`` for parsed dicts)
 - ``camera``: the ``camera.yaml`` document — ``read_camera_doc`` / ``write_camera``

@@ -1,5 +1,6 @@
-"""Bearings JSONL (DESIGN.md): one object per frame ``{frame, t, obs: [{id, azimuth, elevation?,
-u?, v?}], gravity?: [gx, gy, gz]}``; angles in radians as :mod:`ringdot.position.bearings` defines.
+"""Bearings JSONL (docs/formats.md): one object per frame ``{frame, t, obs: [{id, azimuth,
+elevation?, u?, v?}], gravity?: [gx, gy, gz]}``; angles in radians as
+:mod:`ringdot.position.bearings` defines.
 
 Reader rules: the JSON-lines rules of :mod:`ringdot.formats.jsonl` (no NaN/Infinity, bounded
 depth and numbers, strict UTF-8, streamed), then per line: ``frame`` an integer, ``t`` a number or

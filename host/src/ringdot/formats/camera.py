@@ -1,5 +1,5 @@
-"""``camera.yaml`` (DESIGN.md): the YAML document of a camera model. Building the model from it
-(fields, defaults, calibration files) is :mod:`ringdot.camera.loader`'s job.
+"""``camera.yaml`` (docs/formats.md): the YAML document of a camera model. Building the model from
+it (fields, defaults, calibration files) is :mod:`ringdot.camera.loader`'s job.
 
 Reader rules: at most :data:`MAX_BYTES` (512 KiB), UTF-8 without NUL bytes; the YAML rules of
 :mod:`ringdot.formats._yaml` (no aliases, no duplicate keys, bounded depth and integers). A file

@@ -1,5 +1,5 @@
-"""Detections JSONL (DESIGN.md): one object per frame ``{frame, t, tracks: [{track, u, v, area,
-intensity, id|null}]}``; the records are :class:`ringdot.vision.detections.FrameDetections`.
+"""Detections JSONL (docs/formats.md): one object per frame ``{frame, t, tracks: [{track, u, v,
+area, intensity, id|null}]}``; the records are :class:`ringdot.vision.detections.FrameDetections`.
 
 Extensions (readers ignore unknown keys): per track ``confirmed`` (the ID was confirmed over k
 packets) and ``visible: false`` for a track shown at its predicted position while unseen; per frame

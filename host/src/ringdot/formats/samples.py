@@ -1,4 +1,4 @@
-"""Samples files (DESIGN.md): one per-frame value (an intensity or a blob area) per line, an
+"""Samples files (docs/formats.md): one per-frame value (an intensity or a blob area) per line, an
 optional ``# fps=F`` header.
 
 Reader rules (the one reader of this contract; the SPB bench and ``protocol decode`` both use it):

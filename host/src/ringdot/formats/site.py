@@ -1,4 +1,4 @@
-"""``site.yaml`` (DESIGN.md; the model and an example are in :mod:`ringdot.site`).
+"""``site.yaml`` (docs/formats.md; the model and an example are in :mod:`ringdot.site`).
 
 Reader rules: the YAML rules of :mod:`ringdot.formats._yaml` (at most 512 KiB, no aliases, no
 duplicate keys, at most 32 levels, integers of at most 64 digits, UTF-8), then every field is

@@ -1,5 +1,5 @@
-"""Edge-trace files (DESIGN.md, SPEC §5): ``# key=value`` header lines, then ``t_ns ring dot`` per
-edge. The model, :class:`~ringdot.protocol.trace.EdgeTrace`, lives in :mod:`ringdot.protocol`.
+"""Edge-trace files (docs/formats.md, SPEC §5): ``# key=value`` header lines, then ``t_ns ring dot``
+per edge. The model, :class:`~ringdot.protocol.trace.EdgeTrace`, lives in :mod:`ringdot.protocol`.
 
 Reader rules:
 

@@ -1,4 +1,4 @@
-"""Ground-truth JSONL (DESIGN.md), written by the renderer: ``{frame, t, x, y, z, heading,
+"""Ground-truth JSONL (docs/formats.md), written by the renderer: ``{frame, t, x, y, z, heading,
 tilt?: [rx, ry], beacons?: [...]}`` per frame (``beacons`` lists what each beacon looked like in
 the image; readers may ignore it).
 

@@ -2,7 +2,7 @@
 
 Ground truth comes in two shapes, both without importing the simulator:
 
-- poses: ground-truth JSONL objects ``{frame, x, y, heading, ...}`` (DESIGN.md; written by
+- poses: ground-truth JSONL objects ``{frame, x, y, heading, ...}`` (docs/formats.md; written by
   ``ringdot sim render --truth`` and ``ringdot demo``), turned into a frame -> (x, y, heading)
   table by :func:`truth_table` and matched to estimated poses by frame number;
 - beacon views: per frame, where every light (beacon or mirror image) projects and whether it is

@@ -66,17 +66,17 @@ class JsonlFileSink:
 
 
 def poses_file(path: str | Path) -> JsonlFileSink:
-    """Poses JSONL (DESIGN.md) of the output poses."""
+    """Poses JSONL (docs/formats.md) of the output poses."""
     return JsonlFileSink(path, FrameResult.record)
 
 
 def bearings_file(path: str | Path) -> JsonlFileSink:
-    """Bearings JSONL (DESIGN.md) of the observations handed to the position solver."""
+    """Bearings JSONL (docs/formats.md) of the observations handed to the position solver."""
     return JsonlFileSink(path, FrameResult.bearings_record)
 
 
 class DetectionsFileSink:
-    """Detections JSONL (DESIGN.md) of every frame's tracks."""
+    """Detections JSONL (docs/formats.md) of every frame's tracks."""
 
     def __init__(self, path: str | Path) -> None:
         self._writer = DetectionsWriter(path)

@@ -1,4 +1,4 @@
-"""Edge traces: the LED levels of a beacon over time (DESIGN.md edge-trace format, SPEC §5).
+"""Edge traces: the LED levels of a beacon over time (docs/formats.md edge-trace format, SPEC §5).
 
 :class:`EdgeTrace` holds edge times in seconds and the levels after each edge; a periodic trace (one
 packet, ``period`` set) extends itself forever. :meth:`EdgeTrace.on_time` integrates it exactly over
