@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 from ringdot.analysis.rupsook import design, timing_for
@@ -123,3 +125,16 @@ def test_timing_for_and_bad_input():
         design(30.0, 20)
     with pytest.raises(RingdotError):
         design(30.0, 9, low=100, high=50)
+
+
+def test_design_reports_confirmed_latency_and_the_adaptive_frame_rate_band():
+    d = design(30.0, 6, "long")
+    frame = 1.0 / 30.0
+    packet = math.ceil(d["samples_per_packet"] - 1e-9)
+    assert d["response_time_confirmed_s"] == pytest.approx(
+        d["response_time_decoder_s"] + packet * frame
+    )
+    # c' = (M + c)/(1 + ε) − M reaches the 0.15 slip floor at +2.37 % (c_opt, M = 17)
+    assert d["adaptive_fps_error_min"] == pytest.approx(-0.04)
+    assert d["adaptive_fps_error_max"] == pytest.approx((17 + d["c"]) / 17.15 - 1)
+    assert 0.02 < d["adaptive_fps_error_max"] < 0.025

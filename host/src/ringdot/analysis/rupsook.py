@@ -44,9 +44,12 @@ def design(
     With ``spb`` the symbol period follows from it (c = 2/spb); otherwise from c_opt. a_λ = λ/T_B
     depends on T_B, which depends on c; the fixed point is found by iteration. ``response_time_s``
     is the worst-case time to the first decoded packet as §5.3.4 counts it: almost two packets,
-    2·ceil(M/c) frames. ``response_time_decoder_s`` adds what a real single-packet decoder also
-    waits for when the recording starts inside a header run (the ≥ 5 H samples of HHH cannot be
-    recognized from a partial run): ceil(3/c) frames.
+    2·ceil(M/c) frames (the early-ID mode's worst case). ``response_time_decoder_s`` adds what a
+    real single-packet decoder also waits for when the recording starts inside a header run (the
+    ≥ 5 H samples of HHH cannot be recognized from a partial run): ceil(3/c) frames; it also bounds
+    the frame-rate-adaptive decoder's first ID at the nominal rate. ``response_time_confirmed_s``
+    adds one packet for the identifier's default confirmation (two agreeing packets).
+    ``adaptive_fps_error_min/max``: :func:`adaptive_fps_band`.
     """
     bits = check_bits(bits)
     m = packet_length(bits, header)
@@ -75,11 +78,30 @@ def design(
         "response_time_decoder_s": (2.0 * math.ceil(samples_per_packet - 1e-9) + math.ceil(3.0 / c))
         * t_cam,
     }
+    packet_frames = math.ceil(samples_per_packet - 1e-9)
+    out["response_time_confirmed_s"] = out["response_time_decoder_s"] + packet_frames * t_cam
+    lo, hi = adaptive_fps_band(m, c)
+    out["adaptive_fps_error_min"] = lo
+    out["adaptive_fps_error_max"] = hi
     if cam_freq_error_hz is not None:
         r = spb_real(2.0 / c, fps, m, cam_freq_error_hz)
         out["spb_real"] = r["approx"]
         out["spb_real_exact"] = r["exact"]
     return out
+
+
+def adaptive_fps_band(m: int, c: float) -> tuple[float, float]:
+    """Relative camera frame-rate errors (ε = f_real/f_nominal − 1) the frame-rate-adaptive decoder
+    covers for a slip design c: its rate search (±``DEFAULT_RATE_TOLERANCE``) and a slip of at least
+    ``SLIP_FLOOR`` symbols per frame, c'(ε) = (M + c)/(1 + ε) − M (eq. 5.23, exact form)."""
+    from ringdot.protocol.rate_adaptive import DEFAULT_RATE_TOLERANCE, SLIP_FLOOR
+
+    tol = DEFAULT_RATE_TOLERANCE
+    # c' falls as ε grows: it reaches +floor at ε₊ and −floor at ε₋ (a backwards sweep)
+    up = (m + c) / (m + SLIP_FLOOR) - 1.0
+    if c < SLIP_FLOOR:  # the design itself sweeps too slowly
+        return 0.0, 0.0
+    return -tol, min(tol, up)
 
 
 def timing_for(
