@@ -61,4 +61,4 @@ demo: setup
 
 clean:
 	@$(MAKE) -s -C firmware clean
-	rm -rf demo-out
+	rm -rf demo-out examples-out
