@@ -4,6 +4,7 @@ JSON-lines file (:mod:`ringdot.fleet.recorder`). Vehicles: ``ringdot run --mqtt`
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from typing import Any
 
@@ -47,6 +48,7 @@ def record(args: argparse.Namespace) -> int:
     from ringdot.cli.main import print_json
     from ringdot.fleet.recorder import FleetRecorder, FleetSummary
     from ringdot.fleet.topics import parse_broker_url
+    from ringdot.jsonable import jsonable
     from ringdot.localization.stream import LineStream
 
     url = parse_broker_url(args.mqtt)
@@ -79,7 +81,10 @@ def record(args: argparse.Namespace) -> int:
         raise
     out.close()
     if args.json:
-        print_json({**summary.to_json(), "out": args.out})
+        if out.to_stdout:  # stdout carries the recording
+            sys.stderr.write(json.dumps(jsonable({**summary.to_json(), "out": args.out})) + "\n")
+        else:
+            print_json({**summary.to_json(), "out": args.out})
         return 0
     vehicles = summary.to_json()["vehicles"]
     per = ", ".join(f"{v}: {d['poses']} poses ({d['state'] or '?'})" for v, d in vehicles.items())
