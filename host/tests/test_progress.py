@@ -69,3 +69,21 @@ def test_a_terminal_gets_the_bar(monkeypatch):
     p.update(4)
     assert p.n == 4 and p._bar.n == 4
     p.close()
+
+
+def test_spb_measure_reports_its_steps_in_a_log(fast_status, monkeypatch, tmp_path, capsys):
+    from ringdot import sampling
+    from ringdot.cli.main import main
+    from ringdot.protocol import default_timing, encode
+    from ringdot.protocol.trace import EdgeTrace
+
+    timing = default_timing("spb", 30.0, 9, "long", spb=3.6)
+    trace = EdgeTrace.from_packet(encode("spb", 0, 9, led_keys="both"), timing)
+    x, _ = sampling.sample(trace, 3000, 29.97, exposure_s=100e-6, low=20, high=200, rng=3)
+    samples = tmp_path / "s.txt"
+    samples.write_text("# fps=29.97\n" + "\n".join(f"{v:.3f}" for v in x) + "\n")
+    monkeypatch.setenv("RINGDOT_STATUS_EVERY", "0.001")  # every step here is "long"
+    assert main(["spb", "measure", "--samples", str(samples), "--json"]) == 0
+    err = capsys.readouterr().err.splitlines()
+    steps = {line.split(": ")[2] for line in err if line.startswith("ringdot: spb measure: ")}
+    assert {"estimating SPB from 3000 frames", "frames needed for +-0.01"} <= steps, err
