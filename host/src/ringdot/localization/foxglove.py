@@ -74,6 +74,9 @@ def _schema(body: dict[str, Any], description: str) -> dict[str, Any]:
     return {**body, "description": description}
 
 
+# SceneEntity primitive lists ringdot leaves empty (written as [] so every reader finds them)
+_UNUSED_PRIMITIVES = ("arrows", "cubes", "cylinders", "triangles", "models")
+
 SCHEMAS: dict[str, dict[str, Any]] = {
     "foxglove.PoseInFrame": _schema(
         _obj("foxglove.PoseInFrame", timestamp=_time(), frame_id=_string(), pose=_pose()),
@@ -127,8 +130,11 @@ SCHEMAS: dict[str, dict[str, Any]] = {
                             scale_invariant={"type": "boolean"},
                             points=_array(_obj("foxglove.Point3", x=_num(), y=_num(), z=_num())),
                             color=_color(),
+                            colors=_array(_color()),
+                            indices=_array({"type": "integer", "minimum": 0}),
                         )
                     ),
+                    **{kind: _array({"type": "object"}) for kind in _UNUSED_PRIMITIVES},
                     texts=_array(
                         _obj(
                             "foxglove.TextPrimitive",
@@ -265,6 +271,7 @@ def beacon_scene(site: Site, result: FrameResult, pose: dict[str, Any] | None) -
         "spheres": spheres,
         "texts": texts,
         "lines": [],
+        **{kind: [] for kind in _UNUSED_PRIMITIVES},
     }
     if ray_points:
         entity["lines"].append(
@@ -275,6 +282,8 @@ def beacon_scene(site: Site, result: FrameResult, pose: dict[str, Any] | None) -
                 "scale_invariant": True,
                 "points": ray_points,
                 "color": _INLIER,
+                "colors": [],
+                "indices": [],
             }
         )
     return {"deletions": [], "entities": [entity]}
