@@ -112,8 +112,8 @@ FIELD_DROP_PROB = 0.02
 FIELD_SHORT_DURATION = 8.0
 FIELD_START_PAUSE = 2.0  # s at rest before the AGV sets off (it waits for its first fix)
 RACK_FACE_REFLECTANCE = 0.25
-# rack south faces (y, the beacons whose reflection lands on the face from the aisle)
-RACK_FACES = ((6.0, (57, 88)), (12.8, (199, 236)))
+# the racks' south faces (sheet metal) reflect where the line of sight meets them
+RACK_FACES = tuple((y0, x0, x1, z) for x0, y0, x1, _, z in RACKS)
 
 
 @dataclass(frozen=True, eq=False)
@@ -314,9 +314,9 @@ def field_warehouse(short: bool = False, seed: int = 0) -> Scenario:
             point=np.array([0.0, y, 0.0]),
             normal=np.array([0.0, -1.0, 0.0]),
             reflectance=RACK_FACE_REFLECTANCE,
-            ids=frozenset(ids),
+            bounds=(np.array([x0, y - 0.01, 0.0]), np.array([x1, y + 0.01, z])),
         )
-        for y, ids in RACK_FACES
+        for y, x0, x1, z in RACK_FACES
     )
     settings = replace(
         base.settings, read_noise=FIELD_READ_NOISE, drop_prob=FIELD_DROP_PROB, seed=int(seed)

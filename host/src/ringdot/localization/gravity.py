@@ -57,7 +57,9 @@ class GravityConfig:
     """Seconds of poses fitted for the vehicle's acceleration; 0 disables the removal."""
     max_gap: float = 0.1
     """A frame further than this from every IMU sample gets no gravity."""
-    std: float = math.radians(0.05)
+    start_s: float = 0.2
+    """Seconds of samples averaged for the first state."""
+    std: float = math.radians(0.15)
     """Smallest angular std the gravity is trusted with (the weight of the gravity prior in the
     full-attitude refinement); the reported :attr:`GravityEstimator.std` is larger while the IMU
     disagrees with the beacons."""
@@ -191,9 +193,7 @@ class GravityEstimator:
             norm = float(np.linalg.norm(f))
             m = f / norm if norm > 0 else None
             if self._up is None:
-                if m is not None:
-                    self._up = m
-                self._k += 1
+                self._start()
                 continue
             dt = float(self.t[k] - self.t[k - 1]) if k > 0 else 0.0
             weight = 1.0 / (1.0 + ((norm - self.g) / c.magnitude_gate) ** 2)
@@ -209,13 +209,20 @@ class GravityEstimator:
             self._up = u / np.linalg.norm(u)
             self._k += 1
 
+    def _start(self) -> None:
+        """The first state: the mean force direction over the first ``start_s`` seconds (at rest,
+        as a vehicle is when it is switched on)."""
+        s = self.samples
+        assert s.accel is not None
+        first = self.t <= self.t[0] + self.cfg.start_s
+        f = np.mean(s.accel[first], axis=0)
+        self._up = f / np.linalg.norm(f)
+        self._k = max(self._k, 1)
+
     def _propagate(self, t: float) -> np.ndarray | None:
         """The state carried by the gyroscope alone from where :meth:`_advance` stopped to ``t``."""
-        if self._up is None:  # before the first corrected sample: start from the first force
-            assert self.samples.accel is not None
-            f0 = self.samples.accel[0]
-            self._up = f0 / np.linalg.norm(f0)
-            self._k = max(self._k, 1)
+        if self._up is None:
+            self._start()
         u = self._up.copy()
         gyro = self.samples.gyro
         if gyro is None:

@@ -400,7 +400,7 @@ class Renderer:
         return image, truth
 
     def _faces_camera(self, e: _Emitter, origin: np.ndarray) -> bool:
-        if e.mirror is not None and not e.mirror.in_front(origin):
+        if e.mirror is not None and not e.mirror.reflects(origin, e.centre):
             return False
         return float(np.dot(origin - e.centre, e.normal)) > 0
 

@@ -21,12 +21,14 @@ class Mirror:
     """A specular plane (polished floor, glass wall) through ``point`` with unit ``normal``
     toward the room. Beacons in front of it appear a second time, mirrored, ``reflectance``
     times as bright, while the camera is in front of it too. ``ids`` limits which beacons reflect
-    (None: all)."""
+    (None: all). ``bounds`` = (min xyz, max xyz) limits the reflecting part of the plane to a box
+    (a rack face, a window): an image is seen only where its light meets the plane inside it."""
 
     point: np.ndarray
     normal: np.ndarray
     reflectance: float = 0.3
     ids: frozenset[int] | None = None
+    bounds: tuple[np.ndarray, np.ndarray] | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "point", _vec3(self.point, "mirror point"))
@@ -38,6 +40,11 @@ class Mirror:
             raise ValueError("mirror reflectance: expected 0..1")
         if self.ids is not None:
             object.__setattr__(self, "ids", frozenset(int(i) for i in self.ids))
+        if self.bounds is not None:
+            lo, hi = (_vec3(b, "mirror bounds") for b in self.bounds)
+            if np.any(hi < lo):
+                raise ValueError("mirror bounds: expected (min xyz, max xyz)")
+            object.__setattr__(self, "bounds", (lo, hi))
 
     def reflect_point(self, p: np.ndarray) -> np.ndarray:
         return p - 2.0 * float(np.dot(p - self.point, self.normal)) * self.normal
@@ -47,6 +54,22 @@ class Mirror:
 
     def in_front(self, p: np.ndarray) -> bool:
         return float(np.dot(p - self.point, self.normal)) > 0
+
+    def reflects(self, origin: np.ndarray, image: np.ndarray) -> bool:
+        """Whether a camera at ``origin`` sees the mirror image at ``image`` (a reflected point):
+        in front of the plane, and the line of sight meets the plane inside ``bounds``."""
+        if not self.in_front(origin):
+            return False
+        if self.bounds is None:
+            return True
+        d = image - origin
+        denom = float(np.dot(d, self.normal))
+        if denom == 0:
+            return False
+        s = float(np.dot(self.point - origin, self.normal)) / denom
+        hit = origin + s * d
+        lo, hi = self.bounds
+        return bool(0 < s < 1 and np.all(hit >= lo - 1e-9) and np.all(hit <= hi + 1e-9))
 
 
 @dataclass(frozen=True, eq=False)
