@@ -11,8 +11,10 @@ vehicle's rocking. A yaw of the mount is the same as a heading offset and is not
 scipy ``least_squares`` (trf, robust loss, finite differences through ``jac_sparsity``: each
 observation depends on the global parameters and its own frame's five) starts from per-frame
 full-attitude poses of :func:`ringdot.position.locate` with the input camera; observations that
-fail RBL's inlier test there, or end with a residual beyond ``outlier_sigma``, are left out. The
-covariance of the global parameters is (J^T J)^-1 scaled by the a-posteriori variance factor.
+fail RBL's inlier test there, or end with a residual beyond ``outlier_sigma``, are left out. A
+second solve predicts the imaged LED centre instead of the fixture centre (:mod:`.beacon_centre`,
+offsets from the site's fixture geometry at the first solution). The covariance of the global
+parameters is (J^T J)^-1 scaled by the a-posteriori variance factor.
 """
 
 from __future__ import annotations
@@ -30,8 +32,10 @@ from ringdot.errors import RingdotError
 from ringdot.position import locate
 from ringdot.site import Site
 
+from .beacon_centre import centre_offsets
 from .intrinsics import adjusted, principal_point, supported
 from .observations import DriveObservations
+from .projection import project
 from .rotations import rotations
 
 GLOBALS = ("du", "dv", "ln_scale", "ln_aspect", "mount_tilt_x", "mount_tilt_y", "height")
@@ -47,6 +51,7 @@ class CalibrationOptions:
     outlier_sigma: float = 6.0
     fit: tuple[str, ...] = GLOBALS  # which global parameters are free
     min_frames: int = 5
+    centre_compensation: bool = True  # model the imaged LED centre (site fixture geometry)
 
 
 @dataclass
@@ -124,6 +129,8 @@ class _Problem:
         self.points = site.positions(obs.ids.tolist())
         self.free = [k for k, name in enumerate(GLOBALS) if name in opts.fit]
         self.n_frames = len(obs.frames)
+        self.geometries = [site.by_id[int(i)].geometry for i in obs.ids]
+        self.offset = np.zeros((len(obs), 2))
 
     def split(self, x: np.ndarray, base: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         g = base.copy()
@@ -133,16 +140,25 @@ class _Problem:
     def residuals(self, x: np.ndarray, base: np.ndarray) -> np.ndarray:
         g, per = self.split(x, base)
         cam = adjusted(self.camera, g[:4], (0.0, 0.0))
-        mount = rotations(np.zeros(1), g[4:5], g[5:6])[0]
-        rot = rotations(per[:, 2], per[:, 3], per[:, 4]) @ mount  # world_from_camera
-        centre = np.column_stack([per[:, 0], per[:, 1], np.full(self.n_frames, g[6])])
-        d = self.points - centre[self.obs.frame]
-        rays = np.einsum("kji,kj->ki", rot[self.obs.frame], d)  # R^T (P - C)
-        uv = cam.ray_to_pixel(rays)
+        rot, centre = self.attitudes(g, per)
+        uv = project(cam, rot, centre, self.obs.frame, self.points) + self.offset
         r = (uv - self.obs.uv) / self.opts.pixel_std
         r = np.where(np.isfinite(r), r, 100.0)  # outside the field of view: a large miss
         prior = per[:, 3:5] / self.opts.vehicle_tilt_std
         return np.concatenate([r.ravel(), prior.ravel()])
+
+    def attitudes(self, g: np.ndarray, per: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Per frame R_world_from_camera (vehicle attitude x mount) and the camera centre."""
+        mount = rotations(np.zeros(1), g[4:5], g[5:6])[0]
+        rot = rotations(per[:, 2], per[:, 3], per[:, 4]) @ mount
+        return rot, np.column_stack([per[:, 0], per[:, 1], np.full(self.n_frames, g[6])])
+
+    def compensate(self, x: np.ndarray, base: np.ndarray) -> None:
+        """Beacon-centre offsets (:mod:`.beacon_centre`) at the parameters ``x``."""
+        g, per = self.split(x, base)
+        rot, centre = self.attitudes(g, per)
+        cam = adjusted(self.camera, g[:4], (0.0, 0.0))
+        self.offset = centre_offsets(cam, rot, centre, self.obs.frame, self.points, self.geometries)
 
     def sparsity(self) -> lil_matrix:
         k, f, nf = len(self.obs), self.n_frames, len(self.free)
@@ -218,6 +234,10 @@ def calibrate_camera(
         used = sub
         base, per = g, per_fit[rows]
         fit = _solve(problem, base, per)
+    if opts.centre_compensation:
+        problem.compensate(fit.x, base)
+        g, per_fit = problem.split(fit.x, base)
+        base, fit = g, _solve(problem, g, per_fit)
     g, per_fit = problem.split(fit.x, base)
     std = _global_std(problem, fit)
     refined = adjusted(bare, g[:4], (float(g[4]), float(g[5])))
@@ -254,11 +274,8 @@ def _reprojection(
 ) -> np.ndarray:
     """(K, 2) pixel residuals of ``camera`` (mount included) at poses (x, y, z, heading, tilts)."""
     obs = problem.obs
-    vehicle = camera.on_vehicle()
     rot = rotations(poses[:, 3], poses[:, 4], poses[:, 5])
-    d = problem.points - poses[obs.frame, :3]
-    rays = np.einsum("kji,kj->ki", rot[obs.frame], d)
-    return vehicle.ray_to_pixel(rays) - obs.uv
+    return project(camera.on_vehicle(), rot, poses[:, :3], obs.frame, problem.points) - obs.uv
 
 
 def _global_std(problem: _Problem, fit) -> dict[str, float]:

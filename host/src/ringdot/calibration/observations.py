@@ -92,9 +92,14 @@ def from_detections(
 
 
 def from_video(
-    video: str, site: Site, camera: CameraModel, min_beacons: int = 3
+    video: str,
+    site: Site,
+    camera: CameraModel,
+    min_beacons: int = 3,
+    include_unknown: bool = False,
 ) -> DriveObservations:
-    """Run the localisation pipeline (decode, identify, back-project) over ``video``."""
+    """Run the localisation pipeline (decode, identify, back-project) over ``video``; with
+    ``include_unknown`` also the decoded tracks of IDs the site does not list."""
     from ringdot.localization import LocalizerConfig, ResultList, run_video
     from ringdot.vision.sources import open_source
 
@@ -108,5 +113,16 @@ def from_video(
         name=video,
         progress=None,
     )
-    rows = ((r.frame, r.t, list(r.ids), r.uv) for r in results)
-    return _build(rows, min_beacons, video)
+
+    def rows():
+        for r in results:
+            ids, uv = list(r.ids), [tuple(p) for p in np.asarray(r.uv).reshape(-1, 2)]
+            if include_unknown:  # decoded IDs the site does not list (new beacons)
+                for t in r.detections.tracks:
+                    if t.id is not None and t.visible and t.id not in site.by_id:
+                        if np.isfinite(t.u) and np.isfinite(t.v) and t.id not in ids:
+                            ids.append(t.id)
+                            uv.append((t.u, t.v))
+            yield r.frame, r.t, ids, np.array(uv, dtype=float).reshape(-1, 2)
+
+    return _build(rows(), min_beacons, video)

@@ -59,10 +59,12 @@ class _Parser(argparse.ArgumentParser):
 # One-line descriptions of the command groups whose members come from several modules.
 GROUP_HELP = {
     "analyze": "predict link behaviour: RUPSOOK design, UPSOOK outages, UFSOOK bit error rate",
+    "calibrate": "calibration from a drive under surveyed beacons: the camera and its mount",
     "fleet": "many vehicles over MQTT: record every vehicle's poses and status",
     "protocol": "encode beacon IDs to symbols, decode per-frame sample files",
     "sim": "simulations: PER maps, scene rendering, Monte Carlo positioning studies",
     "spb": "samples-per-bit bench: measure SPB, calibrate a beacon's symbol clock",
+    "survey": "site survey from a drive: register new beacons, correct badly surveyed ones",
 }
 
 
