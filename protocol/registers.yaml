@@ -22,7 +22,7 @@
 
 layout_version: 1 # config_layout_version: bump whenever the persisted block changes
 firmware_version: { major: 0, minor: 1 }
-unlock_key: 0x5244 # "RD": the factory unlock, accepted only while no beacon key is set (SPEC §8.9)
+unlock_key: 0x5244 # "RD": the factory unlock, accepted only while no beacon key is set (SPEC §8.7)
 unlock_timeout_s: 60 # the unlock lapses this long after the last accepted write to a commissioning register
 clock_hz: 16000000 # timer tick rate the tick-valued registers refer to
 

@@ -102,13 +102,22 @@ def test_missing_port_exit_2():
 @pytest.mark.parametrize("kind", SIMS)
 def test_client_unlocks_again_after_the_beacon_relocked(kind, tmp_path):
     from ringdot.device.modbus_client import BeaconClient, ModbusExceptionError
+    from ringdot.errors import DeviceError
 
     with Simulator(kind, eeprom=tmp_path / "lock.eep") as sim, BeaconClient(sim.port) as c:
         c.write("beacon_id", 5)
-        # the unlock lapses behind the client's back (timeout, another master locked it)
+        # the unlock lapses behind the client's back (timeout, another master locked it): the
+        # beacon drops what the session staged
         c._write_words(regmap.REGISTERS["unlock"], [0], "locking")
         with pytest.raises(ModbusExceptionError, match="locked"):
             c._write_words(regmap.REGISTERS["beacon_id"], [6], "writing beacon_id=6")
-        assert c.read("beacon_id") == 5  # refused: nothing staged
-        c.write("beacon_id", 7)  # refused as locked, unlocked again, retried, verified
+        assert c.read("beacon_id") == 1  # staged is live again: the 5 is gone
+        # the client knows it had staged beacon_id in the lost session and says so
+        with pytest.raises(DeviceError, match="discarded the values staged"):
+            c.write("coding", "tupsook")
+        c.write("beacon_id", 7)  # a new session
         assert c.read("beacon_id") == 7
+        c.apply()  # nothing staged any more
+        c._write_words(regmap.REGISTERS["unlock"], [0], "locking")  # lapses behind its back
+        c.write("beacon_id", 8)  # refused as locked, unlocked again, retried, verified
+        assert c.read("beacon_id") == 8

@@ -20,10 +20,11 @@ def test_power_cut_after_every_write_of_a_save(tmp_path):
     old = Beacon("rupsook", 37, 9)
     script = tmp_path / "save.txt"
     script.write_text(
+        # 20 ms apart: request, the reply t_c + t3.5 later and the next request never overlap
         f"0.01 {hexs(write_single(1, UNLOCK, regmap.UNLOCK_KEY))}\n"
-        f"0.02 {hexs(write_single(1, 0, 300))}\n"
-        f"0.03 {hexs(write_single(1, KEYS, regmap.ENUMS['led_keys']['ring']))}\n"
-        f"0.04 {hexs(write_single(1, COMMAND, regmap.ENUMS['command']['save']))}\n"
+        f"0.03 {hexs(write_single(1, 0, 300))}\n"
+        f"0.05 {hexs(write_single(1, KEYS, regmap.ENUMS['led_keys']['ring']))}\n"
+        f"0.07 {hexs(write_single(1, COMMAND, regmap.ENUMS['command']['save']))}\n"
     )
     outcomes: dict[str, int] = {}
     n = 0

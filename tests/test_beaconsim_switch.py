@@ -227,23 +227,34 @@ def test_pymodbus_and_mbpoll_on_the_pty(tmp_path):
     assert set(decode_trace(trace, new, t_end - 2.0, t_end, fps=120.0)) == {222}
 
 
-def test_broadcast_apply_switches_every_beacon_of_a_bus(tmp_path):
+def test_broadcast_changes_nothing_and_each_beacon_switches_at_its_boundary(tmp_path):
+    """Broadcasts never act (SPEC §8.1): a broadcast unlock + write + apply leaves all three beacons of
+    a bus on their program; each one then switches at a packet boundary after its own (unicast) apply."""
     old, new = Beacon("rupsook", 5, 9), Beacon("rupsook", 5, 9, led_keys="ring")
     keys = regmap.HOLDING["led_keys"].address
+    ring = regmap.ENUMS["led_keys"]["ring"]
+    lines = [
+        f"0.05 {hexs(write_single(0, UNLOCK, regmap.UNLOCK_KEY))}",  # address 0: broadcast
+        f"0.07 {hexs(write_single(0, keys, ring))}",
+        f"0.09 {hexs(write_single(0, COMMAND, CMD['apply']))}",
+    ]
+    applied = {}
+    for k in (1, 2, 3):  # 20 ms apart: no request overlaps the previous reply
+        t0 = 0.11 + 0.06 * (k - 1)
+        lines += [
+            f"{t0:.2f} {hexs(write_single(k, UNLOCK, regmap.UNLOCK_KEY))}",
+            f"{t0 + 0.02:.2f} {hexs(write_single(k, keys, ring))}",
+            f"{t0 + 0.04:.2f} {hexs(write_single(k, COMMAND, CMD['apply']))}",
+        ]
+        applied[k] = int((t0 + 0.04) * CLOCK_HZ)
     script = tmp_path / "bcast.txt"
-    script.write_text(
-        f"0.05 {hexs(write_single(0, UNLOCK, regmap.UNLOCK_KEY))}\n"  # address 0: broadcast, no reply
-        f"0.06 {hexs(write_single(0, keys, regmap.ENUMS['led_keys']['ring']))}\n"
-        f"0.07 {hexs(write_single(0, COMMAND, CMD['apply']))}\n"
-    )
-    run_simulator("beacon-sim", "--count", "3", "--trace", str(tmp_path / "b{n}.trace"), "--duration", "0.4",
+    script.write_text("\n".join(lines) + "\n")
+    run_simulator("beacon-sim", "--count", "3", "--trace", str(tmp_path / "b{n}.trace"), "--duration", "0.6",
             "--bus-script", str(script), *old.set_args())  # fmt: skip
-    end = int(0.4 * CLOCK_HZ)
-    switched = set()
+    end = int(0.6 * CLOCK_HZ)
     for k in (1, 2, 3):
         header, ticks, levels = trace_ticks(tmp_path / f"b{k}.trace")
         assert header["address"] == str(k)
-        b = find_switch(ticks, levels, old, new, boundaries(old, int(0.075 * CLOCK_HZ), 3), end)
-        assert b is not None, f"beacon {k} did not switch at a packet boundary"
-        switched.add(b)
-    assert len(switched) == 1  # same program, same clock: all at the same boundary
+        # the first boundary after its own apply, never one after the broadcasts only
+        b = find_switch(ticks, levels, old, new, boundaries(old, applied[k], 3), end)
+        assert b is not None, f"beacon {k} did not switch at a packet boundary after its apply"

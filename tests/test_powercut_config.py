@@ -61,11 +61,14 @@ def as_trace_header(cfg: dict[str, int]) -> tuple[str, str, str]:
 def test_powercut_after_every_write_of_a_save(tmp_path: Path, start: str) -> None:
     base = tmp_path / "base.eep"
     seed(base, OLD)
-    if start == "two_copies":  # save OLD once more: now the save overwrites an older valid copy
+    if start == "two_copies":  # save OLD with another fps_nominal: the NEW save then overwrites an
+        # older valid copy (saving OLD unchanged would write nothing at all)
         with boot(base) as sim, sim.open_bus() as bus:
             bus.transact(write_single(1, HR["unlock"], UNLOCK_KEY))
+            bus.transact(write_single(1, HR["fps_nominal"], 2500))
             r = bus.transact(write_single(1, HR["command"], registers.COMMANDS["save"]))
             assert r == write_single(1, HR["command"], registers.COMMANDS["save"])
+            assert bus.read_ir("config_slot") == 2
     outcomes: list[str] = []
     n = 0
     while True:
@@ -90,10 +93,14 @@ def test_powercut_after_every_write_of_a_save(tmp_path: Path, start: str) -> Non
         if completed:
             break
     writes = n - 1  # the save completed without a cut at n: it took n - 1 writes
-    assert 5 <= writes <= 40
+    # the config copy (at most 55 bytes, SPEC §8.6), then the wear counter (8)
+    assert 5 <= writes <= 55 + 8
     assert not [o for o in outcomes if o.startswith("corrupt")], outcomes
-    # old until the commit byte is written (the save's last write), new from then on
-    assert outcomes == ["old"] * (writes - 1) + ["new", "new"], outcomes
+    # old until the copy's commit byte is written (its last write), new from then on (the wear
+    # counter is written after it)
+    olds = outcomes.count("old")
+    assert outcomes == ["old"] * olds + ["new"] * (len(outcomes) - olds), outcomes
+    assert olds >= 4 and len(outcomes) - olds >= 2, outcomes
 
 
 def test_interrupted_then_repeated_save_keeps_working(tmp_path: Path) -> None:
@@ -118,18 +125,28 @@ def test_eeprom_layout_is_the_one_spec_describes(tmp_path: Path) -> None:
     big-endian register words, CRC-16 low byte first."""
     eep = tmp_path / "e.eep"
     with boot(eep) as sim, sim.open_bus() as bus:
-        for _ in range(2):
-            assert save_new(bus) == write_single(1, HR["command"], registers.COMMANDS["save"])
+        assert save_new(bus) == write_single(1, HR["command"], registers.COMMANDS["save"])
+        wear = bus.read_ir("eeprom_wear")
+        assert save_new(bus) == write_single(1, HR["command"], registers.COMMANDS["save"])
+        assert bus.read_ir("eeprom_wear") == wear  # the same config again: nothing written
+        bus.transact(write_single(1, HR["unlock"], UNLOCK_KEY))  # a new session: staged = live
+        bus.transact(write_multiple(1, HR["beacon_id"], [NEW[f] for f in FIELDS]))
+        bus.transact(write_single(1, HR["fps_nominal"], 2500))
+        save = write_single(1, HR["command"], registers.COMMANDS["save"])
+        assert bus.transact(save) == save
+        assert bus.read_ir("eeprom_wear") == wear + 1
     image = eep.read_bytes()
     words = registers.CONFIG_WORDS
+    length = 2 * words + 1 + 16  # the words, key set, key
     seqs = {}
     for base in (0, 64):
-        copy = image[base : base + 5 + 2 * words + 2]
-        assert copy[0] == 0xA5 and copy[1] == registers.LAYOUT_VERSION and copy[4] == 2 * words
-        crc = crc16(copy[: 5 + 2 * words])
-        assert copy[5 + 2 * words :] == bytes([crc & 0xFF, crc >> 8])
+        copy = image[base : base + 5 + length + 2]
+        assert copy[0] == 0xA5 and copy[1] == registers.LAYOUT_VERSION and copy[4] == length
+        crc = crc16(copy[: 5 + length])
+        assert copy[5 + length :] == bytes([crc & 0xFF, crc >> 8])
         payload = [int.from_bytes(copy[5 + 2 * i : 7 + 2 * i], "big") for i in range(words)]
         for name in FIELDS:
             assert payload[HR[name]] == NEW[name]
+        assert copy[5 + 2 * words :][:17] == bytes(17)  # no beacon key: flag 0, key zero
         seqs[base] = int.from_bytes(copy[2:4], "big")
     assert seqs == {0: 1, 64: 2}

@@ -11,7 +11,7 @@
  * The object dictionary (gen/canopen_od.h, from protocol/registers.yaml) shows every register as
  * an object (holding 0x2000 + address, input 0x2200 + address) through the same rd_regs as the
  * Modbus variant, so unlock, staging, apply/save and ranges behave alike; the credentials objects
- * (0x2300 nonce, 0x2301 unlock response, 0x2302 set key) carry the FC 65 tags (SPEC.md §8.9, §9).
+ * (0x2300 nonce, 0x2301 unlock response, 0x2302 set key) carry the FC 65 tags (SPEC.md §8.7, §9).
  *
  * Node-ID and bit timing come from LSS only. A new node-ID is pending until NMT reset
  * communication (or, on a node without one, the switch back to LSS waiting); LSS store writes

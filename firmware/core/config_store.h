@@ -17,7 +17,7 @@
 #define RD_STORE_COPY_A 0u     /* EEPROM offset of copy A */
 #define RD_STORE_COPY_B 64u    /* EEPROM offset of copy B */
 #define RD_STORE_COMMIT 0xA5u  /* commit byte of a complete copy */
-#define RD_STORE_KEY_BYTES 16u /* the beacon key (SPEC.md §8.9), never readable over the bus */
+#define RD_STORE_KEY_BYTES 16u /* the beacon key (SPEC.md §8.7), never readable over the bus */
 /* payload: the config words, then key_set (1 byte) and the key; a copy without the key part
  * (RD_STORE_PAYLOAD_V1, written by firmware 0.1) loads as "no beacon key" */
 #define RD_STORE_PAYLOAD_V1 (2u * RD_CONFIG_WORDS)

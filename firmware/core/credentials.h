@@ -1,5 +1,5 @@
 /* credentials.h - who may unlock a beacon: its serial number, its key, challenge nonces and the
- * lockout after wrong answers (SPEC.md §8.9).
+ * lockout after wrong answers (SPEC.md §8.7).
  *
  * The beacon key (16 bytes, kept with the config, never readable) is derived by the host from the
  * site key and this beacon's serial; until one is set, the public factory key applies. A

@@ -321,13 +321,18 @@ uint16_t rd_mb_process(rd_mb *m, uint16_t len) {
     uint8_t fc = m->buf[1];
     uint16_t dlen = (uint16_t)(len - 4u); /* PDU data after the function code */
     uint16_t out;
+    if (fc & 0x80u) { /* an exception answer, never a request: answering it would make beacons
+                       * that share an address answer each other without end */
+        m->cnt.server_no_response++;
+        return 0;
+    }
     if (m->listen_only) {
         if (addr != 0 && fc == FC_DIAGNOSTICS && dlen == 4 && be16(&m->buf[2]) == 0x01)
             (void)fc_diagnostics(m, dlen);
         m->cnt.server_no_response++;
         return 0;
     }
-    if (addr == 0) { /* broadcast: counted, never acted on, never answered (SPEC §8.9) */
+    if (addr == 0) { /* broadcast: counted, never acted on, never answered (SPEC §8.7) */
         m->cnt.server_no_response++;
         return 0;
     }

@@ -11,7 +11,7 @@
  * The handler checks address and CRC, keeps the serial-line diagnostics counters and serves FC 03,
  * 04, 06, 16, 08, 17, 43/14 and the user-defined FC 65 (rd_mb_handler.user); register access goes
  * through rd_mb_handler (regs.c). Broadcasts are counted and otherwise ignored: nothing on this
- * beacon is both harmless and useful for every beacon at once (SPEC.md §8.9). The response is built
+ * beacon is both harmless and useful for every beacon at once (SPEC.md §8.7). The response is built
  * in place in buf[] (one 256-byte buffer for request and response). See SPEC.md §8.
  *
  * Use from one context (the main loop): for every byte call rd_mb_ended_by() and, if it says so,

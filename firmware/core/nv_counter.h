@@ -2,7 +2,7 @@
  *
  * Two 8-byte copies {sequence (2), value (4), CRC-16 (2)}; a write goes to the copy that does not
  * hold the newest valid value, so a torn write leaves the previous value readable. Used for the
- * nonce epoch, the failed-unlock count and the EEPROM wear counter (SPEC.md §8.6, §8.9).
+ * nonce epoch, the failed-unlock count and the EEPROM wear counter (SPEC.md §8.6, §8.7).
  */
 #ifndef RD_NV_COUNTER_H
 #define RD_NV_COUNTER_H

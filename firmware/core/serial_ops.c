@@ -23,8 +23,8 @@ static uint16_t check_result(rd_regs *r, uint8_t c) {
     return RD_MB_USER_EXCEPTION(rd_regs_reject(r, RD_ERR_BAD_KEY, RD_MB_EX_ILLEGAL_VALUE));
 }
 
-static uint16_t scan(rd_regs *r, uint8_t *pdu, uint16_t dlen) {
-    if (dlen != 2u + SERIAL_LEN || pdu[2] > 64u)
+static uint16_t scan(rd_regs *r, uint8_t *pdu) {
+    if (pdu[2] > 64u)
         return RD_MB_USER_EXCEPTION(RD_MB_EX_ILLEGAL_VALUE);
     if (!prefix_matches(&r->cred, pdu + 3, pdu[2]))
         return 0;
@@ -89,16 +89,19 @@ static uint16_t set_key(rd_regs *r, uint8_t *pdu) {
 
 uint16_t rd_serial_ops(void *ctx, uint8_t *pdu, uint16_t dlen) {
     rd_regs *r = (rd_regs *)ctx;
+    /* A frame of the wrong length is not answered: it may be another beacon's answer at the same
+     * address (answers and requests of every sub-function differ in length), and answering it
+     * would make beacons that share an address talk to each other. */
     if (dlen < 1)
-        return RD_MB_USER_EXCEPTION(RD_MB_EX_ILLEGAL_VALUE);
+        return 0;
     uint8_t sub = pdu[1];
     if (sub == RD_SOP_SCAN)
-        return scan(r, pdu, dlen);
+        return dlen == 2u + SERIAL_LEN ? scan(r, pdu) : 0;
     if (sub < RD_SOP_UNLOCK || sub > RD_SOP_SET_KEY)
         return RD_MB_USER_EXCEPTION(RD_MB_EX_ILLEGAL_FUNCTION);
     static const uint8_t args[] = {0, 1, RD_STORE_KEY_BYTES}; /* by sub - RD_SOP_UNLOCK */
     if (dlen != 1u + SERIAL_LEN + args[sub - RD_SOP_UNLOCK] + RD_CRED_TAG_BYTES)
-        return RD_MB_USER_EXCEPTION(RD_MB_EX_ILLEGAL_VALUE);
+        return 0;
     if (!prefix_matches(&r->cred, pdu + 2, 64))
         return 0; /* another beacon's serial: stay silent */
     if (sub == RD_SOP_SET_ADDRESS)

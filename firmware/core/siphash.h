@@ -2,7 +2,7 @@
  *
  * Streaming, byte at a time, so callers never build the message in RAM (the MAC of a challenge
  * response is fed field by field from the request buffer). State: 41 bytes. Why SipHash and not
- * HMAC-SHA256 on the ATmega328P: SPEC.md §8.9.
+ * HMAC-SHA256 on the ATmega328P: SPEC.md §8.7.
  */
 #ifndef RD_SIPHASH_H
 #define RD_SIPHASH_H

@@ -50,6 +50,8 @@ typedef struct avrsim_options {
     const char *elf, *bootloader, *flash_dump, *bus_log;
     double hang_at;
     int reset_on_open, quiet;
+    int have_serial; /* --serial given */
+    uint64_t serial;
 } avrsim_options;
 
 extern avrsim_options opt;

@@ -15,6 +15,7 @@
 #include "sim_elf.h"
 
 #include "avrsim.h"
+#include "serial_number.h"
 
 #define HANG_KEY 0xDE       /* GPIOR2 value that hangs the main loop of beacon-faults.elf */
 #define SLICE_CYCLES 16000u /* 1 ms of simulated time between host-side services */
@@ -69,6 +70,9 @@ static const char USAGE[] = /* printf format: %s is RH_OPTIONS_HELP */
     "                         't_ns rx 0xBB', 't_ns reset N', 't_ns hang', 't_ns second N'\n"
     "  --hang-at S            write the hang key to GPIOR2 at S seconds (beacon-faults.elf)\n"
     "  --flash-dump FILE      write the 32 KB flash image on exit\n"
+    "  --serial HEX           serial number written into an EEPROM without one (its last 8\n"
+    "                         bytes, where the flasher writes it); default: derived from the\n"
+    "                         EEPROM file name (simavr does not model the signature row)\n"
     "  --quiet                no summary on stderr\n"
     "  --help                 this text\n"
     "\n"
@@ -96,6 +100,10 @@ static void parse_options(int argc, char **argv) {
         else if (rh_option_value(PROG, "hang-at", argc, argv, &i, &v)) {
             if (!rh_parse_double(v, &opt.hang_at) || opt.hang_at < 0)
                 rh_usage_error(PROG, "--hang-at expects a number of seconds", v);
+        } else if (rh_option_value(PROG, "serial", argc, argv, &i, &v)) {
+            if (!rh_serial_parse(v, &opt.serial))
+                rh_usage_error(PROG, "--serial expects up to 16 hex digits", v);
+            opt.have_serial = 1;
         } else if (!strcmp(a, "--reset-on-open"))
             opt.reset_on_open = 1;
         else if (!strcmp(a, "--quiet"))
@@ -174,8 +182,7 @@ int main(int argc, char **argv) {
     avr->log = LOG_ERROR;
     avr->sleep = no_sleep;
     load_program();
-    if (opt.common.eeprom)
-        eeprom_load();
+    eeprom_load(); /* also without --eeprom: the serial number lives there */
 
     debug_ocr = getenv("AVRSIM_DEBUG_OCR") != NULL;
     pins_attach();

@@ -173,10 +173,13 @@ static void test_exceptions_exact_bytes(void) {
     mt_bench b;
     mt_bench_init(&b);
     /* unknown function code -> 01 */
-    uint8_t f[16] = {1, 0x41, 0, 0, 0, 1};
+    uint8_t f[16] = {1, 0x42, 0, 0, 0, 1};
     mt_req(&b, f, 6);
-    const uint8_t e01[] = {1, 0xC1, 1};
+    const uint8_t e01[] = {1, 0xC2, 1};
     MT_CHECK(mt_response_is(&b, e01, 3));
+    /* an exception answer (function code >= 0x80: another server's) is never answered */
+    uint8_t ex[8] = {1, 0xC2, 1};
+    MT_EQ(mt_req(&b, ex, 3), 0);
     /* outside the map, or partly outside -> 02 */
     uint8_t g[8] = {1, 3, 0, RD_CONFIG_WORDS, 0, 1};
     mt_req(&b, g, 6);

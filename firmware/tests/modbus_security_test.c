@@ -1,5 +1,5 @@
 /* modbus_security_test.c - credentials, FC 65 serial operations, lockout, save rate limit and
- * EEPROM wear (SPEC.md §8.9), with exact exception codes. Host build. */
+ * EEPROM wear (SPEC.md §8.7), with exact exception codes. Host build. */
 #include "modbus_test.h"
 #include "serial_ops.h"
 #include "siphash.h"
@@ -146,9 +146,12 @@ static void test_serial_and_scan(void) {
     MT_EQ(fc65(&b, 1, bad_sub, 10), 5);
     const uint8_t e01[] = {1, 0xC1, 1};
     MT_CHECK(mt_response_is(&b, e01, 3));
+    /* wrong lengths are not answered: each is what another beacon's answer looks like (here:
+     * an UNLOCK answer, a SCAN answer) */
     uint8_t short_unlock[9] = {RD_SOP_UNLOCK};
-    MT_EQ(fc65(&b, 1, short_unlock, 9), 5);
-    MT_CHECK(mt_response_is(&b, e03, 3));
+    MT_EQ(fc65(&b, 1, short_unlock, 9), 0);
+    uint8_t scan_answer[18] = {RD_SOP_SCAN};
+    MT_EQ(fc65(&b, 1, scan_answer, 18), 0);
     /* broadcast: silent and without effect */
     d[1] = 0;
     MT_EQ(fc65(&b, 0, d, 10), 0);

@@ -50,14 +50,26 @@ def test_relocks_after_save_and_unlocks_again(fake):
         c.write("beacon_id", 5)
         c.save()
         assert fake.unlocked[1] is False
-        fake.unlocked[1] = False
         c.write("beacon_id", 6)  # must unlock again by itself
         assert fake.staged[1]["beacon_id"] == 6
-        # an unlock that lapsed behind the client's back: the write is refused (locked), then
-        # retried
+        c.apply()
+        # an unlock that lapsed behind the client's back, with nothing staged since: the write is
+        # refused (locked), the client unlocks and retries
         fake.unlocked[1] = False
         c.write("beacon_id", 7)
         assert fake.staged[1]["beacon_id"] == 7
+
+
+def test_lapsed_session_with_staged_values_is_an_error(fake):
+    """The beacon drops what a session staged when it ends: carrying on would save a config
+    missing those values, so the client says so instead of unlocking silently."""
+    with BeaconClient(fake.port) as c:
+        c.write("beacon_id", 6)
+        fake.unlocked[1] = False  # lapsed
+        with pytest.raises(DeviceError, match=r"discarded the values staged in it \(beacon_id\)"):
+            c.write("coding", "tupsook")
+        c.write("coding", "tupsook")  # a new session from here on
+        assert c.staged_names() == ["coding"]
 
 
 def test_out_of_range_is_refused_before_sending(fake):
@@ -112,9 +124,12 @@ def test_cli_missing_port_one_line_exit_2(capsys):
 
 
 def test_cli_scan_get_set(fake, capsys):
-    assert main(["beacon", "scan", "--port", fake.port, "--last", "6", "--json"]) == 0
+    scan = ["beacon", "scan", "--port", fake.port, "--baud", "19200", "--parity", "E"]
+    assert main([*scan, "--last", "6", "--json"]) == 0
     doc = json.loads(capsys.readouterr().out)
     assert doc["found"] == [1, 2, 3]
+    assert doc["duplicates"] == []
+    assert all(b["legacy"] for b in doc["beacons"])  # the fake has no FC 65
     assert (
         main(
             [

@@ -201,7 +201,7 @@ static void port_reboot(void *ctx) {
 
 /* The signature row's lot number, wafer and die position (bytes 0x0E..0x17) are unique per chip:
  * the first eight bytes, with x and y folded into the last two. Used only when the flasher left
- * the EEPROM serial area blank (SPEC.md §8.9). */
+ * the EEPROM serial area blank (SPEC.md §8.7). */
 static void port_read_serial(void *ctx, uint8_t out[8]) {
     (void)ctx;
     for (uint8_t i = 0; i < 8; i++)

@@ -18,12 +18,14 @@
 #include <unistd.h>
 
 #include "config_store.h"
+#include "credentials.h"
 #include "crc16.h"
 #include "encoder.h"
 #include "host_beacon.h"
 #include "host_bus.h"
 #include "program.h"
 #include "registers.h"
+#include "serial_number.h"
 #include "sim_options.h"
 
 #define PROG "beacon-sim"
@@ -44,6 +46,11 @@ static const char USAGE[] = /* printf format: %s is RH_OPTIONS_HELP */
     "an\n"
     "                         empty EEPROM get consecutive addresses after beacon 1's (saved or\n"
     "                         factory) address.\n"
+    "  --same-address         with --count: beacons with an empty EEPROM all get beacon 1's\n"
+    "                         address (a bus with duplicates, for `ringdot beacon recover`)\n"
+    "  --serial HEX           serial number of beacon 1 (beacon k: HEX + k - 1), written into an\n"
+    "                         EEPROM without one (its last 8 bytes, where the flasher writes it);\n"
+    "                         default: derived from the EEPROM file name and k\n"
     "  --powercut-after-writes N\n"
     "                         lose power right after the N-th EEPROM byte write (counted over all\n"
     "                         beacons): the EEPROM file keeps exactly the bytes written, the\n"
@@ -219,17 +226,19 @@ static char *expand_path(const char *path, int k, int count, int address) {
     return s;
 }
 
+/* Nothing stored but (perhaps) the serial number. */
 static int eeprom_blank(const hb_beacon *b) {
     for (unsigned i = 0; i < HB_EEPROM_SIZE; i++)
-        if (b->eeprom[i] != 0xFF)
+        if (b->eeprom[i] != 0xFF && (i < RD_CRED_SERIAL_EEPROM || i >= RD_CRED_SERIAL_EEPROM + 8u))
             return 0;
     return 1;
 }
 
-/* Writes the factory configuration into an empty EEPROM (before boot, not counted as writes). */
-static void seed_eeprom(hb_beacon *b, const rd_config *factory, int k) {
+/* Writes the factory configuration into an empty EEPROM (before boot, not counted as writes);
+ * beacon k gets the k-th address from the factory one, or that one itself (`same`). */
+static void seed_eeprom(hb_beacon *b, const rd_config *factory, int k, int same) {
     rd_config c = *factory;
-    c.modbus_address = (uint8_t)(factory->modbus_address + k - 1);
+    c.modbus_address = (uint8_t)(factory->modbus_address + (same ? 0 : k - 1));
     b->port.ctx = b;
     b->port.eeprom_size = HB_EEPROM_SIZE;
     hb_boot(b, 0); /* sets up the port callbacks; the program is rebuilt after seeding */
@@ -396,7 +405,8 @@ int main(int argc, char **argv) {
             return run_can_sim(argv);
     const char *script = NULL;
     const char *sets[MAX_SETS];
-    int nsets = 0, count = 1;
+    int nsets = 0, count = 1, same_address = 0, have_serial = 0;
+    uint64_t serial = 0;
     rh_options o;
     rh_options_init(&o);
     uint32_t tick_hz = RD_REG_CLOCK_HZ;
@@ -422,6 +432,12 @@ int main(int argc, char **argv) {
             if (!rh_parse_u64(val, &v) || v < 1000000 || v > 100000000 || v % 1000000)
                 usage_error("--clock-hz expects a whole number of MHz, 1..100 MHz", val);
             tick_hz = (uint32_t)v;
+        } else if (!strcmp(a, "--same-address")) {
+            same_address = 1;
+        } else if (rh_option_value(PROG, "serial", argc, argv, &i, &val)) {
+            if (!rh_serial_parse(val, &serial))
+                usage_error("--serial expects up to 16 hex digits", val);
+            have_serial = 1;
         } else if (rh_option_value(PROG, "set", argc, argv, &i, &val)) {
             if (nsets == MAX_SETS)
                 usage_error("too many --set options", NULL);
@@ -467,9 +483,12 @@ int main(int argc, char **argv) {
         char *path = eeprom ? expand_path(eeprom, i + 1, count, -1) : NULL;
         if (hb_eeprom_open(&b[i], path) != 0)
             return EXIT_USAGE;
+        uint64_t sn = have_serial ? serial + (uint64_t)i : rh_serial_default(path, i);
+        if (rh_serial_provision(&b[i].eeprom_file, b[i].eeprom, RD_CRED_SERIAL_EEPROM, sn) < 0)
+            return 1;
         free(path);
         if (eeprom_blank(&b[i]) && (nsets || count > 1))
-            seed_eeprom(&b[i], &factory, i + 1);
+            seed_eeprom(&b[i], &factory, i + 1, same_address);
         else if (i == 0 && count > 1) {
             /* a saved first beacon sets where the consecutive addresses of the others start */
             hb_boot(&b[0], 0);

@@ -1,7 +1,9 @@
 """``ringdot beacon``: talk to beacons over RS-485 Modbus RTU.
 
-Subcommands scan, info, get, set, apply, save, reboot, identify, commission. Register names, ranges
-and enums come from the generated map (``protocol/registers.yaml``).
+Subcommands scan, info, get, set, apply, save, revert, reboot, identify, factory-reset,
+restart-comms, recover, commission. Register names, ranges and enums come from the generated map
+(``protocol/registers.yaml``). A beacon with a key of its own is unlocked with the site key
+(``--site-key-file`` or ``$RINGDOT_SITE_KEY``, SPEC §8.7); reads need no key.
 """
 
 from __future__ import annotations
@@ -10,7 +12,8 @@ import argparse
 from typing import Any
 
 from ringdot import registers as regmap
-from ringdot.device.modbus_client import BeaconClient, scan
+from ringdot.device.credentials import SITE_KEY_ENV, load_site_key
+from ringdot.device.modbus_client import BeaconClient
 from ringdot.device.register_values import format_value, physical
 from ringdot.device.register_values import register as _reg
 from ringdot.errors import DeviceError, RingdotError
@@ -24,14 +27,19 @@ def _common(p: argparse.ArgumentParser, suppress: bool) -> None:
     p.add_argument(
         "--port", default=d(None), help="serial port of the RS-485 adapter (e.g. /dev/ttyUSB0)"
     )
-    p.add_argument("--baud", type=int, default=d(19200), help="bit rate (default 19200)")
+    p.add_argument("--baud", type=int, default=d(None), help="bit rate (default 19200)")
     p.add_argument(
-        "--parity", choices=["E", "O", "N"], default=d("E"), help="parity (default E: 8E1)"
+        "--parity", choices=["E", "O", "N"], default=d(None), help="parity (default E: 8E1)"
     )
     p.add_argument(
         "--address", type=int, default=d(1), help="Modbus address of the beacon (default 1)"
     )
     p.add_argument("--timeout", type=float, default=d(None), help="answer timeout per try, seconds")
+    p.add_argument(
+        "--site-key-file",
+        default=d(None),
+        help=f"file with the site key (32 hex digits); default ${SITE_KEY_ENV}",
+    )
     p.add_argument("--json", action="store_true", default=d(False), help="machine-readable output")
 
 
@@ -40,10 +48,29 @@ def register(reg: Any) -> None:
     group_parser = reg._sub.choices["beacon"]
     _common(group_parser, suppress=False)
 
-    p = reg.subcommand("beacon", "scan", "find the beacons on the bus (addresses 1-247)", _cmd_scan)
+    p = reg.subcommand(
+        "beacon",
+        "scan",
+        "find the beacons on the bus (addresses 1-247, every baud and parity unless --baud/--parity"
+        " is given) and report addresses shared by several beacons",
+        _cmd_scan,
+    )
     _common(p, True)
     p.add_argument("--first", type=int, default=1, help="first address (default 1)")
     p.add_argument("--last", type=int, default=247, help="last address (default 247)")
+
+    p = reg.subcommand(
+        "beacon",
+        "recover",
+        "give every beacon that shares an address with others an address of its own (by serial)",
+        _cmd_recover,
+    )
+    _common(p, True)
+    p.add_argument("--first", type=int, default=1, help="first address to search (default 1)")
+    p.add_argument("--last", type=int, default=247, help="last address to search (default 247)")
+    p.add_argument(
+        "--free-from", type=int, default=1, help="lowest address to move duplicates to (default 1)"
+    )
 
     p = reg.subcommand(
         "beacon", "info", "identification, versions, configuration and counters", _cmd_info
@@ -67,12 +94,33 @@ def register(reg: Any) -> None:
     p = reg.subcommand("beacon", "apply", "make the staged configuration live", _cmd_apply)
     _common(p, True)
     p = reg.subcommand(
+        "beacon", "revert", "live and staged configuration back to the saved one", _cmd_revert
+    )
+    _common(p, True)
+    p = reg.subcommand(
+        "beacon",
+        "factory-reset",
+        "factory configuration, saved; keeps address, baud, parity and key unless --all",
+        _cmd_factory_reset,
+    )
+    _common(p, True)
+    p.add_argument(
+        "--all", action="store_true", help="also reset address, baud, parity and remove the key"
+    )
+    p = reg.subcommand(
+        "beacon",
+        "restart-comms",
+        "take a beacon out of listen-only mode (FC 08 restart communications)",
+        _cmd_restart_comms,
+    )
+    _common(p, True)
+    p = reg.subcommand(
         "beacon", "reboot", "restart the beacon (boots its saved configuration)", _cmd_reboot
     )
     _common(p, True)
     p = reg.subcommand("beacon", "identify", "blink the identify pattern", _cmd_identify)
     _common(p, True)
-    p.add_argument("--seconds", type=int, default=10, help="duration (default 10 s)")
+    p.add_argument("--seconds", type=int, default=10, help="duration, 1-60 s (default 10 s)")
 
     p = reg.subcommand(
         "beacon",
@@ -84,18 +132,32 @@ def register(reg: Any) -> None:
     p.add_argument("--site", required=True, help="site.yaml")
     p.add_argument("--map", required=True, dest="address_map", help="CSV address,id[,coding]")
 
+    from ringdot.cli.beacon_can import install  # --can: the same commands over CANopen
 
-def _client(args: argparse.Namespace, timeout: float | None = None) -> BeaconClient:
+    install(reg)
+
+
+def _need_port(args: argparse.Namespace) -> str:
     if not args.port:
         raise RingdotError(
             "--port: expected the serial port of the RS-485 adapter (e.g. --port /dev/ttyUSB0)"
         )
+    return str(args.port)
+
+
+def _client(args: argparse.Namespace, timeout: float | None = None) -> BeaconClient:
+    port = _need_port(args)
     kw: dict[str, Any] = {}
     t = args.timeout if args.timeout is not None else timeout
     if t is not None:
         kw["timeout"] = t
     return BeaconClient(
-        args.port, baud=args.baud, parity=args.parity, address=args.address, **kw
+        port,
+        baud=args.baud or 19200,
+        parity=args.parity or "E",
+        address=args.address,
+        site_key=load_site_key(args.site_key_file),
+        **kw,
     ).open()
 
 
@@ -109,45 +171,109 @@ def _emit(args: argparse.Namespace, obj: Any, lines: list[str]) -> None:
             print(line)
 
 
-def _cmd_scan(args: argparse.Namespace) -> int:
+def _address_range(args: argparse.Namespace) -> range:
     if not 1 <= args.first <= args.last <= 247:
         raise RingdotError(
             f"--first/--last: expected 1 <= first <= last <= 247, got {args.first}..{args.last}"
         )
+    return range(args.first, args.last + 1)
+
+
+def _settings(args: argparse.Namespace) -> list[tuple[int, str]]:
+    """The serial settings to try: the given baud/parity, else every supported combination."""
+    from ringdot.device.recovery import BAUDS, PARITIES
+
+    bauds = [args.baud] if args.baud else list(BAUDS)
+    parities = [args.parity] if args.parity else list(PARITIES)
+    return [(b, p) for b in bauds for p in parities]
+
+
+def _cmd_scan(args: argparse.Namespace) -> int:
+    from ringdot.device.recovery import survey
+
+    addresses = _address_range(args)
+    port = _need_port(args)
     timeout = args.timeout if args.timeout is not None else SCAN_TIMEOUT_S
-    if not args.port:
-        raise RingdotError(
-            "--port: expected the serial port of the RS-485 adapter (e.g. --port /dev/ttyUSB0)"
-        )
-    # one try per address: an empty address costs one short timeout only
-    with BeaconClient(
-        args.port, baud=args.baud, parity=args.parity, timeout=timeout, retries=0
-    ) as c:
-        found = scan(c, range(args.first, args.last + 1))
+    # the same beacons answering at several settings (a simulator's pty has no baud rate) are
+    # listed once, with every setting they answered at
+    findings = []
+    seen: dict[tuple[int, tuple[bytes, ...]], dict[str, Any]] = {}
+    for f in survey(port, _settings(args), addresses, timeout):
+        key = (f.address, tuple(f.serials))
+        if key in seen:
+            seen[key]["answered_at"].append(f"{f.baud} 8{f.parity}")
+            continue
+        findings.append(f)
+        seen[key] = {**f.as_dict(), "answered_at": [f"{f.baud} 8{f.parity}"]}
     beacons = []
-    with _client(args) as c:
-        for a in found:
-            c.address = a
-            entry: dict[str, Any] = {"address": a}
-            try:
-                raw = c.read_many_raw(["beacon_id", "coding", "fw_version"])
-                entry.update(
-                    beacon_id=raw["beacon_id"],
-                    coding=format_value(_reg("coding"), raw["coding"]),
-                    fw_version=f"{raw['fw_version'] >> 8}.{raw['fw_version'] & 0xFF}",
-                )
-            except DeviceError as exc:
-                entry["error"] = str(exc)
-            beacons.append(entry)
-    lines = [f"{len(found)} beacon(s) on {args.port} at {args.baud} Bd"]
+    for f in findings:
+        entry = seen[(f.address, tuple(f.serials))]
+        if not f.duplicate:
+            with BeaconClient(port, baud=f.baud, parity=f.parity, address=f.address) as c:
+                try:
+                    raw = c.read_many_raw(["beacon_id", "coding", "fw_version"])
+                    entry.update(
+                        beacon_id=raw["beacon_id"],
+                        coding=format_value(_reg("coding"), raw["coding"]),
+                        fw_version=f"{raw['fw_version'] >> 8}.{raw['fw_version'] & 0xFF}",
+                    )
+                except DeviceError as exc:
+                    entry["error"] = str(exc)
+        beacons.append(entry)
+    dups = [f for f in findings if f.duplicate]
+    n = sum(max(1, len(f.serials)) for f in findings)
+    lines = [f"{n} beacon(s) on {port}"]
     for b in beacons:
-        if "error" in b:
-            lines.append(f"  {b['address']:3d}  {b['error']}")
-        else:
+        where = (
+            f"  {b['address']:3d}  {b['baud']} Bd 8{b['parity']}{2 if b['parity'] == 'N' else 1}"
+        )
+        if b["duplicate"]:
             lines.append(
-                f"  {b['address']:3d}  id {b['beacon_id']}  {b['coding']}  fw {b['fw_version']}"
+                f"{where}  DUPLICATE: {len(b['serials'])} beacons ({', '.join(b['serials'])})"
             )
-    _emit(args, {"port": args.port, "found": found, "beacons": beacons}, lines)
+        elif "error" in b:
+            lines.append(f"{where}  {b['error']}")
+        else:
+            serial = b["serials"][0] if b["serials"] else "serial unknown (old firmware)"
+            lines.append(
+                f"{where}  serial {serial}  id {b['beacon_id']}  {b['coding']}  "
+                f"fw {b['fw_version']}"
+            )
+    if dups:
+        lines.append(
+            f"{len(dups)} address(es) shared by several beacons: run `ringdot beacon recover`"
+        )
+    _emit(
+        args,
+        {
+            "port": port,
+            "found": sorted({f.address for f in findings}),
+            "beacons": beacons,
+            "duplicates": [f.address for f in dups],
+        },
+        lines,
+    )
+    return 0
+
+
+def _cmd_recover(args: argparse.Namespace) -> int:
+    from ringdot.device.recovery import recover, survey
+
+    addresses = _address_range(args)
+    if not 1 <= args.free_from <= 247:
+        raise RingdotError(f"--free-from: expected 1..247, got {args.free_from}")
+    timeout = args.timeout if args.timeout is not None else SCAN_TIMEOUT_S
+    baud, parity = args.baud or 19200, args.parity or "E"
+    findings = survey(_need_port(args), [(baud, parity)], addresses, timeout)
+    with _client(args, timeout=max(timeout, 0.2)) as c:
+        moves = recover(c, findings, c.site_key, args.free_from)
+    lines = [f"beacon {m.serial.hex()}: address {m.old} -> {m.new} (saved)" for m in moves]
+    lines.append(
+        f"{len(moves)} beacon(s) moved; every beacon now answers alone at its address"
+        if moves
+        else "no address is shared by several beacons"
+    )
+    _emit(args, {"moves": [m.as_dict() for m in moves]}, lines)
     return 0
 
 
@@ -209,9 +335,28 @@ def _parse_assignments(items: list[str]) -> list[tuple[str, int]]:
     return out
 
 
+def _check_address_free(c: BeaconClient, new: int) -> None:
+    """Refuse to move a beacon onto an address another beacon answers at."""
+    from ringdot.device import serial_ops
+
+    if new == c.address:
+        return
+    saved = (c.address, c.timeout)
+    c.address, c.timeout = new, min(c.timeout, SCAN_TIMEOUT_S * 2)
+    try:
+        taken = serial_ops.scan(c, new).kind != "none" or c.probe()
+    finally:
+        c.address, c.timeout = saved
+    if taken:
+        raise RingdotError(f"modbus_address={new}: another beacon already answers at {new}")
+
+
 def _cmd_set(args: argparse.Namespace) -> int:
     pairs = _parse_assignments(args.assignments)  # everything is checked before the first write
     with _client(args) as c:
+        for name, raw in pairs:
+            if name == "modbus_address":
+                _check_address_free(c, raw)
         for name, raw in pairs:
             c.write_raw(name, raw, verify=True)
         if args.apply or args.save:
@@ -241,9 +386,15 @@ def _simple(args: argparse.Namespace, action: str) -> int:
             c.save()
         elif action == "reboot":
             c.reboot()
+        elif action == "revert":
+            c.revert()
+        elif action == "factory-reset":
+            c.command("factory_reset_all" if args.all else "factory_reset")
+        elif action == "restart-comms":
+            c.restart_communications()
         elif action == "identify":
-            if args.seconds < 1:
-                raise RingdotError(f"--seconds: expected a positive number, got {args.seconds}")
+            if not 1 <= args.seconds <= 60:
+                raise RingdotError(f"--seconds: expected 1..60, got {args.seconds}")
             c.identify(args.seconds)
     _emit(
         args, {"address": args.address, "done": action}, [f"beacon {args.address}: {action} done"]
@@ -257,6 +408,18 @@ def _cmd_save(args: argparse.Namespace) -> int:
 
 def _cmd_apply(args: argparse.Namespace) -> int:
     return _simple(args, "apply")
+
+
+def _cmd_revert(args: argparse.Namespace) -> int:
+    return _simple(args, "revert")
+
+
+def _cmd_factory_reset(args: argparse.Namespace) -> int:
+    return _simple(args, "factory-reset")
+
+
+def _cmd_restart_comms(args: argparse.Namespace) -> int:
+    return _simple(args, "restart-comms")
 
 
 def _cmd_reboot(args: argparse.Namespace) -> int:
@@ -275,7 +438,7 @@ def _cmd_commission(args: argparse.Namespace) -> int:
     entries = load_address_map(args.address_map)
     targets = build_targets(site, entries, args.address_map)
     with _client(args) as c:
-        reports = commission(c, targets)
+        reports = commission(c, targets, site_key=c.site_key)
     failed = [r for r in reports if not r.ok]
     lines = []
     for r in reports:
@@ -284,7 +447,10 @@ def _cmd_commission(args: argparse.Namespace) -> int:
                 ", ".join(f"{k} {a}->{b}" for k, (a, b) in r.changed.items())
                 or "already configured"
             )
-            lines.append(f"  {r.address:3d}  id {r.beacon_id}: ok, saved ({changed})")
+            extra = "".join(
+                f"; {t}" for t in (r.resumed, "key set" if r.key_set else None) if t is not None
+            )
+            lines.append(f"  {r.address:3d}  id {r.beacon_id}: ok, saved ({changed}{extra})")
         else:
             lines.append(f"  {r.address:3d}  id {r.beacon_id}: FAILED at {r.stage}: {r.error}")
     lines.insert(0, f"commissioned {len(reports) - len(failed)} of {len(reports)} beacon(s)")

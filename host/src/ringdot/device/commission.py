@@ -8,18 +8,23 @@ the beacon's own entry (coding, led_keys), with the timing of
 
 Safety rule (the whole point of this module): per beacon, **nothing is saved until every write was
 verified by read-back and the staged configuration was applied without complaint**. So an
-interruption at any moment (port closed, beacon or simulator killed, a refused value) leaves that
-beacon's EEPROM config as it was, and the beacon keeps transmitting (either its old live config or
-the applied new one). After an interruption before ``apply`` the staged registers are put back to
-their old values (best effort), so a later ``save`` by someone else cannot persist a half-written
-config.
+interruption at any moment (port closed, beacon or simulator killed, a refused value, Ctrl-C,
+SIGTERM, SIGKILL) leaves that beacon's EEPROM config as it was or as the target, never a mix. The
+beacon itself makes this hold without the host's help: staged values belong to the unlock session
+that wrote them and are dropped when it ends (lapse, lock, a new unlock), so a later ``save`` by
+anyone cannot persist a dead run's half-written values. The host also undoes what it can on an
+interruption (lock, or ``revert`` after apply), and a later run resumes or rolls back a beacon left
+applied-but-unsaved, from the beacon's ``unsaved`` status bit (SPEC §8.5).
 """
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import os
-from collections.abc import Callable
+import signal
+import threading
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -27,6 +32,7 @@ from ringdot import registers as regmap
 from ringdot.device.modbus_client import BeaconClient
 from ringdot.device.register_values import format_value, register
 from ringdot.errors import DeviceError, FormatError, RingdotError
+from ringdot.formats._text import iter_lines
 from ringdot.protocol.program import default_timing, encode
 from ringdot.protocol.registry import get_coding
 from ringdot.protocol.timing import Timing
@@ -65,6 +71,8 @@ class BeaconReport:
     changed: dict[str, list[Any]] = field(default_factory=dict)
     error: str | None = None
     saved: bool = False
+    key_set: bool = False  # this run gave the beacon its key (from the site key)
+    resumed: str | None = None  # what was done about an interrupted earlier run
 
     def as_dict(self) -> dict[str, Any]:
         return {
@@ -75,6 +83,8 @@ class BeaconReport:
             "saved": self.saved,
             "changed": self.changed,
             "error": self.error,
+            "key_set": self.key_set,
+            "resumed": self.resumed,
         }
 
 
@@ -84,12 +94,9 @@ def load_address_map(path: str) -> list[MapEntry]:
     entries: list[MapEntry] = []
     seen_addr: dict[int, int] = {}
     seen_id: dict[int, int] = {}
-    try:
-        with open(path, encoding="utf-8", newline="") as fh:
-            rows = list(csv.reader(fh))
-    except UnicodeDecodeError:
-        raise FormatError(path, None, "a UTF-8 CSV file with address,id[,coding]") from None
-    for lineno, row in enumerate(rows, start=1):
+    # bounded, strict UTF-8 lines (a NUL byte, /dev/zero or a binary file fails at its line)
+    lines = [text for _, text in iter_lines(path, max_line=4096)]
+    for lineno, row in enumerate(csv.reader(lines), start=1):
         cells = [c.strip() for c in row]
         if not cells or not any(cells) or cells[0].startswith("#"):
             continue
@@ -191,13 +198,23 @@ def _check_program(
 
 
 def commission_one(
-    client: BeaconClient, target: Target, on_stage: Callable[[BeaconReport], None] | None = None
+    client: BeaconClient,
+    target: Target,
+    on_stage: Callable[[BeaconReport], None] | None = None,
+    site_key: bytes | None = None,
 ) -> BeaconReport:
-    """Write, verify, apply, verify, save one beacon; beacon problems go into the report."""
+    """Write, verify, apply, verify, save one beacon; beacon problems go into the report.
+
+    Starts from the beacon's own state: a beacon whose live config differs from its saved one (an
+    earlier run was cut between apply and save) is resumed when live is the target (just saved),
+    else rolled back to its saved config first. An interruption (a beacon error, Ctrl-C, SIGTERM)
+    after apply reverts the beacon to its saved config, before apply it locks (the beacon drops the
+    staged values); a SIGKILL leaves that to the beacon, whose session lapses."""
     report = BeaconReport(address=target.address, beacon_id=target.beacon_id)
     client.address = target.address
     before: dict[str, int] = {}
-    written: list[str] = []
+    names = list(target.values)
+    applied = False
 
     def stage(name: str) -> None:
         report.stage = name
@@ -206,23 +223,39 @@ def commission_one(
 
     try:
         stage("read")
-        before = client.read_many_raw(list(target.values))
+        status = client.read_raw("status")
+        before = client.read_many_raw(names)  # out of a session, staged reads live
+        if status & regmap.ENUMS["status"]["unsaved"]:
+            client.unlock()
+            if all(before[n] == v for n, v in target.values.items()):
+                report.resumed = "saved the applied config of an interrupted run"
+                stage("save")
+                client.save()
+                report.saved = True
+                _finish(client, target, report, site_key, stage)
+                return report
+            report.resumed = "rolled back the applied config of an interrupted run"
+            client.revert()
+            before = client.read_many_raw(names)
         stage("write")
+        client.unlock()  # a fresh session: nothing staged but what this run writes
+        if client.read_raw("status") & regmap.ENUMS["status"]["staged_dirty"]:
+            raise DeviceError(f"beacon {target.address}: staged values differ right after unlock")
         for name, raw in target.values.items():
             if before.get(name) != raw:
                 client.write_raw(name, raw, verify=True)  # verified by read-back
-                written.append(name)
                 report.changed[name] = [
                     format_value(register(name), before.get(name, -1)),
                     format_value(register(name), raw),
                 ]
         stage("verify")
-        staged = client.read_many_raw(list(target.values))
+        staged = client.read_many_raw(names)
         bad = {n: (staged[n], v) for n, v in target.values.items() if staged.get(n) != v}
         if bad:
             raise DeviceError(f"beacon {target.address}: staged values differ after writing: {bad}")
         stage("apply")
         client.apply()
+        applied = True
         status = client.read_raw("status")
         if status & regmap.ENUMS["status"]["staged_dirty"]:
             raise DeviceError(
@@ -231,51 +264,90 @@ def commission_one(
         stage("save")
         client.save()
         report.saved = True
-        stage("check")
-        after = client.read_many_raw(list(target.values))
-        if any(after.get(n) != v for n, v in target.values.items()):
-            raise DeviceError(
-                f"beacon {target.address}: read-back after save differs from the target"
-            )
-        report.ok = True
-        stage("done")
+        _finish(client, target, report, site_key, stage)
     except RingdotError as exc:
         report.error = str(exc)
-        if not report.saved and written and report.stage in ("write", "verify", "apply"):
-            _restore_staged(client, before, written)
+        if not report.saved:
+            _undo(client, applied)
+    except BaseException:  # Ctrl-C, SIGTERM (see commission): undo, then let it end the run
+        if not report.saved:
+            _undo(client, applied)
+        raise
     return report
 
 
-def _restore_staged(client: BeaconClient, before: dict[str, int], written: list[str]) -> None:
-    """Put staged registers back to what they were (best effort; the port may be gone)."""
-    for name in written:
-        try:
-            client.write_raw(name, before[name], verify=False)
-        except RingdotError:
-            return
+def _finish(
+    client: BeaconClient,
+    target: Target,
+    report: BeaconReport,
+    site_key: bytes | None,
+    stage: Callable[[str], None],
+) -> None:
+    """After the save: give a beacon still on the factory key its key, check the saved config."""
+    if site_key is not None and not client.read_raw("status") & regmap.ENUMS["status"]["key_set"]:
+        stage("key")
+        client.set_beacon_key(site_key)
+        report.key_set = True
+    stage("check")
+    after = client.read_many_raw(list(target.values))
+    if any(after.get(n) != v for n, v in target.values.items()):
+        raise DeviceError(f"beacon {target.address}: read-back after save differs from the target")
+    report.ok = True
+    stage("done")
+
+
+def _undo(client: BeaconClient, applied: bool) -> None:
+    """Best effort (the port may be gone): back to the saved config, or just end the session."""
+    try:
+        if applied:
+            client.revert()
+        client.lock()
+    except RingdotError:
+        pass
 
 
 def commission(
     client: BeaconClient,
     targets: list[Target],
     on_stage: Callable[[BeaconReport], None] | None = None,
+    site_key: bytes | None = None,
 ) -> list[BeaconReport]:
-    """Commission every target in order; a lost port stops the run (later ones untouched)."""
+    """Commission every target in order; a lost port stops the run (later ones untouched).
+
+    SIGTERM is turned into KeyboardInterrupt for the run, so it is undone like Ctrl-C."""
     reports: list[BeaconReport] = []
-    for t in targets:
-        r = commission_one(client, t, on_stage)
-        reports.append(r)
-        if r.error and _port_gone(client):
-            for rest in targets[len(reports) :]:
-                reports.append(
-                    BeaconReport(
-                        address=rest.address,
-                        beacon_id=rest.beacon_id,
-                        error="not attempted: port lost",
+    with _sigterm_interrupts():
+        for t in targets:
+            r = commission_one(client, t, on_stage, site_key)
+            reports.append(r)
+            if r.error and _port_gone(client):
+                for rest in targets[len(reports) :]:
+                    reports.append(
+                        BeaconReport(
+                            address=rest.address,
+                            beacon_id=rest.beacon_id,
+                            error="not attempted: port lost",
+                        )
                     )
-                )
-            break
+                break
     return reports
+
+
+@contextlib.contextmanager
+def _sigterm_interrupts() -> Iterator[None]:
+    """SIGTERM raises KeyboardInterrupt inside the block (main thread only)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def interrupt(signum: int, frame: object) -> None:
+        raise KeyboardInterrupt(f"signal {signum}")
+
+    old = signal.signal(signal.SIGTERM, interrupt)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, old)
 
 
 def _port_gone(client: BeaconClient) -> bool:

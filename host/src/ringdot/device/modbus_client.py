@@ -4,9 +4,10 @@ Every register access goes by name through the generated map :mod:`ringdot.regis
 
 * fails fast: a short timeout and few retries, so an address without a beacon costs under
   0.5 s;
-* unlocks by itself: before a write to a commissioning register it writes the unlock key, and when a
-  write is refused because the unlock lapsed (the beacon reports ``last_error = locked``) it unlocks
-  and retries once;
+* unlocks by itself: before a write to a commissioning register it starts an unlock session (the
+  factory unlock value, or a challenge-response under the beacon's key from the site key, SPEC §8.7)
+  and tracks what it staged in it; the beacon drops staged values when a session ends, so a lapsed
+  session is an error when it had staged values, and else it unlocks again and retries once;
 * verifies every write by reading the register back;
 * turns every failure into a one-line :class:`~ringdot.errors.DeviceError`: port missing/busy, no
   answer, and Modbus exceptions 01–04 with the register name and, where the beacon says more, its
@@ -17,10 +18,11 @@ from __future__ import annotations
 
 import logging
 import os
+import struct
 import termios
 import time
 from collections.abc import Iterable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import serial
@@ -33,6 +35,7 @@ from ringdot.device.register_values import (
     parse_value,
     register,
 )
+from ringdot.device.transport import BeaconTransport
 from ringdot.errors import DeviceError, DeviceTimeout, RingdotError
 
 #: Modbus exception codes (Modbus application protocol v1.1b3 §7)
@@ -50,10 +53,19 @@ EXCEPTION_HINTS = {
     2: "the register does not exist on this firmware (version mismatch?)",
     3: "value out of range or wrong register count",
     4: "the beacon refused the request",
+    6: "the beacon is busy: locked out or rate-limited",
 }
 PARITY = {"N": "N", "E": "E", "O": "O", "none": "N", "even": "E", "odd": "O"}
 DEFAULT_TIMEOUT_S = 0.2  # x (retries + 1) = 0.4 s for an address without a beacon
 DEFAULT_RETRIES = 1
+
+
+@dataclass
+class _Session:
+    """This client's unlock session at one address: when it last wrote, what it staged."""
+
+    last_write: float
+    staged: set[str] = field(default_factory=set)
 
 
 @dataclass(frozen=True)
@@ -88,7 +100,7 @@ class DeviceInfo:
         }
 
 
-class BeaconClient:
+class BeaconClient(BeaconTransport):
     """A connection to the beacon(s) on one serial port; ``address`` selects the beacon."""
 
     def __init__(
@@ -99,7 +111,7 @@ class BeaconClient:
         address: int = 1,
         timeout: float = DEFAULT_TIMEOUT_S,
         retries: int = DEFAULT_RETRIES,
-        unlock_key: int = regmap.UNLOCK_KEY,
+        site_key: bytes | None = None,
     ) -> None:
         if parity not in PARITY:
             raise RingdotError(f"parity: expected N, E or O, got {parity!r}")
@@ -111,9 +123,9 @@ class BeaconClient:
         self.address = address
         self.timeout = float(timeout)
         self.retries = int(retries)
-        self.unlock_key = unlock_key
+        self.site_key = site_key
         self._client: Any = None
-        self._unlocked_at: dict[int, float] = {}
+        self._session: dict[int, _Session] = {}
         self._compatible: set[int] = set()
 
     # ------------------------------------------------------------------------------------------
@@ -261,18 +273,49 @@ class BeaconClient:
         return True
 
     # ------------------------------------------------------------------------------------------
-    # writes
+    # unlock sessions and writes
 
     def unlock(self) -> None:
-        """Write the unlock key: commissioning writes are accepted until the unlock lapses."""
-        reg = register("unlock")
-        self._write_words(reg, [self.unlock_key], f"writing the unlock key to {reg.name}")
-        self._unlocked_at[self.address] = time.monotonic()
+        """Start an unlock session: the factory unlock value while the beacon has no key, else a
+        challenge-response under its key (FC 65, from the site key). The beacon drops whatever was
+        staged before, so every write after this belongs to this session."""
+        status = self.read_raw("status")
+        bits = regmap.ENUMS["status"]
+        if status & bits["locked_out"]:
+            raise DeviceError(
+                f"beacon {self.address}: unlocking is locked out for "
+                f"{self.read_raw('lockout_remaining')} s more after wrong answers (auth_failures "
+                f"{self.read_raw('auth_failures')})"
+            )
+        if status & bits["key_set"]:
+            from ringdot.device import serial_ops
+
+            serial_ops.unlock(self, self.address, self.serial(), self.site_key)
+        else:
+            reg = register("unlock")
+            self._write_words(reg, [regmap.UNLOCK_KEY], "unlocking with the factory unlock value")
+        self._session[self.address] = _Session(time.monotonic())
 
     def lock(self) -> None:
+        """End the session; the beacon drops staged values not applied."""
         reg = register("unlock")
         self._write_words(reg, [0], "locking")
-        self._unlocked_at.pop(self.address, None)
+        self._session.pop(self.address, None)
+
+    def serial(self) -> bytes:
+        """The beacon's unique serial number (8 bytes)."""
+        return self.read_raw("serial").to_bytes(8, "big")
+
+    def set_beacon_key(self, site_key: bytes) -> None:
+        """Give the beacon its key derived from ``site_key`` (FC 65 SET_KEY, SPEC §8.9)."""
+        from ringdot.device import serial_ops
+
+        serial_ops.set_key(self, self.address, self.serial(), site_key)
+
+    def staged_names(self) -> list[str]:
+        """Registers this client staged in the current session at this address."""
+        s = self._session.get(self.address)
+        return sorted(s.staged) if s else []
 
     def check_compatible(self) -> None:
         """Refuse to write to a beacon whose persisted-config layout differs from the host's map.
@@ -288,16 +331,46 @@ class BeaconClient:
             )
         self._compatible.add(self.address)
 
+    def _session_alive(self) -> bool:
+        s = self._session.get(self.address)
+        # the beacon ends the session UNLOCK_TIMEOUT_S after the last accepted write; keep a margin
+        return s is not None and time.monotonic() - s.last_write < 0.8 * regmap.UNLOCK_TIMEOUT_S
+
     def _ensure_unlocked(self) -> None:
-        t = self._unlocked_at.get(self.address)
-        if t is None or time.monotonic() - t > 0.5 * regmap.UNLOCK_TIMEOUT_S:
-            self.unlock()
+        if self._session_alive():
+            return
+        self._session_lost()
+        self.unlock()
+
+    def _session_lost(self) -> None:
+        """The session ended (lapsed, or ended by someone else): values staged in it are gone."""
+        s = self._session.pop(self.address, None)
+        if s is not None and s.staged:
+            raise DeviceError(
+                f"beacon {self.address}: the unlock session ended, so the beacon discarded the "
+                f"values staged in it ({', '.join(sorted(s.staged))}); nothing was saved, start "
+                "again"
+            )
 
     def _write_words(self, reg: Register, words: list[int], what: str) -> None:
         if reg.count == 1:
             self._call(what, "write_register", reg.address, words[0], reg=reg)
         else:
             self._call(what, "write_registers", reg.address, words, reg=reg)
+
+    def _write_unlocked(self, reg: Register, words: list[int], what: str) -> None:
+        """A write that needs the unlock: unlock first if needed; if the beacon says it is locked
+        (its session lapsed behind our back) unlock and retry once, unless that lost values."""
+        self._ensure_unlocked()
+        try:
+            self._write_words(reg, words, what)
+        except ModbusExceptionError as exc:
+            if exc.last_error != regmap.ENUMS["error"]["locked"]:
+                raise
+            self._session_lost()
+            self.unlock()
+            self._write_words(reg, words, what)
+        self._session[self.address].last_write = time.monotonic()
 
     def write_raw(self, name: str, raw: int, verify: bool = True) -> None:
         """Write a raw count (range-checked first), unlocking as needed; verify by read-back."""
@@ -306,14 +379,9 @@ class BeaconClient:
         what = f"writing {name}={format_value(reg, raw)}"
         self.check_compatible()
         if reg.unlock:
-            self._ensure_unlocked()
-            self._unlocked_at[self.address] = time.monotonic()
-        try:
-            self._write_words(reg, reg.to_words(raw), what)
-        except ModbusExceptionError as exc:
-            if not (reg.unlock and exc.last_error == regmap.ENUMS["error"]["locked"]):
-                raise
-            self.unlock()  # the unlock lapsed (timeout, save, reboot): unlock again and retry once
+            self._write_unlocked(reg, reg.to_words(raw), what)
+            self._session[self.address].staged.add(name)
+        else:
             self._write_words(reg, reg.to_words(raw), what)
         if verify and reg.access == "rw":
             back = self.read_raw(name)
@@ -332,25 +400,34 @@ class BeaconClient:
         return raw
 
     def command(self, name: str) -> None:
-        """Write ``command`` = apply | save | reboot | factory_reset | identify."""
+        """Write ``command`` = apply | save | reboot | factory_reset | factory_reset_all | revert |
+        identify (identify needs no unlock: unlocked, it is not rate-limited)."""
         reg = register("command")
         assert reg.enum is not None
         if name not in reg.enum:
             raise RingdotError(f"command: expected one of {', '.join(reg.enum)}, got {name!r}")
-        needs_unlock = name != "identify"
         self.check_compatible()
-        if needs_unlock:
-            self._ensure_unlocked()
         what = f"command {name}"
-        try:
+        if name == "identify":
             self._write_words(reg, [reg.enum[name]], what)
-        except ModbusExceptionError as exc:
-            if not (needs_unlock and exc.last_error == regmap.ENUMS["error"]["locked"]):
-                raise
-            self.unlock()
-            self._write_words(reg, [reg.enum[name]], what)
-        if name in ("save", "reboot", "factory_reset"):
-            self._unlocked_at.pop(self.address, None)  # the beacon re-locks after these
+            return
+        if name == "save":
+            self._check_nothing_foreign_staged()
+        self._write_unlocked(reg, [reg.enum[name]], what)
+        if name in ("apply", "revert"):
+            self._session[self.address].staged.clear()  # applied or dropped: nothing staged now
+        if name in ("save", "reboot", "factory_reset", "factory_reset_all"):
+            self._session.pop(self.address, None)  # the beacon ends the session after these
+
+    def _check_nothing_foreign_staged(self) -> None:
+        """Before a save: if the beacon has staged values that differ from live, they must be ours
+        (the beacon drops other sessions' values, this guards older firmware too)."""
+        status = self.read_raw("status")
+        if status & regmap.ENUMS["status"]["staged_dirty"] and not self.staged_names():
+            raise DeviceError(
+                f"beacon {self.address}: staged values differ from live but this client staged "
+                "none; refusing to save someone else's values (run `revert` or reboot)"
+            )
 
     def apply(self) -> None:
         """Make the staged configuration live (takes effect at the next packet boundary)."""
@@ -360,6 +437,10 @@ class BeaconClient:
         """Persist the staged configuration to EEPROM (the beacon re-locks)."""
         self.command("save")
 
+    def revert(self) -> None:
+        """Live and staged configuration back to the saved one."""
+        self.command("revert")
+
     def reboot(self) -> None:
         """Restart the beacon; it boots into its saved configuration."""
         try:
@@ -368,9 +449,33 @@ class BeaconClient:
             pass  # a beacon may restart before its answer is out
 
     def identify(self, seconds: int = 10) -> None:
-        """Blink the identify pattern for ``seconds`` (no unlock needed)."""
+        """Blink the identify pattern for ``seconds`` (≤ 60). A locked beacon starts one identify
+        per 10 minutes; when that refuses, unlock (factory state or with the site key) and retry."""
         self.write("identify_seconds", int(seconds))
-        self.command("identify")
+        try:
+            self.command("identify")
+        except ModbusExceptionError as exc:
+            if exc.last_error != regmap.ENUMS["error"]["rate_limited"]:
+                raise
+            self._ensure_unlocked()
+            self.command("identify")
+
+    def restart_communications(self) -> None:
+        """FC 08 / 0x01: leave listen-only mode (a beacon there answers nothing, so no answer is
+        expected), then check that it answers again."""
+        from ringdot.device import serial_ops
+
+        if self._client is None:
+            self.open()
+        body = bytes([self.address, 0x08, 0x00, 0x01, 0x00, 0x00])
+        port = self._client.socket
+        port.reset_input_buffer()
+        port.write(body + struct.pack("<H", serial_ops.crc16(body)))
+        port.flush()
+        time.sleep(max(0.05, self.timeout / 2))
+        port.reset_input_buffer()  # the echo of a beacon that was not listen-only
+        if not self.probe():
+            raise BeaconTimeout(f"{self.port}: beacon {self.address} still does not answer")
 
     # ------------------------------------------------------------------------------------------
     # info
@@ -475,10 +580,13 @@ def _last_error_text(value: int | None) -> str:
     text = {
         "range": "value out of range",
         "locked": "commissioning registers are locked; unlock first",
-        "bad_key": "wrong unlock key",
+        "bad_key": "wrong unlock key or challenge response",
         "partial_write": "a multi-register value must be written whole",
         "bad_command": "unknown command",
         "eeprom": "EEPROM verify failed",
+        "locked_out": "unlocking is locked out after wrong answers; wait (lockout_remaining)",
+        "rate_limited": "rate limited (saves: one per 30 s after a burst of 8; identify: one per "
+        "10 min while locked)",
     }.get(names.get(value, ""), "")
     return f"last_error {value} {names.get(value, '?')}" + (f": {text}" if text else "")
 
@@ -516,20 +624,3 @@ def _quiet_pymodbus() -> None:
     logging.getLogger("pymodbus").setLevel(logging.CRITICAL + 1)
     for name in ("pymodbus.logging", "pymodbus.client", "pymodbus.transaction"):
         logging.getLogger(name).setLevel(logging.CRITICAL + 1)
-
-
-def scan(client: BeaconClient, addresses: Iterable[int], desc: str = "scan") -> list[int]:
-    """Addresses that answer, probing each once with the client's timeout."""
-    from ringdot.progress import progress
-
-    addrs = list(addresses)
-    found: list[int] = []
-    saved = client.address
-    try:
-        for a in progress(addrs, total=len(addrs), desc=desc):
-            client.address = a
-            if client.probe():
-                found.append(a)
-    finally:
-        client.address = saved
-    return found
