@@ -3,6 +3,7 @@
 #   harness/harness.mk  what both simulators share (trace writer, pty, EEPROM file, options)
 #   port/host/host.mk   native build -> build/host/beacon-sim
 #   port/avr/avr.mk     ATmega328P build -> build/avr/beacon.elf, beacon.hex (size + stack report)
+#   boot/boot.mk        boot-section bootloader -> build/boot/bootloader.hex (size report)
 #   sim/sim.mk          simavr harness -> build/sim/beacon-avrsim
 #   tests/tests.mk      C unit tests (host build), fuzz targets
 # Targets: all (everything buildable), test (C unit tests), fuzz (long fuzz runs), fuzz-smoke, clean.
@@ -18,7 +19,7 @@ test:
 fuzz:
 fuzz-smoke:
 
--include $(wildcard $(FW)/core/*.mk $(FW)/harness/*.mk $(FW)/port/host/*.mk $(FW)/port/avr/*.mk $(FW)/sim/*.mk $(FW)/tests/*.mk)
+-include $(wildcard $(FW)/core/*.mk $(FW)/harness/*.mk $(FW)/port/host/*.mk $(FW)/port/avr/*.mk $(FW)/boot/*.mk $(FW)/sim/*.mk $(FW)/tests/*.mk)
 
 clean:
 	rm -rf $(BUILD)

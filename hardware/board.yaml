@@ -9,7 +9,7 @@ mcu:
   clock_hz: 16000000          # external crystal, low-power crystal oscillator fuses
   clock_source: crystal
   flash_bytes: 32768
-  bootloader_bytes: 512       # optiboot in the boot section at 0x7E00
+  bootloader_bytes: 2048      # the boot section: our RS-485 bootloader (firmware/boot) at 0x7800
   ram_bytes: 2048
   eeprom_bytes: 1024
 pins:
@@ -45,3 +45,15 @@ port_limits:
 uart:
   default_baud: 19200
   bauds: [9600, 19200, 38400, 57600, 115200]
+boot:
+  # firmware/boot: the boot-section bootloader (STK500v1 as avrdude's `arduino` programmer speaks it, RS-485 DE
+  # driven around its replies). The application image ends in a 16-byte trailer (CRC, version, variant_id) just
+  # below the boot section; the bootloader starts only an image whose trailer checks (firmware/boot/README.md).
+  baud: 115200
+  variant_id: 1               # board + bus variant: the bootloader refuses images stamped for another one
+  trailer_bytes: 16
+  fuses:                      # avrdude -U lfuse:w:0xFF:m -U hfuse:w:0xD2:m -U efuse:w:0xFD:m -U lock:w:0xEF:m
+    low: 0xFF                 # 16 MHz low-power crystal, slowest start-up, no CKDIV8, no CKOUT
+    high: 0xD2                # SPIEN, EESAVE (a chip erase keeps the EEPROM config), BOOTSZ=01 (2 KB), BOOTRST
+    extended: 0xFD            # brown-out reset at 2.7 V (flash writes never run at a sagging supply)
+    lock: 0xEF                # BLB1 mode 2: SPM cannot overwrite the boot section; application freely writable

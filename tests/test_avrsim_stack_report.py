@@ -12,6 +12,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+from ringdot import board
 from support.builds import ELF, ROOT, require_build
 
 TOOL = ROOT / "firmware" / "tools" / "stack_depth.py"
@@ -61,7 +62,9 @@ def _build(tmp: Path, source: str) -> Path:
     return elf
 
 
-def _report(elf: Path, su_dir: Path, limit: int = 32256) -> subprocess.CompletedProcess[str]:
+def _report(
+    elf: Path, su_dir: Path, limit: int = board.APP_FLASH_LIMIT
+) -> subprocess.CompletedProcess[str]:
     return subprocess.run(
         [
             sys.executable,
@@ -135,14 +138,14 @@ def test_the_beacon_fits_and_reports(tmp_path):
     require_build(ELF)
     r = _report(ELF, ELF.parent / "app")
     assert r.returncode == 0, r.stderr
-    flash = int(re.search(r"flash (\d+) / 32256", r.stdout).group(1))
+    flash = int(re.search(rf"flash (\d+) / {board.APP_FLASH_LIMIT}", r.stdout).group(1))
     size = subprocess.run(["avr-size", "-A", str(ELF)], capture_output=True, text=True, check=True)
     sec = {
         p[0]: int(p[1])
         for p in (ln.split() for ln in size.stdout.splitlines())
         if len(p) >= 2 and p[1].isdigit()
     }
-    assert flash == sec[".text"] + sec[".data"] <= 32256
+    assert flash == sec[".text"] + sec[".data"] <= board.APP_FLASH_LIMIT
     # the edge worker (TIMER0_COMPA) and the UART receive handler enable interrupts, so an LED
     # compare interrupt may nest in both: all three are counted
     m = re.search(r"ISR (\S+) \d+", r.stdout)

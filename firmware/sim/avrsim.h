@@ -6,7 +6,9 @@
  *   avrsim_hooks.c   register write hooks (Timer1 control, FOC, EEPROM, configuration notes), reset
  *   avrsim_uart.c    USART0 <-> pty wire model, DTR auto-reset emulation, RS-485 DE
  *   avrsim_eeprom.c  the EEPROM file
- *   avrsim_hex.c     Intel HEX loader (bootloader)
+ *   avrsim_hex.c     Intel HEX loader (bootloader, or an application .hex)
+ *   avrsim_flash.c   the flash in a file (--flash): what SPM wrote survives a power cut
+ *   avrsim_bus.c     --count N: N beacons (child processes) on one simulated RS-485 bus
  * Shared with beacon-sim: firmware/harness (trace writer, pty, EEPROM file, common options).
  */
 #ifndef RD_AVRSIM_H
@@ -47,7 +49,9 @@ enum {
 
 typedef struct avrsim_options {
     rh_options common; /* --trace --eeprom --duration --realtime --uart-pty */
-    const char *elf, *bootloader, *flash_dump, *bus_log;
+    const char *elf, *bootloader, *flash_dump, *bus_log, *flash_file;
+    int count; /* --count: beacons on the bus (avrsim_bus.c) */
+    int rs485; /* --rs485: a byte reaches the bus only while DE is driven */
     double hang_at;
     int reset_on_open, quiet;
     int have_serial; /* --serial given */
@@ -96,5 +100,12 @@ void eeprom_store(void);
 
 /* --- avrsim_hex.c: loads an Intel HEX file into flash, returns the lowest address written. */
 uint32_t hex_load_into_flash(const char *path);
+
+/* --- avrsim_flash.c */
+void flash_file_load(void);  /* after the images are loaded: --flash FILE replaces or stores them */
+void flash_file_store(void); /* changed flash bytes to the file */
+
+/* --- avrsim_bus.c: runs `count` beacons (this program with argv per beacon) on one bus. */
+int bus_run(int argc, char **argv, int count);
 
 #endif

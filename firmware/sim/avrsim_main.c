@@ -61,9 +61,18 @@ static const char USAGE[] = /* printf format: %s is RH_OPTIONS_HELP */
     "pseudo-terminal, EEPROM in a file. Without --duration it runs until SIGINT/SIGTERM.\n"
     "\n"
     "%s"
-    "  --elf FILE             application ELF (default firmware/build/avr/beacon.elf); none:\n"
-    "                         erased application flash\n"
-    "  --bootloader HEX       load a bootloader (optiboot) at its address; reset vectors to it\n"
+    "  --elf FILE             application ELF (default firmware/build/avr/beacon.elf), or an\n"
+    "                         Intel HEX file (*.hex, e.g. the stamped beacon.hex); none: erased\n"
+    "                         application flash\n"
+    "  --bootloader HEX       load a bootloader (firmware/boot, optiboot) at its address; reset\n"
+    "                         vectors to it (BOOTRST)\n"
+    "  --flash FILE           the flash in a file: created from --elf/--bootloader when missing or\n"
+    "                         empty, else loaded as the last run left it; self-programmed pages\n"
+    "                         are written to it as they change (they survive a kill)\n"
+    "  --count N              N beacons on one simulated RS-485 bus behind the one pty (each its\n"
+    "                         own process with --rs485; FILE options per beacon: {n} or FILE.k;\n"
+    "                         --serial counts up); collisions are reported on stderr\n"
+    "  --rs485                model the transceiver: a byte reaches the bus only while DE is on\n"
     "  --reset-on-open        emulate the DTR auto-reset of an Arduino-style board: after the\n"
     "                         host opens the pty, an external reset precedes its first byte\n"
     "  --bus-log FILE         RS-485 log: 't_ns de L', 't_ns tx 0xBB start_ns end_ns',\n"
@@ -95,6 +104,15 @@ static void parse_options(int argc, char **argv) {
             opt.bootloader = v;
         else if (rh_option_value(PROG, "flash-dump", argc, argv, &i, &v))
             opt.flash_dump = v;
+        else if (rh_option_value(PROG, "flash", argc, argv, &i, &v))
+            opt.flash_file = v;
+        else if (rh_option_value(PROG, "count", argc, argv, &i, &v)) {
+            uint64_t n;
+            if (!rh_parse_u64(v, &n) || n < 1 || n > 32)
+                rh_usage_error(PROG, "--count expects 1..32 beacons", v);
+            opt.count = (int)n;
+        } else if (!strcmp(a, "--rs485"))
+            opt.rs485 = 1;
         else if (rh_option_value(PROG, "bus-log", argc, argv, &i, &v))
             opt.bus_log = v;
         else if (rh_option_value(PROG, "hang-at", argc, argv, &i, &v)) {
@@ -128,8 +146,16 @@ static void write_atomic(const char *path, const void *data, size_t len) {
         fprintf(stderr, "%s: cannot rename %s to %s\n", PROG, tmp, path);
 }
 
+static int is_hex(const char *path) {
+    size_t n = strlen(path);
+    return n > 4 && !strcmp(path + n - 4, ".hex");
+}
+
 static void load_program(void) {
-    if (strcmp(opt.elf, "none") != 0) {
+    if (is_hex(opt.elf)) {
+        if (hex_load_into_flash(opt.elf) != 0)
+            avrsim_die("an application hex must start at address 0", opt.elf);
+    } else if (strcmp(opt.elf, "none") != 0) {
         if (access(opt.elf, R_OK) != 0)
             avrsim_die("cannot read the ELF file", opt.elf);
         static elf_firmware_t fw;
@@ -163,6 +189,8 @@ static void pace(const struct timespec *wall0) {
 
 int main(int argc, char **argv) {
     parse_options(argc, argv);
+    if (opt.count > 1)
+        return bus_run(argc, argv, opt.count);
     /* output files first: a bad destination fails before anything runs */
     if (opt.common.trace && rh_trace_open(&trace, PROG, opt.common.trace, CLOCK_HZ) != 0)
         return RH_EXIT_USAGE;
@@ -183,6 +211,7 @@ int main(int argc, char **argv) {
     avr->sleep = no_sleep;
     load_program();
     eeprom_load(); /* also without --eeprom: the serial number lives there */
+    flash_file_load();
 
     debug_ocr = getenv("AVRSIM_DEBUG_OCR") != NULL;
     pins_attach();
@@ -229,11 +258,13 @@ int main(int argc, char **argv) {
         pins_stream(avr->cycle);
         if (eeprom_dirty && opt.common.eeprom)
             eeprom_store();
+        flash_file_store();
         if (opt.common.realtime)
             pace(&wall0);
     }
     if (opt.common.eeprom)
         eeprom_store();
+    flash_file_store();
     pins_finish();
     int rc = rh_trace_close(&trace) == 0 ? 0 : 1;
     if (opt.flash_dump)

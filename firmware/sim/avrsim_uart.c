@@ -4,7 +4,9 @@
  * bit to start bit, from the UBRR0/UCSR0A/UCSR0C the firmware wrote). MCU -> host: a byte reaches
  * the pty when its last stop bit has left (start = max(UDR write, previous end)). --reset-on-open
  * emulates the DTR auto-reset of an Arduino-style board: after the host opens the pty, an external
- * reset precedes its first byte (a pty has no DTR line).
+ * reset precedes its first byte (a pty has no DTR line). With --rs485 the transceiver is modelled:
+ * a byte reaches the bus only when DE is driven from its start bit to its last stop bit (a byte
+ * started without DE is lost; releasing DE early cuts the bytes still on the wire).
  */
 #include <stdlib.h>
 
@@ -31,6 +33,8 @@ typedef struct tx_byte {
 static tx_byte txq[4096];
 static size_t txq_head, txq_tail;
 static uint64_t tx_wire_free;
+static int de_driven; /* DE at its active level */
+static unsigned long tx_lost; /* --rs485: bytes sent without DE */
 
 /* One character on the wire, in CPU cycles, from the USART0 configuration. */
 static uint64_t frame_cycles(void) {
@@ -48,6 +52,13 @@ static void on_uart_out(struct avr_irq_t *irq, uint32_t value, void *param) {
     uint64_t start = avr->cycle > tx_wire_free ? avr->cycle : tx_wire_free;
     uint64_t done = start + frame_cycles();
     tx_wire_free = done;
+    if (opt.rs485 && !de_driven) {
+        tx_lost++;
+        if (bus_log)
+            fprintf(bus_log, "%llu tx-lost 0x%02x\n", (unsigned long long)avrsim_ns(avr->cycle),
+                    value & 0xFFu);
+        return;
+    }
     if (bus_log)
         fprintf(bus_log, "%llu tx 0x%02x %llu %llu\n", (unsigned long long)avrsim_ns(avr->cycle),
                 value & 0xFFu, (unsigned long long)avrsim_ns(start),
@@ -66,6 +77,15 @@ static void on_de(struct avr_irq_t *irq, uint32_t value, void *param) {
     if (bus_log && v != last)
         fprintf(bus_log, "%llu de %d\n", (unsigned long long)avrsim_ns(avr->cycle), v);
     last = v;
+    de_driven = v == (RD_PIN_RS485_DE_ACTIVE_HIGH ? 1 : 0);
+    if (opt.rs485 && !de_driven) /* the driver is off: bytes still on the wire are cut */
+        while (txq_tail != txq_head) {
+            size_t prev = (txq_tail + sizeof txq / sizeof txq[0] - 1) % (sizeof txq / sizeof txq[0]);
+            if (txq[prev].done <= avr->cycle)
+                break;
+            txq_tail = prev;
+            tx_lost++;
+        }
 }
 
 void uart_inject_rx(void) {

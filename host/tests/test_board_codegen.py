@@ -39,7 +39,10 @@ def test_generated_header_and_module_are_up_to_date():
 
 def test_generated_module_holds_the_board_facts():
     b = load_board(ROOT)
-    assert generated.APP_FLASH_LIMIT == b.app_flash_limit == 32768 - 512
+    assert generated.APP_FLASH_LIMIT == b.app_flash_limit == 32768 - 2048 - 16
+    assert generated.BOOT_START == b.boot_start == 0x7800
+    assert generated.TRAILER_ADDR == b.trailer_addr == 0x77F0
+    assert generated.FUSES == b.fuses == DATA["boot"]["fuses"]
     assert generated.AVRDUDE_PART == b.avrdude_part == "m328p"
     assert generated.CLOCK_HZ == b.clock_hz
     assert generated.LED_RING_OUTER_DIAMETER == b.led["ring_outer_diameter"]
@@ -108,10 +111,14 @@ def test_board_facts():
     b = load_board(ROOT)
     assert b.clock_hz == 16_000_000 and b.part == "atmega328p"
     assert (b.pins["ring"].name, b.pins["dot"].name) == ("PB1", "PB2")
-    assert b.app_flash_limit == 32768 - 512
+    assert b.app_flash_limit == 32768 - 2048 - 16
     text = render_header(b)
     assert "#define RD_PIN_RING_PORT PORTB" in text and "#define RD_PIN_RING_BIT 1" in text
-    assert "#define RD_BOARD_APP_FLASH_LIMIT 32256UL" in text
+    assert "#define RD_BOARD_APP_FLASH_LIMIT 30704UL" in text
+    assert (
+        "#define RD_BOARD_BOOT_START 0x7800UL" in text
+        and "#define RD_BOARD_FUSE_HIGH 0xD2U" in text
+    )
     assert (
         f"#define RD_LED_RING_OUTER_DIAMETER_UM {round(b.led['ring_outer_diameter'] * 1e6)}UL"
         in text

@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from ringdot.device.app_image import stamp
 from ringdot.device.flash import flash_firmware, load_firmware
 from ringdot.device.intel_hex import HexImage, check_application, parse_hex
 from ringdot.errors import DeviceError, FormatError
@@ -91,8 +92,9 @@ OK_RUN = (
 
 @pytest.fixture
 def hexfile(tmp_path):
+    """GOOD with its image trailer: an image the bootloader would start."""
     p = tmp_path / "fw.hex"
-    p.write_text(GOOD)
+    p.write_text(stamp(parse_hex(GOOD, str(p)), 0x0001).to_hex_text())
     return p
 
 

@@ -1,6 +1,7 @@
 # ATmega328P build of the beacon -> $(BUILD)/avr/beacon.elf, beacon.hex (+ beacon-faults.elf, the
 # test build whose main loop the simulator can hang). Prints flash/RAM use and the worst-case stack
-# depth; fails when the application does not fit below optiboot (board.yaml: flash - bootloader).
+# depth; fails when the application does not fit below its image trailer and the boot section
+# (board.yaml: flash - bootloader - trailer).
 AVR_DIR    := $(FW)/port/avr
 AVR_OUT    := $(BUILD)/avr
 AVR_CC     := avr-gcc
@@ -59,8 +60,11 @@ $(AVR_OUT)/beacon.elf: $(AVR_OBJS)
 $(AVR_OUT)/beacon-faults.elf: $(AVR_FAULT_OBJS)
 	$(AVR_CC) $(AVR_LDFLAGS) -o $@ $^
 
-$(AVR_OUT)/beacon.hex: $(AVR_OUT)/beacon.elf
-	$(AVR_OBJCOPY) -O ihex -R .eeprom -R .fuse -R .lock -R .signature $< $@.tmp && mv $@.tmp $@
+# beacon.hex carries the image trailer (CRC, version, variant) the bootloader checks before it
+# starts the application (firmware/boot/image_trailer.h).
+$(AVR_OUT)/beacon.hex: $(AVR_OUT)/beacon.elf $(ROOT)/host/src/ringdot/device/app_image.py
+	$(AVR_OBJCOPY) -O ihex -R .eeprom -R .fuse -R .lock -R .signature $< $@.raw
+	cd $(ROOT) && $(AVR_PY) -m ringdot.device.app_image $@.raw $@ && rm -f $@.raw
 
 avr-report: $(AVR_OUT)/beacon.elf
 	@$(AVR_PY) $(FW)/tools/stack_depth.py --elf $< --su-dir $(AVR_OUT)/app \

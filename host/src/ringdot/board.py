@@ -6,9 +6,17 @@ MCU_PART = "atmega328p"
 AVRDUDE_PART = "m328p"
 CLOCK_HZ = 16000000
 FLASH_BYTES = 32768
-BOOTLOADER_BYTES = 512
-#: bytes the application may use below the bootloader
-APP_FLASH_LIMIT = 32256
+BOOTLOADER_BYTES = 2048
+#: bytes the application code may use: below the image trailer
+APP_FLASH_LIMIT = 30704
+#: the boot section (firmware/boot): its start, the bootloader's baud rate
+BOOT_START = 0x7800
+BOOT_BAUD = 115200
+#: image trailer (CRC, version, variant), checked by the bootloader before a start
+TRAILER_ADDR = 0x77F0
+TRAILER_BYTES = 16
+VARIANT_ID = 1
+FUSES = {"low": 0xFF, "high": 0xD2, "extended": 0xFD, "lock": 0xEF}
 RAM_BYTES = 2048
 EEPROM_BYTES = 1024
 

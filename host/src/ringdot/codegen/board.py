@@ -36,6 +36,11 @@ DRIVER_TIMES = (
     "fall_time_s",
     "led_response_s",
 )
+FUSES = ("low", "high", "extended", "lock")
+# ATmega328P boot section size by the high fuse's BOOTSZ1:0 value (datasheet, boot loader table)
+BOOT_SECTION_BYTES = {0: 4096, 1: 2048, 2: 1024, 3: 512}
+# the image trailer layout is fixed (firmware/boot/image_trailer.h, ringdot.device.app_image)
+TRAILER_BYTES = 16
 
 
 @dataclass(frozen=True)
@@ -70,11 +75,25 @@ class Board:
     bauds: tuple[int, ...]
     min_hf_half_period_ticks: int
     min_chip_ticks: int
+    boot_baud: int
+    variant_id: int
+    trailer_bytes: int
+    fuses: dict[str, int]
+
+    @property
+    def boot_start(self) -> int:
+        """Byte address of the boot section (the bootloader's reset vector, BOOTRST)."""
+        return self.flash_bytes - self.bootloader_bytes
+
+    @property
+    def trailer_addr(self) -> int:
+        """Byte address of the application image trailer (CRC, version, variant)."""
+        return self.boot_start - self.trailer_bytes
 
     @property
     def app_flash_limit(self) -> int:
-        """Bytes available to the application below the bootloader."""
-        return self.flash_bytes - self.bootloader_bytes
+        """Bytes available to the application code: below the image trailer."""
+        return self.trailer_addr
 
     def edge_delay_s(self) -> tuple[float, float]:
         """(turn-on, turn-off) delay from a pin edge to the LED's 50 % optical level."""
@@ -166,6 +185,30 @@ def parse_board(data: Any) -> Board:
     boot = _need(mcu, "bootloader_bytes", int, "mcu")
     if not 0 <= boot < flash:
         raise FormatError(SOURCE, "mcu.bootloader_bytes", f"expected 0..{flash - 1}")
+    boot_in = _need(data, "boot", dict, "board")
+    fuses_in = _need(boot_in, "fuses", dict, "boot")
+    fuses = {k: _need(fuses_in, k, int, "boot.fuses") for k in FUSES}
+    for key, value in fuses.items():
+        if not 0 <= value <= 0xFF:
+            raise FormatError(SOURCE, f"boot.fuses.{key}", f"expected a byte, got {value!r}")
+    # ATmega328P high fuse: BOOTSZ1:0 (bits 2:1) select 4096 >> BOOTSZ bytes; BOOTRST (bit 0)
+    # programmed (0) starts at the boot section
+    if BOOT_SECTION_BYTES[(fuses["high"] >> 1) & 3] != boot or fuses["high"] & 1:
+        raise FormatError(
+            SOURCE,
+            "boot.fuses.high",
+            f"expected BOOTSZ for a {boot}-byte boot section and BOOTRST programmed, "
+            f"got 0x{fuses['high']:02X}",
+        )
+    baud = _need(boot_in, "baud", int, "boot")
+    if baud not in bauds:
+        raise FormatError(SOURCE, "boot.baud", f"expected one of uart.bauds, got {baud}")
+    variant = _need(boot_in, "variant_id", int, "boot")
+    if not 1 <= variant <= 0xFFFE:
+        raise FormatError(SOURCE, "boot.variant_id", f"expected 1..65534, got {variant}")
+    trailer = _need(boot_in, "trailer_bytes", int, "boot")
+    if trailer != TRAILER_BYTES:
+        raise FormatError(SOURCE, "boot.trailer_bytes", f"expected {TRAILER_BYTES}")
     return Board(
         name=str(data.get("board", "board")),
         part=_need(mcu, "part", str, "mcu"),
@@ -183,6 +226,10 @@ def parse_board(data: Any) -> Board:
         bauds=tuple(bauds),
         min_hf_half_period_ticks=min_hf,
         min_chip_ticks=min_chip,
+        boot_baud=baud,
+        variant_id=variant,
+        trailer_bytes=trailer,
+        fuses=fuses,
     )
 
 
@@ -239,6 +286,17 @@ def render_header(board: Board) -> str:
         f"#define RD_BOARD_MIN_HF_TICKS {board.min_hf_half_period_ticks}U",
         f"#define RD_BOARD_MIN_CHIP_TICKS {board.min_chip_ticks}U",
     ]
+    lines += [
+        "",
+        "/* Boot section (firmware/boot) and the application image trailer. */",
+        f"#define RD_BOARD_BOOT_START 0x{board.boot_start:04X}UL",
+        f"#define RD_BOARD_BOOT_BAUD {board.boot_baud}UL",
+        f"#define RD_BOARD_VARIANT_ID {board.variant_id}U",
+        f"#define RD_BOARD_TRAILER_ADDR 0x{board.trailer_addr:04X}UL",
+        f"#define RD_BOARD_TRAILER_BYTES {board.trailer_bytes}U",
+    ]
+    for k in FUSES:
+        lines.append(f"#define RD_BOARD_FUSE_{k.upper()} 0x{board.fuses[k]:02X}U")
     lines += ["", f"#define RD_BOARD_DEFAULT_BAUD {board.default_baud}UL"]
     lines.append(f"#define RD_BOARD_BAUD_COUNT {len(board.bauds)}")
     lines.append(f"#define RD_BOARD_BAUDS {{{', '.join(f'{b}UL' for b in board.bauds)}}}")
@@ -264,8 +322,16 @@ def render_python(board: Board) -> str:
         f"CLOCK_HZ = {board.clock_hz}",
         f"FLASH_BYTES = {board.flash_bytes}",
         f"BOOTLOADER_BYTES = {board.bootloader_bytes}",
-        "#: bytes the application may use below the bootloader",
+        "#: bytes the application code may use: below the image trailer",
         f"APP_FLASH_LIMIT = {board.app_flash_limit}",
+        "#: the boot section (firmware/boot): its start, the bootloader's baud rate",
+        f"BOOT_START = 0x{board.boot_start:04X}",
+        f"BOOT_BAUD = {board.boot_baud}",
+        "#: image trailer (CRC, version, variant), checked by the bootloader before a start",
+        f"TRAILER_ADDR = 0x{board.trailer_addr:04X}",
+        f"TRAILER_BYTES = {board.trailer_bytes}",
+        f"VARIANT_ID = {board.variant_id}",
+        f"FUSES = {{{', '.join(f'{_py_str(k)}: 0x{board.fuses[k]:02X}' for k in FUSES)}}}",
         f"RAM_BYTES = {board.ram_bytes}",
         f"EEPROM_BYTES = {board.eeprom_bytes}",
         "",

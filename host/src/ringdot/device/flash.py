@@ -1,7 +1,10 @@
-"""Flashing a beacon through its serial bootloader (optiboot, STK500v1) with avrdude.
+"""Flashing a beacon through its serial bootloader (STK500v1: firmware/boot, or optiboot) with
+avrdude.
 
-The firmware file is parsed and validated first (:mod:`ringdot.device.intel_hex`); avrdude then
-gets a freshly written copy of the validated image, so what was checked is what is written. avrdude
+The firmware file is parsed and validated first (:mod:`ringdot.device.intel_hex`, and its image
+trailer by :mod:`ringdot.device.app_image`: CRC, board variant, fits below the boot section);
+avrdude then gets a freshly written copy of the validated image, so what was checked is what is
+written. avrdude
 writes and verifies (``-c arduino -p m328p``); its progress bars ('#' per 2 %) drive ours, and its
 error messages are turned into one-line :class:`DeviceError` messages that say what to do.
 """
@@ -20,7 +23,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ringdot import board
-from ringdot.device.intel_hex import HexImage, check_application, read_hex
+from ringdot.device.app_image import check_image
+from ringdot.device.intel_hex import HexImage, read_hex
 from ringdot.errors import DeviceError
 
 DEFAULT_PART = board.AVRDUDE_PART
@@ -94,10 +98,11 @@ def find_avrdude(explicit: str | None = None) -> str:
     return exe
 
 
-def load_firmware(path: str | Path, app_limit: int | None = None) -> HexImage:
-    """Parse and validate a firmware hex file (raises FormatError before anything is written)."""
+def load_firmware(path: str | Path) -> HexImage:
+    """Parse and validate a stamped firmware hex file: one the bootloader will start (raises
+    FormatError before anything is written)."""
     image = read_hex(path)
-    check_application(image, board.APP_FLASH_LIMIT if app_limit is None else app_limit)
+    check_image(image)
     return image
 
 
@@ -123,7 +128,6 @@ def flash_firmware(
     *,
     part: str = DEFAULT_PART,
     avrdude: str | None = None,
-    app_limit: int | None = None,
     on_progress: Callable[[str, int], None] | None = None,
     timeout_s: float = 120.0,
     sync_timeout_s: float = SYNC_TIMEOUT_S,
@@ -135,7 +139,7 @@ def flash_firmware(
     alone would retry for a minute). Raises FormatError for a bad file, DeviceError for everything
     avrdude reports.
     """
-    image = load_firmware(firmware, app_limit)
+    image = load_firmware(firmware)
     exe = find_avrdude(avrdude)
     if not port.startswith(("net:", "usb")) and not os.path.exists(port):
         raise DeviceError(f"{port}: no such serial port (is the board plugged in?)")

@@ -1,0 +1,304 @@
+/* avrsim_bus.c - `beacon-avrsim --count N`: N beacons on one simulated RS-485 bus, offered to the
+ * host as one pty.
+ *
+ * Each beacon is a beacon-avrsim of its own (a child process: one simavr core, its own EEPROM,
+ * flash, trace and bus log files, FILE{n} or FILE.k per beacon) started with --rs485, so a byte
+ * reaches the bus only while that MCU drives DE (avrsim_uart.c). This process is the bus: what the
+ * host writes goes to every beacon's receiver, and what a beacon puts on the bus goes to the host
+ * and to every other beacon (their transceivers listen while they do not drive). Two beacons
+ * delivering bytes within COLLISION_WINDOW_NS of each other is a collision: counted, named on
+ * stderr and in the summary. The beacons pace themselves to the wall clock (they run on a pty), so
+ * wall time is their common time base. A killed bus (a power cut) takes every beacon with it
+ * (PR_SET_PDEATHSIG); SIGTERM/SIGINT stop them in order.
+ */
+#define _GNU_SOURCE
+#include <errno.h>
+#include <fcntl.h>
+#include <poll.h>
+#include <signal.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/prctl.h>
+#include <sys/wait.h>
+#include <termios.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "avrsim.h"
+#include "beacon_paths.h"
+#include "pty.h"
+
+#define MAX_BEACONS 32
+#define COLLISION_WINDOW_NS 2000000ULL /* 2 ms: a bus turn-around is never that short */
+#define READY_TIMEOUT_MS 30000
+
+typedef struct beacon_proc {
+    pid_t pid;
+    int fd; /* its pty, opened as its host */
+    uint64_t last_byte_ns;
+    int exited, status;
+} beacon_proc;
+
+static beacon_proc beacons[MAX_BEACONS];
+static int nbeacons;
+static volatile sig_atomic_t stop_requested;
+
+static void on_signal(int sig) {
+    (void)sig;
+    stop_requested = 1;
+}
+
+static uint64_t wall_ns(void) {
+    struct timespec t;
+    clock_gettime(CLOCK_MONOTONIC, &t);
+    return (uint64_t)t.tv_sec * 1000000000ULL + (uint64_t)t.tv_nsec;
+}
+
+/* Options whose value names one beacon's file. */
+static int per_beacon_file(const char *name) {
+    static const char *const names[] = {"trace", "eeprom", "bus-log", "flash", "flash-dump"};
+    for (size_t i = 0; i < sizeof names / sizeof names[0]; i++)
+        if (!strcmp(name, names[i]))
+            return 1;
+    return 0;
+}
+
+/* argv for beacon k: --count dropped, file options expanded, --serial counted up, --rs485 added. */
+static char **beacon_argv(int argc, char **argv, int k, int count) {
+    char **out = calloc((size_t)argc + 2, sizeof *out);
+    if (!out)
+        exit(1);
+    int n = 0;
+    out[n++] = argv[0];
+    for (int i = 1; i < argc; i++) {
+        const char *a = argv[i];
+        if (!strcmp(a, "--count")) {
+            i++;
+            continue;
+        }
+        if (!strncmp(a, "--count=", 8))
+            continue;
+        if (strncmp(a, "--", 2) != 0) {
+            out[n++] = argv[i];
+            continue;
+        }
+        char name[64];
+        const char *eq = strchr(a, '='), *value = NULL;
+        size_t len = eq ? (size_t)(eq - a - 2) : strlen(a + 2);
+        if (len >= sizeof name) {
+            out[n++] = argv[i];
+            continue;
+        }
+        memcpy(name, a + 2, len);
+        name[len] = '\0';
+        int takes = per_beacon_file(name) || !strcmp(name, "serial");
+        if (!takes) {
+            out[n++] = argv[i];
+            continue;
+        }
+        value = eq ? eq + 1 : (i + 1 < argc ? argv[++i] : "");
+        char *v;
+        if (!strcmp(name, "serial")) {
+            unsigned long long s = strtoull(value, NULL, 16) + (unsigned long long)(k - 1);
+            v = malloc(20);
+            if (!v)
+                exit(1);
+            snprintf(v, 20, "%llx", s);
+        } else {
+            v = rh_beacon_path(value, k, count, -1);
+        }
+        size_t sz = strlen(name) + strlen(v) + 4;
+        char *o = malloc(sz);
+        if (!o)
+            exit(1);
+        snprintf(o, sz, "--%s=%s", name, v);
+        out[n++] = o;
+    }
+    out[n++] = "--rs485";
+    out[n] = NULL;
+    return out;
+}
+
+/* Reads the child's 'pty: NAME' line (its first stdout line). */
+static int read_pty_line(int fd, char *name, size_t n) {
+    char line[256];
+    size_t len = 0;
+    uint64_t deadline = wall_ns() + (uint64_t)READY_TIMEOUT_MS * 1000000ULL;
+    while (len + 1 < sizeof line) {
+        struct pollfd p = {.fd = fd, .events = POLLIN};
+        int64_t left = (int64_t)(deadline - wall_ns()) / 1000000;
+        if (left <= 0 || poll(&p, 1, (int)left) <= 0)
+            return -1;
+        ssize_t r = read(fd, line + len, 1);
+        if (r <= 0)
+            return -1;
+        if (line[len] == '\n')
+            break;
+        len++;
+    }
+    line[len] = '\0';
+    if (strncmp(line, "pty: ", 5) != 0)
+        return -1;
+    snprintf(name, n, "%s", line + 5);
+    return 0;
+}
+
+static void start_beacon(int k, int argc, char **argv) {
+    int pipefd[2];
+    if (pipe(pipefd) != 0)
+        avrsim_die("cannot create a pipe", strerror(errno));
+    pid_t parent = getpid();
+    pid_t pid = fork();
+    if (pid < 0)
+        avrsim_die("cannot fork", strerror(errno));
+    if (pid == 0) {
+        prctl(PR_SET_PDEATHSIG, SIGKILL); /* the bus loses power: so does every beacon */
+        if (getppid() != parent)
+            _exit(1);
+        dup2(pipefd[1], STDOUT_FILENO);
+        close(pipefd[0]);
+        close(pipefd[1]);
+        char **cargv = beacon_argv(argc, argv, k, nbeacons);
+        execv("/proc/self/exe", cargv);
+        _exit(127);
+    }
+    close(pipefd[1]);
+    beacon_proc *b = &beacons[k - 1];
+    b->pid = pid;
+    char name[256];
+    if (read_pty_line(pipefd[0], name, sizeof name) != 0) {
+        fprintf(stderr, "%s: bus: beacon %d did not start\n", PROG, k);
+        b->fd = -1;
+        close(pipefd[0]);
+        return;
+    }
+    close(pipefd[0]);
+    b->fd = open(name, O_RDWR | O_NOCTTY | O_NONBLOCK);
+    if (b->fd < 0) {
+        fprintf(stderr, "%s: bus: cannot open beacon %d's pty %s\n", PROG, k, name);
+        return;
+    }
+    struct termios t;
+    if (tcgetattr(b->fd, &t) == 0) {
+        cfmakeraw(&t);
+        tcsetattr(b->fd, TCSANOW, &t);
+    }
+}
+
+static void stop_beacons(int sig) {
+    for (int i = 0; i < nbeacons; i++)
+        if (!beacons[i].exited && beacons[i].pid > 0)
+            kill(beacons[i].pid, sig);
+}
+
+/* Writes all of buf to fd (a pty; short waits when it is full). */
+static void put(int fd, const uint8_t *buf, size_t n) {
+    while (n > 0 && fd >= 0) {
+        ssize_t w = write(fd, buf, n);
+        if (w > 0) {
+            buf += w;
+            n -= (size_t)w;
+        } else if (w < 0 && errno != EAGAIN && errno != EINTR)
+            return;
+        else {
+            struct pollfd p = {.fd = fd, .events = POLLOUT};
+            poll(&p, 1, 5);
+        }
+    }
+}
+
+int bus_run(int argc, char **argv, int count) {
+    if (count > MAX_BEACONS)
+        rh_usage_error(PROG, "--count: at most 32 beacons on one simulated bus", NULL);
+    if (!opt.common.uart_pty)
+        rh_usage_error(PROG, "--count needs --uart-pty (the bus is offered as a pty)", NULL);
+    nbeacons = count;
+    signal(SIGINT, on_signal);
+    signal(SIGTERM, on_signal);
+    signal(SIGPIPE, SIG_IGN);
+    for (int k = 1; k <= count; k++) {
+        start_beacon(k, argc, argv);
+        if (beacons[k - 1].fd < 0) {
+            stop_beacons(SIGKILL);
+            while (wait(NULL) > 0)
+                ;
+            return 1;
+        }
+    }
+    rh_pty host = {.master_fd = -1};
+    if (rh_pty_open(&host, PROG, 0) != 0) {
+        stop_beacons(SIGKILL);
+        return 1;
+    }
+    rh_pty_announce(&host);
+
+    unsigned long long from_host = 0, from_beacons = 0;
+    unsigned collisions = 0;
+    int running = count, failed = 0;
+    uint8_t buf[4096];
+    while (running > 0) {
+        if (stop_requested) {
+            stop_beacons(SIGTERM);
+            stop_requested = 0;
+        }
+        struct pollfd p[MAX_BEACONS + 1];
+        int attached = rh_pty_host_attached(&host);
+        if (!attached)
+            rh_pty_restore_fresh(&host);
+        for (int i = 0; i < count; i++)
+            p[i] = (struct pollfd){.fd = beacons[i].exited ? -1 : beacons[i].fd, .events = POLLIN};
+        p[count] = (struct pollfd){.fd = attached ? host.master_fd : -1, .events = POLLIN};
+        poll(p, (nfds_t)count + 1, 1);
+        ssize_t n;
+        if (attached && (n = rh_pty_read(&host, buf, sizeof buf)) > 0) {
+            from_host += (unsigned long long)n;
+            for (int i = 0; i < count; i++)
+                if (!beacons[i].exited)
+                    put(beacons[i].fd, buf, (size_t)n);
+        }
+        for (int i = 0; i < count; i++) {
+            beacon_proc *b = &beacons[i];
+            if (b->exited || !(p[i].revents & POLLIN) || (n = read(b->fd, buf, sizeof buf)) <= 0)
+                continue;
+            uint64_t now = wall_ns();
+            for (int j = 0; j < count; j++)
+                if (j != i && beacons[j].last_byte_ns &&
+                    now - beacons[j].last_byte_ns < COLLISION_WINDOW_NS) {
+                    collisions++;
+                    fprintf(stderr, "%s: bus: collision: beacons %d and %d drive the bus\n", PROG,
+                            j + 1, i + 1);
+                }
+            b->last_byte_ns = now;
+            from_beacons += (unsigned long long)n;
+            if (attached)
+                rh_pty_write(&host, buf, (size_t)n);
+            for (int j = 0; j < count; j++)
+                if (j != i && !beacons[j].exited)
+                    put(beacons[j].fd, buf, (size_t)n);
+        }
+        int status;
+        pid_t pid;
+        while ((pid = waitpid(-1, &status, WNOHANG)) > 0)
+            for (int i = 0; i < count; i++)
+                if (beacons[i].pid == pid) {
+                    beacons[i].exited = 1;
+                    beacons[i].status = status;
+                    running--;
+                    if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) {
+                        if (!failed)
+                            fprintf(stderr, "%s: bus: beacon %d stopped (status %d)\n", PROG, i + 1,
+                                    WIFEXITED(status) ? WEXITSTATUS(status)
+                                                      : 128 + WTERMSIG(status));
+                        failed = 1;
+                        stop_beacons(SIGTERM);
+                    }
+                }
+    }
+    if (!opt.quiet)
+        fprintf(stderr,
+                "%s: bus: %d beacons, %llu bytes from the host, %llu from the beacons, %u "
+                "collisions\n",
+                PROG, count, from_host, from_beacons, collisions);
+    rh_pty_close(&host);
+    return failed ? 1 : 0;
+}
