@@ -71,16 +71,80 @@ def make_frames(w: int, h: int, n_frames: int, seed: int = 1) -> tuple[list[np.n
     return frames, ids
 
 
-def _bench_detector(report, w: int, h: int) -> None:
-    frames, _ = make_frames(w, h, 8)
-    img = frames[3]
+def demo_frames(n: int = 4) -> list[np.ndarray]:
+    """Frames of the demo warehouse (1280×1024, 12 beacons) from the renderer, Python encoders."""
+    from ringdot.demo.run import make_renderer
+    from ringdot.demo.scenario import warehouse
+    from ringdot.sim.sources import encoder_sources
+
+    scn = warehouse(short=True)
+    r = make_renderer(scn, encoder_sources(scn.site))
+    step = max(1, len(r) // n)
+    return [r.render(i * step)[0] for i in range(n)]
+
+
+def detector_cases() -> dict[str, np.ndarray]:
+    """The frames the detector is timed on: ordinary and worst cases (SPEC of issue 16 item 3)."""
+    rng = np.random.default_rng(4)
+    demo = demo_frames(2)[1]
+    h, w = demo.shape
+    noisy = np.clip(demo.astype(np.float64) + rng.normal(0, 10, demo.shape), 0, 255).astype(
+        np.uint8
+    )
+    hot = demo.copy()
+    hot[rng.integers(0, h, 1000), rng.integers(0, w, 1000)] = 255
+    many = rng.normal(8, 2, (h, w)).clip(0, 255).astype(np.uint8)
+    for x, y in zip(rng.uniform(20, w - 20, 400), rng.uniform(20, h - 20, 400), strict=True):
+        c = (round(float(x)), round(float(y)))
+        if rng.random() < 0.5:
+            cv2.circle(many, c, 7, 210, 2)
+        else:
+            cv2.circle(many, c, 3, 230, -1)
+    drawn, _ = make_frames(w, h, 4)
+    return {
+        "demo frame": demo,
+        "drawn 12 beacons": drawn[3],
+        "read noise sigma 10": noisy,
+        "1000 hot pixels": hot,
+        "400 beacons": many,
+    }
+
+
+def _bench_detector(report) -> None:
+    """ROI detector vs the full-frame pipeline (same Grana labelling) on every case, interleaved
+    (ours, baseline, next case, …, repeated) and in CPU time, so neither side gets a warmer cache
+    or a quieter machine; the best of the repetitions counts."""
+    cases = detector_cases()
     cfg = DetectorConfig()
     det = Detector(cfg)
-    assert len(det.detect(img)) == len(full_frame_blobs(img, cfg)) == N_BEACONS
-    ours = best_time(lambda: det.detect(img))
-    base = best_time(lambda: full_frame_blobs(img, cfg))
-    report.compare(f"detector {w}x{h}, {N_BEACONS} beacons", ours, base, "full-frame", per="frame")
-    report.figure(f"detector {w}x{h} frames/s", 1.0 / ours, "fps")
+    for name, img in cases.items():
+        ours_b, base_b = det.detect(img), full_frame_blobs(img, cfg)
+        assert len(ours_b) == len(base_b), name
+        for x, y in zip(ours_b, base_b, strict=True):
+            assert x.area == y.area and abs(x.u - y.u) + abs(x.v - y.v) < 1e-9, name
+    best = {name: [np.inf, np.inf] for name in cases}
+    reps = 7
+    for _ in range(reps):
+        for name, img in cases.items():
+            for k, fn in enumerate((det.detect, lambda im: full_frame_blobs(im, cfg))):
+                t0 = time.process_time()
+                n = 0
+                while True:
+                    fn(img)
+                    n += 1
+                    dt = time.process_time() - t0
+                    if dt >= 0.05:
+                        break
+                best[name][k] = min(best[name][k], dt / n)
+    slower = []
+    for name, (ours, base) in best.items():
+        det.detect(cases[name])
+        path = "full-frame path" if det.last_full_frame else f"{len(det.last_windows)} windows"
+        h, w = cases[name].shape
+        report.compare(f"detector {w}x{h} {name} ({path})", ours, base, "full-frame", per="frame")
+        if ours > 1.1 * base:
+            slower.append(name)
+    report.figure("detector cases slower than full-frame (>10 %)", len(slower), str(slower))
 
 
 def _pipeline(ids: list[int], detector_full: bool = False) -> Pipeline:
@@ -140,8 +204,7 @@ def _bench_decode(report) -> None:
 
 def run(report) -> None:
     cv2.setNumThreads(1)
-    for w, h in ((1920, 1080), (1280, 1024)):
-        _bench_detector(report, w, h)
+    _bench_detector(report)
     _bench_decode(report)
 
 

@@ -109,7 +109,7 @@ def test_dark_frame_has_no_blobs_and_no_windows() -> None:
 def test_candidate_boxes_cover_every_bright_pixel() -> None:
     rng = np.random.default_rng(11)
     img = _scene(rng, 150, 200, 15)
-    boxes = candidate_boxes(img, 60)
+    boxes = candidate_boxes(np.argwhere(img > 60)[:, ::-1])
     covered = np.zeros(img.shape, bool)
     for x0, y0, x1, y1 in boxes:
         covered[y0 : y1 + 1, x0 : x1 + 1] = True
@@ -122,6 +122,50 @@ def test_merged_boxes_do_not_touch() -> None:
     for i, a in enumerate(merged):
         for b in merged[i + 1 :]:
             assert a[0] > b[2] + 1 or b[0] > a[2] + 1 or a[1] > b[3] + 1 or b[1] > a[3] + 1
+
+
+def test_merge_is_the_fixed_point_of_pairwise_merging() -> None:
+    """The sort-and-sweep merge gives the boxes a brute-force pairwise merge converges to."""
+    rng = np.random.default_rng(2)
+    x, y = rng.integers(0, 900, 300), rng.integers(0, 700, 300)
+    boxes = [
+        (a, b, a + int(rng.integers(0, 12)), b + int(rng.integers(0, 12)))
+        for a, b in zip(x, y, strict=True)
+    ]
+
+    def touch(a, b) -> bool:
+        return a[0] <= b[2] + 1 and b[0] <= a[2] + 1 and a[1] <= b[3] + 1 and b[1] <= a[3] + 1
+
+    ref = [(max(0, a - 2), max(0, b - 2), min(999, c + 2), min(799, d + 2)) for a, b, c, d in boxes]
+    changed = True
+    while changed:
+        changed = False
+        for i in range(len(ref)):
+            for j in range(i + 1, len(ref)):
+                if touch(ref[i], ref[j]):
+                    a, b = ref[i], ref.pop(j)
+                    ref[i] = (min(a[0], b[0]), min(a[1], b[1]), max(a[2], b[2]), max(a[3], b[3]))
+                    changed = True
+                    break
+            if changed:
+                break
+    assert merge_boxes(boxes, 2, 1000, 800) == sorted(ref)
+
+
+def test_noise_and_hot_pixels_take_the_full_frame_path_with_the_same_blobs() -> None:
+    rng = np.random.default_rng(8)
+    base = _scene(rng, 240, 320, 6)
+    noisy = np.clip(base + rng.normal(0, 20, base.shape), 0, 255).astype(np.uint8)
+    hot = base.copy()
+    hot[rng.integers(0, 240, 400), rng.integers(0, 320, 400)] = 255
+    det = Detector(DetectorConfig(threshold=60))
+    for img in (noisy, hot):
+        got = det.detect(img)
+        assert det.last_full_frame
+        ref = full_frame_blobs(img, DetectorConfig(threshold=60))
+        assert [(b.u, b.v, b.area) for b in got] == [(b.u, b.v, b.area) for b in ref]
+    det.detect(base)
+    assert not det.last_full_frame
 
 
 def test_bad_config_and_image_are_user_errors() -> None:

@@ -60,6 +60,15 @@ class DetectorConfig:
     erosions: int = 1
     min_area: int = 1
     """Components with fewer pixels are dropped (same rule in both implementations)."""
+    full_frame_pixels: int = 20000
+    """The ROI detector switches to the full-frame path when more raw pixels than this pass Q (a
+    bright scene): its cost grows with the lit area and the number of lit places, the full-frame
+    path's does not."""
+    full_frame_boxes: int = 150
+    """… or when more than this many cells of a 16 px grid hold a pixel above Q (read noise, hot
+    pixels, hundreds of beacons: each stray pixel would be a window of its own)."""
+    full_frame_fraction: float = 0.25
+    """… or when the merged windows cover more than this fraction of the frame."""
 
     def __post_init__(self) -> None:
         for name in ("gauss_ksize", "morph_ksize"):
@@ -149,6 +158,12 @@ def _check_image(image: np.ndarray) -> np.ndarray:
     return image
 
 
+def label(mask: np.ndarray):
+    """8-connected components with stats, Grana's block-based labelling (BBDT), the fastest of
+    OpenCV's algorithms; the same labels as the default one."""
+    return cv2.connectedComponentsWithStatsWithAlgorithm(mask, 8, cv2.CV_32S, cv2.CCL_GRANA)
+
+
 def _components(
     mask: np.ndarray,
     raw: np.ndarray,
@@ -161,9 +176,7 @@ def _components(
     y_hi)
     in window coordinates, inclusive: only components whose bounding box lies inside it are
     returned."""
-    n, labels, stats, cents = cv2.connectedComponentsWithStats(
-        mask, connectivity=8, ltype=cv2.CV_32S
-    )
+    n, labels, stats, cents = label(mask)
     out: list[Blob] = []
     for k in range(1, n):
         bx, by, bw, bh, area = (int(s) for s in stats[k])
@@ -209,70 +222,77 @@ def full_frame_blobs(image: np.ndarray, config: DetectorConfig | None = None) ->
     return blobs
 
 
-def _runs(flags: np.ndarray) -> list[tuple[int, int]]:
-    """Inclusive (start, end) index pairs of the runs of True in a 1-D boolean array."""
-    idx = np.flatnonzero(flags)
-    if idx.size == 0:
+def candidate_boxes(points: np.ndarray, cell: int = 16) -> list[tuple[int, int, int, int]]:
+    """Rectangles (x_lo, y_lo, x_hi, y_hi inclusive) that together contain every lit pixel: the
+    lit pixels (``points`` (N, 2) x, y) grouped by the cell of a ``cell``-pixel grid they fall in,
+    one box per cell around its pixels. O(N log N) in the lit pixels, not in the frame."""
+    if points.size == 0:
         return []
-    breaks = np.flatnonzero(idx[1:] - idx[:-1] > 1)
-    starts = idx[np.concatenate(([0], breaks + 1))]
-    ends = idx[np.concatenate((breaks, [idx.size - 1]))]
-    return list(zip(starts.tolist(), ends.tolist(), strict=True))
+    x, y = points[:, 0].astype(np.int64), points[:, 1].astype(np.int64)
+    key = (y // cell) * ((int(x.max()) // cell) + 1) + x // cell
+    order = np.argsort(key, kind="stable")
+    key, x, y = key[order], x[order], y[order]
+    starts = np.flatnonzero(np.concatenate(([True], key[1:] != key[:-1])))
+    x0, x1 = np.minimum.reduceat(x, starts), np.maximum.reduceat(x, starts)
+    y0, y1 = np.minimum.reduceat(y, starts), np.maximum.reduceat(y, starts)
+    return list(zip(x0.tolist(), y0.tolist(), x1.tolist(), y1.tolist(), strict=True))
 
 
-def candidate_boxes(raw: np.ndarray, threshold: float) -> list[tuple[int, int, int, int]]:
-    """Rectangles (x_lo, y_lo, x_hi, y_hi inclusive) that together contain every raw pixel above
-    ``threshold``: row bands whose row maximum exceeds it, split by column runs inside each band,
-    then shrunk to the rows that hold such pixels."""
-    boxes = []
-    row_max = raw.max(axis=1)
-    for r0, r1 in _runs(row_max > threshold):
-        band = raw[r0 : r1 + 1]
-        for c0, c1 in _runs(band.max(axis=0) > threshold):
-            if r1 > r0:
-                rows = np.flatnonzero(band[:, c0 : c1 + 1].max(axis=1) > threshold)
-                boxes.append((c0, r0 + int(rows[0]), c1, r0 + int(rows[-1])))
-            else:
-                boxes.append((c0, r0, c1, r1))
-    return boxes
+def _touching_groups(cur: list[tuple[int, int, int, int]]) -> list[int]:
+    """Union-find root of every box after joining all pairs that overlap or touch (gap < 1 pixel,
+    8-connectivity): a sweep over x with the boxes sorted by left edge keeps only the boxes whose
+    x range still reaches the sweep line, so the cost is O(n log n + touching pairs)."""
+    parent = list(range(len(cur)))
+
+    def find(i: int) -> int:
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+
+    order = sorted(range(len(cur)), key=lambda i: cur[i][0])
+    active: list[int] = []
+    for i in order:
+        x0, y0, _, y1 = cur[i]
+        keep = []
+        for j in active:
+            o = cur[j]
+            if o[2] + 1 < x0:  # ends left of the sweep line: it can touch no later box
+                continue
+            keep.append(j)
+            if o[1] <= y1 + 1 and y0 <= o[3] + 1:
+                ri, rj = find(i), find(j)
+                if ri != rj:
+                    parent[ri] = rj
+        keep.append(i)
+        active = keep
+    return [find(i) for i in range(len(cur))]
 
 
 def merge_boxes(
     boxes: list[tuple[int, int, int, int]], grow: int, width: int, height: int
 ) -> list[tuple[int, int, int, int]]:
     """Grow boxes by ``grow`` (clamped to the image) and merge any two that overlap or touch (gap <
-    1
-    pixel), repeating until no two touch."""
+    1 pixel), repeating until no two touch (a merged box can reach a third one). Sort and sweep,
+    O(n log n) per round."""
     cur = [
         (max(0, a - grow), max(0, b - grow), min(width - 1, c + grow), min(height - 1, d + grow))
         for a, b, c, d in boxes
     ]
-    changed = True
-    while changed and len(cur) > 1:
-        changed = False
-        cur.sort()
-        out: list[tuple[int, int, int, int]] = []
-        for box in cur:
-            for i, o in enumerate(out):
-                # Touching: ranges [a, c] and [o0, o2] closer than one empty pixel (8-connectivity).
-                if (
-                    box[0] <= o[2] + 1
-                    and o[0] <= box[2] + 1
-                    and box[1] <= o[3] + 1
-                    and o[1] <= box[3] + 1
-                ):
-                    out[i] = (
-                        min(o[0], box[0]),
-                        min(o[1], box[1]),
-                        max(o[2], box[2]),
-                        max(o[3], box[3]),
-                    )
-                    changed = True
-                    break
-            else:
-                out.append(box)
-        cur = out
-    return cur
+    while len(cur) > 1:
+        roots = _touching_groups(cur)
+        merged: dict[int, tuple[int, int, int, int]] = {}
+        for r, box in zip(roots, cur, strict=True):
+            o = merged.get(r)
+            merged[r] = (
+                box
+                if o is None
+                else (min(o[0], box[0]), min(o[1], box[1]), max(o[2], box[2]), max(o[3], box[3]))
+            )
+        if len(merged) == len(cur):
+            break
+        cur = list(merged.values())
+    return sorted(cur)
 
 
 class Detector:
@@ -285,15 +305,38 @@ class Detector:
         self._pre = _Preprocessor(self.config)
         self.last_windows: list[tuple[int, int, int, int]] = []
         """Windows (x, y, w, h) processed for the last frame (for inspection and annotation)."""
+        self.last_full_frame = False
+        """The last frame went through the full-frame path (``full_frame_*`` limits)."""
 
     def detect(self, image: np.ndarray) -> list[Blob]:
         cfg = self.config
         raw = _check_image(image)
         h, w = raw.shape
-        cores = merge_boxes(candidate_boxes(raw, cfg.threshold), cfg.grow_radius, w, h)
-        pad = cfg.dependency_radius + 1
-        blobs: list[Blob] = []
         self.last_windows = []
+        self.last_full_frame = True
+        # worst case bounded: too many lit pixels or boxes, or windows covering much of the frame,
+        # cost more in windows than on the whole frame
+        lit = cv2.compare(raw, cfg.threshold, cv2.CMP_GT)
+        if cv2.countNonZero(lit) > cfg.full_frame_pixels:
+            return self._full_frame(raw)
+        points = cv2.findNonZero(lit)
+        boxes = candidate_boxes(
+            np.zeros((0, 2), np.int32) if points is None else points.reshape(-1, 2)
+        )
+        # about one box per blob, one per stray pixel (read noise, hot pixels)
+        if len(boxes) > cfg.full_frame_boxes:
+            return self._full_frame(raw)
+        cores = merge_boxes(boxes, cfg.grow_radius, w, h)
+        pad = cfg.dependency_radius + 1
+        area = sum(
+            (min(w - 1, x1 + pad) - max(0, x0 - pad) + 1)
+            * (min(h - 1, y1 + pad) - max(0, y0 - pad) + 1)
+            for x0, y0, x1, y1 in cores
+        )
+        if area > cfg.full_frame_fraction * w * h:
+            return self._full_frame(raw)
+        self.last_full_frame = False
+        blobs: list[Blob] = []
         packed: list[tuple[tuple[int, int, int, int], tuple[int, int, int, int]]] = []
         for cx0, cy0, cx1, cy1 in cores:
             wx0, wy0 = max(0, cx0 - pad), max(0, cy0 - pad)
@@ -309,6 +352,12 @@ class Detector:
             blobs.extend(_components(self._pre.mask(window), window, wx0, wy0, keep, cfg.min_area))
         if packed:
             blobs.extend(self._packed_blobs(raw, packed))
+        blobs.sort(key=_sort_key)
+        return blobs
+
+    def _full_frame(self, raw: np.ndarray) -> list[Blob]:
+        self.last_windows = [(0, 0, raw.shape[1], raw.shape[0])]
+        blobs = _components(self._pre.mask(raw), raw, 0, 0, None, self.config.min_area)
         blobs.sort(key=_sort_key)
         return blobs
 
@@ -329,9 +378,7 @@ class Detector:
         for j, ((x0, y0, x1, y1), _) in enumerate(packed):
             strip[: heights[j], offs[j] : offs[j + 1]] = raw[y0 : y1 + 1, x0 : x1 + 1]
         mask = self._pre.mask(strip)
-        n, labels, stats, cents = cv2.connectedComponentsWithStats(
-            mask, connectivity=8, ltype=cv2.CV_32S
-        )
+        n, labels, stats, cents = label(mask)
         if n <= 1:
             return []
         sw = strip.shape[1]
