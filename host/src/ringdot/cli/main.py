@@ -27,6 +27,7 @@ from typing import Any
 
 from ringdot import __version__
 from ringdot.errors import RingdotError
+from ringdot.video_logs import quiet_video_logs
 
 EXIT_BAD_INPUT = 2
 EXIT_INTERNAL_ERROR = 1
@@ -129,14 +130,8 @@ def _os_error_line(exc: OSError) -> str:
     return f"{' -> '.join(names)}: {reason}" if names else reason
 
 
-# FFmpeg and OpenCV print their own log lines to stderr from C, which would break the one-line
-# rule; both read these when they start (before cv2 is imported). ringdot reports failures itself.
-QUIET_VIDEO_LOGS = {"OPENCV_FFMPEG_LOGLEVEL": "-8", "OPENCV_LOG_LEVEL": "SILENT"}
-
-
 def _run(argv: list[str] | None) -> int:
-    for key, value in QUIET_VIDEO_LOGS.items():
-        os.environ.setdefault(key, value)
+    quiet_video_logs()  # before any command can start FFmpeg
     args = build_parser().parse_args(argv)
     return int(args.func(args) or 0)
 

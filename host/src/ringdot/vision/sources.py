@@ -9,7 +9,6 @@ larger than 1.5 nominal periods.
 
 from __future__ import annotations
 
-import os
 import re
 import sys
 from collections.abc import Iterable, Iterator
@@ -21,6 +20,7 @@ import numpy as np
 
 from ringdot.errors import RingdotError
 from ringdot.formats.frame_times import read_frame_times, video_times_path
+from ringdot.video_logs import quiet_video_logs
 
 IMAGE_SUFFIXES = (".png", ".pgm", ".tif", ".tiff", ".bmp", ".jpg", ".jpeg")
 
@@ -185,11 +185,9 @@ class VideoCaptureSource(FrameSource):
 
 
 def _quiet_opencv() -> None:
-    """OpenCV's and FFmpeg's own log lines off: they would break the one-line error rule, and
-    ringdot reports what matters itself (a source that cannot be opened, a video that stops early).
-    The FFmpeg level is read when OpenCV first starts FFmpeg, so this runs at import too."""
-    os.environ.setdefault("OPENCV_FFMPEG_LOGLEVEL", "-8")  # AV_LOG_QUIET
-    os.environ.setdefault("OPENCV_LOG_LEVEL", "SILENT")
+    """OpenCV's and FFmpeg's own log lines off (:mod:`ringdot.video_logs`); this runs at import
+    too, since FFmpeg reads its level when OpenCV first starts it."""
+    quiet_video_logs()
     try:
         cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_SILENT)
     except AttributeError:  # pragma: no cover - very old OpenCV
