@@ -41,8 +41,8 @@ is scaled into it), so the test and CI run the same code path on fewer frames.
 - the lens' principal point is 2 px away from the calibration the localiser is given;
 - the site survey is off by up to +-2 cm per axis and beacon;
 - more read noise (4 DN), 2 % of the frames dropped;
-- besides the glossy wall, the south faces of both racks (sheet metal) mirror the beacons of their
-  aisle;
+- besides the glossy wall, the rack faces along the middle aisle (sheet metal) mirror the beacons
+  where the line of sight meets them;
 - a simulated IMU on the camera (200 Hz, noise, bias, 5 ms lag; :mod:`ringdot.sim.imu`) for the
   run with an IMU.
 """
@@ -112,8 +112,12 @@ FIELD_DROP_PROB = 0.02
 FIELD_SHORT_DURATION = 8.0
 FIELD_START_PAUSE = 2.0  # s at rest before the AGV sets off (it waits for its first fix)
 RACK_FACE_REFLECTANCE = 0.25
-# the racks' south faces (sheet metal) reflect where the line of sight meets them
-RACK_FACES = tuple((y0, x0, x1, z) for x0, y0, x1, _, z in RACKS)
+# the rack faces along the middle aisle (sheet metal) reflect where the line of sight meets them:
+# (y of the face, normal y direction, x0, x1, top)
+RACK_FACES = (
+    (7.2, 1.0, 6.0, 21.0, 5.0),  # rack A, north face
+    (12.8, -1.0, 6.0, 21.0, 5.0),  # rack B, south face
+)
 
 
 @dataclass(frozen=True, eq=False)
@@ -312,11 +316,11 @@ def field_warehouse(short: bool = False, seed: int = 0) -> Scenario:
     faces = tuple(
         Mirror(
             point=np.array([0.0, y, 0.0]),
-            normal=np.array([0.0, -1.0, 0.0]),
+            normal=np.array([0.0, ny, 0.0]),
             reflectance=RACK_FACE_REFLECTANCE,
             bounds=(np.array([x0, y - 0.01, 0.0]), np.array([x1, y + 0.01, z])),
         )
-        for y, x0, x1, z in RACK_FACES
+        for y, ny, x0, x1, z in RACK_FACES
     )
     settings = replace(
         base.settings, read_noise=FIELD_READ_NOISE, drop_prob=FIELD_DROP_PROB, seed=int(seed)
