@@ -198,7 +198,8 @@ def _cmd_scan(args: argparse.Namespace) -> int:
     # listed once, with every setting they answered at
     findings = []
     seen: dict[tuple[int, tuple[bytes, ...]], dict[str, Any]] = {}
-    for f in survey(port, _settings(args), addresses, timeout):
+    settings = _settings(args)
+    for f in survey(port, settings, addresses, timeout):
         key = (f.address, tuple(f.serials))
         if key in seen:
             seen[key]["answered_at"].append(f"{f.baud} 8{f.parity}")
@@ -247,6 +248,7 @@ def _cmd_scan(args: argparse.Namespace) -> int:
         args,
         {
             "port": port,
+            "settings": [f"{b} 8{p}" for b, p in settings],
             "found": sorted({f.address for f in findings}),
             "beacons": beacons,
             "duplicates": [f.address for f in dups],
