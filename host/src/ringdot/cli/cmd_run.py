@@ -196,10 +196,13 @@ def _check_live_outputs(args: argparse.Namespace) -> None:
     """--out streams outside the command's output set: it must not be another output too."""
     import os
 
+    from ringdot.fileio import check_output
+
     if args.out is None and args.mqtt is None and args.mcap is None:
         raise RingdotError("give --out, --mqtt or --mcap (where the poses go)")
     if args.out is None:
         return
+    check_output(args.out, "--out")  # now, like the other outputs, not when the first frame comes
     for option in ("--plot", "--detections", "--bearings", "--mcap", "--annotate"):
         other = getattr(args, option[2:])
         if other is None:
@@ -236,7 +239,9 @@ def run(args: argparse.Namespace) -> int:
     imu = open_imu(args, args.camera_model, vehicle_poses=True)
     truth, truth_frames = _read_truth(args.truth) if args.truth else (None, None)
     openers = _live_sinks(args, site, lambda: source.fps)
-    source = open_source(video=args.video, camera=args.camera, fps=args.fps or camera.fps)
+    source = open_source(
+        video=args.video, camera=args.camera, fps=args.fps or camera.fps, camera_model=camera
+    )
     if source.fps is None:
         source.fps = camera.fps
     if args.detections:
