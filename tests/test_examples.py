@@ -35,7 +35,39 @@ def test_the_examples_script_runs(tmp_path):
 
 def test_the_example_inputs_are_documented():
     formats = (ROOT / "docs" / "formats.md").read_text()
-    for key in ("fov_deg", "fx", "cx", "k1", "exposure_s"):
+    for key in ("fov_deg", "alpha", "fx", "cx", "k1", "exposure_s", "mount_tilt", "imu_rotation"):
         assert f"`{key}`" in formats
     for key in ("protocol", "geometry", "led_keys", "address", "coding", "passive"):
         assert f"`{key}`" in formats
+
+
+# every reader module of ringdot.formats and the section of docs/formats.md that documents it
+SECTIONS = {
+    "site": "## site.yaml",
+    "camera": "## camera.yaml",
+    "trajectory": "## Trajectory CSV",
+    "imu": "## IMU CSV",
+    "obstacles": "## Ceiling obstacles",
+    "frame_times": "## Frame-time files",
+    "trace": "## Edge traces",
+    "samples": "## Samples files",
+    "detections": "## Detections JSONL",
+    "bearings": "## Bearings JSONL",
+    "poses": "## Poses JSONL",
+    "truth": "## Ground truth JSONL",
+}
+
+
+def test_every_format_module_has_its_section():
+    import pkgutil
+
+    import ringdot.formats as formats
+
+    modules = {m.name for m in pkgutil.iter_modules(formats.__path__)}
+    contracts = {
+        m for m in modules if not m.startswith("_") and m != "jsonl"
+    }  # jsonl: shared rules
+    assert contracts == set(SECTIONS), "a format module without a docs/formats.md section"
+    text = (ROOT / "docs" / "formats.md").read_text()
+    for section in SECTIONS.values():
+        assert f"\n{section}" in text, section
