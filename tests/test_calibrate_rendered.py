@@ -3,7 +3,8 @@ warehouse seen through a camera whose principal point is 2.6 / -1.7 px off, foca
 longer and tilted 0.7 / -0.45 degrees on its mount, while the camera file says ideal. From the
 detections of the drive, calibration recovers the principal point within 0.3 px and the mount
 within 0.05 degrees, and ``ringdot run`` with the refined file is as accurate as with the true
-camera."""
+camera. From the same detections, ``ringdot survey refine`` finds a beacon that the site file
+puts 30 cm off and moves it back."""
 
 from __future__ import annotations
 
@@ -11,18 +12,19 @@ import dataclasses
 import json
 import math
 
+import numpy as np
 import pytest
 from ringdot.camera import load
 from ringdot.cli.main import main
 from ringdot.demo.run import make_renderer
 from ringdot.demo.scenario import warehouse
 from ringdot.formats.camera import write_camera
-from ringdot.formats.site import write_site
+from ringdot.formats.site import read_site, write_site
 from ringdot.formats.truth import TruthWriter
 from ringdot.sim.frame_writer import FrameSink
 from ringdot.sim.sources import encoder_sources
 
-DURATION = 3.0
+DURATION = 4.0
 
 
 @pytest.fixture(scope="module")
@@ -63,16 +65,28 @@ def _json(capsys, argv):
     return json.loads(capsys.readouterr().out)
 
 
-def test_calibration_from_a_rendered_drive(rendered, capsys):
+def _run(capsys, tmp, video, camera: str, *extra: str) -> dict:
+    return _json(capsys, ["run", "--video", str(video), "--camera-model", camera, "--site",
+                          str(tmp / "site.yaml"), "--out", str(tmp / "p.jsonl"), "--truth",
+                          str(tmp / "truth.jsonl"), "--no-filter", "--json", *extra])  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def with_true(rendered):
+    """``ringdot run`` with the true camera file; its detections go to det.jsonl."""
+    tmp, video, _ = rendered
+    assert main(["run", "--video", str(video), "--camera-model", str(tmp / "true.yaml"), "--site",
+                 str(tmp / "site.yaml"), "--out", str(tmp / "p_true.jsonl"), "--truth",
+                 str(tmp / "truth.jsonl"), "--no-filter", "--detections",
+                 str(tmp / "det.jsonl")]) == 0  # fmt: skip
+    return [json.loads(x) for x in (tmp / "p_true.jsonl").read_text().splitlines()]
+
+
+def test_calibration_from_a_rendered_drive(rendered, with_true, capsys):
     tmp, video, true = rendered
     site, out = str(tmp / "site.yaml"), str(tmp / "refined.yaml")
-
-    def run(camera: str, *extra: str) -> dict:
-        return _json(capsys, ["run", "--video", str(video), "--camera-model", camera, "--site",
-                              site, "--out", str(tmp / "p.jsonl"), "--truth",
-                              str(tmp / "truth.jsonl"), "--no-filter", "--json", *extra])  # fmt: skip
-
-    with_true = run(str(tmp / "true.yaml"), "--detections", str(tmp / "det.jsonl"))
+    capsys.readouterr()
+    reference = _run(capsys, tmp, video, str(tmp / "true.yaml"))
     report = _json(capsys, ["calibrate", "camera", "--detections", str(tmp / "det.jsonl"),
                             "--site", site, "--camera-model", str(tmp / "nominal.yaml"),
                             "--out", out, "--truth", str(tmp / "truth.jsonl"), "--json"])  # fmt: skip
@@ -85,7 +99,29 @@ def test_calibration_from_a_rendered_drive(rendered, capsys):
     assert rms["after"] < 0.5 * rms["before"]
     err = report["pose_error"]
     assert err["after"]["mean_m"] < 0.25 * err["before"]["mean_m"]
-    with_refined = run(out)
-    assert with_refined["poses"] == with_true["poses"] > 0
-    assert with_refined["mean_error_m"] <= with_true["mean_error_m"] + 0.002
-    assert with_refined["max_error_m"] <= with_true["max_error_m"] + 0.005
+    with_refined = _run(capsys, tmp, video, out)
+    assert with_refined["poses"] == reference["poses"] > 0
+    assert with_refined["mean_error_m"] <= reference["mean_error_m"] + 0.002
+    assert with_refined["max_error_m"] <= reference["max_error_m"] + 0.005
+
+
+def test_survey_refine_from_a_rendered_drive(rendered, with_true, capsys):
+    tmp, _, _ = rendered
+    site = read_site(tmp / "site.yaml")
+    moved = 199
+    wrong = [
+        dataclasses.replace(b, position=b.position + np.array([0.25, -0.166, 0.0]))
+        if b.id == moved
+        else b
+        for b in site.beacons
+    ]
+    write_site(dataclasses.replace(site, beacons=wrong), tmp / "bad_site.yaml")
+    capsys.readouterr()
+    report = _json(capsys, ["survey", "refine", "--detections", str(tmp / "det.jsonl"), "--site",
+                            str(tmp / "bad_site.yaml"), "--camera-model", str(tmp / "true.yaml"),
+                            "--out", str(tmp / "site_refined.yaml"), "--json"])  # fmt: skip
+    assert [b["id"] for b in report["refined"]] == [moved]
+    est = read_site(tmp / "site_refined.yaml").by_id[moved].position
+    err = float(np.linalg.norm(est - site.by_id[moved].position))
+    std = float(np.linalg.norm(report["refined"][0]["std_m"]))
+    assert err <= 0.03 and err <= 4 * std + 0.005

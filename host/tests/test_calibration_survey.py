@@ -58,10 +58,16 @@ def drive(tmp_path_factory):
     return d, truth_site
 
 
-def test_moved_and_new_beacons_are_recovered_within_1_cm(drive):
+@pytest.fixture(scope="module")
+def refined(drive):
+    d, _ = drive
+    return refine_survey(from_detections(d / "det.jsonl"), _site_file(), CAMERA)
+
+
+def test_moved_and_new_beacons_are_recovered_within_1_cm(drive, refined):
     d, truth = drive
     site = _site_file()
-    res = refine_survey(from_detections(d / "det.jsonl"), site, CAMERA)
+    res = refined
     got = {b.id: b for b in res.beacons}
     assert set(got) == {MOVED, 99}
     assert got[MOVED].reason.startswith("suspect") and got[99].reason == "new"

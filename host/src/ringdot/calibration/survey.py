@@ -2,9 +2,8 @@
 beacons from a drive, with the trusted beacons held fixed.
 
 1. Which beacons to estimate: IDs seen but not in the site (new), the ``refine`` list, and — with
-   ``auto`` — beacons that RBL rejects as outliers in most of the frames that see them (a beacon
-   30 cm off at 4 m is off by ~4 degrees, far outside the eq. 7.25 tolerance). At least
-   ``min_fixed`` (3) of the site's beacons must stay fixed.
+   ``auto`` — beacons whose reprojection error at the poses from the other beacons is large
+   (:func:`suspects`). At least ``min_fixed`` (3) of the site's beacons must stay fixed.
 2. Per frame, the vehicle pose from the fixed beacons alone (:func:`ringdot.position.locate`).
 3. A start for each estimated beacon: the point nearest (least squares) to its world rays.
 4. Bundle adjustment (scipy ``least_squares``, soft_l1, ``jac_sparsity``) of every frame's
@@ -44,7 +43,7 @@ PER_FRAME = 6  # x, y, z, heading, tilt_x, tilt_y
 class SurveyOptions:
     refine: tuple[int, ...] = ()  # beacons to estimate besides the new ones
     auto: bool = True  # also the beacons RBL keeps rejecting
-    suspect_fraction: float = 0.5  # outlier in at least this share of the frames that see it
+    suspect_px: float = 1.5  # median reprojection error that marks a beacon as misplaced
     min_frames: int = 10  # frames a beacon needs to be judged or estimated
     min_fixed: int = 3
     pixel_std: float = 0.3
@@ -117,32 +116,75 @@ def _pose_rows(obs: DriveObservations, f: int, wanted: set[int]) -> np.ndarray:
     return rows[np.isin(obs.ids[rows], list(wanted))]
 
 
+def frame_poses(
+    obs: DriveObservations, site: Site, vehicle: CameraModel, trusted: set[int]
+) -> np.ndarray:
+    """(F, 6) per-frame (x, y, z, heading, tilt_x, tilt_y) from the ``trusted`` beacons alone
+    (full attitude, :func:`ringdot.position.locate`); NaN rows where no pose could be had."""
+    poses = np.full((len(obs.frames), PER_FRAME), np.nan)
+    for f in range(len(obs.frames)):
+        rows = _pose_rows(obs, f, trusted)
+        if len(rows) < 3:
+            continue
+        ids = obs.ids[rows].tolist()
+        pose = locate(site.positions(ids), vehicle.pixel_to_ray(obs.uv[rows]), ids=ids,
+                      refine="full-attitude")  # fmt: skip
+        if pose.valid and pose.z is not None:
+            tilt = pose.tilt or (0.0, 0.0)
+            poses[f] = (pose.x, pose.y, pose.z, pose.heading, tilt[0], tilt[1])
+    return poses
+
+
+def _median_errors(
+    obs: DriveObservations, site: Site, vehicle: CameraModel, trusted: set[int], judged: list[int]
+) -> dict[int, float]:
+    """Median reprojection error (px) of each ``judged`` beacon at the poses from ``trusted``."""
+    poses = frame_poses(obs, site, vehicle, trusted)
+    good = np.all(np.isfinite(poses), axis=1)
+    rows = np.flatnonzero(good[obs.frame] & np.isin(obs.ids, judged))
+    if rows.size == 0:
+        return {}
+    rot = rotations(poses[:, 3], poses[:, 4], poses[:, 5])
+    pts = site.positions(obs.ids[rows].tolist())
+    uv = project(vehicle, rot, poses[:, :3], obs.frame[rows], pts)
+    err = np.hypot(*(uv - obs.uv[rows]).T)
+    out = {}
+    for i in judged:
+        e = err[obs.ids[rows] == i]
+        e = e[np.isfinite(e)]
+        if e.size:
+            out[i] = float(np.median(e))
+    return out
+
+
 def suspects(
     obs: DriveObservations, site: Site, camera: CameraModel, opts: SurveyOptions
 ) -> dict[int, str]:
-    """Site beacons that RBL rejects in at least ``suspect_fraction`` of the frames seeing them."""
+    """Site beacons whose position disagrees with the others (RBL's azimuth tolerance alone lets
+    a beacon 30 cm off pass beyond ~15 m; its pixel residual does not).
+
+    Each round: the median reprojection error of every trusted beacon at the poses from all
+    trusted ones; those above half of ``suspect_px`` are judged again at poses from the others
+    without them (a misplaced beacon also pulls the poses, so the others' errors grow too); the
+    worst of those above ``suspect_px`` is set aside, until none is."""
     vehicle = camera.on_vehicle()
-    seen: dict[int, int] = {}
-    rejected: dict[int, int] = {}
-    known = set(site.ids)
-    for f in range(len(obs.frames)):
-        rows = _pose_rows(obs, f, known)
-        if len(rows) < 4:  # with 3, RBL cannot single one out
-            continue
-        ids = obs.ids[rows].tolist()
-        pose = locate(site.positions(ids), vehicle.pixel_to_ray(obs.uv[rows]), ids=ids)
-        if not pose.valid:
-            continue
-        for k in np.asarray(pose.inliers, dtype=int):
-            seen[ids[k]] = seen.get(ids[k], 0) + 1
-        for k in np.asarray(pose.outliers, dtype=int):
-            seen[ids[k]] = seen.get(ids[k], 0) + 1
-            rejected[ids[k]] = rejected.get(ids[k], 0) + 1
-    out = {}
-    for i, n in seen.items():
-        share = rejected.get(i, 0) / n
-        if n >= opts.min_frames and share >= opts.suspect_fraction:
-            out[i] = f"suspect: an outlier in {share:.0%} of {n} frames"
+    counts = {i: int(np.count_nonzero(obs.ids == i)) for i in site.ids}
+    trusted = {i for i, n in counts.items() if n >= opts.min_frames}
+    out: dict[int, str] = {}
+    while len(trusted) > opts.min_fixed:
+        together = _median_errors(obs, site, vehicle, trusted, sorted(trusted))
+        worst, worst_err = None, opts.suspect_px
+        for i in sorted(trusted):
+            if together.get(i, 0.0) <= 0.5 * opts.suspect_px:
+                continue
+            seeing = obs.select(np.isin(obs.frame, np.unique(obs.frame[obs.ids == i])))
+            alone = _median_errors(seeing, site, vehicle, trusted - {i}, [i]).get(i, 0.0)
+            if alone > worst_err:
+                worst, worst_err = i, alone
+        if worst is None:
+            break
+        trusted.discard(worst)
+        out[worst] = f"suspect: median reprojection error {worst_err:.1f} px"
     return out
 
 
@@ -269,18 +311,8 @@ def refine_survey(
         )
     vehicle = camera.on_vehicle()
     # 2. per-frame poses from the fixed beacons
-    poses = np.full((len(obs.frames), PER_FRAME), np.nan)
     fixed_set = set(fixed)
-    for f in range(len(obs.frames)):
-        rows = _pose_rows(obs, f, fixed_set)
-        if len(rows) < 3:
-            continue
-        ids = obs.ids[rows].tolist()
-        pose = locate(site.positions(ids), vehicle.pixel_to_ray(obs.uv[rows]), ids=ids,
-                      refine="full-attitude")  # fmt: skip
-        if pose.valid and pose.z is not None:
-            tilt = pose.tilt or (0.0, 0.0)
-            poses[f] = (pose.x, pose.y, pose.z, pose.heading, tilt[0], tilt[1])
+    poses = frame_poses(obs, site, vehicle, fixed_set)
     good = np.all(np.isfinite(poses), axis=1)
     if not good.any():
         raise RingdotError("no frame could be located from the fixed beacons")
