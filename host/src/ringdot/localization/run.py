@@ -6,7 +6,9 @@
 
 Every frame's result goes to the sinks as soon as it is computed (:mod:`.sinks`), so the run itself
 keeps nothing but counts; a caller that wants the results passes a
-:class:`~ringdot.localization.sinks.ResultList`.
+:class:`~ringdot.localization.sinks.ResultList`. Sinks that are
+:class:`~ringdot.localization.sinks.ImageSink` s also get the frame's image. A run in which no frame
+got a pose says why in :attr:`RunSummary.no_pose_reason` (:mod:`.diagnosis`).
 """
 
 from __future__ import annotations
