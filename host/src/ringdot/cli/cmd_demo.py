@@ -17,8 +17,10 @@ from ringdot.fileio import check_output
 def register(reg: Any) -> None:
     p = reg.command(
         "demo",
-        "run the embedded warehouse demo: real firmware traces, rendered 185 deg camera, "
-        "decode, RBL positioning; writes poses, summary, map and an annotated frame",
+        "run the embedded warehouse demo, ideal and field scenarios: real firmware traces, "
+        "rendered 185 deg camera, decode, RBL + full-attitude positioning (field: vehicle tilt, "
+        "lens and survey errors, also with a simulated IMU); writes poses, summary, map and an "
+        "annotated frame per scenario",
         run,
     )
     p.add_argument(
@@ -28,7 +30,7 @@ def register(reg: Any) -> None:
     p.add_argument(
         "--short",
         action="store_true",
-        help="reduced run (first 9 s of the same scenario, same code path; used by CI)",
+        help="reduced run (first 9 s of ideal, 8 s of field, same code path; used by CI)",
     )
     p.add_argument("--seed", type=int, default=0, help="noise and clock-phase seed (default 0)")
     p.add_argument(
