@@ -7,7 +7,8 @@ camera.yaml (docs/formats.md)::
     width: 1280                      # optional for ocam (taken from the calibration; must agree)
     height: 1024
     fps: 60                          # defaults 30 fps, 1 ms when absent
-    exposure_s: 0.0005
+    exposure_s: 0.0005               # fps, exposure_s, gain, width, height are set on a live camera
+    gain: 0                          # optional: sensor gain in the device's units (V4L2 gain)
     mount_tilt: [0.001, -0.002]      # optional: camera tilt on the vehicle [tilt_x, tilt_y], rad
 
     model: kannala_brandt            # fx, fy, cx, cy, k1..k4 [, alpha, fov_deg]
@@ -19,6 +20,7 @@ from __future__ import annotations
 
 import math
 import os
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -31,7 +33,7 @@ from ringdot.formats._yaml import line_of
 from ringdot.formats.camera import read_camera_doc
 
 MODELS = ("ocam", "kannala_brandt", "equidistant", "opencv_fisheye")
-_COMMON_KEYS = {"model", "width", "height", "fps", "exposure_s", "mount_tilt"}
+_COMMON_KEYS = {"model", "width", "height", "fps", "exposure_s", "mount_tilt", "gain"}
 # the IMU mounting, read by ringdot.formats.imu.read_imu_rotation (R_camera_from_imu, 3 rows)
 _IMU_KEYS = {"imu_rotation"}
 _KEYS = {
@@ -98,6 +100,13 @@ def _numbers(path: str, doc: dict, key: str, count: int | None = None) -> list[f
 
 def camera_from_dict(doc: dict[str, Any], path: str = "camera.yaml") -> CameraModel:
     """A model from a parsed ``camera.yaml`` mapping; relative file names are next to ``path``."""
+    cam = _model_from_dict(doc, path)
+    if doc.get("gain") is not None:  # a live camera's setting, not part of the geometry
+        cam = replace(cam, gain=_number(path, doc, "gain"))
+    return cam
+
+
+def _model_from_dict(doc: dict[str, Any], path: str) -> CameraModel:
     model = doc.get("model")
     if model not in MODELS:
         raise _fail(path, doc, "model", f"one of {', '.join(MODELS)}, got {model!r}")

@@ -61,6 +61,9 @@ class CameraModel(ABC):
     fps: float = field(default=DEFAULT_FPS, kw_only=True)
     exposure_s: float = field(default=DEFAULT_EXPOSURE_S, kw_only=True)
     mount_tilt: tuple[float, float] = field(default=(0.0, 0.0), kw_only=True)
+    gain: float | None = field(default=None, kw_only=True)
+    """Sensor gain to set on a live camera (the device's own units, V4L2 ``gain``); None: leave
+    the device's setting."""
 
     @property
     @abstractmethod
@@ -135,4 +138,6 @@ class CameraModel(ABC):
         }
         if any(self.mount_tilt):
             d["mount_tilt"] = [float(v) for v in self.mount_tilt]
+        if self.gain is not None:
+            d["gain"] = float(self.gain)
         return d

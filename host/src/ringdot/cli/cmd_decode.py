@@ -67,7 +67,7 @@ def _run(args: argparse.Namespace) -> int:
 
         camera = load_camera(args.camera_model)
     fps = args.fps or (camera.fps if camera is not None else None)
-    source = open_source(video=args.video, camera=args.camera, fps=fps)
+    source = open_source(video=args.video, camera=args.camera, fps=fps, camera_model=camera)
     if source.fps is None:
         source.fps = site.protocol.fps_nominal
     if args.max_frames is not None and args.max_frames < 1:

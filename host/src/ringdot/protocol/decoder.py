@@ -25,8 +25,20 @@ def make_decoder(
     ``threshold``: fixed decision threshold Q instead of the adaptive one (eq. 3.6). Further
     keywords: ``confirm`` (consecutive identical packets, default :func:`default_confirm`), RUPSOOK
     ``min_swing``, ``max_length_jitter``; UPSOOK/UFSOOK ``margin``; Lookup ``samples_per_bit``.
+    RUPSOOK ``rate_adaptive=True`` gives the frame-rate-adaptive decoder
+    (:class:`~ringdot.protocol.rate_adaptive.RateAdaptiveRupsookDecoder`: ``push(x, t)``,
+    options ``fps``, ``symbol_period_s``, ``rate_tolerance``, ``min_swing``; ignored for the other
+    codings).
     """
     c = get_id_coding(coding)
+    if kw.pop("rate_adaptive", False) and c.name == "rupsook":
+        from ringdot.protocol.rate_adaptive import RateAdaptiveRupsookDecoder
+
+        kw.pop("confirm", None)  # one detection per packet period; the identifier confirms
+        kw.pop("max_length_jitter", None)
+        return RateAdaptiveRupsookDecoder(check_bits(bits), header, threshold=threshold, **kw)
+    for name in ("fps", "symbol_period_s", "rate_tolerance"):
+        kw.pop(name, None)  # options of the rate-adaptive decoder only
     return c.decoder(
         check_bits(bits), header, window=window, gamma=gamma, threshold=threshold, **kw
     )

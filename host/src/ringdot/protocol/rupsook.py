@@ -392,21 +392,11 @@ def make_decoder(
     window: int = 10,
     gamma: float | None = None,
     threshold: float | None = None,
-    rate_adaptive: bool = False,
     **kw,
 ) -> Decoder:
-    """:class:`RupsookDecoder`, or with ``rate_adaptive`` the frame-rate-adaptive
-    :class:`~ringdot.protocol.rate_adaptive.RateAdaptiveRupsookDecoder` (keywords ``fps``,
-    ``symbol_period_s``, ``rate_tolerance``, …; it takes frame times). ``gamma`` is a TUPSOOK
-    parameter, accepted and unused."""
-    if rate_adaptive:
-        from ringdot.protocol.rate_adaptive import RateAdaptiveRupsookDecoder
-
-        kw.pop("confirm", None)  # one detection per packet period; the identifier confirms
-        kw.pop("max_length_jitter", None)
-        return RateAdaptiveRupsookDecoder(bits, header, threshold=threshold, **kw)
-    for name in ("fps", "symbol_period_s", "rate_tolerance"):
-        kw.pop(name, None)  # rate-adaptive options, meaningless for the run-length rules
+    """:class:`RupsookDecoder` (``gamma`` is a TUPSOOK parameter, accepted and unused). The
+    frame-rate-adaptive decoder: :func:`ringdot.protocol.decoder.make_decoder` with
+    ``rate_adaptive=True``."""
     return RupsookDecoder(bits, header, window=window, threshold=threshold, **kw)
 
 

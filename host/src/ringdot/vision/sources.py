@@ -21,6 +21,13 @@ import numpy as np
 from ringdot.errors import RingdotError
 from ringdot.formats.frame_times import read_frame_times, video_times_path
 from ringdot.video_logs import quiet_video_logs
+from ringdot.vision.camera_control import (
+    SettingReport,
+    apply_settings,
+    requested_settings,
+    warn_unapplied,
+)
+from ringdot.vision.capture_thread import CaptureThread
 
 IMAGE_SUFFIXES = (".png", ".pgm", ".tif", ".tiff", ".bmp", ".jpg", ".jpeg")
 
@@ -69,7 +76,7 @@ def _gray(image: np.ndarray, where: str) -> np.ndarray:
     if image is None:
         raise RingdotError(f"{where}: could not read an image")
     if image.ndim == 3:
-        if image.shape[2] == 1:
+        if image.shape[2] in (1, 2):  # grey, or YUYV read without conversion: the luma plane
             return image[:, :, 0]
         return cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
     return image
@@ -111,8 +118,14 @@ class VideoCaptureSource(FrameSource):
     """Frames read when the video ended (None while reading)."""
     truncated_at: int | None = None
     """The frame where a truncated video stopped (None: complete, or a live source)."""
+    settings_report: list[SettingReport] = []
+    """A camera's settings as asked and as read back (:mod:`ringdot.vision.camera_control`)."""
 
-    def __init__(self, spec: int | str, fps: float | None = None) -> None:
+    def __init__(
+        self, spec: int | str, fps: float | None = None, settings: dict[str, float] | None = None
+    ) -> None:
+        """``settings`` (a camera only): width, height, fps, exposure_s, gain to set and check,
+        as :func:`~ringdot.vision.camera_control.requested_settings` gives them."""
         self.spec = spec
         _quiet_opencv()
         if isinstance(spec, int):
@@ -132,6 +145,11 @@ class VideoCaptureSource(FrameSource):
             cap.release()
             raise RingdotError(what)
         self.cap = cap
+        if isinstance(spec, int) and settings:
+            self.settings_report = apply_settings(cap, settings)
+            warn_unapplied(f"camera {spec}", self.settings_report)
+        else:
+            cap.set(cv2.CAP_PROP_CONVERT_RGB, 0)  # grey video decodes to one plane, no conversion
         reported = cap.get(cv2.CAP_PROP_FPS)
         self.fps = fps or (reported if reported and reported > 0 else None)
         n = int(cap.get(cv2.CAP_PROP_FRAME_COUNT))
@@ -144,19 +162,21 @@ class VideoCaptureSource(FrameSource):
         super().__init__()
 
     def _raw(self) -> Iterator[tuple[int, float, np.ndarray]]:
+        reader = CaptureThread(self.cap)  # reading overlaps the processing of the last frame
+        try:
+            yield from self._frames(reader)
+        finally:
+            reader.stop()
+
+    def _frames(self, reader: CaptureThread) -> Iterator[tuple[int, float, np.ndarray]]:
         count, last_ms = 0, None
-        while True:
-            ok, img = self.cap.read()
-            if not ok:
-                self._check_end(count)
-                break
+        for img, ms, pos_f in reader:
             if self.frame_times is not None and count < len(self.frame_times):
                 index, t = self.frame_times[count]
                 count += 1
                 yield index, t, _gray(img, str(self.spec))
                 continue
-            ms = self.cap.get(cv2.CAP_PROP_POS_MSEC)
-            pos = int(self.cap.get(cv2.CAP_PROP_POS_FRAMES))
+            pos = int(pos_f)
             index = pos - 1 if pos > 0 else count
             if ms is not None and ms > 0 and (last_ms is None or ms > last_ms):
                 t = ms / 1000.0
@@ -167,6 +187,7 @@ class VideoCaptureSource(FrameSource):
                 t = float(index)
             count += 1
             yield index, t, _gray(img, str(self.spec))
+        self._check_end(count)
 
     def _check_end(self, count: int) -> None:
         """A file that ends well before the frame count its container announced is truncated or
@@ -271,15 +292,20 @@ class IteratorSource(FrameSource):
 
 
 def open_source(
-    video: str | None = None, camera: int | None = None, fps: float | None = None
+    video: str | None = None,
+    camera: int | None = None,
+    fps: float | None = None,
+    camera_model: object | None = None,
 ) -> FrameSource:
     """The source named on a command line: ``--video`` (file, image folder or GStreamer string) or
-    ``--camera``.
+    ``--camera``. With ``--camera``, ``camera_model`` (camera.yaml) gives the exposure, gain, frame
+    rate and size set on the device and checked (:mod:`ringdot.vision.camera_control`).
     """
     if (video is None) == (camera is None):
         raise RingdotError("give exactly one of --video or --camera")
     if camera is not None:
-        return VideoCaptureSource(int(camera), fps=fps)
+        settings = requested_settings(camera_model) if camera_model is not None else None
+        return VideoCaptureSource(int(camera), fps=fps, settings=settings)
     assert video is not None
     if "!" not in video and Path(video).is_dir():
         return ImageFolderSource(video, fps=fps)
