@@ -17,6 +17,7 @@ from ringdot.device.modbus_client import BeaconClient
 from ringdot.device.register_values import format_value, physical
 from ringdot.device.register_values import register as _reg
 from ringdot.errors import DeviceError, RingdotError
+from ringdot.progress import status
 
 #: a probe during a scan waits this long per address (a pty or a short bus answers in a few ms)
 SCAN_TIMEOUT_S = 0.05
@@ -199,7 +200,9 @@ def _cmd_scan(args: argparse.Namespace) -> int:
     findings = []
     seen: dict[tuple[int, tuple[bytes, ...]], dict[str, Any]] = {}
     settings = _settings(args)
-    for f in survey(port, settings, addresses, timeout):
+    with status(f"beacon scan: {len(addresses)} addresses at {len(settings)} setting(s)"):
+        answers = survey(port, settings, addresses, timeout)
+    for f in answers:
         key = (f.address, tuple(f.serials))
         if key in seen:
             seen[key]["answered_at"].append(f"{f.baud} 8{f.parity}")
@@ -266,7 +269,8 @@ def _cmd_recover(args: argparse.Namespace) -> int:
         raise RingdotError(f"--free-from: expected 1..247, got {args.free_from}")
     timeout = args.timeout if args.timeout is not None else SCAN_TIMEOUT_S
     baud, parity = args.baud or 19200, args.parity or "E"
-    findings = survey(_need_port(args), [(baud, parity)], addresses, timeout)
+    with status(f"beacon recover: scanning {len(addresses)} addresses"):
+        findings = survey(_need_port(args), [(baud, parity)], addresses, timeout)
     with _client(args, timeout=max(timeout, 0.2)) as c:
         moves = recover(c, findings, c.site_key, args.free_from)
     lines = [f"beacon {m.serial.hex()}: address {m.old} -> {m.new} (saved)" for m in moves]
