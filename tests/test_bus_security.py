@@ -345,3 +345,21 @@ def test_commission_resumes_an_applied_unsaved_run(tmp_path: Path) -> None:
         sim.restart()
         with sim.open_bus() as bus:
             assert bus.read_hr("beacon_id") == 41
+
+
+@pytest.mark.parametrize("point", ["verify", "save"])
+def test_sigterm_undoes_the_run(point: str, tmp_path: Path) -> None:
+    """SIGTERM during commissioning: before apply the session is ended (staged values dropped),
+    after apply the beacon is reverted to its saved config; then the process ends."""
+    site, amap, script = tmp_path / "site.yaml", tmp_path / "a.csv", tmp_path / "term.py"
+    site.write_text(SITE)
+    amap.write_text("1,41\n")
+    script.write_text(KILLER.replace("signal.SIGKILL)", "signal.SIGTERM)"))
+    with Simulator("beacon-sim", eeprom=tmp_path / "t.eep") as sim:
+        p = subprocess.run([sys.executable, str(script), sim.port, str(site), str(amap), point],
+                           capture_output=True, text=True, timeout=60)  # fmt: skip
+        assert p.returncode != 0 and "KeyboardInterrupt" in p.stderr, p.stderr
+        with sim.open_bus() as bus:
+            status = bus.read_ir("status")
+            assert not status & (STATUS["unlocked"] | STATUS["staged_dirty"] | STATUS["unsaved"])
+            assert bus.read_hr("beacon_id") == regmap.HOLDING["beacon_id"].default
