@@ -45,6 +45,21 @@ port_limits:
 uart:
   default_baud: 19200
   bauds: [9600, 19200, 38400, 57600, 115200]
+# The commissioning bus this board carries: rs485 (USART0 + transceiver, Modbus RTU: beacon.elf) or can (MCP2515 on
+# the SPI, CANopen: beacon-can.elf, the core built with RD_BUS_CAN). `make -C firmware` builds both variants.
+bus: rs485
+can:
+  controller: mcp2515
+  oscillator_hz: 16000000     # the MCP2515's own crystal: 8 or 16 MHz make 125/250/500 kbit/s exactly
+  bitrate: 250000             # until LSS configures another: 125000, 250000 or 500000
+  variant_id: 2               # the image trailer's variant of the CAN build
+  pins:
+    sck: {pin: PB5, function: SCK}
+    miso: {pin: PB4, function: MISO}
+    mosi: {pin: PB3, function: MOSI}   # (SS = PB2 is the dot LED, an output: SPI master mode holds)
+    cs: {pin: PC0}                     # MCP2515 /CS, active low
+    int: {pin: PD2, function: INT0}    # MCP2515 /INT, active low (the RS-485 board's DE pin)
+    status_led: {pin: PC5, active: high}  # PB5 is SCK on the CAN board
 boot:
   # firmware/boot: the boot-section bootloader (STK500v1 as avrdude's `arduino` programmer speaks it, RS-485 DE
   # driven around its replies). The application image ends in a 16-byte trailer (CRC, version, variant_id) just

@@ -151,7 +151,7 @@ void rd_co_rx(rd_co *c, const rd_can_frame *f) {
         nmt_rx(c, f);
     else if (f->id == RD_CO_COB_LSS_RX)
         rd_lss_rx(c, f);
-    else if (c->node_id != RD_CO_NODE_UNSET && f->id == RD_CO_COB_SDO_RX + c->node_id &&
+    else if (c->node_id != RD_CO_NODE_UNSET && f->id == (uint16_t)(RD_CO_COB_SDO_RX + c->node_id) &&
              (c->nmt == RD_NMT_PREOP || c->nmt == RD_NMT_OPERATIONAL))
         rd_sdo_rx(c, f);
     c->events |= rd_regs_take_events(&c->regs);

@@ -78,19 +78,32 @@ def function_addresses(elf: Path) -> dict[int, str]:
 CODE_POINTER_CALLS = {"rd_mb_process": ("rd_regs_read", "rd_regs_write", "rd_serial_ops")}
 
 
-def pointer_targets(elf: Path, addrs: dict[int, str]) -> set[str]:
-    """Functions whose word address appears as a 16-bit little-endian value in .data/.rodata."""
+def pointer_targets(
+    elf: Path, addrs: dict[int, str], tables: frozenset[str] = frozenset()
+) -> set[str]:
+    """Functions whose word address appears as a 16-bit little-endian value in .data/.rodata,
+    outside the data objects named in ``tables`` (constant tables known to hold no pointers, e.g.
+    the CANopen object dictionary, whose indexes 0x2000.. look like word addresses)."""
     text = run(["avr-objdump", "-s", "-j", ".data", str(elf)]) if _has(elf, ".data") else ""
     data = bytearray()
+    start = 0
     for line in text.splitlines():
-        m = re.match(r"^\s*[0-9a-f]+ ((?:[0-9a-f]{2,8} ?){1,4})", line)
+        m = re.match(r"^\s*([0-9a-f]+) ((?:[0-9a-f]{2,8} ?){1,4})", line)
         if m:
-            data += bytes.fromhex(m.group(1).replace(" ", ""))
+            if not data:
+                start = int(m.group(1), 16)
+            data += bytes.fromhex(m.group(2).replace(" ", ""))
     text_bytes = _string_bytes(data)
+    if tables:
+        for line in run(["avr-nm", "-S", str(elf)]).splitlines():
+            parts = line.split()
+            if len(parts) == 4 and parts[3] in tables:
+                at, size = int(parts[0], 16) - start, int(parts[1], 16)
+                text_bytes.update(range(at, at + size))
     found = set()
     for i in range(len(data) - 1):
         if i in text_bytes or i + 1 in text_bytes:
-            continue  # inside a string literal (e.g. "t-" of "ringdot-beacon" looked like one)
+            continue  # a string literal (e.g. "t-" of "ringdot-beacon" looked like one) or table
         word = data[i] | (data[i + 1] << 8)
         if word in addrs and not addrs[word].startswith("__"):  # not vectors or runtime
             found.add(addrs[word])
@@ -126,12 +139,14 @@ def local_size(name: str, body: list[tuple[str, str]], su: dict[str, int]) -> in
     return size
 
 
-def analyse(elf: Path, su_dir: Path) -> tuple[int, int, str, int, str, list[str]]:
+def analyse(
+    elf: Path, su_dir: Path, tables: frozenset[str] = frozenset()
+) -> tuple[int, int, str, int, str, list[str]]:
     """(main depth, main path, ISR depth, ISR name, warnings)."""
     su = read_su(su_dir)
     funcs = disassemble(elf)
     addrs = function_addresses(elf)
-    icall_targets = pointer_targets(elf, addrs)
+    icall_targets = pointer_targets(elf, addrs, tables)
     warnings: list[str] = []
     memo: dict[str, tuple[int, list[str]]] = {}
     active: set[str] = set()
@@ -208,10 +223,18 @@ def main() -> int:
     ap.add_argument("--su-dir", type=Path, required=True)
     ap.add_argument("--flash-limit", type=int, required=True)
     ap.add_argument("--ram", type=int, default=2048)
+    ap.add_argument(
+        "--tables",
+        default="",
+        help="comma-separated data objects that hold no function pointers",
+    )
     args = ap.parse_args()
     flash, ram = sizes(args.elf)
+    tables = frozenset(t for t in args.tables.split(",") if t)
     try:
-        main_depth, main_path, isr_depth, isr_name, warnings = analyse(args.elf, args.su_dir)
+        main_depth, main_path, isr_depth, isr_name, warnings = analyse(
+            args.elf, args.su_dir, tables
+        )
     except RecursionError as exc:
         print(f"stack: unbounded (recursion through {exc})", file=sys.stderr)
         return 1

@@ -39,6 +39,11 @@ DRIVER_UNSAFE_WIDTH_S = 3.1e-07
 DEFAULT_BAUD = 19200
 BAUDS = (9600, 19200, 38400, 57600, 115200)
 
+#: the commissioning bus of this board ('rs485' or 'can') and the CAN variant's bit rates
+BUS = "rs485"
+CAN_BITRATE = 250000
+CAN_BITRATES = (125000, 250000, 500000)
+
 #: AVR port limits, timer ticks: the AVR build's rd_program_check refuses faster programs
 MIN_HF_HALF_PERIOD_TICKS = 400
 MIN_CHIP_TICKS = 4000

@@ -41,6 +41,17 @@ FUSES = ("low", "high", "extended", "lock")
 BOOT_SECTION_BYTES = {0: 4096, 1: 2048, 2: 1024, 3: 512}
 # the image trailer layout is fixed (firmware/boot/image_trailer.h, ringdot.device.app_image)
 TRAILER_BYTES = 16
+BUSES = ("rs485", "can")
+CAN_BITRATES = (125000, 250000, 500000)
+CAN_OSCILLATORS = (8_000_000, 16_000_000)
+# CAN board: the MCP2515 on the hardware SPI (ATmega328P pin table) plus its select/interrupt pins
+CAN_PIN_ROLES = ("sck", "miso", "mosi", "cs", "int", "status_led")
+CAN_REQUIRED_FUNCTION = {
+    "sck": ("PB5", "SCK"),
+    "miso": ("PB4", "MISO"),
+    "mosi": ("PB3", "MOSI"),
+    "int": ("PD2", "INT0"),
+}
 
 
 @dataclass(frozen=True)
@@ -53,6 +64,17 @@ class Pin:
     @property
     def name(self) -> str:
         return f"P{self.port}{self.bit}"
+
+
+@dataclass(frozen=True)
+class CanBoard:
+    """The CAN variant: MCP2515 controller on the SPI."""
+
+    controller: str
+    oscillator_hz: int
+    bitrate: int
+    variant_id: int
+    pins: dict[str, Pin]
 
 
 @dataclass(frozen=True)
@@ -79,6 +101,8 @@ class Board:
     variant_id: int
     trailer_bytes: int
     fuses: dict[str, int]
+    bus: str = "rs485"
+    can: CanBoard | None = None
 
     @property
     def boot_start(self) -> int:
@@ -209,7 +233,15 @@ def parse_board(data: Any) -> Board:
     trailer = _need(boot_in, "trailer_bytes", int, "boot")
     if trailer != TRAILER_BYTES:
         raise FormatError(SOURCE, "boot.trailer_bytes", f"expected {TRAILER_BYTES}")
+    bus = data.get("bus", "rs485")
+    if bus not in BUSES:
+        raise FormatError(SOURCE, "bus", f"expected one of {', '.join(BUSES)}, got {bus!r}")
+    can = _parse_can(_need(data, "can", dict, "board"), pins, variant) if "can" in data else None
+    if bus == "can" and can is None:
+        raise FormatError(SOURCE, "can", "a board with bus: can needs the can block")
     return Board(
+        bus=bus,
+        can=can,
         name=str(data.get("board", "board")),
         part=_need(mcu, "part", str, "mcu"),
         avrdude_part=_need(mcu, "avrdude_part", str, "mcu"),
@@ -231,6 +263,46 @@ def parse_board(data: Any) -> Board:
         trailer_bytes=trailer,
         fuses=fuses,
     )
+
+
+def _pin(entry: Any, where: str) -> Pin:
+    name = _need(entry, "pin", str, where)
+    m = PIN_RE.match(name)
+    if not m:
+        raise FormatError(SOURCE, f"{where}.pin", f"expected a pin like PB1, got {name!r}")
+    return Pin(m.group(1), int(m.group(2)))
+
+
+def _parse_can(can: dict, pins: dict[str, Pin], rs485_variant: int) -> CanBoard:
+    """The CAN variant's block: MCP2515 clock, default bit rate, pins (free of the LED pins)."""
+    controller = _need(can, "controller", str, "can")
+    if controller != "mcp2515":
+        raise FormatError(SOURCE, "can.controller", f"expected mcp2515, got {controller!r}")
+    osc = _need(can, "oscillator_hz", int, "can")
+    if osc not in CAN_OSCILLATORS:
+        raise FormatError(SOURCE, "can.oscillator_hz", f"expected 8000000 or 16000000, got {osc}")
+    bitrate = _need(can, "bitrate", int, "can")
+    if bitrate not in CAN_BITRATES:
+        raise FormatError(SOURCE, "can.bitrate", f"expected one of {CAN_BITRATES}, got {bitrate}")
+    variant = _need(can, "variant_id", int, "can")
+    if not 1 <= variant <= 0xFFFE or variant == rs485_variant:
+        raise FormatError(
+            SOURCE, "can.variant_id", f"expected 1..65534, not the RS-485 one ({rs485_variant})"
+        )
+    pins_in = _need(can, "pins", dict, "can")
+    cpins = {
+        role: _pin(_need(pins_in, role, dict, "can.pins"), f"can.pins.{role}")
+        for role in CAN_PIN_ROLES
+    }
+    for role, (pin, function) in CAN_REQUIRED_FUNCTION.items():
+        if cpins[role].name != pin or pins_in[role].get("function") != function:
+            raise FormatError(
+                SOURCE, f"can.pins.{role}", f"expected pin {pin} with function {function}"
+            )
+    used = [p.name for p in cpins.values()] + [pins["ring"].name, pins["dot"].name]
+    if len(set(used)) != len(used):
+        raise FormatError(SOURCE, "can.pins", f"two roles share a pin (with ring/dot): {used}")
+    return CanBoard(controller, osc, bitrate, variant, cpins)
 
 
 def load_board(root: Path) -> Board:
@@ -297,6 +369,25 @@ def render_header(board: Board) -> str:
     ]
     for k in FUSES:
         lines.append(f"#define RD_BOARD_FUSE_{k.upper()} 0x{board.fuses[k]:02X}U")
+    if board.can is not None:
+        c = board.can
+        lines += [
+            "",
+            "/* Commissioning bus of this board (0: RS-485) and the CAN variant (RD_BUS_CAN",
+            " * builds): MCP2515 on the SPI. */",
+            f"#define RD_BOARD_BUS_CAN {1 if board.bus == 'can' else 0}",
+            f"#define RD_BOARD_CAN_OSC_HZ {c.oscillator_hz}UL",
+            f"#define RD_BOARD_CAN_BITRATE {c.bitrate}UL",
+            f"#define RD_BOARD_CAN_VARIANT_ID {c.variant_id}U",
+        ]
+        for role, pin in c.pins.items():
+            tag = f"RD_PIN_CAN_{role.upper()}"
+            lines += [
+                f"#define {tag}_PORT PORT{pin.port}",
+                f"#define {tag}_DDR DDR{pin.port}",
+                f"#define {tag}_PIN PIN{pin.port}",
+                f"#define {tag}_BIT {pin.bit}",
+            ]
     lines += ["", f"#define RD_BOARD_DEFAULT_BAUD {board.default_baud}UL"]
     lines.append(f"#define RD_BOARD_BAUD_COUNT {len(board.bauds)}")
     lines.append(f"#define RD_BOARD_BAUDS {{{', '.join(f'{b}UL' for b in board.bauds)}}}")
@@ -350,6 +441,11 @@ def render_python(board: Board) -> str:
         "",
         f"DEFAULT_BAUD = {board.default_baud}",
         f"BAUDS = {tuple(board.bauds)!r}",
+        "",
+        "#: the commissioning bus of this board ('rs485' or 'can') and the CAN variant's bit rates",
+        f"BUS = {_py_str(board.bus)}",
+        f"CAN_BITRATE = {board.can.bitrate if board.can else 0}",
+        f"CAN_BITRATES = {CAN_BITRATES!r}",
         "",
         "#: AVR port limits, timer ticks: the AVR build's rd_program_check refuses faster programs",
         f"MIN_HF_HALF_PERIOD_TICKS = {board.min_hf_half_period_ticks}",

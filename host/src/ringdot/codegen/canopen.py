@@ -367,45 +367,54 @@ def render_c(cfg: CanopenConfig, objs: list[CoObject]) -> tuple[str, str]:
     ]
     kind_c = {k: f"RD_OD_{k.upper()}" for k in KINDS}
 
-    def entry(o: CoObject) -> str:
+    def row(o: CoObject) -> str:
         acc = {1: "RD_OD_RO", 2: "RD_OD_WO", 3: "RD_OD_RW"}[ACCESS_BITS[o.access]]
         arg = f"RD_OD_SP_{SPECIALS[o.arg].upper()}" if o.kind == "special" else f"0x{o.arg:X}u"
         t = TYPE_NAMES[o.datatype]
-        return f"return put(e, {arg}, {kind_c[o.kind]}, {acc}, {o.size}u, RD_OD_T_{t});"
+        return (
+            f"    /* {o.ident} */\n"
+            f"    {{0x{o.index:04X}u, {o.sub}u, {kind_c[o.kind]}, {acc}, {o.size}u, RD_OD_T_{t}, "
+            f"{arg}}},"
+        )
 
     c = [
-        f"/* canopen_od.c - {BANNER}. */",
+        f"/* canopen_od.c - {BANNER}.",
+        " *",
+        " * One table row per object, sorted by index and sub-index: smaller than a switch on the",
+        " * ATmega328P, whose flash is the scarce resource of the CAN variant.",
+        " */",
         '#include "canopen_od.h"',
         "",
-        "static uint8_t put(rd_od_entry *e, uint32_t arg, uint8_t kind, uint8_t access, "
-        "uint8_t size,",
-        "                   uint8_t type) {",
-        "    e->arg = arg;",
-        "    e->kind = kind;",
-        "    e->access = access;",
-        "    e->size = size;",
-        "    e->type = type;",
-        "    return RD_OD_FOUND;",
-        "}",
+        "typedef struct rd_od_row {",
+        "    uint16_t index;",
+        "    uint8_t sub, kind, access, size, type;",
+        "    uint32_t arg;",
+        "} rd_od_row;",
+        "",
+        "static const rd_od_row rd_od_rows[] = {",
+        *[row(o) for o in objs],
+        "};",
         "",
         "uint8_t rd_od_find(uint16_t index, uint8_t sub, rd_od_entry *e) {",
-        "    switch (index) {",
+        "    uint8_t seen = RD_OD_NO_OBJECT;",
+        "    for (uint8_t i = 0; i < sizeof rd_od_rows / sizeof rd_od_rows[0]; i++) {",
+        "        const rd_od_row *r = &rd_od_rows[i];",
+        "        if (r->index != index)",
+        "            continue;",
+        "        seen = RD_OD_NO_SUB;",
+        "        if (r->sub == sub) {",
+        "            e->arg = r->arg;",
+        "            e->kind = r->kind;",
+        "            e->access = r->access;",
+        "            e->size = r->size;",
+        "            e->type = r->type;",
+        "            return RD_OD_FOUND;",
+        "        }",
+        "    }",
+        "    return seen;",
+        "}",
+        "",
     ]
-    for g in _groups(objs):
-        c.append(f"    case 0x{g[0].index:04X}u: /* {g[0].record or g[0].ident} */")
-        if len(g) == 1 and g[0].record is None:
-            c.append("        if (sub != 0)")
-            c.append("            return RD_OD_NO_SUB;")
-            c.append(f"        {entry(g[0])}")
-        else:
-            c.append("        switch (sub) {")
-            for o in g:
-                c.append(f"        case {o.sub}u: /* {o.ident} */")
-                c.append(f"            {entry(o)}")
-            c.append("        default:")
-            c.append("            return RD_OD_NO_SUB;")
-            c.append("        }")
-    c += ["    default:", "        return RD_OD_NO_OBJECT;", "    }", "}", ""]
     return "\n".join(h), "\n".join(c)
 
 
