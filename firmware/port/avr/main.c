@@ -8,7 +8,8 @@
  *
  * USART0 receives into a ring buffer of (byte, microsecond timestamp) pairs drained by the main
  * loop into rd_app_rx(); frames are sent with RS-485 DE asserted before the first start bit and
- * released by the transmit-complete interrupt after the last stop bit.
+ * released by the transmit-complete interrupt after the last stop bit. The CAN variant (RD_BUS_CAN)
+ * has an MCP2515 on the SPI instead (mcp2515.h), polled by the main loop into rd_app_can_rx().
  */
 #include <avr/boot.h>
 #include <avr/eeprom.h>
@@ -20,11 +21,22 @@
 #include "app.h"
 #include "board.h"
 #include "edge_arm.h"
+#ifdef RD_BUS_CAN
+#include "mcp2515.h"
+#endif
 #include "port.h"
+#ifndef RD_BUS_CAN
 #include "simnote.h"
+#endif
 
 #if RD_BOARD_CLOCK_HZ != 16000000UL
 #error "the microsecond clock below assumes 16 ticks per microsecond"
+#endif
+
+#ifdef RD_BUS_CAN /* the CAN board moves the status LED off PB5 (SCK) */
+#define STATUS_LED(reg) RD_PIN_CAN_STATUS_LED_##reg
+#else
+#define STATUS_LED(reg) RD_PIN_STATUS_LED_##reg
 #endif
 
 /* ---------------------------------------------------------------- reset cause, watchdog */
@@ -73,6 +85,11 @@ rd_avr_item rd_avr_fetch_item(uint8_t ch) {
 }
 
 /* ---------------------------------------------------------------- UART + RS-485 */
+#ifdef RD_BUS_CAN
+static void wait_tx_idle(void) {
+    rd_mcp_flush();
+}
+#else
 
 #define RX_RING 64u /* power of two */
 static volatile uint8_t rx_byte[RX_RING];
@@ -169,6 +186,7 @@ static void port_uart_config(void *ctx, uint32_t baud, uint8_t parity) {
     UBRR0 = ubrr;
     UCSR0B = _BV(RXEN0) | _BV(TXEN0) | _BV(RXCIE0);
 }
+#endif /* RD_BUS_CAN */
 
 /* ---------------------------------------------------------------- EEPROM, OSCCAL, reboot */
 
@@ -215,8 +233,13 @@ static const rd_port avr_port = {
     .eeprom_size = RD_BOARD_EEPROM_BYTES,
     .eeprom_read = port_eeprom_read,
     .eeprom_write = port_eeprom_write,
+#ifdef RD_BUS_CAN
+    .can_send = rd_mcp_send,
+    .can_config = rd_mcp_config,
+#else
     .uart_send = port_uart_send,
     .uart_config = port_uart_config,
+#endif
     .set_osccal = port_set_osccal,
     .reboot = port_reboot,
     .read_serial = port_read_serial,
@@ -227,10 +250,12 @@ static const rd_port avr_port = {
 int main(void) {
     RD_PIN_RING_DDR |= _BV(RD_PIN_RING_BIT);
     RD_PIN_DOT_DDR |= _BV(RD_PIN_DOT_BIT);
-    RD_PIN_STATUS_LED_DDR |= _BV(RD_PIN_STATUS_LED_BIT);
+    STATUS_LED(DDR) |= _BV(STATUS_LED(BIT));
+#ifndef RD_BUS_CAN
     de_off();
     RD_PIN_RS485_DE_DDR |= _BV(RD_PIN_RS485_DE_BIT);
     RD_PIN_UART_TX_PORT |= _BV(RD_PIN_UART_TX_BIT); /* idle-high TX before the USART takes it */
+#endif
 
     /* Timer1 is stopped with TCNT1 = 0 after any reset; it is not written here (simavr 1.6 restarts
      * its internal counting on a TCNT1 write even with the clock stopped). */
@@ -238,7 +263,9 @@ int main(void) {
     TCCR1B = 0;
 
     rd_app_init(&app, &avr_port);
+#ifndef RD_BUS_CAN /* beacon-avrsim runs the RS-485 build: the CAN build sends no notes */
     rd_avr_sim_note_config(&app);
+#endif
     /* Interrupt enables before the timer starts (global interrupts are still off): simavr 1.6
      * queues a compare interrupt only if its enable bit is set at the match. */
     TIMSK1 = _BV(OCIE1A) | _BV(OCIE1B) | _BV(TOIE1);
@@ -249,16 +276,24 @@ int main(void) {
     uint8_t led_div = 0;
     for (;;) {
         wdt_reset();
+#ifdef RD_BUS_CAN
+        rd_can_frame f;
+        while (rd_mcp_receive(&f))
+            rd_app_can_rx(&app, &f);
+#else
         while (rx_tail != rx_head) {
             uint8_t t = rx_tail;
             rd_app_rx(&app, rx_byte[t], rx_time[t]);
             rx_tail = (uint8_t)((t + 1u) & (RX_RING - 1u));
         }
+#endif
         rd_app_poll(&app, now_us());
+#ifndef RD_BUS_CAN
         if (rd_avr_sim_note_due(&app))
             rd_avr_sim_note_config(&app);
+#endif
         if (++led_div == 0) /* status LED shows the main loop is alive */
-            RD_PIN_STATUS_LED_PIN = _BV(RD_PIN_STATUS_LED_BIT);
+            STATUS_LED(PIN) = _BV(STATUS_LED(BIT));
 #ifdef RD_FAULT_INJECTION
         /* Test build only: the simulator writes this key to GPIOR2 to hang the main loop. */
         if (GPIOR2 == 0xDEu)
