@@ -212,8 +212,9 @@ static void factory_config(const rd_regs *r, rd_config *c, uint8_t keep_bus) {
 }
 
 /* Commands work on r->staged (no config copy on the stack: this runs deep in the Modbus
- * handler on a 2 KiB MCU); the ones that replace it end the session. */
-static uint8_t command(rd_regs *r, uint16_t cmd) {
+ * handler on a 2 KiB MCU); the ones that replace it end the session. Out of line: 380 bytes less
+ * AVR flash, no deeper stack. */
+static __attribute__((noinline)) uint8_t command(rd_regs *r, uint16_t cmd) {
     if (cmd == RD_CMD_IDENTIFY) {
         if (!r->unlocked && (int32_t)(r->uptime_s - r->identify_next_s) < 0)
             return rd_regs_reject(r, RD_ERR_RATE_LIMITED, RD_MB_EX_DEVICE_BUSY);

@@ -37,7 +37,7 @@ static void compress(rd_sip *s, uint64_t m, uint8_t rounds) {
     s->v[0] ^= m;
 }
 
-static uint64_t le64(const uint8_t *p) {
+static __attribute__((noinline)) uint64_t le64(const uint8_t *p) {
     uint64_t x = 0;
     for (uint8_t i = 8; i--;)
         x = (x << 8) | p[i];

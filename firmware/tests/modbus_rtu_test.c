@@ -314,7 +314,7 @@ static void test_commands(void) {
     MT_EQ(mt_write(&b, 1, RD_HR_COMMAND, RD_CMD_APPLY), -1);
     MT_EQ(mt_write(&b, 1, RD_HR_COMMAND, RD_CMD_SAVE), -1);
     MT_EQ(mt_write(&b, 1, RD_HR_COMMAND, 0), -3);
-    MT_EQ(mt_write(&b, 1, RD_HR_COMMAND, 8), -3);
+    MT_EQ(mt_write(&b, 1, RD_HR_COMMAND, 200), -3);
     MT_EQ(mt_read(&b, 1, 4, RD_IR_LAST_ERROR), RD_ERR_BAD_COMMAND);
     /* identify: no unlock */
     MT_EQ(mt_write(&b, 1, RD_HR_IDENTIFY_SECONDS, 7), 0);

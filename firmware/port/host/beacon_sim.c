@@ -465,7 +465,7 @@ int main(int argc, char **argv) {
             return EXIT_USAGE;
         }
     }
-    if ((int)factory.modbus_address + count - 1 > 247)
+    if (!same_address && (int)factory.modbus_address + count - 1 > 247)
         usage_error("--count: addresses would exceed 247", NULL);
 
     hb_beacon *b = (hb_beacon *)calloc((size_t)count, sizeof *b);
@@ -493,7 +493,7 @@ int main(int argc, char **argv) {
             /* a saved first beacon sets where the consecutive addresses of the others start */
             hb_boot(&b[0], 0);
             factory.modbus_address = b[0].app.live.modbus_address;
-            if ((int)factory.modbus_address + count - 1 > 247)
+            if (!same_address && (int)factory.modbus_address + count - 1 > 247)
                 usage_error("--count: addresses would exceed 247", NULL);
         }
     }
