@@ -115,3 +115,41 @@ def test_every_method(clip, capsys, method):
     assert s["poses"] > 40 and s["mean_error_m"] <= 0.10
     located = [r for r in _records(clip, f"{method}.jsonl") if r["x"] is not None]
     assert all(r["method"] == f"{method}+filter" for r in located)
+
+
+def test_decode_imu_then_locate(clip, capsys):
+    """decode --imu writes each frame's gravity into the detections; locate --detections levels
+    the level method's bearings with it. (decode has no poses, so its filter cannot remove the
+    vehicle's acceleration: the plain complementary filter, less exact than run's.)"""
+    tmp, video = clip
+    det = tmp / "det-imu.jsonl"
+    args = ["decode", "--video", str(video), "--site", str(tmp / "site.yaml"), "--threshold", "30"]
+    args += ["--camera-model", str(tmp / "camera.yaml"), "--out", str(det), "--json"]
+    assert main([*args, "--imu", str(tmp / "imu.csv")]) == 0
+    capsys.readouterr()
+    frames = [json.loads(x) for x in det.read_text().splitlines()]
+    assert all(len(f["gravity"]) == 3 for f in frames)
+    truth = {r["frame"]: r for r in _records(clip, "truth.jsonl")}
+
+    plain = tmp / "det-plain.jsonl"
+    plain.write_text(
+        "".join(json.dumps({k: v for k, v in f.items() if k != "gravity"}) + "\n" for f in frames)
+    )
+
+    def mean_error(path, *extra: str) -> float:
+        out = tmp / "loc.jsonl"
+        base = ["locate", "--detections", str(path), "--camera-model", str(tmp / "camera.yaml")]
+        base += ["--site", str(tmp / "site.yaml"), "--out", str(out), "--attitude", "level"]
+        assert main([*base, *extra]) == 0
+        capsys.readouterr()
+        recs = [json.loads(x) for x in out.read_text().splitlines()]
+        errs = [
+            np.hypot(r["x"] - truth[r["frame"]]["x"], r["y"] - truth[r["frame"]]["y"])
+            for r in recs
+            if r["x"] is not None and len(r["inliers"]) >= 4
+        ]
+        assert len(errs) > 40
+        return float(np.mean(errs))
+
+    with_gravity, without = mean_error(det), mean_error(plain)
+    assert with_gravity < 0.9 * without
