@@ -286,6 +286,8 @@ def run(args: argparse.Namespace) -> int:
     )
     if summary.no_pose_reason is not None:
         out.write(f"no frame located: {summary.no_pose_reason}\n")
+    for warning in (summary.spb or {}).get("warnings", []):
+        sys.stderr.write(f"ringdot: warning: {warning}\n")  # SPB drift (eq. 5.14)
     err = summary.errors
     if err is not None and err["poses"]:
         out.write(

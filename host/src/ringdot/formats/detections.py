@@ -4,14 +4,17 @@ area, intensity, id|null}]}``; the records are :class:`ringdot.vision.detections
 Extensions (readers ignore unknown keys): per track ``confirmed`` (the ID was confirmed over k
 packets) and ``visible: false`` for a track shown at its predicted position while unseen; per frame
 ``dropped_before`` (frames missing before this one) when it is not 0, and ``gravity: [gx, gy, gz]``
-(camera frame, either sign) when an accelerometer was recorded. ``intensity`` is the sum of
+(camera frame, either sign) when an accelerometer was recorded; per track ``spb`` (the samples per
+bit its RUPSOOK decoder measures from the track's own samples, eq. 5.21) when known. ``intensity``
+is the sum of
 the raw pixel values over the blob (LSB), ``area`` its pixel count, ``u, v`` its centroid
 (u = column, v = row, px); ``null`` where a value is not known.
 
 Reader rules: the JSON-lines rules of :mod:`ringdot.formats.jsonl` (no NaN/Infinity, bounded
 depth and numbers, strict UTF-8, streamed), then per line: ``frame`` an integer, ``t`` a number,
 ``tracks`` a list of objects with an integer ``track``, numbers or null for ``u, v, area,
-intensity``, an integer or null ``id``, booleans for ``confirmed``/``visible``. Writing streams to a
+intensity``, an integer or null ``id``, booleans for ``confirmed``/``visible``, a positive number
+or null ``spb``. Writing streams to a
 temporary file renamed when complete, so a reader never sees half a file.
 """
 
@@ -55,6 +58,8 @@ def track_record(r: TrackRecord) -> dict[str, Any]:
         d["confirmed"] = bool(r.confirmed)
     if not r.visible:
         d["visible"] = False
+    if r.spb is not None and math.isfinite(r.spb):
+        d["spb"] = round(float(r.spb), 5)
     return d
 
 
@@ -138,6 +143,9 @@ def parse_frame(obj: Any, src: str, line: int) -> FrameDetections:
         for key in ("confirmed", "visible"):
             if key in tr and not isinstance(tr[key], bool):
                 raise fail(f"{where}.{key}: expected true or false, got {show(tr[key])}")
+        spb = tr.get("spb")
+        if spb is not None and not (_is_num(spb) and spb > 0):
+            raise fail(f"{where}.spb: expected a positive number or null, got {show(spb)}")
         tracks.append(
             TrackRecord(
                 track=tr["track"],
@@ -148,6 +156,7 @@ def parse_frame(obj: Any, src: str, line: int) -> FrameDetections:
                 id=tr["id"],
                 confirmed=tr.get("confirmed", False),
                 visible=tr.get("visible", True),
+                spb=None if spb is None else float(spb),
             )
         )
     return FrameDetections(

@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from ringdot.analysis.spb_drift import SpbDriftMonitor
 from ringdot.camera.model import CameraModel
 from ringdot.errors import RingdotError
 from ringdot.localization.diagnosis import RunEvidence, no_pose_reason
@@ -34,6 +35,7 @@ from ringdot.localization.evaluation import (
 from ringdot.localization.gravity import GravityEstimator
 from ringdot.localization.localizer import FrameResult, Localizer, LocalizerConfig
 from ringdot.localization.sinks import ImageSink, PoseSink
+from ringdot.localization.spb_drift import drift_monitor
 from ringdot.progress import bar
 from ringdot.site import Site
 from ringdot.vision.sources import Frame
@@ -71,6 +73,9 @@ class RunSummary:
     """:class:`~ringdot.localization.evaluation.IdentificationTally` against truth beacon views."""
     no_pose_reason: str | None = None
     """When no frame got a pose: the check that failed (:mod:`.diagnosis`)."""
+    spb: dict[str, Any] | None = None
+    """The SPB drift monitor's summary (:mod:`.spb_drift`): per RUPSOOK beacon its measured SPB,
+    trend and band status, and the warnings."""
 
     @property
     def identified(self) -> int:
@@ -109,6 +114,8 @@ class RunSummary:
         if self.identification is not None:
             out["wrong_ids"] = self.wrong_ids
             out["wrong_id_frames"] = self.identification["wrong_id_frames"]
+        if self.spb is not None:
+            out["spb"] = self.spb
         return out
 
 
@@ -136,6 +143,7 @@ class _Tally:
         self.ident = IdentificationTally(beacon_ids) if truth_frames is not None else None
         self.evidence = RunEvidence()
         self.camera_size = camera_size
+        self.spb: SpbDriftMonitor | None = None
 
     def look(self, image: np.ndarray, res: FrameResult) -> None:
         """What :func:`no_pose_reason` needs, while no frame has been located."""
@@ -156,6 +164,11 @@ class _Tally:
 
     def add(self, res: FrameResult) -> None:
         self.frames += 1
+        if self.spb is not None:
+            self.spb.add_frame(
+                res.t,
+                ((r.id, r.spb) for r in res.detections.tracks if r.id is not None and r.spb),
+            )
         self.observations += len(res.ids)
         self.backprojected += len(res.backprojected)
         if res.raw.valid:
@@ -206,6 +219,7 @@ def run_video(
     image_sinks = [s for s in sinks if isinstance(s, ImageSink)]
     pose_sinks = [s for s in sinks if not isinstance(s, ImageSink)]
     tally = _Tally(truth, truth_frames, site.ids, (camera.width, camera.height))
+    tally.spb = drift_monitor(site, camera)
     total = getattr(source, "length", None)
     if max_frames is not None:
         total = min(total, max_frames) if total else max_frames
@@ -281,4 +295,5 @@ def run_video(
         else error_stats(np.array(tally.e2d), np.array(tally.eh), tally.frames),
         identification=None if tally.ident is None else tally.ident.to_json(),
         no_pose_reason=reason,
+        spb=None if tally.spb is None else tally.spb.summary(),
     )

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 class TrackRecord:
     """One track in one frame; ``u, v`` centroid (px, u = column), ``area`` pixels, ``intensity``
     summed raw pixel values (LSB); ``visible`` False for a track shown at its predicted position
-    while unseen."""
+    while unseen; ``spb`` the track's measured samples per bit (RUPSOOK, rate-adaptive decoder)."""
 
     track: int
     u: float
@@ -23,6 +23,7 @@ class TrackRecord:
     id: int | None = None
     confirmed: bool = False
     visible: bool = True
+    spb: float | None = None  # samples per bit its decoder measures (eq. 5.21), when locked
 
 
 @dataclass

@@ -470,6 +470,20 @@ class Identifier:
                 s.shown = False
 
     # -- summaries ---------------------------------------------------------------------------
+    def measured_spb(self, track: int) -> float | None:
+        """Samples per bit (eq. 5.21) of the beacon on ``track`` as its frame-rate-adaptive
+        decoder measures it from the track's own samples (the slip of its latest fold), while
+        that decoder is locked on the track's ID; None otherwise."""
+        st = self.states.get(track)
+        if st is None or st.id is None:
+            return None
+        for ch in st.decoders.values():
+            fit = getattr(ch.decoder, "last_fit", None)
+            if fit and fit.get("id") == st.id and getattr(ch.decoder, "locked_rate", None):
+                spb = fit.get("spb")
+                return float(spb) if spb is not None and math.isfinite(spb) else None
+        return None
+
     def confirmed(self, track: int) -> bool:
         st = self.states.get(track)
         return bool(st and st.id is not None and st.confirmations >= self.config.confirm_packets)

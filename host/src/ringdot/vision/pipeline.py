@@ -153,6 +153,7 @@ class Pipeline:
                         b.intensity_sum,
                         bid,
                         self.identifier.confirmed(tr.track_id),
+                        spb=self.identifier.measured_spb(tr.track_id) if bid is not None else None,
                     )
                 )
             elif self.include_hidden:
