@@ -133,10 +133,6 @@ def register(reg: Any) -> None:
     p.add_argument("--site", required=True, help="site.yaml")
     p.add_argument("--map", required=True, dest="address_map", help="CSV address,id[,coding]")
 
-    from ringdot.cli.beacon_can import install  # --can: the same commands over CANopen
-
-    install(reg)
-
 
 def _need_port(args: argparse.Namespace) -> str:
     if not args.port:

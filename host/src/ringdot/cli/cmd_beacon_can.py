@@ -1,7 +1,8 @@
 """``ringdot beacon --can INTERFACE:CHANNEL [--bitrate B] ...``: the beacon commands over CANopen.
 
-:func:`install` adds ``--can`` and ``--bitrate`` to ``ringdot beacon`` and routes its subcommands
-here when ``--can`` is given; without it they stay on RS-485 Modbus (cmd_beacon.py). ``--address``
+:func:`register` (run after cmd_beacon's: the CLI registers its modules in name order) adds
+``--can`` and ``--bitrate`` to ``ringdot beacon`` and routes its subcommands here when ``--can`` is
+given; without it they stay on RS-485 Modbus (cmd_beacon.py). ``--address``
 is the node-ID. Output, ``--json`` and errors (one line, exit 2) are those of the RS-485 path.
 
 scan       node-IDs heard (heartbeats), shared node-IDs, and every beacon without one (LSS fastscan)
@@ -30,7 +31,7 @@ LSS_TIMEOUT_S = 0.1
 IDENTITY_TIMEOUT_S = 0.15
 
 
-def install(reg: Any) -> None:
+def register(reg: Any) -> None:
     """Add --can/--bitrate to every ``beacon`` parser; route subcommands when --can is given."""
     group_parser = reg._sub.choices["beacon"]
     subs = reg._groups["beacon"]
