@@ -34,7 +34,7 @@ enums:
   led_keys: { both: 0, ring: 1, ring_dot: 2 }
   parity: { none: 0, odd: 1, even: 2 }
   baud: { b9600: 96, b19200: 192, b38400: 384, b57600: 576, b115200: 1152 }
-  command: { apply: 1, save: 2, reboot: 3, factory_reset: 4, identify: 5, revert: 6, factory_reset_all: 7 }
+  command: { apply: 1, save: 2, reboot: 3, factory_reset: 4, identify: 5, revert: 6, factory_reset_all: 7, reboot_to_bootloader: 8 }
   # bits of input register `status`
   status: { unlocked: 1, staged_dirty: 2, from_eeprom: 4, identify: 8, listen_only: 16, key_set: 32, unsaved: 64, locked_out: 128 }
   # values of input register `last_error` (256 + e: rd_program_check returned e)
@@ -221,7 +221,7 @@ holding:
     access: w
     unlock: false
     persisted: false
-    doc: "Write 1 apply, 2 save, 3 reboot, 4 factory_reset (keeps address, baud, parity, key), 6 revert (live := saved), 7 factory_reset_all (also address and key): these need the unlock; 5 identify (rate-limited while locked)"
+    doc: "Write 1 apply, 2 save, 3 reboot, 4 factory_reset (keeps address, baud, parity, key), 6 revert (live := saved), 7 factory_reset_all (also address and key), 8 reboot_to_bootloader (hands the bus to the bootloader for a firmware update: STK500v1 at boot.baud until done or 8 s idle; refused without a bootloader): these need the unlock; 5 identify (rate-limited while locked)"
   - name: identify_seconds
     address: 258
     type: u16

@@ -311,6 +311,9 @@ static void serve(uint8_t handover_addr) {
             while (!(UCSR0A & _BV(TXC0)))
                 ;
             de_off();
+            /* off first, so the 16 ms count from now (simavr keeps a running timeout through a
+             * prescaler change) */
+            watchdog(0);
             watchdog(_BV(WDE) | WDT_16MS);
             for (;;)
                 ;

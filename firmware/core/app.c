@@ -173,4 +173,6 @@ void rd_app_poll(rd_app *app, uint32_t now_us) {
     publish_status(app);
     if ((ev & RD_EV_REBOOT) && app->port->reboot)
         app->port->reboot(app->port->ctx);
+    if (ev & RD_EV_BOOTLOADER) /* only offered when the port has it (regs.c) */
+        app->port->reboot_to_bootloader(app->port->ctx, app->live.modbus_address);
 }

@@ -31,6 +31,9 @@ typedef struct rd_port {
     void (*uart_config)(void *ctx, uint32_t baud, uint8_t parity);
     void (*set_osccal)(void *ctx, uint8_t value); /* internal RC trim; no-op on crystal boards */
     void (*reboot)(void *ctx);                    /* watchdog reset; does not return on hardware */
+    /* Command reboot_to_bootloader: leave the handover block for this beacon's `address`
+     * (firmware/boot/handover.h) and reset into the bootloader; NULL: no bootloader (refused). */
+    void (*reboot_to_bootloader)(void *ctx, uint8_t address);
     /* Timer tick rate (edge ticks per second); 0 means RD_REG_CLOCK_HZ (16 MHz, registers.h). */
     uint32_t tick_hz;
     /* The MCU's own unique serial number (AVR: signature row), used when the EEPROM serial area

@@ -260,6 +260,12 @@ static __attribute__((noinline)) uint8_t command(rd_regs *r, uint16_t cmd) {
         rd_regs_end_session(r);
         return 0;
     }
+    if (cmd == RD_CMD_REBOOT_TO_BOOTLOADER) { /* a firmware update over the bus (firmware/boot) */
+        if (!r->port->reboot_to_bootloader)
+            return rd_regs_reject(r, RD_ERR_BAD_COMMAND, RD_MB_EX_ILLEGAL_VALUE);
+        r->events |= RD_EV_BOOTLOADER; /* the response goes out first */
+        return 0;
+    }
     r->events |= RD_EV_REBOOT; /* RD_CMD_REBOOT: the response goes out first */
     return 0;
 }

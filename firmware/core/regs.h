@@ -29,7 +29,7 @@
 #define RD_IDENTIFY_INTERVAL_S 600u
 
 /* Event bits (returned by rd_comm_poll) */
-enum { RD_EV_APPLY = 1, RD_EV_IDENTIFY = 2, RD_EV_REBOOT = 4 };
+enum { RD_EV_APPLY = 1, RD_EV_IDENTIFY = 2, RD_EV_REBOOT = 4, RD_EV_BOOTLOADER = 8 };
 
 typedef struct rd_regs {
     rd_config staged;        /* what holding 0.. read and write */

@@ -7,9 +7,11 @@
  * host writes goes to every beacon's receiver, and what a beacon puts on the bus goes to the host
  * and to every other beacon (their transceivers listen while they do not drive). Two beacons
  * delivering bytes within COLLISION_WINDOW_NS of each other is a collision: counted, named on
- * stderr and in the summary. The beacons pace themselves to the wall clock (they run on a pty), so
- * wall time is their common time base. A killed bus (a power cut) takes every beacon with it
- * (PR_SET_PDEATHSIG); SIGTERM/SIGINT stop them in order.
+ * stderr and in the summary. The bit rate the host sets on the bus pty is set on every beacon's
+ * pty too: a beacon whose UART runs at another rate receives nothing of those bytes. The beacons
+ * pace themselves to the wall clock (they run on a pty), so wall time is their common time base. A
+ * killed bus (a power cut) takes every beacon with it (PR_SET_PDEATHSIG); SIGTERM/SIGINT stop them
+ * in order.
  */
 #define _GNU_SOURCE
 #include <errno.h>
@@ -191,6 +193,21 @@ static void stop_beacons(int sig) {
             kill(beacons[i].pid, sig);
 }
 
+/* The host's bit rate (its termios on the bus pty) onto every beacon's pty. */
+static void follow_host_speed(const rh_pty *host) {
+    static speed_t last = (speed_t)-1;
+    struct termios h, t;
+    if (tcgetattr(host->master_fd, &h) != 0 || cfgetospeed(&h) == last)
+        return;
+    last = cfgetospeed(&h);
+    for (int i = 0; i < nbeacons; i++)
+        if (!beacons[i].exited && tcgetattr(beacons[i].fd, &t) == 0) {
+            cfsetispeed(&t, last);
+            cfsetospeed(&t, last);
+            tcsetattr(beacons[i].fd, TCSANOW, &t);
+        }
+}
+
 /* Writes all of buf to fd (a pty; short waits when it is full). */
 static void put(int fd, const uint8_t *buf, size_t n) {
     while (n > 0 && fd >= 0) {
@@ -251,6 +268,7 @@ int bus_run(int argc, char **argv, int count) {
         poll(p, (nfds_t)count + 1, 1);
         ssize_t n;
         if (attached && (n = rh_pty_read(&host, buf, sizeof buf)) > 0) {
+            follow_host_speed(&host);
             from_host += (unsigned long long)n;
             for (int i = 0; i < count; i++)
                 if (!beacons[i].exited)

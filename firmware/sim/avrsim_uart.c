@@ -6,8 +6,13 @@
  * emulates the DTR auto-reset of an Arduino-style board: after the host opens the pty, an external
  * reset precedes its first byte (a pty has no DTR line). With --rs485 the transceiver is modelled:
  * a byte reaches the bus only when DE is driven from its start bit to its last stop bit (a byte
- * started without DE is lost; releasing DE early cuts the bytes still on the wire).
+ * started without DE is lost; releasing DE early cuts the bytes still on the wire), and bytes from
+ * the host travel at the bit rate the host set on the pty: a UART set to another rate (more than
+ * 4 % off) gets framing errors, modelled as receiving nothing of them (an application at 19200 Bd
+ * while the host talks to a bootloader at 115200 Bd).
  */
+#include <termios.h>
+
 #include <stdlib.h>
 
 #include "avr_ioport.h"
@@ -33,7 +38,9 @@ typedef struct tx_byte {
 static tx_byte txq[4096];
 static size_t txq_head, txq_tail;
 static uint64_t tx_wire_free;
-static int de_driven; /* DE at its active level */
+static int de_driven;         /* DE at its active level */
+static unsigned wire_baud;    /* --rs485: the host's bit rate on the pty (0: unknown) */
+static unsigned long rx_lost; /* --rs485: bytes at a rate the UART is not set to */
 static unsigned long tx_lost; /* --rs485: bytes sent without DE */
 
 /* One character on the wire, in CPU cycles, from the USART0 configuration. */
@@ -45,6 +52,34 @@ static uint64_t frame_cycles(void) {
     unsigned parity = (c & 0x20u) ? 1u : 0u;
     unsigned stop = (c & 0x08u) ? 2u : 1u;
     return (uint64_t)bit * (1u + data_bits + parity + stop);
+}
+
+/* The bit rate the host set on the pty (termios on the master act on the slave). */
+static unsigned pty_baud(void) {
+    static const struct {
+        speed_t code;
+        unsigned baud;
+    } rates[] = {{B9600, 9600},   {B19200, 19200},   {B38400, 38400},
+                 {B57600, 57600}, {B115200, 115200}, {B230400, 230400}};
+    struct termios t;
+    if (pty.master_fd < 0 || tcgetattr(pty.master_fd, &t) != 0)
+        return 0;
+    speed_t s = cfgetospeed(&t);
+    for (size_t i = 0; i < sizeof rates / sizeof rates[0]; i++)
+        if (rates[i].code == s)
+            return rates[i].baud;
+    return 0;
+}
+
+static unsigned uart_baud(void) {
+    unsigned ubrr = (unsigned)(avr->data[A_UBRR0L] | (avr->data[A_UBRR0H] & 0x0Fu) << 8);
+    return (unsigned)(CLOCK_HZ / ((ubrr + 1u) * ((avr->data[A_UCSR0A] & 0x02u) ? 8u : 16u)));
+}
+
+/* A UART within 4 % of the wire's rate receives its bytes (unknown rate: assumed right). */
+static int uart_hears(unsigned wire) {
+    unsigned mine = uart_baud();
+    return !wire || (mine * 100u >= wire * 96u && mine * 100u <= wire * 104u);
 }
 
 static void on_uart_out(struct avr_irq_t *irq, uint32_t value, void *param) {
@@ -80,7 +115,8 @@ static void on_de(struct avr_irq_t *irq, uint32_t value, void *param) {
     de_driven = v == (RD_PIN_RS485_DE_ACTIVE_HIGH ? 1 : 0);
     if (opt.rs485 && !de_driven) /* the driver is off: bytes still on the wire are cut */
         while (txq_tail != txq_head) {
-            size_t prev = (txq_tail + sizeof txq / sizeof txq[0] - 1) % (sizeof txq / sizeof txq[0]);
+            size_t prev =
+                (txq_tail + sizeof txq / sizeof txq[0] - 1) % (sizeof txq / sizeof txq[0]);
             if (txq[prev].done <= avr->cycle)
                 break;
             txq_tail = prev;
@@ -109,6 +145,8 @@ void uart_service(void) {
     if (pty.master_fd < 0)
         return;
     int attached = rh_pty_host_attached(&pty);
+    if (opt.rs485)
+        wire_baud = attached ? pty_baud() : 0;
     if (!host_was_attached && attached && opt.reset_on_open)
         reset_pending = 1;
     if (!attached) {
@@ -125,6 +163,13 @@ void uart_service(void) {
             ssize_t n = rh_pty_read(&pty, buf, room < sizeof buf ? room : sizeof buf);
             if (n <= 0)
                 break;
+            if (opt.rs485 && !uart_hears(wire_baud)) { /* framing errors: nothing received */
+                rx_lost += (unsigned long)n;
+                if (bus_log)
+                    fprintf(bus_log, "%llu rx-lost %zd at %u Bd\n",
+                            (unsigned long long)avrsim_ns(avr->cycle), n, wire_baud);
+                continue;
+            }
             for (ssize_t i = 0; i < n; i++) {
                 rxq[rxq_tail] = buf[i];
                 rxq_tail = (rxq_tail + 1) % sizeof rxq;

@@ -62,6 +62,7 @@ def test_required_registers_exist() -> None:
         "identify": 5,
         "revert": 6,
         "factory_reset_all": 7,
+        "reboot_to_bootloader": 8,
     }
     serial = registers.INPUT["serial"]
     assert serial.count == 4

@@ -159,7 +159,7 @@ uint8_t rd_hr_value_ok(uint16_t addr, uint64_t v) {
     case RD_HR_UNLOCK:
         return (uint8_t)(1);
     case RD_HR_COMMAND:
-        return (uint8_t)(v >= 1u && v <= 7u);
+        return (uint8_t)(v >= 1u && v <= 8u);
     case RD_HR_IDENTIFY_SECONDS:
         return (uint8_t)(v >= 1u && v <= 60u);
     default:

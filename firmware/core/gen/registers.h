@@ -50,7 +50,8 @@ enum {
     RD_CMD_FACTORY_RESET = 4,
     RD_CMD_IDENTIFY = 5,
     RD_CMD_REVERT = 6,
-    RD_CMD_FACTORY_RESET_ALL = 7
+    RD_CMD_FACTORY_RESET_ALL = 7,
+    RD_CMD_REBOOT_TO_BOOTLOADER = 8
 };
 /* status */
 enum {
@@ -197,11 +198,13 @@ enum { RD_REG_F_READ = 1, RD_REG_F_WRITE = 2, RD_REG_F_UNLOCK = 4, RD_REG_F_PERS
 #define RD_HR_UNLOCK_DEFAULT 0u
 /* command (enum, 1 word(s), unit -): Write 1 apply, 2 save, 3 reboot, 4 factory_reset (keeps
  * address, baud, parity, key), 6 revert (live := saved), 7 factory_reset_all (also address and
- * key): these need the unlock; 5 identify (rate-limited while locked) */
+ * key), 8 reboot_to_bootloader (hands the bus to the bootloader for a firmware update: STK500v1 at
+ * boot.baud until done or 8 s idle; refused without a bootloader): these need the unlock; 5
+ * identify (rate-limited while locked) */
 #define RD_HR_COMMAND 0x0101u
 #define RD_HR_COMMAND_COUNT 1u
 #define RD_HR_COMMAND_MIN 1u
-#define RD_HR_COMMAND_MAX 7u
+#define RD_HR_COMMAND_MAX 8u
 #define RD_HR_COMMAND_DEFAULT 0u
 /* identify_seconds (u16, 1 word(s), unit s): Duration of the identify pattern started by
  * command=identify (at most 60 s; while locked one identify per 600 s) */

@@ -26,7 +26,7 @@ AVR_LIMITS  = -DRD_MIN_HF_TICKS=$(call board_value,RD_BOARD_MIN_HF_TICKS)u \
               -DRD_MIN_CHIP_TICKS=$(call board_value,RD_BOARD_MIN_CHIP_TICKS)u
 AVR_CFLAGS  = -mmcu=$(AVR_MCU) -DF_CPU=$(call board_value,RD_BOARD_CLOCK_HZ)UL $(AVR_LIMITS) -std=c99 -Os -g -Wall -Wextra \
               -ffunction-sections -fdata-sections -fstack-usage $(AVR_CORE_DEF) \
-              $(AVR_CORE_INC) -I$(FW)/core -I$(FW)/core/gen -I$(FW)/port/gen -I$(AVR_DIR)
+              $(AVR_CORE_INC) -I$(FW)/core -I$(FW)/core/gen -I$(FW)/port/gen -I$(AVR_DIR) -I$(FW)/boot
 AVR_LDFLAGS:= -mmcu=$(AVR_MCU) -Wl,--gc-sections
 AVR_FLASH_LIMIT = $(call board_value,RD_BOARD_APP_FLASH_LIMIT)
 AVR_RAM_BYTES   = $(call board_value,RD_BOARD_RAM_BYTES)

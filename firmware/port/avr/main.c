@@ -24,6 +24,7 @@
 #ifdef RD_BUS_CAN
 #include "mcp2515.h"
 #endif
+#include "handover.h"
 #include "port.h"
 #ifndef RD_BUS_CAN
 #include "simnote.h"
@@ -217,6 +218,16 @@ static void port_reboot(void *ctx) {
     }
 }
 
+/* The handover block goes over the application's first .data bytes: nothing runs after it. */
+static void port_reboot_to_bootloader(void *ctx, uint8_t address) {
+    wait_tx_idle();
+    cli();
+    RD_BOOT_HANDOVER->magic = RD_BOOT_HANDOVER_MAGIC;
+    RD_BOOT_HANDOVER->address = address;
+    RD_BOOT_HANDOVER->address_inv = (uint8_t)~address;
+    port_reboot(ctx);
+}
+
 /* The signature row's lot number, wafer and die position (bytes 0x0E..0x17) are unique per chip:
  * the first eight bytes, with x and y folded into the last two. Used only when the flasher left
  * the EEPROM serial area blank (SPEC.md §8.7). */
@@ -242,6 +253,7 @@ static const rd_port avr_port = {
 #endif
     .set_osccal = port_set_osccal,
     .reboot = port_reboot,
+    .reboot_to_bootloader = port_reboot_to_bootloader,
     .read_serial = port_read_serial,
 };
 

@@ -60,6 +60,7 @@ ENUMS: dict[str, dict[str, int]] = {
         "identify": 5,
         "revert": 6,
         "factory_reset_all": 7,
+        "reboot_to_bootloader": 8,
     },
     "status": {
         "unlocked": 1,
@@ -419,7 +420,7 @@ HOLDING: dict[str, Register] = {
         type="enum",
         unit="-",
         min=1,
-        max=7,
+        max=8,
         also=(),
         default=0,
         access="w",
@@ -433,8 +434,9 @@ HOLDING: dict[str, Register] = {
             "identify": 5,
             "revert": 6,
             "factory_reset_all": 7,
+            "reboot_to_bootloader": 8,
         },
-        doc="Write 1 apply, 2 save, 3 reboot, 4 factory_reset (keeps address, baud, parity, key), 6 revert (live := saved), 7 factory_reset_all (also address and key): these need the unlock; 5 identify (rate-limited while locked)",
+        doc="Write 1 apply, 2 save, 3 reboot, 4 factory_reset (keeps address, baud, parity, key), 6 revert (live := saved), 7 factory_reset_all (also address and key), 8 reboot_to_bootloader (hands the bus to the bootloader for a firmware update: STK500v1 at boot.baud until done or 8 s idle; refused without a bootloader): these need the unlock; 5 identify (rate-limited while locked)",
     ),
     "identify_seconds": Register(
         name="identify_seconds",

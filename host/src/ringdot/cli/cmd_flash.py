@@ -1,4 +1,7 @@
-"""``ringdot flash``: write beacon firmware through the serial bootloader (avrdude + optiboot)."""
+"""``ringdot flash``: write beacon firmware through the serial bootloader with avrdude: over a cable
+(``--port``, the board's DTR reset starts the bootloader) or over the installed RS-485 bus
+(``--bus``: the addressed beacon, unlocked, hands the bus to its bootloader; ``--all`` updates every
+beacon of a site in turn, resumable)."""
 
 from __future__ import annotations
 
@@ -10,6 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from ringdot import board
+from ringdot.device.credentials import SITE_KEY_ENV
 from ringdot.errors import ConfigError, DeviceError
 
 
@@ -26,11 +30,21 @@ def register(reg: Any) -> None:
         "write beacon firmware (Intel HEX) over the serial bootloader with avrdude, then verify",
         run,
     )
-    p.add_argument("--port", required=True, help="serial port of the board (e.g. /dev/ttyUSB0)")
+    where = p.add_mutually_exclusive_group(required=True)
+    where.add_argument("--port", help="serial port of one board on a cable (e.g. /dev/ttyUSB0)")
+    where.add_argument(
+        "--bus",
+        help="the RS-485 bus (USB adapter) the beacons hang on: update --address, or --all",
+    )
     p.add_argument(
         "--firmware", default=None, help="Intel HEX file (default firmware/build/avr/beacon.hex)"
     )
-    p.add_argument("--baud", type=int, default=115200, help="bootloader bit rate (default 115200)")
+    p.add_argument(
+        "--baud",
+        type=int,
+        default=board.BOOT_BAUD,
+        help=f"bootloader bit rate (default {board.BOOT_BAUD}; with --bus always this)",
+    )
     p.add_argument(
         "--part",
         default=board.AVRDUDE_PART,
@@ -40,9 +54,9 @@ def register(reg: Any) -> None:
     p.add_argument(
         "--sync-timeout",
         type=float,
-        default=3.0,
+        default=2.0,  # = ringdot.device.flash.SYNC_TIMEOUT_S (not imported: CLI start-up)
         metavar="S",
-        help="seconds to wait for the bootloader's answer after the reset (default 3)",
+        help="seconds to wait for the bootloader's answer after the reset (default 2)",
     )
     p.add_argument("--check-only", action="store_true", help="validate the hex file, write nothing")
     p.add_argument(
@@ -58,11 +72,25 @@ def register(reg: Any) -> None:
     p.add_argument(
         "--boot-wait", type=float, default=8.0, help="seconds to wait for the beacon to answer"
     )
+    p.add_argument(
+        "--all",
+        action="store_true",
+        help="with --bus: every beacon of --site that has an address, one after the other",
+    )
+    p.add_argument("--site", help="site.yaml whose beacons --all updates")
+    p.add_argument(
+        "--state",
+        help="--all progress file (default SITE.flash-state.json): a rerun skips beacons done",
+    )
+    p.add_argument(
+        "--site-key-file",
+        default=None,
+        help=f"site key for beacons with a key of their own (default ${SITE_KEY_ENV})",
+    )
     p.add_argument("--json", action="store_true", help="machine-readable output")
 
 
 def run(args: argparse.Namespace) -> int:
-    from ringdot import progress
     from ringdot.cli.main import print_json
     from ringdot.device.flash import flash_firmware, load_firmware
 
@@ -72,24 +100,20 @@ def run(args: argparse.Namespace) -> int:
     if not Path(firmware).exists():
         raise DeviceError(f"{firmware}: no such firmware file (build it with: make firmware)")
     image = load_firmware(firmware)
+    if args.bus and not args.check_only:
+        return _run_bus(args, firmware)
+    if args.all or args.site:
+        raise ConfigError("--all and --site need --bus")
     if args.check_only:
         result: dict[str, Any] = {"firmware": firmware, "bytes": image.size, "valid": True}
         if args.json:
             print_json(result)
         else:
-            print(f"{firmware}: valid Intel HEX, {image.size} bytes, fits below the bootloader")
+            print(f"{firmware}: valid image, {image.size} bytes, fits below the bootloader")
         return 0
 
     bars: dict[str, Any] = {}
-
-    def on_progress(phase: str, percent: int) -> None:
-        bar = bars.get(phase)
-        if bar is None:
-            bar = bars[phase] = progress.bar(
-                100, desc="writing" if phase == "write" else "verifying", unit="%"
-            )
-        bar.update(percent - bar.n)
-
+    on_progress = _progress(bars)
     try:
         res = flash_firmware(
             args.port,
@@ -160,3 +184,99 @@ def _read_info(args: argparse.Namespace) -> dict[str, Any]:
             file=sys.stderr,
         )
     return info
+
+
+def _progress(bars: dict[str, Any]) -> Any:
+    """avrdude's write/verify progress as two bars (closed by the caller)."""
+    from ringdot import progress
+
+    def on_progress(phase: str, percent: int) -> None:
+        bar = bars.get(phase)
+        if bar is None:
+            bar = bars[phase] = progress.bar(
+                100, desc="writing" if phase == "write" else "verifying", unit="%"
+            )
+        bar.update(percent - bar.n)
+
+    return on_progress
+
+
+def _run_bus(args: argparse.Namespace, firmware: str) -> int:
+    """--bus: one addressed beacon, or --all of a site (resumable)."""
+    from ringdot.cli.main import print_json
+    from ringdot.device.bus_flash import flash_over_bus
+    from ringdot.device.credentials import load_site_key
+    from ringdot.device.fleet_update import update_all
+
+    options: dict[str, Any] = {
+        "baud": args.modbus_baud,
+        "parity": args.parity,
+        "site_key": load_site_key(args.site_key_file),
+        "avrdude": args.avrdude,
+        "boot_wait_s": max(args.boot_wait, 1.0),
+    }
+    bars: dict[str, Any] = {}
+    if not args.all:
+        if args.site:
+            raise ConfigError("--site goes with --all")
+        try:
+            res = flash_over_bus(
+                args.bus, args.address, firmware, on_progress=_progress(bars), **options
+            )
+        finally:
+            for bar in bars.values():
+                bar.close()
+        if args.json:
+            print_json(res.as_dict())
+        else:
+            print(
+                f"beacon {res.address}: flashed {res.flash.bytes_written} bytes over {args.bus} "
+                f"({'verified' if res.flash.verified else 'not verified'}), back on Modbus with "
+                f"firmware {res.version}, {res.seconds:.1f} s"
+                + (" (recovered from its bootloader)" if res.recovered else "")
+            )
+        return 0
+
+    from ringdot.formats.site import read_site
+
+    if not args.site:
+        raise ConfigError("--all needs --site site.yaml (the beacons' addresses)")
+    site = read_site(args.site)
+    addresses = [b.address for b in site.beacons if b.address is not None]
+    if not addresses:
+        raise ConfigError(f"{args.site}: no beacon has an address")
+    state = Path(args.state or f"{args.site}.flash-state.json")
+
+    def on_beacon(i: int, n: int, address: int) -> None:
+        for bar in bars.values():
+            bar.close()
+        bars.clear()
+        print(f"[{i + 1}/{n}] beacon {address}", file=sys.stderr)
+
+    try:
+        summary = update_all(
+            args.bus,
+            addresses,
+            firmware,
+            state,
+            on_beacon=on_beacon,
+            on_progress=_progress(bars),
+            **options,
+        )
+    finally:
+        for bar in bars.values():
+            bar.close()
+    if args.json:
+        print_json(summary.as_dict())
+    else:
+        print(
+            f"firmware {summary.version}: {len(summary.updated)} updated, "
+            f"{len(summary.skipped)} already done, {len(summary.failed)} failed, "
+            f"{len(summary.pending)} not tried (state: {state})"
+        )
+        for address, why in summary.failed.items():
+            print(f"  beacon {address}: {why}")
+    if not summary.complete:
+        failed = ", ".join(str(a) for a in summary.failed)
+        raise DeviceError(f"beacon {failed} failed; fix it and rerun (done beacons are skipped)")
+    return 0
