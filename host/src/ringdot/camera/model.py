@@ -107,8 +107,6 @@ class CameraModel(ABC):
         mount applied); this model itself when the mount is level."""
         if not any(self.mount_tilt):
             return self
-        from ringdot.camera.mount import MountedCamera
-
         return MountedCamera(
             self.width, self.height, fps=self.fps, exposure_s=self.exposure_s, camera=self
         )
@@ -141,3 +139,36 @@ class CameraModel(ABC):
         if self.gain is not None:
             d["gain"] = float(self.gain)
         return d
+
+
+@dataclass(frozen=True)
+class MountedCamera(CameraModel):
+    """A camera model in the vehicle frame: the bare ``camera`` behind its mount rotation.
+
+    Pixels map to rays r_vehicle = R r_camera, R = ``camera.mount_rotation``
+    (R_vehicle_from_camera), and back, so everything positioning does with a camera model
+    (bearings, back-projection, field-of-view checks on pixels) yields the vehicle's pose;
+    ``to_dict`` is the wrapped camera's, mount included.
+    """
+
+    camera: CameraModel | None = None
+
+    def __post_init__(self) -> None:
+        if self.camera is None:
+            raise ValueError("MountedCamera needs the camera behind the mount")
+
+    @property
+    def max_angle(self) -> float:
+        return self.camera.max_angle
+
+    def pixel_to_ray(self, uv: np.ndarray) -> np.ndarray:
+        return self.camera.pixel_to_ray(uv) @ self.camera.mount_rotation.T
+
+    def ray_to_pixel(self, rays: np.ndarray) -> np.ndarray:
+        return self.camera.ray_to_pixel(as_points(rays, 3, "rays") @ self.camera.mount_rotation)
+
+    def to_dict(self) -> dict:
+        return self.camera.to_dict()
+
+    def on_vehicle(self) -> CameraModel:
+        return self
