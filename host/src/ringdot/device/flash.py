@@ -81,7 +81,7 @@ _ERRORS: list[tuple[re.Pattern[str], str]] = [
 ]
 # avrdude got an answer from the bootloader (printed right after the sync)
 _SYNCED = re.compile(r"AVR device initialized|[Dd]evice signature =|Reading \||Writing \|")
-SYNC_TIMEOUT_S = 3.0  # optiboot itself gives up 1 s after a reset
+SYNC_TIMEOUT_S = 2.0  # optiboot itself gives up 1 s after a reset
 _SIGNATURE = re.compile(r"[Dd]evice signature = (0x[0-9a-fA-F]+)")
 _MISMATCH = re.compile(r"first mismatch at byte (0x[0-9a-fA-F]+)")
 _BYTES = re.compile(r"(\d+) bytes of flash (?:written|verified)")
