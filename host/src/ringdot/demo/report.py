@@ -116,7 +116,7 @@ def variant_summary(
         **error_stats(e2d, eh, n),
         "wrong_ids": ident["wrong_ids"],
         "identified": len(ident["identified_ids"]),
-        "method": variant.summary.method,
+        "method": variant.method,
         "solutions": _solutions(results),
     }
 

@@ -9,18 +9,16 @@
    the hidden beacon; it also gives the ground truth. Optionally the frames go to a lossless video.
 3. **Localise**: :func:`ringdot.localization.run_video` (decode, track, identify, bearings, RBL,
    full-attitude refinement, pose filter) on the rendered frames, the same call ``ringdot run``
-   makes on real video. A scenario with an IMU (``field``) is localised a second time on the same
-   frames, in a thread, with the simulated IMU's samples (:mod:`ringdot.sim.imu`, written to
+   makes on real video. A scenario with an IMU (``field``) is located a second time, from the
+   same decoded frames, with the simulated IMU's samples (:mod:`ringdot.sim.imu`, written to
    ``imu.csv``) as ``ringdot run --imu`` would use them.
 """
 
 from __future__ import annotations
 
 import os
-import queue
 import shutil
 import subprocess
-import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -31,7 +29,14 @@ from ringdot.demo.scenario import Scenario
 from ringdot.errors import RingdotError
 from ringdot.formats.imu import ImuSamples
 from ringdot.formats.trace import read_trace
-from ringdot.localization import FrameResult, LocalizerConfig, ResultList, RunSummary, run_video
+from ringdot.localization import (
+    FrameResult,
+    Localizer,
+    LocalizerConfig,
+    ResultList,
+    RunSummary,
+    run_video,
+)
 from ringdot.localization.gravity import GravityEstimator
 from ringdot.progress import bar
 from ringdot.protocol.trace import EdgeTrace
@@ -193,49 +198,31 @@ class DemoRun:
 
 @dataclass
 class DemoVariant:
-    """A second localisation of the same rendered frames (e.g. with an IMU)."""
+    """A second localisation of the same decoded frames (the run with the IMU)."""
 
     name: str
     results: list[FrameResult]
-    summary: RunSummary
+    method: str
+    seconds: float
     samples: ImuSamples | None = None
 
 
-class _FrameTee:
-    """Hands every frame of the main run to a second run in a thread (bounded queue), so both
-    localise the same rendered frames without keeping them all."""
-
-    _END = object()
-
-    def __init__(self, frames, depth: int = 8) -> None:
-        self.frames = frames
-        self.length = getattr(frames, "length", None)
-        self.queue: queue.Queue = queue.Queue(maxsize=depth)
-        self.stopped = False
-
-    def __iter__(self):
-        try:
-            for frame in self.frames:
-                self._put(frame)
-                yield frame
-        finally:
-            self._put(self._END)
-
-    def _put(self, item) -> None:
-        while not self.stopped:
-            try:
-                self.queue.put(item, timeout=0.1)
-                return
-            except queue.Full:
-                continue
-
-    def follower(self):
-        """The frames again, for the second run."""
-        while True:
-            item = self.queue.get()
-            if item is self._END:
-                return
-            yield item
+def relocate_with_imu(
+    scenario: Scenario, config: LocalizerConfig | None, decoded: list[FrameResult]
+) -> DemoVariant:
+    """The frames of a run located again by a localiser with the scenario's simulated IMU, as
+    ``ringdot run --imu`` would: the IMU changes the naming, the rays' levelling, the pose and
+    the filter, not the decoding, so the decoded tracks of the first run are reused."""
+    assert scenario.imu is not None
+    samples = simulate_imu(
+        scenario.trajectory, scenario.imu, t_end=scenario.duration + TRACE_MARGIN_S
+    )
+    imu = GravityEstimator(samples, vehicle_poses=True)
+    loc = Localizer(scenario.site, scenario.camera, config, imu=imu)
+    t0 = time.perf_counter()
+    results = [loc.locate_detections(r.detections) for r in decoded]
+    method = next((r.pose.method for r in results if r.pose.method), "rbl")
+    return DemoVariant("imu", results, method, time.perf_counter() - t0, samples)
 
 
 def snapshot_time(scenario: Scenario) -> float:
@@ -253,8 +240,8 @@ def run_demo(
     config: LocalizerConfig | None = None,
     video: Path | None = None,
 ) -> DemoRun:
-    """Firmware traces into ``workdir/traces``, then render and localise every frame (twice,
-    without and with the simulated IMU, when the scenario has one)."""
+    """Firmware traces into ``workdir/traces``, then render and localise every frame (and locate
+    the decoded frames again with the simulated IMU, when the scenario has one)."""
     seconds: dict[str, float] = {}
     t0 = time.perf_counter()
     sources = firmware_traces(scenario, workdir / "traces")
@@ -268,32 +255,27 @@ def run_demo(
         writer = FrameSink(video, scenario.camera.width, scenario.camera.height, renderer.fps, 8)
     frames = RenderedFrames(renderer, snapshot_time(scenario), writer)
     results = ResultList()
-    tee = _FrameTee(frames) if scenario.imu is not None else None
-    follower = _ImuRun(scenario, config, tee) if tee is not None else None
     try:
         summary = run_video(
-            tee if tee is not None else frames,
+            frames,
             scenario.site,
             scenario.camera,
             config,
             sinks=[results],
             name=f"demo scenario {scenario.name}",
-            progress="render + localise" + (" (+ with IMU)" if tee is not None else ""),
+            progress="render + localise",
         )
-        imu_run = follower.join() if follower is not None else None
     except BaseException:
-        if tee is not None:
-            tee.stopped = True
-        if follower is not None:
-            follower.thread.join()
         if writer is not None:
             writer.abort()
         raise
     written = writer.close() if writer is not None else None
     seconds["render"] = frames.seconds
     seconds["localize"] = summary.localize_seconds
-    if imu_run is not None:
-        seconds["localize_imu"] = imu_run.summary.localize_seconds
+    imu_run = None
+    if scenario.imu is not None:
+        imu_run = relocate_with_imu(scenario, config, list(results))
+        seconds["localize_imu"] = imu_run.seconds
     snapshot = None
     if frames.snapshot is not None:
         image, k = frames.snapshot
@@ -308,43 +290,3 @@ def run_demo(
         video=written,
         imu=imu_run,
     )
-
-
-class _ImuRun:
-    """The run with the simulated IMU, in a thread fed by a :class:`_FrameTee`."""
-
-    def __init__(self, scenario: Scenario, config: LocalizerConfig | None, tee: _FrameTee):
-        assert scenario.imu is not None
-        self.samples = simulate_imu(
-            scenario.trajectory, scenario.imu, t_end=scenario.duration + TRACE_MARGIN_S
-        )
-        self.results = ResultList()
-        self.error: BaseException | None = None
-        self.summary: RunSummary | None = None
-        imu = GravityEstimator(self.samples, vehicle_poses=True)
-
-        def work() -> None:
-            try:
-                self.summary = run_video(
-                    tee.follower(),
-                    scenario.site,
-                    scenario.camera,
-                    config,
-                    sinks=[self.results],
-                    imu=imu,
-                    name=f"demo scenario {scenario.name} with IMU",
-                    progress=None,
-                )
-            except BaseException as exc:  # handed to the main thread by join()
-                self.error = exc
-                tee.stopped = True
-
-        self.thread = threading.Thread(target=work, name="demo-imu-run", daemon=True)
-        self.thread.start()
-
-    def join(self) -> DemoVariant:
-        self.thread.join()
-        if self.error is not None:
-            raise self.error
-        assert self.summary is not None
-        return DemoVariant("imu", list(self.results), self.summary, self.samples)

@@ -263,9 +263,18 @@ class Localizer:
         gravity: np.ndarray | None = None,
     ) -> FrameResult:
         """Run one frame through every stage; ``gravity`` (camera frame) overrides the IMU's."""
-        if gravity is None and self.imu is not None:
-            gravity = self.imu.gravity_at(float(t))
         fd = self.pipeline.process(index, t, image, dropped_before)
+        return self.locate_detections(fd, gravity)
+
+    def locate_detections(
+        self, fd: FrameDetections, gravity: np.ndarray | None = None
+    ) -> FrameResult:
+        """The stages after the vision pipeline (naming, rays, positioner, filter) on one frame's
+        tracks: what :meth:`process` does once the image is decoded. Another localiser can so
+        re-locate the same decoded frames (the demo's run with an IMU)."""
+        t = float(fd.t)
+        if gravity is None and self.imu is not None:
+            gravity = self.imu.gravity_at(t)
         named = identified_observations(fd.tracks, self.known)
         renamed: list[int] = []
         gate = self.config.backproject_gate_px
@@ -292,7 +301,7 @@ class Localizer:
             self._history = (self._history + [(float(t), pose)])[-2:]
         tracks = [named[i].track for i in ids]
         return FrameResult(
-            index, float(t), fd, ids, tracks, az, el, uv, sorted(renamed), raw, pose, gravity
+            fd.frame, t, fd, ids, tracks, az, el, uv, sorted(renamed), raw, pose, gravity
         )
 
     def _teach_imu(self, t: float, raw: Pose, pose: Pose) -> None:
