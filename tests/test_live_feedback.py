@@ -12,6 +12,7 @@ not a terminal here):
 from __future__ import annotations
 
 import os
+import random
 import subprocess
 import time
 
@@ -65,7 +66,8 @@ def test_a_truncated_video_warns_where_it_stopped(example, tmp_path):
 
 def test_a_damaged_video_is_one_line(tmp_path):
     bad = tmp_path / "bad.mkv"
-    bad.write_bytes(b"\x1a\x45\xdf\xa3" + os.urandom(4000))  # a Matroska magic, then noise
+    noise = random.Random(1).randbytes(4000)
+    bad.write_bytes(b"\x1a\x45\xdf\xa3" + noise)  # a Matroska magic, then noise
     res = _process(*run_args(bad, "--out", str(tmp_path / "p.jsonl")))
     assert res.returncode == 2 and res.stderr.count("\n") == 1, res.stderr
     assert res.stderr.startswith("ringdot: error: ") and "bad.mkv" in res.stderr
