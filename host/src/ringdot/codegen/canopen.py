@@ -18,6 +18,7 @@ register of the yaml not in ``canopen.exclude`` (holding at ``holding_base`` + a
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -523,6 +524,7 @@ def render_eds(cfg: CanopenConfig, objs: list[CoObject]) -> str:
 
 
 def render_python(cfg: CanopenConfig, objs: list[CoObject]) -> str:
+    q = json.dumps  # double-quoted, as ruff format writes Python strings
     L = [
         "# ruff: noqa: E501",
         f"# {BANNER}",
@@ -540,7 +542,7 @@ def render_python(cfg: CanopenConfig, objs: list[CoObject]) -> str:
         f"VENDOR_ID = 0x{cfg.vendor_id:08X}",
         f"PRODUCT_CODE = 0x{cfg.product_code:08X}",
         f"REVISION = 0x{cfg.revision:08X}",
-        f"DEVICE_NAME = {cfg.device_name!r}",
+        f"DEVICE_NAME = {json.dumps(cfg.device_name)}",
         f"HEARTBEAT_MS = {cfg.heartbeat_ms}",
         f"HOLDING_BASE = 0x{cfg.holding_base:04X}",
         f"INPUT_BASE = 0x{cfg.input_base:04X}",
@@ -565,13 +567,13 @@ def render_python(cfg: CanopenConfig, objs: list[CoObject]) -> str:
     ]
     for o in objs:
         L.append(
-            f"    {o.ident!r}: CoObject({o.ident!r}, 0x{o.index:04X}, {o.sub}, 0x{o.datatype:02X}, "
-            f"{o.size}, {o.access!r}, {o.kind!r}),"
+            f"    {q(o.ident)}: CoObject({q(o.ident)}, 0x{o.index:04X}, {o.sub}, "
+            f"0x{o.datatype:02X}, {o.size}, {q(o.access)}, {q(o.kind)}),"
         )
     L += [
         "}",
         "REGISTER_OBJECTS: dict[str, CoObject] = {",
-        "    k: o for k, o in OBJECTS.items() if o.kind in ('holding', 'input')",
+        '    k: o for k, o in OBJECTS.items() if o.kind in ("holding", "input")',
         "}",
         "",
     ]
