@@ -3,8 +3,8 @@ warehouse seen through a camera whose principal point is 2.6 / -1.7 px off, foca
 longer and tilted 0.7 / -0.45 degrees on its mount, while the camera file says ideal. From the
 detections of the drive, calibration recovers the principal point within 0.3 px and the mount
 within 0.05 degrees, and ``ringdot run`` with the refined file is as accurate as with the true
-camera. From the same detections, ``ringdot survey refine`` finds a beacon that the site file
-puts 30 cm off and moves it back."""
+camera. From the video, ``ringdot survey refine`` finds a beacon that the site file puts 30 cm
+off and moves it back."""
 
 from __future__ import annotations
 
@@ -105,8 +105,8 @@ def test_calibration_from_a_rendered_drive(rendered, with_true, capsys):
     assert with_refined["max_error_m"] <= reference["max_error_m"] + 0.005
 
 
-def test_survey_refine_from_a_rendered_drive(rendered, with_true, capsys):
-    tmp, _, _ = rendered
+def test_survey_refine_from_a_rendered_drive(rendered, capsys):
+    tmp, video, _ = rendered
     site = read_site(tmp / "site.yaml")
     moved = 199
     wrong = [
@@ -117,7 +117,7 @@ def test_survey_refine_from_a_rendered_drive(rendered, with_true, capsys):
     ]
     write_site(dataclasses.replace(site, beacons=wrong), tmp / "bad_site.yaml")
     capsys.readouterr()
-    report = _json(capsys, ["survey", "refine", "--detections", str(tmp / "det.jsonl"), "--site",
+    report = _json(capsys, ["survey", "refine", "--video", str(video), "--site",
                             str(tmp / "bad_site.yaml"), "--camera-model", str(tmp / "true.yaml"),
                             "--out", str(tmp / "site_refined.yaml"), "--json"])  # fmt: skip
     assert [b["id"] for b in report["refined"]] == [moved]

@@ -182,10 +182,43 @@ def test_bad_input_exits_2_with_one_line(drive, capsys, tmp_path, change, needle
     (tmp_path / "bad.yaml").write_text(yaml.safe_dump(cam))
     names = {"EMPTY": tmp_path / "empty.jsonl", "BADCAM": tmp_path / "bad.yaml",
              "MISSING": tmp_path / "nope.yaml"}  # fmt: skip
-    args = {"--detections": str(d / "det.jsonl"), "--site": str(d / "site.yaml"),  # fmt: skip
-            "--camera-model": str(d / "nominal.yaml"), "--out": str(tmp_path / "r.yaml")}
+    args = {
+        "--detections": str(d / "det.jsonl"),
+        "--site": str(d / "site.yaml"),  # fmt: skip
+        "--camera-model": str(d / "nominal.yaml"),
+        "--out": str(tmp_path / "r.yaml"),
+    }
     args[change[0]] = str(names.get(change[1], change[1]))
     rc = main(["calibrate", "camera", *[v for kv in args.items() for v in kv]])
     err = capsys.readouterr().err
     assert rc == 2 and err.count("\n") == 1 and needle in err, err
     assert not (tmp_path / "r.yaml").exists()
+
+
+def test_ocamcalib_model_is_refined_too(tmp_path):
+    from pathlib import Path
+
+    from ringdot.calibration.intrinsics import adjusted, principal_point
+    from ringdot.camera import read_calib_results
+
+    real = read_calib_results(Path(__file__).parent / "data" / "ocam_calib_results_360sl.txt")
+    # the adjustment's focal scale is an exact scaling of the image about the centre
+    rays = np.array([[0.3, -0.2, 0.9], [0.5, 0.4, 0.3]])
+    centre = np.array(principal_point(real))
+    scaled = adjusted(real, np.array([0.0, 0.0, math.log(1.01), 0.0]))
+    np.testing.assert_allclose(
+        scaled.ray_to_pixel(rays) - centre, 1.01 * (real.ray_to_pixel(rays) - centre), rtol=1e-9
+    )
+    true = dataclasses.replace(
+        adjusted(real, np.array([1.4, -0.9, math.log(1.004), 0.0])),
+        mount_tilt=(math.radians(0.5), math.radians(0.3)),
+    )
+    rng = np.random.default_rng(2)
+    site = _site(rng)
+    sim = _drive(site, true, rng)
+    write_detections(tmp_path / "det.jsonl", sim.detections)
+    cal = calibrate_camera(from_detections(tmp_path / "det.jsonl", site), site, real)
+    err = np.subtract(principal_point(cal.camera), principal_point(true))
+    assert np.all(np.abs(err) <= 0.3)
+    assert np.all(np.abs(np.degrees(np.subtract(cal.camera.mount_tilt, true.mount_tilt))) <= 0.05)
+    assert cal.camera.to_dict()["model"] == "ocam"
