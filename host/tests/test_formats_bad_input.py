@@ -177,6 +177,19 @@ CASES: dict[str, dict[str, object]] = {
         "t_not_increasing": b"t,x,y,z,heading\n1,0,0,0,0\n1,0,0,0,0\n",
         "long_line": b"t,x,y,z,heading\n" + b"0" * 10_000 + b"\n",
     },
+    "imu": {
+        "non_utf8": b"t,ax,ay,az\n0,0,0,\xff\n",
+        "nul": DEV_ZERO,
+        "empty": b"",
+        "bad_header": b"t,ax,ay\n0,0,1\n",
+        "nan": b"t,ax,ay,az\n0,0,0,nan\n",
+        "overflow_float": b"t,ax,ay,az\n0,1e999,0,9.8\n",
+        "huge_int": f"t,ax,ay,az\n0,{BIG_INT},0,9.8\n".encode(),
+        "wrong_count": b"t,ax,ay,az,gx,gy,gz\n0,0,0,9.8,0\n",
+        "t_not_increasing": b"t,tilt_x,tilt_y\n1,0,0\n1,0,0\n",
+        "zero_force": b"t,ax,ay,az\n0,0,0,0\n",
+        "long_line": b"t,ax,ay,az\n" + b"0" * 10_000 + b"\n",
+    },
     "frame_times": {
         "non_utf8": b"index,t\n0,0.0\n1,\xff\n",
         "nul": DEV_ZERO,
@@ -248,6 +261,7 @@ def _argv(fmt: str, bad: Path, good: dict[str, Path], work: Path) -> tuple[list[
         "trajectory": lambda: (render + ["--trajectory", str(bad), "--steady"], video),
         "firmware_hex": lambda: (["flash", "--port", str(work / "no-port"), "--check-only",
                                   "--firmware", str(bad)], None),
+        "imu": lambda: (locate + ["--bearings", str(good["bearings"]), "--imu", str(bad)], out),
         "frame_times": lambda: (["decode", "--video", str(bad.parent), "--site",
                                  str(good["site"]), "--out", str(out)], out),
     }  # fmt: skip
@@ -330,8 +344,21 @@ def test_reader_refuses_bad_input_in_one_line(tmp_path, good, capsys, monkeypatc
     assert sorted(p.name for p in tmp_path.iterdir()) == ["in"]  # no partial or temp files
 
 
+_POSE = {"frame": 0, "t": 0, "x": 1, "y": 0, "heading": 0, "method": "rbl", "inliers": [],
+         "outliers": [], "residual_rms": None}  # fmt: skip
 POSES_CASES = {
     **{k: v for k, v in JSONL_COMMON.items() if k != "frame_not_int"},
+    "tilt_one_number": _json_lines({**_POSE, "tilt": [0.1]}),
+    "solution_not_text": _json_lines({**_POSE, "solution": 3}),
+    "covariance_unknown_axis": _json_lines(
+        {**_POSE, "covariance": {"axes": ["x", "q"], "matrix": [[1, 0], [0, 1]]}}
+    ),
+    "covariance_not_square": _json_lines(
+        {**_POSE, "covariance": {"axes": ["x", "y"], "matrix": [[1, 0], [0]]}}
+    ),
+    "covariance_asymmetric": _json_lines(
+        {**_POSE, "covariance": {"axes": ["x", "y"], "matrix": [[1, 0.5], [0, 1]]}}
+    ),
     "x_wrong_type": _json_lines(
         {
             "frame": 0,
@@ -373,7 +400,7 @@ def test_poses_reader_refuses_bad_input(tmp_path, case):
 def test_the_cases_cover_every_reader():
     assert set(CASES) == {
         "site", "camera", "bearings", "detections", "truth", "samples", "trace", "trajectory",
-        "frame_times", "firmware_hex",
+        "frame_times", "firmware_hex", "imu",
     }  # fmt: skip
     for fmt, cases in CASES.items():
         assert {"non_utf8", "nul"} <= set(cases), fmt
