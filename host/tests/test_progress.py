@@ -64,11 +64,14 @@ def test_default_periods(monkeypatch):
 
 def test_a_terminal_gets_the_bar(monkeypatch):
     monkeypatch.setattr(progress, "enabled", lambda: True)
+    monkeypatch.setattr(progress, "TICK_S", 0.01)
     p = progress.bar(10, "x")
-    assert p._bar is not None and p._thread is None
+    assert p._bar is not None
     p.update(4)
     assert p.n == 4 and p._bar.n == 4
+    time.sleep(0.05)  # the redraw thread runs meanwhile
     p.close()
+    assert p._bar is None and p._thread is None
 
 
 def test_spb_measure_reports_its_steps_in_a_log(fast_status, monkeypatch, tmp_path, capsys):

@@ -33,6 +33,7 @@ T = TypeVar("T")
 
 FIRST_S = 2.0
 EVERY_S = 10.0
+TICK_S = 0.5  # terminal bars are redrawn this often, so a step without a count shows its time
 
 
 def enabled() -> bool:
@@ -68,9 +69,11 @@ class Progress:
         self._thread: threading.Thread | None = None
         if enabled():
             self._bar = tqdm(total=total, desc=desc, unit=unit, leave=False, file=sys.stderr)
+            target = self._tick  # keeps the elapsed time moving while nothing is counted
         else:
-            self._thread = threading.Thread(target=self._report, name="ringdot-status", daemon=True)
-            self._thread.start()
+            target = self._report
+        self._thread = threading.Thread(target=target, name="ringdot-status", daemon=True)
+        self._thread.start()
 
     def _line(self, what: str) -> None:
         sys.stderr.write(f"ringdot: {self.desc}: {what}\n")
@@ -89,21 +92,28 @@ class Progress:
             self._line(f"{self._count()}, {time.monotonic() - self._start:.0f} s")
             wait = every
 
+    def _tick(self) -> None:
+        while not self._stop.wait(TICK_S):
+            bar = self._bar
+            if bar is not None:
+                bar.refresh()
+
     def update(self, n: int = 1) -> None:
         self.n += n
         if self._bar is not None:
             self._bar.update(n)
 
     def close(self) -> None:
-        if self._bar is not None:
-            self._bar.close()
-            self._bar = None
         if self._thread is not None:
             self._stop.set()
             self._thread.join()
             self._thread = None
-            if self._lines:  # the log said it was running: say that it ended
-                self._line(f"done, {self._count()} in {time.monotonic() - self._start:.1f} s")
+        if self._bar is not None:
+            self._bar.close()
+            self._bar = None
+        if self._lines:  # the log said it was running: say that it ended
+            self._line(f"done, {self._count()} in {time.monotonic() - self._start:.1f} s")
+            self._lines = 0
 
     def __enter__(self) -> Progress:
         return self
