@@ -16,7 +16,7 @@ from ringdot.formats.trace import write_trace
 from ringdot.formats.trajectory import write_trajectory
 from ringdot.protocol import default_timing, encode
 from ringdot.protocol.trace import EdgeTrace
-from ringdot.sim.frame_writer import ffv1_round_trips, read_png_folder, read_video, render_to
+from ringdot.sim.frame_writer import read_png_folder, read_video, render_to, video_round_trips
 from ringdot.sim.render import Renderer, SteadySource
 from ringdot.sim.sources import encoder_sources, load_trace_sources
 from ringdot.sim.trajectory import PathBuilder
@@ -40,8 +40,17 @@ def make_renderer(**kw):
     return Renderer(SITE, CAM, TRAJ, encoder_sources(SITE), duration=0.4, seed=2, **kw)
 
 
-def test_ffv1_is_available_and_lossless():
-    assert ffv1_round_trips()
+def test_raw_and_ffv1_video_are_available_and_lossless():
+    assert video_round_trips(codec="raw") and video_round_trips(codec="ffv1")
+
+
+def test_ffv1_output_round_trips_bit_exact(tmp_path):
+    expected = [img for _, _, img in make_renderer().frames()]
+    out = render_to(make_renderer(), tmp_path / "f.mkv", codec="ffv1")
+    got = read_video(out)
+    assert len(got) == len(expected) and all(
+        np.array_equal(a, b) for a, b in zip(got, expected, strict=True)
+    )
 
 
 def test_mkv_round_trips_bit_exact_and_truth_matches(tmp_path):

@@ -50,7 +50,16 @@ def register(reg) -> None:
     src.add_argument("--steady", action="store_true", help="all beacons steadily on (ring and dot)")
     p.add_argument("--duration", type=float, required=True, help="seconds of video")
     p.add_argument(
-        "--out", required=True, help="output .mkv (FFV1, lossless) or a new folder of PNG frames"
+        "--out",
+        required=True,
+        help="output .mkv (lossless grey video) or a new folder of PNG frames; the frame times go "
+        "to NAME.timestamps.txt beside the video (timestamps.txt in the folder)",
+    )
+    p.add_argument(
+        "--codec",
+        choices=("raw", "ffv1"),
+        default="raw",
+        help="video codec: raw grey (default, fast to decode) or FFV1 (compressed, 16 slices)",
     )
     p.add_argument(
         "--truth", help="ground-truth JSONL {frame, t, x, y, z, heading, tilt?, beacons}"
@@ -223,7 +232,7 @@ def _render(args: argparse.Namespace) -> int:
                 f"{', '.join(map(str, short))} end before the last exposure; "
                 "their last LED levels are held\n"
             )
-    out = render_to(renderer, args.out, args.truth)
+    out = render_to(renderer, args.out, args.truth, codec=args.codec)
     summary = {
         "out": str(out),
         "frames": len(renderer),

@@ -59,6 +59,8 @@ SOFT_GAIN = 2.5
 DEFAULT_RATE_TOLERANCE = 0.04
 #: relative packet-length band (samples) in which the run-length rules decode (early path)
 RUN_LENGTH_BAND = 0.06
+#: failed searches near the locked rate before a track is searched over the whole grid again
+LOCK_MISSES = 3
 """Relative error of the beacon symbol rate seen by the camera clock that the search covers:
 camera frame-rate error ±3 %, beacon clock ±500 ppm, with margin."""
 
@@ -198,6 +200,8 @@ class RateAdaptiveRupsookDecoder:
         self.separation = float(separation)
         self.min_repeated = float(min_repeated)
         self.slip0 = float(self._slips(np.array([self.rate0]))[0])
+        ends = self._slips(self.rate0 * np.array([1 - self.tol, 1 + self.tol]))
+        self.slip_max = float(np.max(np.abs(ends)))
         self.run_length = RupsookDecoder(
             self.bits, header, threshold=threshold, confirm=1, min_swing=min_swing
         )
@@ -218,6 +222,10 @@ class RateAdaptiveRupsookDecoder:
         self.since_search = 0
         self.last_fit: dict | None = None
         self.searches = 0
+        self.lock_misses = 0
+        self.seed_id: int | None = None
+        """ID of the last run-length packet while unlocked (the slip is then within that band)."""
+        self.seed_t = 0.0
         self.run_length.reset()
 
     @property
@@ -252,16 +260,27 @@ class RateAdaptiveRupsookDecoder:
             self.x.pop(0)
         out = self._early(x)
         self.since_search += 1
-        # a locked track only needs one detection per packet period: search less often
-        if self.since_search < (3 * self.stride if self.locked_rate is not None else self.stride):
+        # a locked track only needs one detection per packet period, and an unlocked one's full
+        # search costs more as the window grows: search less often then
+        if self.locked_rate is not None and self.last_fit is not None:
+            # locked: twice per packet period (one detection per period is reported)
+            every = max(3 * self.stride, int(self.last_fit["packet_s"] * self.fps / 2))
+        else:
+            every = max(self.stride, len(self.t) // 8)
+        if self.since_search < every:
             return out
         self.since_search = 0
         fit = self.fit()
         if fit is None:
-            self.locked_rate = None
+            if self.locked_rate is not None:
+                self.lock_misses += 1
+                if self.lock_misses >= LOCK_MISSES:
+                    self.locked_rate = None
             return out
         self.last_fit = fit
         self.locked_rate = fit["rate"]
+        self.lock_misses = 0
+        self.seed_id = None
         return out + self._emit(fit["id"], fit["packet_s"])
 
     def _early(self, x: float) -> list[Detection]:
@@ -273,6 +292,9 @@ class RateAdaptiveRupsookDecoder:
             return []
         if abs(last[2] - self.m / abs(self.slip0)) > self._length_tolerance:
             return []
+        if self.locked_rate is None:
+            self.seed_id = dets[-1].id  # the fold may look near the nominal rate only
+            self.seed_t = self.t[-1]
         return self._emit(dets[-1].id, self.m / (abs(self.slip0) * self.fps))
 
     def _emit(self, bid: int, packet_s: float) -> list[Detection]:
@@ -307,9 +329,24 @@ class RateAdaptiveRupsookDecoder:
         if t.size < 8 or x.max() - x.min() <= self.min_swing:
             return None
         if self.locked_rate is not None:
-            got = self._search(t, x, self.locked_rate)
-            if got is not None:
+            got = self._search(t, x, self.locked_rate, 4)
+            if got is not None or self.lock_misses + 1 < LOCK_MISSES:
                 return got
+        span = t[-1] - t[0]
+        if self.seed_id is not None and t[-1] - self.seed_t > 2.5 * self.m / (
+            abs(self.slip0) * self.fps
+        ):
+            self.seed_id = None  # the run-length path has lost the track: search everywhere again
+        if self.seed_id is not None:
+            # the run-length path read a packet of the nominal length: the slip is within its
+            # band, so search only that band (and trust the fold only if it agrees)
+            half = math.ceil(RUN_LENGTH_BAND * abs(self.slip0) * self.fps * span / PHASE_STEP) + 1
+            got = self._search(t, x, self.rate0, half)
+            # the run-length path decodes this track: no full search is needed
+            return got if got is not None and got["id"] == self.seed_id else None
+        # the fold needs 1.5 sweeps through the packet at the fastest slip of the search
+        if span * self.fps * self.slip_max < 1.5 * self.m:
+            return None
         self.searches += 1
         windows = [min(SHORT_WINDOW_S, self.window_s)]
         if self.searches % 8 == 0 and t[-1] - t[0] > windows[0]:
@@ -321,8 +358,11 @@ class RateAdaptiveRupsookDecoder:
                 return got
         return None
 
-    def _search(self, t: np.ndarray, x: np.ndarray, near: float | None) -> dict | None:
-        """Fold ``t, x`` over the rate grid (all of it, or a few steps around ``near``)."""
+    def _search(
+        self, t: np.ndarray, x: np.ndarray, near: float | None, half_steps: int = 4
+    ) -> dict | None:
+        """Fold ``t, x`` over the rate grid (all of it, or ``half_steps`` steps either side of
+        ``near``)."""
         if t.size < 8:
             return None
         if self.threshold is not None:
@@ -332,7 +372,7 @@ class RateAdaptiveRupsookDecoder:
         span = max(t[-1] - t[0], 1e-9)
         step = PHASE_STEP / span
         if near is not None:
-            rates = near + step * np.arange(-4, 5)
+            rates = near + step * np.arange(-half_steps, half_steps + 1)
             cost = self._costs(t, z, rates)
         else:
             # coarse grid first (phase error ≤ COARSE_STEP), then the fine grid around the best

@@ -1,4 +1,5 @@
-"""Lossless frame output of the renderer: FFV1 in Matroska (.mkv) or a folder of PNG files, plus
+"""Lossless frame output of the renderer: raw grey or FFV1 video in Matroska (.mkv, :data:`CODECS`)
+or a folder of PNG files, plus
 the ground-truth JSONL (:mod:`ringdot.formats.truth`). Every output is written under a temporary
 name and renamed at the end, so an interrupted run never leaves a half-written file behind."""
 
@@ -27,17 +28,41 @@ if TYPE_CHECKING:  # the renderer calls render_to (Renderer.render_to): no impor
 VIDEO_SUFFIXES = (".mkv",)
 
 
-@functools.lru_cache(maxsize=8)
-def ffv1_round_trips(width: int = 64, height: int = 48) -> bool:
-    """True when the installed OpenCV writes and reads back 8-bit grey FFV1 video of this frame
-    size bit-exactly (odd sizes, for one, come back cropped)."""
+CODECS = ("raw", "ffv1")
+"""Video codecs of the renderer: ``raw`` grey (fourcc Y800 in Matroska, the default: decoding is a
+copy, ≈ 0.6 ms per 1280×1024 frame against ≈ 25–40 ms for FFV1) or ``ffv1`` (lossless compressed,
+level 3 with 16 slices so a multi-threaded decoder can split a frame; the options reach FFmpeg
+through OpenCV's ``OPENCV_FFMPEG_WRITER_OPTIONS``)."""
+_FOURCC = {"raw": "Y800", "ffv1": "FFV1"}
+_WRITER_OPTIONS = {"ffv1": "level;3|slices;16|slicecrc;1"}
+
+
+def _video_writer(path: str, codec: str, fps: float, width: int, height: int) -> cv2.VideoWriter:
+    key = "OPENCV_FFMPEG_WRITER_OPTIONS"
+    old = os.environ.get(key)
+    if codec in _WRITER_OPTIONS:
+        os.environ[key] = _WRITER_OPTIONS[codec]
+    try:
+        return cv2.VideoWriter(
+            path, cv2.VideoWriter_fourcc(*_FOURCC[codec]), fps, (width, height), isColor=False
+        )
+    finally:
+        if codec in _WRITER_OPTIONS:
+            if old is None:
+                os.environ.pop(key, None)
+            else:
+                os.environ[key] = old
+
+
+@functools.lru_cache(maxsize=16)
+def video_round_trips(width: int = 64, height: int = 48, codec: str = "raw") -> bool:
+    """True when the installed OpenCV writes and reads back 8-bit grey video of this codec and
+    frame size bit-exactly (odd sizes, for one, may come back cropped)."""
     rng = np.random.default_rng(7)
     frames = [rng.integers(0, 256, (height, width), dtype=np.uint8) for _ in range(2)]
-    with tempfile.TemporaryDirectory(prefix="ringdot-ffv1-") as tmp:
+    with tempfile.TemporaryDirectory(prefix="ringdot-video-") as tmp:
         path = os.path.join(tmp, "probe.mkv")
-        writer = cv2.VideoWriter(
-            path, cv2.VideoWriter_fourcc(*"FFV1"), 30.0, (width, height), isColor=False
-        )
+        writer = _video_writer(path, codec, 30.0, width, height)
         if not writer.isOpened():
             return False
         for f in frames:
@@ -73,10 +98,17 @@ def read_png_folder(path: str | os.PathLike) -> list[np.ndarray]:
 
 
 class FrameSink:
-    """Writes frames to ``path`` (``.mkv`` -> FFV1 video, anything else -> PNG folder)."""
+    """Writes frames to ``path`` (``.mkv`` -> grey video of ``codec``, anything else -> PNG
+    folder)."""
 
     def __init__(
-        self, path: str | os.PathLike, width: int, height: int, fps: float, bit_depth: int = 8
+        self,
+        path: str | os.PathLike,
+        width: int,
+        height: int,
+        fps: float,
+        bit_depth: int = 8,
+        codec: str = "raw",
     ) -> None:
         self.path = Path(path)
         self.count = 0
@@ -84,15 +116,19 @@ class FrameSink:
         self.times: list[tuple[int, float]] = []
         """(sensor frame index, exposure start s) of every frame written."""
         self.is_video = self.path.suffix.lower() in VIDEO_SUFFIXES
+        if codec not in CODECS:
+            raise RingdotError(f"video codec: expected one of {', '.join(CODECS)}, got {codec!r}")
+        self.codec = codec
+        name = "raw grey" if codec == "raw" else "FFV1"
         if self.is_video and bit_depth > 8:
             raise RingdotError(
-                f"{self.path}: FFV1 output holds 8-bit frames; "
+                f"{self.path}: {name} video holds 8-bit frames; "
                 f"write a PNG folder for bit depth {bit_depth}"
             )
-        if self.is_video and not ffv1_round_trips(int(width), int(height)):
+        if self.is_video and not video_round_trips(int(width), int(height), codec):
             fallback = self.path.with_suffix("")
             sys.stderr.write(
-                f"ringdot: warning: OpenCV cannot write {width}x{height} FFV1 video losslessly "
+                f"ringdot: warning: OpenCV cannot write {width}x{height} {name} video losslessly "
                 f"here; writing PNG frames to {fallback}/\n"
             )
             self.path, self.is_video = fallback, False
@@ -101,16 +137,10 @@ class FrameSink:
             raise RingdotError(f"{self.path}: directory {parent} does not exist")
         if self.is_video:
             self._tmp = temp_beside(self.path, ".mkv")
-            self._writer = cv2.VideoWriter(
-                str(self._tmp),
-                cv2.VideoWriter_fourcc(*"FFV1"),
-                float(fps),
-                (int(width), int(height)),
-                isColor=False,
-            )
+            self._writer = _video_writer(str(self._tmp), codec, float(fps), int(width), int(height))
             if not self._writer.isOpened():
                 self._tmp.unlink(missing_ok=True)
-                raise RingdotError(f"{self.path}: OpenCV cannot open an FFV1 writer")
+                raise RingdotError(f"{self.path}: OpenCV cannot open a {name} video writer")
         else:
             if self.path.exists() and (not self.path.is_dir() or any(self.path.iterdir())):
                 raise RingdotError(f"{self.path}: expected a new or empty folder for PNG frames")
@@ -166,16 +196,18 @@ def render_to(
     out: str | os.PathLike,
     truth_path: str | os.PathLike | None = None,
     progress_bar: bool = True,
+    codec: str = "raw",
 ) -> Path:
-    """Render every frame of ``renderer`` into ``out`` (.mkv or PNG folder) and the optional truth
-    JSONL, with a progress bar on a terminal; returns the path written (PNG folder if FFV1
-    is unavailable)."""
+    """Render every frame of ``renderer`` into ``out`` (.mkv of ``codec``, or PNG folder) and the
+    optional truth JSONL, with a progress bar on a terminal; returns the path written (PNG folder
+    if the video codec is unavailable)."""
     sink = FrameSink(
         out,
         renderer.camera.width,
         renderer.camera.height,
         renderer.fps,
         renderer.settings.bit_depth,
+        codec,
     )
     truth = TruthWriter(truth_path) if truth_path else None
     progress = bar(len(renderer), "render", unit="frames") if progress_bar else None

@@ -476,12 +476,17 @@ class Renderer:
             yield self.render(i)
 
     def render_to(
-        self, out: str | os.PathLike, truth: str | os.PathLike | None = None, progress: bool = True
+        self,
+        out: str | os.PathLike,
+        truth: str | os.PathLike | None = None,
+        progress: bool = True,
+        codec: str = "raw",
     ) -> Path:
-        """Write all frames to ``out`` (.mkv FFV1 or a PNG folder) and optional truth JSONL."""
+        """Write all frames to ``out`` (.mkv video, raw grey or FFV1, or a PNG folder) with their
+        frame-time file, and optional truth JSONL."""
         from ringdot.sim.frame_writer import render_to
 
-        return render_to(self, out, truth, progress)
+        return render_to(self, out, truth, progress, codec)
 
     def truth(self, frame_pos: int) -> FrameTruth:
         """Ground truth only (no image) of the ``frame_pos``-th emitted frame."""
