@@ -222,3 +222,28 @@ def test_ocamcalib_model_is_refined_too(tmp_path):
     assert np.all(np.abs(err) <= 0.3)
     assert np.all(np.abs(np.degrees(np.subtract(cal.camera.mount_tilt, true.mount_tilt))) <= 0.05)
     assert cal.camera.to_dict()["model"] == "ocam"
+
+
+def test_localizer_takes_rays_and_gravity_into_the_vehicle_frame():
+    from ringdot.localization import Localizer, LocalizerConfig
+    from ringdot.position.rotation import rotation_world_from_camera
+    from ringdot.vision.detections import FrameDetections, TrackRecord
+
+    rng = np.random.default_rng(4)
+    site = _site(rng)
+    # a level vehicle; the camera on it is tilted by its mount: with the gravity reading in
+    # camera axes, the pose is the vehicle's (level, heading 0.4)
+    vehicle = rotation_world_from_camera(0.4)
+    centre = np.array([6.0, 5.0, 0.9])
+    rot = vehicle @ TRUE.mount_rotation  # world_from_camera
+    uv = TRUE.ray_to_pixel((site.positions() - centre) @ rot)
+    tracks = [TrackRecord(i, float(u), float(v), 10, 100.0, int(b), True)
+              for i, (b, (u, v)) in enumerate(zip(site.ids, uv, strict=True))]  # fmt: skip
+    gravity = rot.T @ np.array([0.0, 0.0, -1.0])
+    loc = Localizer(site, TRUE, LocalizerConfig(filter=None, backproject_gate_px=None))
+    res = loc.locate_detections(FrameDetections(0, 0.0, tracks), gravity)
+    pose = res.pose
+    assert pose.valid and math.hypot(pose.x - 6.0, pose.y - 5.0) < 1e-3
+    assert pose.heading == pytest.approx(0.4, abs=1e-4)
+    assert np.allclose(pose.tilt or (0.0, 0.0), (0.0, 0.0), atol=1e-4)
+    np.testing.assert_allclose(res.gravity, [0.0, 0.0, -1.0], atol=1e-9)

@@ -111,6 +111,12 @@ class CameraModel(ABC):
             self.width, self.height, fps=self.fps, exposure_s=self.exposure_s, camera=self
         )
 
+    def to_vehicle(self, vector: np.ndarray) -> np.ndarray:
+        """A camera-frame direction (e.g. a gravity reading) in the frame of :meth:`on_vehicle`."""
+        if not any(self.mount_tilt):
+            return vector
+        return self.mount_rotation @ np.asarray(vector, dtype=float).reshape(3)
+
     def contains(self, uv: np.ndarray) -> np.ndarray:
         """(N,) bool: the pixel lies on the sensor (pixel centres span 0..width-1, 0..height-1)."""
         uv = as_points(uv, 2, "uv")
@@ -172,3 +178,7 @@ class MountedCamera(CameraModel):
 
     def on_vehicle(self) -> CameraModel:
         return self
+
+    def to_vehicle(self, vector: np.ndarray) -> np.ndarray:
+        """A camera-frame direction (e.g. gravity) in the vehicle frame."""
+        return self.camera.mount_rotation @ np.asarray(vector, dtype=float).reshape(3)

@@ -275,6 +275,8 @@ class Localizer:
         t = float(fd.t)
         if gravity is None and self.imu is not None:
             gravity = self.imu.gravity_at(t)
+        if gravity is not None:
+            gravity = self.camera.to_vehicle(gravity)  # camera axes -> the rays' vehicle frame
         named = identified_observations(fd.tracks, self.known)
         renamed: list[int] = []
         gate = self.config.backproject_gate_px
