@@ -233,6 +233,9 @@ class GravityEstimator:
             u = u + np.cross(u, gyro[k] - self._bias) * dt
             u /= np.linalg.norm(u)
             k += 1
+        if 0 < k < len(self.t):  # the rest of the way to t at the last rate (interpolation)
+            u = u + np.cross(u, gyro[k - 1] - self._bias) * (t - float(self.t[k - 1]))
+            u /= np.linalg.norm(u)
         return u
 
     def _raw_up(self, t: float) -> np.ndarray | None:
