@@ -190,6 +190,14 @@ CASES: dict[str, dict[str, object]] = {
         "zero_force": b"t,ax,ay,az\n0,0,0,0\n",
         "long_line": b"t,ax,ay,az\n" + b"0" * 10_000 + b"\n",
     },
+    "obstacles": {
+        **YAML_COMMON,
+        "duplicate_key": b"obstacles: []\nobstacles: []\n",
+        "nan": b"obstacles:\n  - {min: [0, .nan, 0], max: [1, 1, 1]}\n",
+        "flat_box": b"obstacles:\n  - {min: [0, 0, 0], max: [1, 0, 1]}\n",
+        "two_numbers": b"obstacles:\n  - {min: [0, 0], max: [1, 1, 1]}\n",
+        "unknown_key": b"obstacles:\n  - {min: [0, 0, 0], max: [1, 1, 1], size: 3}\n",
+    },
     "frame_times": {
         "non_utf8": b"index,t\n0,0.0\n1,\xff\n",
         "nul": DEV_ZERO,
@@ -262,6 +270,9 @@ def _argv(fmt: str, bad: Path, good: dict[str, Path], work: Path) -> tuple[list[
         "firmware_hex": lambda: (["flash", "--port", str(work / "no-port"), "--check-only",
                                   "--firmware", str(bad)], None),
         "imu": lambda: (locate + ["--bearings", str(good["bearings"]), "--imu", str(bad)], out),
+        "obstacles": lambda: (["plan", "--site", str(good["site"]), "--camera-model",
+                               str(good["camera"]), "--ceiling-obstacles", str(bad), "--plot",
+                               str(work / "plan.png")], work / "plan.png"),
         "frame_times": lambda: (["decode", "--video", str(bad.parent), "--site",
                                  str(good["site"]), "--out", str(out)], out),
     }  # fmt: skip
@@ -400,7 +411,7 @@ def test_poses_reader_refuses_bad_input(tmp_path, case):
 def test_the_cases_cover_every_reader():
     assert set(CASES) == {
         "site", "camera", "bearings", "detections", "truth", "samples", "trace", "trajectory",
-        "frame_times", "firmware_hex", "imu",
+        "frame_times", "firmware_hex", "imu", "obstacles",
     }  # fmt: skip
     for fmt, cases in CASES.items():
         assert {"non_utf8", "nul"} <= set(cases), fmt

@@ -52,7 +52,8 @@ def read_obstacles(path: str | os.PathLike) -> list[Obstacle]:
         return FormatError(src, line_of(doc, where) or 1, f"{where}: expected {expected}")
 
     if not isinstance(doc, dict) or set(doc) != {"obstacles"}:
-        raise FormatError(src, 1, "expected a mapping with one key, obstacles")
+        where = None if doc is None else (getattr(doc, "line", None) or 1)  # None: an empty file
+        raise FormatError(src, where, "expected a mapping with one key, obstacles")
     items = doc["obstacles"]
     if not isinstance(items, list):
         raise fail("obstacles", "a list of boxes {name?, min: [x, y, z], max: [x, y, z]}")
