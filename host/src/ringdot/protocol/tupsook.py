@@ -36,7 +36,9 @@ class TupsookDecoder:
     Symbol rule: s_{k−1} > γ s_k → Y, γ s_{k−1} < s_k → X, otherwise the previous symbol (or, with a
     fixed ``threshold``, X when s ≥ threshold). A packet is header, B pairs, footer over 2B + 10
     symbols with header == footer ∈ {YXXXY, XYYYX} (XYYYX flips the bit meaning) and no XX/YY pair.
-    With ``check_levels`` the X frames of the packet must all be larger than its Y frames.
+    With ``check_levels`` the X frames of the packet must all be larger than its Y frames; off by
+    default: under motion the blob sizes change within a packet (a close pass), which the γ rule
+    of §4.2 tolerates and a global two-level check does not.
     ``confirm`` consecutive identical packets report the ID.
     """
 
@@ -47,7 +49,7 @@ class TupsookDecoder:
         gamma: float = 1.25,
         threshold: float | None = None,
         confirm: int | None = None,
-        check_levels: bool = True,
+        check_levels: bool = False,
     ) -> None:
         if not gamma > 1.0:
             raise RingdotError(f"gamma must be greater than 1, got {gamma!r}")
