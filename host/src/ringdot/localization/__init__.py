@@ -1,7 +1,9 @@
 """Frames -> poses: the localisation pipeline of ``ringdot run`` (and of the demo).
 
-- :mod:`.localizer`: :class:`Localizer` (detector, tracker, identifier, naming, bearings, RBL,
-  pose filter), :class:`LocalizerConfig`, :class:`FrameResult`;
+- :mod:`.localizer`: :class:`Localizer` (detector, tracker, identifier, naming, rays, the
+  positioner: RBL or another method then the full-attitude pose, pose filter),
+  :class:`LocalizerConfig`, :class:`FrameResult`, :data:`RUN_FILTER`;
+- :mod:`.gravity`: :class:`GravityEstimator`, gravity per frame from IMU samples (``--imu``);
 - :mod:`.naming`: beacon IDs on tracks: decoded IDs and the back-projection rule;
 - :mod:`.run`: :func:`run_video` over a frame source, returning a :class:`RunSummary`;
 - :mod:`.sinks`: the :class:`PoseSink` and :class:`ImageSink` protocols and the atomic poses /
@@ -22,7 +24,8 @@ from ringdot.localization.evaluation import (
     pose_errors,
     truth_table,
 )
-from ringdot.localization.localizer import FrameResult, Localizer, LocalizerConfig
+from ringdot.localization.gravity import GravityEstimator
+from ringdot.localization.localizer import RUN_FILTER, FrameResult, Localizer, LocalizerConfig
 from ringdot.localization.plot import MapPlotSink, plot_map
 from ringdot.localization.run import RunSummary, run_video
 from ringdot.localization.sinks import (
@@ -37,6 +40,8 @@ from ringdot.localization.sinks import (
 )
 
 __all__ = [
+    "RUN_FILTER",
+    "GravityEstimator",
     "DetectionsFileSink",
     "FrameResult",
     "IdentificationTally",
