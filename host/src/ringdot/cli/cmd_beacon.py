@@ -308,7 +308,10 @@ def _cmd_info(args: argparse.Namespace) -> int:
         "  config:",
         *[f"    {n:18s} {_value_text(n, raw[n])}" for n in regmap.HOLDING if n in raw],
         "  counters and state:",
-        *[f"    {n:26s} {inputs[n]}" for n in inputs],
+        *[
+            f"    {n:26s} {inputs[n]:016x}" if n == "serial" else f"    {n:26s} {inputs[n]}"
+            for n in inputs
+        ],
     ]
     _emit(args, doc, lines)
     return 0
