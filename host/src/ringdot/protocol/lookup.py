@@ -67,8 +67,9 @@ class LookupDecoder:
     ±``band``·range of the middle → C (constant half brightness, bit 0), above/below → H/L (the
     blinking of bit 1, which aliases to f_CAM/2 and alternates H, L, H, …). A segment of k bits
     lasts k·``samples_per_bit`` ± ``tolerance`` samples; anything else (or a non-alternating
-    oscillation) clears the bit history. When the history ends with 1110 + ID + 111 and the
-    following constant segment is long enough to be a 0, the packet is complete. A fixed
+    oscillation) clears the bit history. Whenever a segment ends, the last 4 + B bits are looked
+    up at any rotation (:meth:`_lookup`, the paper's rule): the one header in them names the ID.
+    A fixed
     ``threshold`` replaces the middle of the range (the half-brightness level) in that rule;
     ``samples_per_bit`` is f_CAM·P (25/5.5 at the default timing).
     """
@@ -102,7 +103,6 @@ class LookupDecoder:
             raise RingdotError(f"confirm must be at least 1, got {confirm!r}")
         size = window if window is not None else int(math.ceil((bits + 5) * self.spb))
         self.window = Window(size)
-        self.min_zero = max(1, int(math.ceil(self.spb - self.tol)))
         self.reset()
 
     def reset(self) -> None:
@@ -113,40 +113,54 @@ class LookupDecoder:
         self.seg_last = ""
         self.history: list[int] = []
         self.bitpos = 0
-        self.pending: int | None = None
-        self.last: tuple[int, int] | None = None  # (id, bit position)
+        self.last: tuple[int, int] | None = None  # (id, bit position of its window's end)
         self.streak = 0
 
     def _invalidate(self) -> None:
         self.history = []
-        self.pending = None
         self.last = None
         self.streak = 0
 
-    def _close(self) -> None:
-        """Turn the finished segment into bits (or invalidate)."""
+    def _close(self) -> bool:
+        """Turn the finished segment into bits (or invalidate); True when bits were added."""
         if not self.seg_type:
-            return
+            return False
         k = int(round(self.seg_len / self.spb))
         if k < 1 or abs(self.seg_len - k * self.spb) > self.tol:
             self._invalidate()
-            return
+            return False
         bit = 1 if self.seg_type == "O" else 0
         self.history.extend([bit] * k)
         self.bitpos += k
         keep = 2 * (self.bits + 8)
         if len(self.history) > keep:
             del self.history[: len(self.history) - keep]
+        return True
 
-    def _check_footer(self) -> None:
-        """After a 1-run closed by a constant sample: does the history end with 1110 + ID + 111?"""
-        b = self.bits
+    def _lookup(self) -> list[Detection]:
+        """The last M = 4 + B bits of the history at any rotation (Lookup §III-B): the header
+        occurs once in a valid cyclic packet, so any M consecutive bits name the ID. One detection
+        per M new bits (windows of the same bits are not counted twice); ``confirm`` windows whose
+        IDs agree, M bits apart, report it."""
+        m = packet_length(self.bits)
         h = self.history
-        if len(h) < b + 7 or h[-3:] != [1, 1, 1] or h[-(b + 7) : -(b + 3)] != [1, 1, 1, 0]:
-            return
-        bid = bits_to_id(h[-(b + 3) : -3])
-        if is_valid_id(bid, b):
-            self.pending = bid
+        if len(h) < m or (self.last is not None and self.bitpos - self.last[1] < m):
+            return []
+        code = "".join(str(b) for b in h[-m:])
+        pos = header_positions(code)
+        if len(pos) != 1:
+            return []
+        window = h[-m:]
+        rot = window[pos[0] :] + window[: pos[0]]
+        bid = bits_to_id(rot[len(HEADER) :])
+        if not is_valid_id(bid, self.bits):
+            return []
+        if self.last is not None and self.last[0] == bid and self.bitpos - self.last[1] == m:
+            self.streak += 1
+        else:
+            self.streak = 1
+        self.last = (bid, self.bitpos)
+        return [Detection(bid, self.index - 1)] if self.streak >= self.confirm else []
 
     def push(self, x: float) -> list[Detection]:
         self.index += 1
@@ -175,27 +189,10 @@ class LookupDecoder:
             else:
                 self.seg_len += 1
         else:
-            was = self.seg_type
-            self._close()
-            self.pending = None
-            if was == "O" and typ == "C":
-                self._check_footer()
+            if self._close():
+                out = self._lookup()
             self.seg_type, self.seg_len = typ, 1
         self.seg_last = cls
-        if self.pending is not None and typ == "C" and self.seg_len == self.min_zero:
-            bid, pos = self.pending, self.bitpos + 1  # position just after the footer's 0
-            self.pending = None
-            if (
-                self.last is not None
-                and self.last[0] == bid
-                and self.last[1] + packet_length(self.bits) == pos
-            ):
-                self.streak += 1
-            else:
-                self.streak = 1
-            self.last = (bid, pos)
-            if self.streak >= self.confirm:
-                out.append(Detection(bid, self.index - 1))
         return out
 
     def partial_bits(self) -> list[int] | None:
