@@ -240,6 +240,15 @@ def test_site_key_locks_writes_and_reads_need_no_key(
     assert res.returncode == 2 and "site key" in res.stderr
     res = ringdot(*common, "--site-key-file", str(key), "set", "beacon_id=42", "--save")
     assert res.returncode == 0, res.stderr
+    # key rotation: the old site key stops working, the new one works
+    key2 = tmp_path / "site2.key"
+    key2.write_text("ffeeddccbbaa99887766554433221100\n")
+    res = ringdot(*common, "--site-key-file", str(key), "rekey", "--new-site-key-file", str(key2))
+    assert res.returncode == 0, res.stderr
+    res = ringdot(*common, "--site-key-file", str(key), "set", "beacon_id=43")
+    assert res.returncode == 2 and "wrong key" in res.stderr
+    res = ringdot(*common, "--site-key-file", str(key2), "set", "beacon_id=42", "--save")
+    assert res.returncode == 0, res.stderr
     # reads need no key: pymodbus and mbpoll
     c = ModbusSerialClient(port=sim.port, baudrate=19200, parity="N", timeout=1.0, retries=2)
     assert c.connect()

@@ -110,6 +110,14 @@ def register(reg: Any) -> None:
     )
     p = reg.subcommand(
         "beacon",
+        "rekey",
+        "give the beacon the key of a new site key (the current one from --site-key-file)",
+        _cmd_rekey,
+    )
+    _common(p, True)
+    p.add_argument("--new-site-key-file", required=True, help="file with the new site key")
+    p = reg.subcommand(
+        "beacon",
         "restart-comms",
         "take a beacon out of listen-only mode (FC 08 restart communications)",
         _cmd_restart_comms,
@@ -425,6 +433,22 @@ def _cmd_factory_reset(args: argparse.Namespace) -> int:
 
 def _cmd_restart_comms(args: argparse.Namespace) -> int:
     return _simple(args, "restart-comms")
+
+
+def _cmd_rekey(args: argparse.Namespace) -> int:
+    from ringdot.device import serial_ops
+
+    new = load_site_key(args.new_site_key_file)
+    assert new is not None  # a file was given
+    with _client(args) as c:
+        serial = c.serial()
+        serial_ops.set_key(c, c.address, serial, c.site_key, new)
+    _emit(
+        args,
+        {"address": args.address, "serial": serial.hex(), "rekeyed": True},
+        [f"beacon {args.address} ({serial.hex()}): key of the new site key set (saved)"],
+    )
+    return 0
 
 
 def _cmd_reboot(args: argparse.Namespace) -> int:

@@ -199,11 +199,21 @@ def set_address(
     _check(client, exchange(client, address, pdu), f"moving {serial.hex()} to address {new}")
 
 
-def set_key(client: BeaconClient, address: int, serial: bytes, site_key: bytes) -> None:
-    """Give the beacon its key derived from ``site_key`` (sent encrypted under its current key)."""
+def set_key(
+    client: BeaconClient,
+    address: int,
+    serial: bytes,
+    site_key: bytes | None,
+    new_site_key: bytes | None = None,
+) -> None:
+    """Give the beacon its key derived from ``new_site_key`` (default: ``site_key``), sent encrypted
+    under its current key: the factory key, or the one derived from ``site_key`` (key rotation)."""
     s = scan_one(client, address, serial)
     current = key_for(site_key, serial, s.key_set)
-    new = credentials.beacon_key(site_key, serial)
+    target = new_site_key if new_site_key is not None else site_key
+    if target is None:
+        raise DeviceError("setting a beacon key needs a site key")
+    new = credentials.beacon_key(target, serial)
     enc = credentials.encrypt_key(current, serial, s.nonce, new)
     t = credentials.tag(current, SET_KEY, serial, s.nonce, enc)
     pdu = bytes([FC, SET_KEY]) + serial + enc + t
