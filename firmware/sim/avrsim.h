@@ -54,6 +54,7 @@ typedef struct avrsim_options {
     int rs485; /* --rs485: a byte reaches the bus only while DE is driven */
     double hang_at;
     int reset_on_open, quiet;
+    int can;         /* --can: the CAN board's MCP2515 and an SLCAN adapter (avrsim_can.c) */
     int have_serial; /* --serial given */
     uint64_t serial;
 } avrsim_options;
@@ -93,6 +94,11 @@ extern int eeprom_dirty;
 void uart_attach(void);    /* USART0 notifications; the pty with --uart-pty */
 void uart_inject_rx(void); /* called between instructions: the next host byte when it is due */
 void uart_service(void);   /* once per slice: pty input, delivered output, host open/close */
+
+/* --- avrsim_can.c: --can, in place of avrsim_uart.c */
+void can_attach(void);  /* SPI and /CS notifications; the pty ("slcan: ..." line) */
+void can_service(void); /* once per slice: host input, pending transmissions */
+void can_finish(void);  /* frame counts on stderr */
 
 /* --- avrsim_eeprom.c */
 void eeprom_load(void);

@@ -72,6 +72,8 @@ static const char USAGE[] = /* printf format: %s is RH_OPTIONS_HELP */
     "  --count N              N beacons on one simulated RS-485 bus behind the one pty (each its\n"
     "                         own process with --rs485; FILE options per beacon: {n} or FILE.k;\n"
     "                         --serial counts up); collisions are reported on stderr\n"
+    "  --can                  the CAN board: an MCP2515 model on the SPI, an SLCAN adapter on\n"
+    "                         a pty (first line 'slcan: /dev/pts/N'; --elf: beacon-can.elf)\n"
     "  --rs485                model the transceiver: a byte reaches the bus only while DE is on\n"
     "  --reset-on-open        emulate the DTR auto-reset of an Arduino-style board: after the\n"
     "                         host opens the pty, an external reset precedes its first byte\n"
@@ -113,6 +115,8 @@ static void parse_options(int argc, char **argv) {
             opt.count = (int)n;
         } else if (!strcmp(a, "--rs485"))
             opt.rs485 = 1;
+        else if (!strcmp(a, "--can"))
+            opt.can = 1;
         else if (rh_option_value(PROG, "bus-log", argc, argv, &i, &v))
             opt.bus_log = v;
         else if (rh_option_value(PROG, "hang-at", argc, argv, &i, &v)) {
@@ -129,8 +133,12 @@ static void parse_options(int argc, char **argv) {
         else
             rh_usage_error(PROG, "unknown argument", a);
     }
+    if (opt.can && opt.count > 1)
+        rh_usage_error(PROG, "--can runs one beacon (beacon-sim --can runs many)", NULL);
+    if (opt.can)
+        opt.common.realtime = 1; /* the host's CAN timeouts are wall-clock */
     if (!opt.elf)
-        opt.elf = BEACON_DEFAULT_ELF;
+        opt.elf = opt.can ? BEACON_CAN_DEFAULT_ELF : BEACON_DEFAULT_ELF;
 }
 
 /* Writes `len` bytes to PATH through a temporary file (never a half image under PATH). */
@@ -216,7 +224,10 @@ int main(int argc, char **argv) {
     debug_ocr = getenv("AVRSIM_DEBUG_OCR") != NULL;
     pins_attach();
     hooks_attach();
-    uart_attach();
+    if (opt.can)
+        can_attach();
+    else
+        uart_attach();
 
     signal(SIGINT, on_signal);
     signal(SIGTERM, on_signal);
@@ -239,7 +250,8 @@ int main(int argc, char **argv) {
                 crashed = 1;
                 break;
             }
-            uart_inject_rx();
+            if (!opt.can)
+                uart_inject_rx();
         }
         if (crashed)
             break;
@@ -254,7 +266,10 @@ int main(int argc, char **argv) {
                     (unsigned long long)(avr->cycle / CLOCK_HZ));
             next_second += CLOCK_HZ;
         }
-        uart_service();
+        if (opt.can)
+            can_service();
+        else
+            uart_service();
         pins_stream(avr->cycle);
         if (eeprom_dirty && opt.common.eeprom)
             eeprom_store();
@@ -266,6 +281,8 @@ int main(int argc, char **argv) {
         eeprom_store();
     flash_file_store();
     pins_finish();
+    if (opt.can)
+        can_finish();
     int rc = rh_trace_close(&trace) == 0 ? 0 : 1;
     if (opt.flash_dump)
         write_atomic(opt.flash_dump, avr->flash, avr->flashend + 1u);

@@ -3,11 +3,12 @@ SIM_DIR    := $(FW)/sim
 SIM_OUT    := $(BUILD)/sim
 SIM_SRCS   := $(SIM_DIR)/avrsim_main.c $(SIM_DIR)/avrsim_pins.c $(SIM_DIR)/avrsim_hooks.c \
               $(SIM_DIR)/avrsim_uart.c $(SIM_DIR)/avrsim_eeprom.c $(SIM_DIR)/avrsim_hex.c \
-              $(SIM_DIR)/avrsim_flash.c $(SIM_DIR)/avrsim_bus.c \
-              $(HARNESS_SRCS)
+              $(SIM_DIR)/avrsim_flash.c $(SIM_DIR)/avrsim_bus.c $(SIM_DIR)/avrsim_can.c \
+              $(HARNESS_SRCS) $(HARNESS_DIR)/slcan.c
 SIM_CFLAGS := -std=gnu99 -O2 -g -Wall -Wextra -Werror $(shell pkg-config --cflags simavr) \
               -I$(SIM_DIR) -I$(HARNESS_DIR) -I$(FW)/port/gen -I$(FW)/port/avr -I$(FW)/core \
-              -DBEACON_DEFAULT_ELF='"$(BUILD)/avr/beacon.elf"'
+              -DBEACON_DEFAULT_ELF='"$(BUILD)/avr/beacon.elf"' \
+              -DBEACON_CAN_DEFAULT_ELF='"$(BUILD)/avr/beacon-can.elf"'
 SIM_LIBS   := $(shell pkg-config --libs simavr) -lelf
 
 all: $(SIM_OUT)/beacon-avrsim

@@ -1,8 +1,9 @@
-"""The CAN variant on its simulated bus: ``beacon-sim --can`` (beacon-sim-can) and a ``canopen``
-Network on the SLCAN adapter it offers on a pty.
+"""The CAN variant on its simulated bus: ``beacon-sim --can`` (beacon-sim-can: the core built for
+the host) or ``beacon-avrsim --can`` (the real beacon-can.elf in simavr with an MCP2515 model, one
+beacon), and a ``canopen`` Network on the SLCAN adapter either offers on a pty.
 
-``CanSimulator(count, eeprom=..., extra=...)`` starts at construction and returns once the first
-stdout line ``slcan: /dev/pts/N`` is there (``.port``); ``.stop()`` (SIGTERM, then SIGKILL, reaped),
+``CanSimulator(count, eeprom=..., extra=..., kind="beacon-sim")`` starts at construction and
+returns once the first stdout line ``slcan: /dev/pts/N`` is there (``.port``); ``.stop()`` (SIGTERM, then SIGKILL, reaped),
 ``.restart()`` (same options and EEPROM files: a power cycle of every beacon), a context manager.
 ``network(port)`` is a connected ``canopen.Network`` (python-can's slcan interface, no 2 s sleep
 after opening); ``lss_fast(network)`` shortens the LSS master's answer timeout, which the simulated
@@ -22,18 +23,29 @@ from pathlib import Path
 
 import canopen
 
-from support.builds import BEACON_SIM, BUILD, ROOT, require_build
+from support.builds import AVRSIM, BEACON_SIM, BUILD, ROOT, require_build
 
 BEACON_SIM_CAN = BUILD / "host" / "beacon-sim-can"
+CAN_ELF = BUILD / "avr" / "beacon-can.elf"
 LSS_TIMEOUT_S = 0.1
 
 
 class CanSimulator:
     def __init__(
-        self, count: int = 1, *, eeprom: Path | None = None, extra: tuple[str, ...] = ()
+        self,
+        count: int = 1,
+        *,
+        eeprom: Path | None = None,
+        extra: tuple[str, ...] = (),
+        kind: str = "beacon-sim",
     ) -> None:
-        require_build(BEACON_SIM, BEACON_SIM_CAN)
-        self.command = [str(BEACON_SIM), "--can", "--count", str(count)]
+        if kind == "beacon-avrsim":
+            assert count == 1, "beacon-avrsim --can runs one beacon"
+            require_build(AVRSIM, CAN_ELF)
+            self.command = [str(AVRSIM), "--can", "--quiet", "--elf", str(CAN_ELF)]
+        else:
+            require_build(BEACON_SIM, BEACON_SIM_CAN)
+            self.command = [str(BEACON_SIM), "--can", "--count", str(count)]
         if eeprom is not None:
             self.command += ["--eeprom", str(eeprom)]
         self.command += list(extra)

@@ -387,6 +387,7 @@ def render_header(board: Board) -> str:
                 f"#define {tag}_DDR DDR{pin.port}",
                 f"#define {tag}_PIN PIN{pin.port}",
                 f"#define {tag}_BIT {pin.bit}",
+                f"#define {tag}_LETTER '{pin.port}'",
             ]
     lines += ["", f"#define RD_BOARD_DEFAULT_BAUD {board.default_baud}UL"]
     lines.append(f"#define RD_BOARD_BAUD_COUNT {len(board.bauds)}")
