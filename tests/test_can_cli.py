@@ -133,3 +133,44 @@ def test_sdo_write_refused_by_the_beacon_names_the_abort_and_last_error(tmp_path
     assert res.returncode == 2
     assert "SDO abort 0x06090030" in res.stderr
     assert "program check refused the config (id)" in res.stderr
+
+
+def test_recover_a_beacon_with_its_own_key_needs_the_site_key(tmp_path, monkeypatch):
+    from ringdot.device.canopen_client import CanopenBeaconClient
+
+    monkeypatch.setenv("RINGDOT_SITE_KEY", SITE_KEY)
+    with CanSimulator(2, eeprom=tmp_path / "e.bin") as sim:
+        can = f"slcan:{sim.port}"
+        doc = _ok("beacon", "--can", can, "commission", "--site", str(SITE), "--map",
+                  _map(tmp_path, [(11, 23), (12, 57)]))  # fmt: skip
+        assert all(b["key_set"] for b in doc["beacons"])
+        # beacon 2 stores node-ID 11 too: with its own key only inside an unlock session
+        c = CanopenBeaconClient(can, address=12, site_key=bytes.fromhex(SITE_KEY)).open()
+        try:
+            lss2 = c.read_raw("lss_serial")
+            lss = canopen.lss.LssMaster()
+            lss.network = c.network
+            lss.RESPONSE_TIMEOUT = 0.2
+            c.network.subscribe(lss.LSS_RX_COBID, lss.on_message_received)
+            ident = (co.VENDOR_ID, co.PRODUCT_CODE, co.REVISION, lss2)
+            assert lss.send_switch_state_selective(*ident)
+            lss.configure_node_id(11)
+            with pytest.raises(canopen.lss.LssError, match="LSS Error: 255"):
+                lss.store_configuration()  # no session: refused
+            c.unlock()
+            lss.store_configuration()
+            lss.send_switch_state_global(lss.WAITING_STATE)
+            c.network.send_message(0, bytes([0x82, 12]))
+        finally:
+            c.close()
+        assert _ok("beacon", "--can", can, "scan")["duplicates"] == [11]
+        monkeypatch.delenv("RINGDOT_SITE_KEY")
+        res = ringdot("beacon", "--can", can, "recover", "--free-from", "30")
+        assert res.returncode == 2 and "give the site key" in res.stderr
+        assert _ok("beacon", "--can", can, "scan")["duplicates"] == [11]  # moved back, unchanged
+        monkeypatch.setenv("RINGDOT_SITE_KEY", SITE_KEY)
+        doc = _ok("beacon", "--can", can, "recover", "--free-from", "30")
+        assert doc["moves"] == [{"serial": f"{lss2:08x}", "old": 11, "new": 30}]
+        sim.restart()
+        scan = _ok("beacon", "--can", can, "scan")
+        assert scan["duplicates"] == [] and scan["found"] == [11, 30]
