@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 from scipy.optimize import least_squares
-from scipy.sparse import lil_matrix
+from scipy.sparse import coo_matrix
 
 from ringdot.camera.model import CameraModel
 from ringdot.errors import RingdotError
@@ -160,17 +160,24 @@ class _Problem:
         cam = adjusted(self.camera, g[:4], (0.0, 0.0))
         self.offset = centre_offsets(cam, rot, centre, self.obs.frame, self.points, self.geometries)
 
-    def sparsity(self) -> lil_matrix:
+    def sparsity(self) -> coo_matrix:
+        """Observation k's two rows depend on the free global parameters and its frame's five
+        columns; each frame's two prior rows on its tilt columns."""
         k, f, nf = len(self.obs), self.n_frames, len(self.free)
-        s = lil_matrix((2 * k + 2 * f, nf + PER_FRAME * f), dtype=int)
-        for i, fr in enumerate(self.obs.frame):
-            cols = list(range(nf)) + list(range(nf + PER_FRAME * fr, nf + PER_FRAME * (fr + 1)))
-            s[2 * i, cols] = 1
-            s[2 * i + 1, cols] = 1
-        for fr in range(f):
-            s[2 * k + 2 * fr, nf + PER_FRAME * fr + 3] = 1
-            s[2 * k + 2 * fr + 1, nf + PER_FRAME * fr + 4] = 1
-        return s
+        obs = np.arange(k)
+        glob_r = np.repeat(obs, nf)
+        glob_c = np.tile(np.arange(nf), k)
+        own_r = np.repeat(obs, PER_FRAME)
+        own_c = (nf + PER_FRAME * self.obs.frame[:, None] + np.arange(PER_FRAME)).ravel()
+        r = np.concatenate([glob_r, own_r])
+        c = np.concatenate([glob_c, own_c])
+        frames = np.arange(f)
+        prior_r = np.concatenate([2 * k + 2 * frames, 2 * k + 2 * frames + 1])
+        prior_c = np.concatenate([nf + PER_FRAME * frames + 3, nf + PER_FRAME * frames + 4])
+        rows = np.concatenate([2 * r, 2 * r + 1, prior_r])
+        cols = np.concatenate([c, c, prior_c])
+        shape = (2 * k + 2 * f, nf + PER_FRAME * f)
+        return coo_matrix((np.ones(len(rows), dtype=int), (rows, cols)), shape=shape)
 
 
 def _solve(problem: _Problem, base: np.ndarray, per: np.ndarray):

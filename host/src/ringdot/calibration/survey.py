@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 from scipy.optimize import least_squares
-from scipy.sparse import lil_matrix
+from scipy.sparse import coo_matrix
 
 from ringdot.camera.model import CameraModel
 from ringdot.errors import ConfigError, RingdotError
@@ -44,6 +44,7 @@ class SurveyOptions:
     refine: tuple[int, ...] = ()  # beacons to estimate besides the new ones
     auto: bool = True  # also the beacons RBL keeps rejecting
     suspect_px: float = 1.5  # median reprojection error that marks a beacon as misplaced
+    judge_frames: int = 120  # frames (evenly spread) the suspect search uses at most
     min_frames: int = 10  # frames a beacon needs to be judged or estimated
     min_fixed: int = 3
     pixel_std: float = 0.3
@@ -168,6 +169,9 @@ def suspects(
     without them (a misplaced beacon also pulls the poses, so the others' errors grow too); the
     worst of those above ``suspect_px`` is set aside, until none is."""
     vehicle = camera.on_vehicle()
+    if len(obs.frames) > opts.judge_frames:  # evenly spread frames are enough to judge
+        every = np.unique(np.linspace(0, len(obs.frames) - 1, opts.judge_frames).astype(int))
+        obs = obs.select(np.isin(obs.frame, every))
     counts = {i: int(np.count_nonzero(obs.ids == i)) for i in site.ids}
     trusted = {i for i, n in counts.items() if n >= opts.min_frames}
     out: dict[int, str] = {}
@@ -237,17 +241,23 @@ class _Problem:
         rot, centre, pts = self.geometry(x)
         self.offset = centre_offsets(self.camera, rot, centre, self.obs.frame, pts, self.geometries)
 
-    def sparsity(self):
+    def sparsity(self) -> coo_matrix:
+        """Observation k's two rows depend on its frame's six columns and, for an estimated
+        beacon, that beacon's three."""
         k = len(self.obs)
         nf = PER_FRAME * self.n_frames
-        s = lil_matrix((2 * k, nf + 3 * self.n_beacons), dtype=int)
-        for i, (fr, b) in enumerate(zip(self.obs.frame, self.beacon, strict=True)):
-            cols = list(range(PER_FRAME * fr, PER_FRAME * (fr + 1)))
-            if b >= 0:
-                cols += [nf + 3 * b, nf + 3 * b + 1, nf + 3 * b + 2]
-            s[2 * i, cols] = 1
-            s[2 * i + 1, cols] = 1
-        return s
+        obs = np.arange(k)
+        rows = [np.repeat(obs, PER_FRAME)]
+        cols = [(PER_FRAME * self.obs.frame[:, None] + np.arange(PER_FRAME)).ravel()]
+        est = np.flatnonzero(self.beacon >= 0)
+        rows.append(np.repeat(est, 3))
+        cols.append((nf + 3 * self.beacon[est][:, None] + np.arange(3)).ravel())
+        r = np.concatenate(rows)
+        c = np.concatenate(cols)
+        r2 = np.concatenate([2 * r, 2 * r + 1])
+        c2 = np.concatenate([c, c])
+        shape = (2 * k, nf + 3 * self.n_beacons)
+        return coo_matrix((np.ones(len(r2), dtype=int), (r2, c2)), shape=shape)
 
     def solve(self, x0):
         return least_squares(
