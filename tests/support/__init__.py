@@ -17,7 +17,7 @@ support.simulators:
     run_simulator(kind, *args, check=True, timeout=120) -> CompletedProcess[str]   a batch run
     make_eeprom(path, settings) -> path          an EEPROM image holding ``--set`` settings
     leaked_simulators(kill=True) -> list[str]    simulator children of this process still alive
-support.builds: ROOT, BUILD, BEACON_SIM, AVRSIM, ELF, FAULTS_ELF, HEX, OPTIBOOT;
+support.builds: ROOT, BUILD, BEACON_SIM, AVRSIM, ELF, FAULTS_ELF, HEX, OPTIBOOT, BOOTLOADER(_ELF);
     require_build(*paths): skip locally, fail when $CI is set; simulator_path(kind)
 support.modbus_frames: crc16 (the one CRC-16/MODBUS), with_crc, frame, u16, read_req, write_single,
     write_multiple, exception_frame, hexs (a --bus-script line), reply_length, check_reply, HR, IR, UNLOCK_KEY

@@ -20,6 +20,8 @@ ELF = BUILD / "avr" / "beacon.elf"
 FAULTS_ELF = BUILD / "avr" / "beacon-faults.elf"
 HEX = BUILD / "avr" / "beacon.hex"
 OPTIBOOT = BUILD / "sim" / "optiboot_atmega328.hex"
+BOOTLOADER = BUILD / "boot" / "bootloader.hex"  # firmware/boot, the RS-485 bootloader
+BOOTLOADER_ELF = BUILD / "boot" / "bootloader.elf"
 SIMULATORS = {"beacon-sim": BEACON_SIM, "beacon-avrsim": AVRSIM}
 
 

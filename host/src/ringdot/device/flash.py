@@ -82,6 +82,7 @@ _ERRORS: list[tuple[re.Pattern[str], str]] = [
 # avrdude got an answer from the bootloader (printed right after the sync)
 _SYNCED = re.compile(r"AVR device initialized|[Dd]evice signature =|Reading \||Writing \|")
 SYNC_TIMEOUT_S = 2.0  # optiboot itself gives up 1 s after a reset
+STALL_TIMEOUT_S = 10.0  # avrdude prints a '#' every 2 %; silence this long: the board is gone
 _SIGNATURE = re.compile(r"[Dd]evice signature = (0x[0-9a-fA-F]+)")
 _MISMATCH = re.compile(r"first mismatch at byte (0x[0-9a-fA-F]+)")
 _BYTES = re.compile(r"(\d+) bytes of flash (?:written|verified)")
@@ -162,7 +163,7 @@ def flash_firmware(
             "-U",
             f"flash:w:{checked}:i",
         ]
-        output = _run_with_progress(cmd, on_progress, timeout_s, sync_timeout_s)
+        output = _run_with_progress(cmd, on_progress, timeout_s, sync_timeout_s, port)
     code, text = output
     if code is None:
         raise DeviceError(
@@ -188,9 +189,12 @@ def _run_with_progress(
     on_progress: Callable[[str, int], None] | None,
     timeout_s: float,
     sync_timeout_s: float,
+    port: str,
 ) -> tuple[int | None, str]:
     """Run avrdude, following its '#' progress bars; returns (exit status, all output), with
-    status None when avrdude was stopped because the bootloader gave no sync in time."""
+    status None when avrdude was stopped because the bootloader gave no sync in time. A board
+    that stops answering part way (power cut, unplugged adapter) stops avrdude at once instead of
+    after its own minute of retries."""
     try:
         proc = subprocess.Popen(
             cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL
@@ -202,7 +206,7 @@ def _run_with_progress(
     out = bytearray()
     phase: str | None = None
     hashes = 0
-    start = time.monotonic()
+    start = last_output = time.monotonic()
     deadline = start + timeout_s
     synced = False
     while True:
@@ -218,8 +222,19 @@ def _run_with_progress(
                 f"avrdude did not finish within {timeout_s:.0f} s (board stopped answering?)"
             )
         ready, _, _ = select.select([fd], [], [], min(left, 0.1))
+        stalled = not ready and time.monotonic() - last_output > STALL_TIMEOUT_S
+        gone = not port.startswith(("net:", "usb")) and not os.path.exists(port)
+        if synced and (stalled or gone):
+            proc.kill()
+            proc.wait()
+            raise DeviceError(
+                f"{port}: the bootloader stopped answering part way ("
+                + ("the port went away" if gone else f"no progress for {STALL_TIMEOUT_S:g} s")
+                + "): power cut or cable? Flash again: the bootloader keeps waiting"
+            )
         if not ready:
             continue
+        last_output = time.monotonic()
         chunk = os.read(fd, 256)
         if not chunk:
             break
