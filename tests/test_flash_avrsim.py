@@ -1,8 +1,11 @@
-"""Flashing through optiboot: beacon-avrsim runs the bootloader on a pty, ``ringdot flash`` writes
-the real beacon.hex with avrdude, the beacon boots it, answers over Modbus and transmits its ID.
+"""Flashing over a cable (``ringdot flash --port``) through optiboot and through our bootloader
+(firmware/boot, which listens after an external reset too): beacon-avrsim runs the bootloader on a
+pty, ``ringdot flash`` writes the real beacon.hex with avrdude, the beacon boots it, answers over
+Modbus and transmits its ID.
 
-The board starts with a different application (beacon-faults.elf); opening the pty resets the MCU
-into optiboot (--reset-on-open, the DTR auto-reset). The flash image after the session must equal
+The board starts with a different application (beacon-faults.elf, not stamped: our bootloader
+finds no startable image and waits); opening the pty resets the MCU into the bootloader
+(--reset-on-open, the DTR auto-reset). The flash image after the session must equal
 beacon.hex, and the LED trace after the last reset must decode (host RUPSOOK decoder, simulated
 camera) to the ID saved in the EEPROM. A corrupted hex file is refused before the port is touched.
 """
@@ -18,7 +21,7 @@ import pytest
 from ringdot.device.intel_hex import read_hex
 from ringdot.formats.trace import read_trace
 from ringdot.protocol import decode_samples
-from support.builds import FAULTS_ELF, HEX, OPTIBOOT, require_build
+from support.builds import BOOTLOADER, FAULTS_ELF, HEX, OPTIBOOT, require_build
 from support.cli import ringdot_process
 from support.simulators import Simulator, make_eeprom
 from support.traces import read_bus_log, wait_simulated
@@ -34,8 +37,9 @@ def _camera_samples(trace, t_start: float, t_end: float, fps: float = 30.0) -> n
 
 
 @pytest.mark.slow
-def test_flash_real_hex_through_optiboot(tmp_path):
-    require_build(FAULTS_ELF, HEX, OPTIBOOT)
+@pytest.mark.parametrize("bootloader", [OPTIBOOT, BOOTLOADER], ids=["optiboot", "firmware-boot"])
+def test_flash_real_hex_through_the_cable(tmp_path, bootloader):
+    require_build(FAULTS_ELF, HEX, bootloader)
     assert shutil.which("avrdude"), "avrdude (Debian package) is needed"
     eeprom = make_eeprom(tmp_path / "ee.bin", {"coding": "rupsook", "id": ID, "bits": BITS})
     trace_path, bus, dump = (
@@ -51,7 +55,7 @@ def test_flash_real_hex_through_optiboot(tmp_path):
         duration=60,
         quiet=True,
         elf=FAULTS_ELF,
-        extra=["--bootloader", OPTIBOOT, "--reset-on-open", "--flash-dump", dump],
+        extra=["--bootloader", bootloader, "--reset-on-open", "--flash-dump", dump],
         ready_address=None,  # opening the pty would reset into optiboot: the first open is avrdude's
     ) as sim:
         port = sim.port
@@ -78,9 +82,12 @@ def test_flash_real_hex_through_optiboot(tmp_path):
         wait_simulated(bus, after_last_reset_s=5.0)  # LED trace of the new application
         assert sim.stop() == 0
 
-    app = read_hex(HEX).to_bytes()
+    # every byte of beacon.hex (application and image trailer); the pages between them that the
+    # image does not cover keep the old application's bytes (outside the trailer's CRC)
     image = dump.read_bytes()
-    assert image[: len(app)] == app, "flash after the session differs from beacon.hex"
+    assert all(image[a] == v for a, v in read_hex(HEX).memory.items()), (
+        "flash after the session differs from beacon.hex"
+    )
 
     # the trace after the last reset (optiboot -> new application) decodes to the saved ID
     resets = [t for t, kind, _ in read_bus_log(bus) if kind == "reset"]
