@@ -269,7 +269,9 @@ def run_video(
         reason = no_pose_reason(
             tally.evidence,
             (camera.width, camera.height),
-            cfg.detector.threshold,
+            cfg.detector.threshold
+            if cfg.detector.threshold is not None
+            else (localizer.pipeline.detector.last_threshold or 0.0),
             len(vision["identified"]),
             cfg.min_beacons,
             getattr(source, "fps", None),

@@ -34,6 +34,7 @@ are equally bright). Pixel coordinates: u = column, v = row, pixel centres at in
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import cv2
@@ -46,10 +47,18 @@ from ringdot.errors import RingdotError
 class DetectorConfig:
     """Pre-processor settings (Figure 1.8). A kernel size of 0 bypasses that step."""
 
-    threshold: float = 40.0
+    threshold: float | None = None
     """Q: a blurred pixel is foreground when its value is strictly greater than Q (LSB of the raw
-    image).
+    image). None: adapted to each frame's noise floor, Q = floor + max(``noise_k``·σ,
+    ``min_contrast``) (:func:`adaptive_threshold`), so that small, dim beacons a few tens of LSB
+    above a dark background are found without letting read noise through.
     """
+    noise_k: float = 6.0
+    """Adaptive Q: standard deviations of the raw noise above the floor (the blur lowers the noise
+    about threefold, so 6 σ raw is ≈ 18 σ of the blurred image: no noise pixel passes)."""
+    min_contrast: float = 8.0
+    """Adaptive Q: at least this many LSB above the floor (quantisation-limited, noise-free
+    frames)."""
     gauss_ksize: int = 5
     """Gaussian kernel size k_n (odd), 0 = no filter."""
     gauss_sigma: float = 0.0
@@ -81,6 +90,10 @@ class DetectorConfig:
             raise RingdotError("detector dilations/erosions: expected non-negative counts")
         if self.min_area < 1:
             raise RingdotError("detector min_area: expected >= 1")
+        if self.threshold is not None and not math.isfinite(self.threshold):
+            raise RingdotError("detector threshold: expected a finite number or None (adaptive)")
+        if not (self.noise_k >= 0 and self.min_contrast >= 0):
+            raise RingdotError("detector noise_k/min_contrast: expected non-negative numbers")
 
     @property
     def grow_radius(self) -> int:
@@ -131,12 +144,12 @@ class _Preprocessor:
             else None
         )
 
-    def mask(self, img: np.ndarray) -> np.ndarray:
+    def mask(self, img: np.ndarray, q: float) -> np.ndarray:
         cfg = self.cfg
         x = img
         if cfg.gauss_ksize > 0:
             x = cv2.GaussianBlur(x, (cfg.gauss_ksize, cfg.gauss_ksize), cfg.gauss_sigma)
-        m = cv2.compare(x, cfg.threshold, cv2.CMP_GT)
+        m = cv2.compare(x, q, cv2.CMP_GT)
         if self.kernel is not None:
             if cfg.dilations:
                 m = cv2.dilate(m, self.kernel, iterations=cfg.dilations)
@@ -212,11 +225,30 @@ def _components(
     return out
 
 
+def noise_floor(raw: np.ndarray) -> tuple[float, float]:
+    """(floor, σ) of a frame: median and MAD-based standard deviation of every 8th pixel of every
+    8th row (beacons cover a tiny part of the frame, so both describe the background)."""
+    sub = raw[::8, ::8].astype(np.float32).ravel()
+    floor = float(np.median(sub))
+    sigma = 1.4826 * float(np.median(np.abs(sub - floor)))
+    return floor, sigma
+
+
+def adaptive_threshold(
+    raw: np.ndarray, cfg: DetectorConfig, floor_sigma: tuple[float, float] | None = None
+) -> float:
+    """Q of a frame: the configured one, or floor + max(noise_k·σ, min_contrast)."""
+    if cfg.threshold is not None:
+        return float(cfg.threshold)
+    floor, sigma = noise_floor(raw) if floor_sigma is None else floor_sigma
+    return floor + max(cfg.noise_k * sigma, cfg.min_contrast)
+
+
 def full_frame_blobs(image: np.ndarray, config: DetectorConfig | None = None) -> list[Blob]:
     """Reference detector: the whole pre-processing chain and labelling on the full frame."""
     cfg = config or DetectorConfig()
     raw = _check_image(image)
-    mask = _Preprocessor(cfg).mask(raw)
+    mask = _Preprocessor(cfg).mask(raw, adaptive_threshold(raw, cfg))
     blobs = _components(mask, raw, 0, 0, None, cfg.min_area)
     blobs.sort(key=_sort_key)
     return blobs
@@ -307,6 +339,12 @@ class Detector:
         """Windows (x, y, w, h) processed for the last frame (for inspection and annotation)."""
         self.last_full_frame = False
         """The last frame went through the full-frame path (``full_frame_*`` limits)."""
+        self.last_threshold: float | None = None
+        """Q used for the last frame (the adaptive one when ``threshold`` is None)."""
+        self.last_floor = 0.0
+        """Background floor (median) of the last frame."""
+        self.last_sigma = 0.0
+        """Pixel noise σ (MAD) of the last frame."""
 
     def detect(self, image: np.ndarray) -> list[Blob]:
         cfg = self.config
@@ -314,18 +352,20 @@ class Detector:
         h, w = raw.shape
         self.last_windows = []
         self.last_full_frame = True
+        self.last_floor, self.last_sigma = noise_floor(raw)
+        q = self.last_threshold = adaptive_threshold(raw, cfg, (self.last_floor, self.last_sigma))
         # worst case bounded: too many lit pixels or boxes, or windows covering much of the frame,
         # cost more in windows than on the whole frame
-        lit = cv2.compare(raw, cfg.threshold, cv2.CMP_GT)
+        lit = cv2.compare(raw, q, cv2.CMP_GT)
         if cv2.countNonZero(lit) > cfg.full_frame_pixels:
-            return self._full_frame(raw)
+            return self._full_frame(raw, q)
         points = cv2.findNonZero(lit)
         boxes = candidate_boxes(
             np.zeros((0, 2), np.int32) if points is None else points.reshape(-1, 2)
         )
         # about one box per blob, one per stray pixel (read noise, hot pixels)
         if len(boxes) > cfg.full_frame_boxes:
-            return self._full_frame(raw)
+            return self._full_frame(raw, q)
         cores = merge_boxes(boxes, cfg.grow_radius, w, h)
         pad = cfg.dependency_radius + 1
         area = sum(
@@ -334,7 +374,7 @@ class Detector:
             for x0, y0, x1, y1 in cores
         )
         if area > cfg.full_frame_fraction * w * h:
-            return self._full_frame(raw)
+            return self._full_frame(raw, q)
         self.last_full_frame = False
         blobs: list[Blob] = []
         packed: list[tuple[tuple[int, int, int, int], tuple[int, int, int, int]]] = []
@@ -349,15 +389,17 @@ class Detector:
             # A window clamped by the image border keeps the image's own border
             # handling: processed alone.
             window = np.ascontiguousarray(raw[wy0 : wy1 + 1, wx0 : wx1 + 1])
-            blobs.extend(_components(self._pre.mask(window), window, wx0, wy0, keep, cfg.min_area))
+            blobs.extend(
+                _components(self._pre.mask(window, q), window, wx0, wy0, keep, cfg.min_area)
+            )
         if packed:
-            blobs.extend(self._packed_blobs(raw, packed))
+            blobs.extend(self._packed_blobs(raw, packed, q))
         blobs.sort(key=_sort_key)
         return blobs
 
-    def _full_frame(self, raw: np.ndarray) -> list[Blob]:
+    def _full_frame(self, raw: np.ndarray, q: float) -> list[Blob]:
         self.last_windows = [(0, 0, raw.shape[1], raw.shape[0])]
-        blobs = _components(self._pre.mask(raw), raw, 0, 0, None, self.config.min_area)
+        blobs = _components(self._pre.mask(raw, q), raw, 0, 0, None, self.config.min_area)
         blobs.sort(key=_sort_key)
         return blobs
 
@@ -365,6 +407,7 @@ class Detector:
         self,
         raw: np.ndarray,
         packed: list[tuple[tuple[int, int, int, int], tuple[int, int, int, int]]],
+        q: float,
     ) -> list[Blob]:
         """Windows away from the image border, placed side by side in one strip and processed with
         one
@@ -377,7 +420,7 @@ class Detector:
         strip = np.zeros((max(heights), int(offs[-1])), dtype=raw.dtype)
         for j, ((x0, y0, x1, y1), _) in enumerate(packed):
             strip[: heights[j], offs[j] : offs[j + 1]] = raw[y0 : y1 + 1, x0 : x1 + 1]
-        mask = self._pre.mask(strip)
+        mask = self._pre.mask(strip, q)
         n, labels, stats, cents = label(mask)
         if n <= 1:
             return []

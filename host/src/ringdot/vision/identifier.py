@@ -61,7 +61,7 @@ Identification:
 from __future__ import annotations
 
 import math
-from collections import Counter
+from collections import Counter, deque
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from typing import Any, Protocol
@@ -71,6 +71,8 @@ from ringdot.protocol.decoder import make_decoder
 from ringdot.protocol.registry import get_coding
 from ringdot.vision.tracker import Track
 
+QUALITY_SAMPLES = 64
+"""Aperture samples a track's signal quality is measured over (about two packets)."""
 DEFAULT_WARMUP_SAMPLES = 10
 """Warm-up for decoders that do not report their own (``warmup_samples``), about one window W."""
 
@@ -188,6 +190,11 @@ class IdentifierConfig:
     """
     decoder_options: dict[str, Any] = field(default_factory=dict)
     """Extra keyword arguments for ``make_decoder`` (e.g. ``window=10, gamma=1.25``)."""
+    aperture_signal: bool = True
+    """Intensity codings are fed each track's integrated intensity in a fixed aperture
+    (:mod:`ringdot.vision.aperture`, computed by the pipeline) in every frame, blob or no blob, so
+    a beacon whose dimmer symbols fall below the detection threshold is still decoded. False: the
+    blob's own intensity sum (0 / a gap when no blob was found)."""
     rate_adaptive: bool = True
     """RUPSOOK tracks decode with the frame-rate-adaptive decoder
     (:mod:`ringdot.protocol.rate_adaptive`): it measures each beacon's sampling rate from the
@@ -258,6 +265,11 @@ class TrackIdentity:
     """False while another track holds the same ID."""
     brightness: float = 0.0
     """Running mean of the summed intensity over the frames where the track was seen."""
+    recent: deque = field(default_factory=lambda: deque(maxlen=QUALITY_SAMPLES))
+    """The last aperture intensities (``aperture_signal``)."""
+    signal_quality: float = 0.0
+    """Swing of :attr:`recent` in units of the aperture's noise (an SNR; decoding needs the two
+    levels apart by several noise units, about 10 and more is clean)."""
     seen_frames: int = 0
 
     @property
@@ -304,6 +316,7 @@ class Identifier:
             len(self.groups) == 1 or self.config.prefix_with_mixed_codings
         )
         self.states: dict[int, TrackIdentity] = {}
+        self._signals: dict[int, float] | None = None
         self.events: list[IdentityEvent] = []
         self.unknown_ids = 0
         self.first_identified: dict[int, tuple[int, float]] = {}
@@ -350,8 +363,19 @@ class Identifier:
         return st.id if st is not None and st.shown else None
 
     # -- per frame ---------------------------------------------------------------------------
-    def update(self, frame: int, t: float, tracks: Iterable[Track]) -> None:
-        """Feed this frame's scalar of every live track to its decoders and update the IDs."""
+    def update(
+        self,
+        frame: int,
+        t: float,
+        tracks: Iterable[Track],
+        signals: dict[int, float] | None = None,
+        signal_noise: dict[int, float] | None = None,
+    ) -> None:
+        """Feed this frame's scalar of every live track to its decoders and update the IDs.
+        ``signals``: track -> aperture intensity (``aperture_signal``), used by the intensity
+        codings in place of the blob's sum; ``signal_noise``: track -> the aperture's noise
+        (for :attr:`TrackIdentity.signal_quality`)."""
+        self._signals = signals if self.config.aperture_signal else None
         live = set()
         for tr in tracks:
             live.add(tr.track_id)
@@ -361,6 +385,11 @@ class Identifier:
             if tr.blob is not None:
                 st.seen_frames += 1
                 st.brightness += (tr.blob.intensity_sum - st.brightness) / st.seen_frames
+            if self._signals is not None and tr.track_id in self._signals:
+                st.recent.append(self._signals[tr.track_id])
+                noise = (signal_noise or {}).get(tr.track_id, 0.0)
+                swing = max(st.recent) - min(st.recent)
+                st.signal_quality = swing / noise if noise > 0 else math.inf
             for g in self.groups:
                 self._feed(frame, t, st, g, tr)
         for gone in [k for k in self.states if k not in live]:
@@ -370,7 +399,10 @@ class Identifier:
     def _feed(self, frame: int, t: float, st: TrackIdentity, g: CodingGroup, tr: Track) -> None:
         ch = st.decoders[g.key]
         timed = getattr(ch.decoder, "takes_time", False)
-        if tr.blob is None:
+        signals = self._signals
+        if signals is not None and g.signal == "intensity" and tr.track_id in signals:
+            x = signals[tr.track_id]  # sub-threshold: the aperture is read in every frame
+        elif tr.blob is None:
             if g.always_visible:
                 if not timed:  # a timed decoder sees the missing sample as a gap in the times
                     ch.reset()

@@ -19,6 +19,7 @@ import numpy as np
 
 from ringdot.errors import RingdotError
 from ringdot.protocol.registry import get_coding
+from ringdot.vision.aperture import aperture_radius, aperture_sum
 from ringdot.vision.detections import FrameDetections, TrackRecord
 from ringdot.vision.detector import Detector, DetectorConfig
 from ringdot.vision.identifier import CodingGroup, DecoderFactory, Identifier, IdentifierConfig
@@ -138,7 +139,17 @@ class Pipeline:
         blobs = self.detector.detect(image)
         tracks = self.tracker.update(index, t, blobs)
         self.identifier.forget(self.tracker.purged)
-        self.identifier.update(index, t, tracks)
+        signals = noise = None
+        if self.identifier.config.aperture_signal:
+            raw = image if image.ndim == 2 else image[..., 0]
+            floor = self.detector.last_floor
+            signals, noise = {}, {}
+            for tr in tracks:
+                u, v = (tr.blob.u, tr.blob.v) if tr.blob is not None else tr.position
+                r = aperture_radius(tr.max_area)
+                signals[tr.track_id] = aperture_sum(raw, float(u), float(v), r, floor)
+                noise[tr.track_id] = self.detector.last_sigma * (2 * r + 1)
+        self.identifier.update(index, t, tracks, signals, noise)
         records = []
         for tr in tracks:
             bid = self.identifier.id_of(tr.track_id)

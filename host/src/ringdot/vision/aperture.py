@@ -1,0 +1,41 @@
+"""Integrated intensity of a tracked beacon in a fixed aperture (sub-threshold decoding).
+
+A small, dim beacon is a blob of a few pixels; in the frames where only its smaller LED is lit (a
+RUPSOOK ``Y`` with ring/dot keys) or where it is dimmer, the blob may fall below the detection
+threshold Q and vanish, and the blob's own intensity sum changes with how many pixels pass Q. The
+decoder needs one comparable number per frame instead: the sum of (raw − background floor) over a
+square aperture around the track (its blob centroid, or the tracker's prediction when no blob was
+found), the same aperture in every frame. That is the integral of eq. 2.3 over the beacon's image,
+independent of Q, so a beacon is decoded as long as it is tracked.
+
+Signal quality: the aperture's noise is σ·(2r + 1) (σ the frame's pixel noise, r the aperture
+radius); the identifier reports the swing of a track's recent sums in units of it
+(``TrackIdentity.signal_quality``).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+MIN_RADIUS = 3
+
+
+def aperture_radius(max_area: float) -> int:
+    """Half-width of the aperture for a track whose largest blob had ``max_area`` pixels: the
+    blob's radius plus two pixels of blur margin, at least ``MIN_RADIUS``."""
+    return max(MIN_RADIUS, int(math.ceil(math.sqrt(max(max_area, 0.0) / math.pi))) + 2)
+
+
+def aperture_sum(raw: np.ndarray, u: float, v: float, radius: int, floor: float) -> float:
+    """Σ (raw − floor) over the (2·radius + 1)² pixels around (u, v), clipped to the frame; pixels
+    outside the frame count as the floor (0)."""
+    h, w = raw.shape
+    cu, cv = int(round(u)), int(round(v))
+    x0, x1 = max(0, cu - radius), min(w, cu + radius + 1)
+    y0, y1 = max(0, cv - radius), min(h, cv + radius + 1)
+    if x0 >= x1 or y0 >= y1:
+        return 0.0
+    patch = raw[y0:y1, x0:x1]
+    return float(patch.sum(dtype=np.float64)) - floor * patch.size
