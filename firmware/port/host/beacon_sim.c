@@ -17,6 +17,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "beacon_paths.h"
 #include "config_store.h"
 #include "credentials.h"
 #include "crc16.h"
@@ -197,33 +198,6 @@ static void apply_set(rd_config *c, const char *kv, uint32_t tick_hz) {
     for (uint16_t a = 0; a < rd_hr_count(reg); a++) /* multi-word values high word first */
         rd_config_set_word(c, (uint16_t)(reg + a),
                            (uint16_t)(v >> (16u * (rd_hr_count(reg) - 1u - a))));
-}
-
-/* FILE for beacon k (1-based): {n} -> k, {address} -> address; suffix .k when count > 1 and the
- * name has no placeholder. */
-static char *expand_path(const char *path, int k, int count, int address) {
-    char buf[4096];
-    size_t o = 0;
-    int placeholder = 0;
-    for (const char *p = path; *p && o + 16 < sizeof buf;) {
-        if (!strncmp(p, "{n}", 3)) {
-            o += (size_t)snprintf(buf + o, sizeof buf - o, "%d", k);
-            p += 3;
-            placeholder = 1;
-        } else if (!strncmp(p, "{address}", 9) && address >= 0) {
-            o += (size_t)snprintf(buf + o, sizeof buf - o, "%d", address);
-            p += 9;
-            placeholder = 1;
-        } else
-            buf[o++] = *p++;
-    }
-    buf[o] = '\0';
-    if (count > 1 && !placeholder && o + 16 < sizeof buf)
-        snprintf(buf + o, sizeof buf - o, ".%d", k);
-    char *s = strdup(buf);
-    if (!s)
-        exit(1);
-    return s;
 }
 
 /* Nothing stored but (perhaps) the serial number. */
@@ -480,7 +454,7 @@ int main(int argc, char **argv) {
         b[i].index = i;
         b[i].tick_hz = tick_hz;
         b[i].bus = bus;
-        char *path = eeprom ? expand_path(eeprom, i + 1, count, -1) : NULL;
+        char *path = eeprom ? rh_beacon_path(eeprom, i + 1, count, -1) : NULL;
         if (hb_eeprom_open(&b[i], path) != 0)
             return EXIT_USAGE;
         uint64_t sn = have_serial ? serial + (uint64_t)i : rh_serial_default(path, i);
@@ -501,7 +475,7 @@ int main(int argc, char **argv) {
     for (int i = 0; i < count; i++) {
         hb_boot(&b[i], 0);
         if (trace) {
-            char *path = expand_path(trace, i + 1, count, b[i].app.live.modbus_address);
+            char *path = rh_beacon_path(trace, i + 1, count, b[i].app.live.modbus_address);
             if (hb_trace_open(&b[i], path) != 0)
                 return EXIT_USAGE;
             free(path);
