@@ -32,7 +32,11 @@ def register(reg: Any) -> None:
         help="also write one samples file per track into this new folder (for protocol decode)",
     )
     p.add_argument("--fps", type=float, help="frame rate when the source does not report one")
-    p.add_argument("--threshold", type=float, help="binarisation level Q (LSB), default 40")
+    p.add_argument(
+        "--threshold",
+        type=float,
+        help="fixed binarisation level Q (LSB); default: adapted to each frame's noise floor",
+    )
     p.add_argument("--d-max", type=float, help="tracker gate (px), default 40")
     p.add_argument("--confirm", type=int, help="packets that confirm an ID (k), default 2")
     p.add_argument("--no-prefix", action="store_true", help="identify only from full packets")
