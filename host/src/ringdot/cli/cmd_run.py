@@ -102,7 +102,11 @@ def register(reg: Any) -> None:
     p.add_argument(
         "--angle-error-deg", type=float, default=0.4, help="RBL d_alpha_d (eq. 7.1), degrees"
     )
-    p.add_argument("--threshold", type=float, help="binarisation level Q (LSB), default 40")
+    p.add_argument(
+        "--threshold",
+        type=float,
+        help="fixed binarisation level Q (LSB); default: adapted to each frame's noise floor",
+    )
     p.add_argument(
         "--min-prefix-bits",
         type=int,
