@@ -79,6 +79,9 @@ def test_default_geometry_at_four_to_six_metres_is_identified() -> None:
                 first.setdefault(r.id, fd.t)
     assert wrong == []
     assert len(first) >= 7, first
+    # the signal quality (aperture swing over its noise) of every identified track
+    quality = [st.signal_quality for st in pipe.identifier.states.values() if st.id is not None]
+    assert len(quality) >= 7 and min(quality) > 10.0, quality
     assert max(first.values()) <= 5.0
     # the fixed Q = 40 with the blobs' own intensity sums (the previous defaults) misses most
     old = Pipeline(

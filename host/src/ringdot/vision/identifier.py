@@ -267,9 +267,18 @@ class TrackIdentity:
     """Running mean of the summed intensity over the frames where the track was seen."""
     recent: deque = field(default_factory=lambda: deque(maxlen=QUALITY_SAMPLES))
     """The last aperture intensities (``aperture_signal``)."""
-    signal_quality: float = 0.0
-    """Swing of :attr:`recent` in units of the aperture's noise (an SNR; decoding needs the two
-    levels apart by several noise units, about 10 and more is clean)."""
+    signal_noise: float = 0.0
+    """The aperture's noise σ·(2r + 1) in the latest frame."""
+
+    @property
+    def signal_quality(self) -> float:
+        """Swing of :attr:`recent` in units of the aperture's noise (an SNR; decoding needs the
+        two levels apart by several noise units, about 10 and more is clean)."""
+        if len(self.recent) < 2:
+            return 0.0
+        swing = max(self.recent) - min(self.recent)
+        return swing / self.signal_noise if self.signal_noise > 0 else math.inf
+
     seen_frames: int = 0
 
     @property
@@ -387,9 +396,7 @@ class Identifier:
                 st.brightness += (tr.blob.intensity_sum - st.brightness) / st.seen_frames
             if self._signals is not None and tr.track_id in self._signals:
                 st.recent.append(self._signals[tr.track_id])
-                noise = (signal_noise or {}).get(tr.track_id, 0.0)
-                swing = max(st.recent) - min(st.recent)
-                st.signal_quality = swing / noise if noise > 0 else math.inf
+                st.signal_noise = (signal_noise or {}).get(tr.track_id, 0.0)
             for g in self.groups:
                 self._feed(frame, t, st, g, tr)
         for gone in [k for k in self.states if k not in live]:
