@@ -68,7 +68,7 @@ static void watchdog(uint8_t prescaler_or_off) {
     WDTCSR = prescaler_or_off; /* WDE set: reset on expiry; 0: off */
 }
 
-/* RD_BOOT_IMAGE_OK when the trailer checks (image_trailer.h). ~10 ms per KB at 16 MHz. */
+/* RD_BOOT_IMAGE_OK when the trailer checks (image_trailer.h); 2.6 ms per KB at 16 MHz. */
 static uint8_t image_status(void) {
     rd_image_trailer t;
     uint8_t *p = (uint8_t *)&t;
