@@ -62,6 +62,82 @@ def register(reg) -> None:
     f.add_argument("--thresholds", required=True, help="a:b:step")
     f.add_argument("--plot", metavar="FILE.png", default=None)
     f.add_argument("--json", action="store_true")
+    _register_range(reg)
+
+
+def _register_range(reg) -> None:
+    r = reg.subcommand(
+        "analyze",
+        "decoding-range",
+        "how far a ring/dot beacon decodes, per fixture geometry and off-axis angle",
+        _range,
+    )
+    r.add_argument(
+        "--site", metavar="S", help="site.yaml: its fixture geometry (default: the default)"
+    )
+    r.add_argument(
+        "--camera-model", metavar="C", help="camera.yaml (equidistant/KB f; default 185° 1280x1024)"
+    )
+    r.add_argument(
+        "--gain", type=float, default=200.0, help="LSB of a pixel fully lit for the whole exposure"
+    )
+    r.add_argument("--read-noise", type=float, default=2.0, help="pixel noise sigma (LSB)")
+    r.add_argument(
+        "--snr", type=float, default=10.0, help="aperture swing / noise needed to decode"
+    )
+    r.add_argument("--json", action="store_true")
+
+
+def _range(args: argparse.Namespace) -> int:
+    from ringdot.analysis.decoding_range import range_table
+    from ringdot.camera import equidistant
+    from ringdot.errors import RingdotError
+    from ringdot.site import Geometry
+
+    geometry = Geometry()
+    if args.site:
+        from ringdot.formats.site import read_site
+
+        geometry = read_site(args.site).geometry
+    camera = equidistant(1280, 1024, 185.0)
+    if args.camera_model:
+        from ringdot.camera import load
+
+        camera = load(args.camera_model)
+    f_px = getattr(camera, "fx", None)
+    if f_px is None:
+        raise RingdotError(
+            f"{args.camera_model}: decoding-range needs an equidistant / Kannala-Brandt model (fx)"
+        )
+    if not (args.gain > 0 and args.read_noise >= 0 and args.snr > 0):
+        raise RingdotError("decoding-range: --gain and --snr must be positive, --read-noise >= 0")
+    rows = range_table(
+        {
+            "site" if args.site else "default": (
+                geometry.dot_diameter,
+                geometry.ring_inner,
+                geometry.ring_outer,
+            )
+        },
+        float(f_px),
+        gain=args.gain,
+        read_noise=args.read_noise,
+        snr=args.snr,
+    )
+    if args.json:
+        print_json({"f_px": float(f_px), "rows": rows})
+        return 0
+    print(
+        f"fixture: dot {geometry.dot_diameter * 100:g} cm, ring {geometry.ring_inner * 100:g}-"
+        f"{geometry.ring_outer * 100:g} cm; f = {float(f_px):.1f} px/rad, gain {args.gain:g}, "
+        f"noise {args.read_noise:g}, SNR {args.snr:g}"
+    )
+    print(f"{'angle deg':>10} {'range m':>9} {'detect m':>9} {'decode m':>9}")
+    for r in rows:
+        print(
+            f"{r['angle_deg']:10.0f} {r['range_m']:9.2f} {r['detect_m']:9.2f} {r['decode_m']:9.2f}"
+        )
+    return 0
 
 
 def _print(result: dict, as_json: bool) -> None:
