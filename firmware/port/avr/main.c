@@ -218,14 +218,18 @@ static void port_reboot(void *ctx) {
     }
 }
 
-/* The handover block goes over the application's first .data bytes: nothing runs after it. */
+/* The handover block lies over the application's first .data bytes: it is written last, with
+ * interrupts off and the watchdog already running, and nothing reads memory after it. */
 static void port_reboot_to_bootloader(void *ctx, uint8_t address) {
+    (void)ctx;
     wait_tx_idle();
     cli();
+    wdt_enable(WDTO_15MS);
     RD_BOOT_HANDOVER->magic = RD_BOOT_HANDOVER_MAGIC;
     RD_BOOT_HANDOVER->address = address;
     RD_BOOT_HANDOVER->address_inv = (uint8_t)~address;
-    port_reboot(ctx);
+    for (;;) {
+    }
 }
 
 /* The signature row's lot number, wafer and die position (bytes 0x0E..0x17) are unique per chip:
