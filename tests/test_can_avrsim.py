@@ -2,7 +2,9 @@
 driver) in beacon-avrsim --can, whose MCP2515 model sits on the simulated SPI, against the
 `canopen` library's LSS master and RemoteNode: fastscan finds the blank beacon, the node-ID is
 stored and kept over a power cycle, SDO round trip of every commissioning object, abort codes,
-and `ringdot beacon --can` commissioning end to end."""
+and `ringdot beacon --can` commissioning end to end; three beacons (three simavr processes) on one
+bus found by fastscan. Eight simavr cores do not keep up with the wall clock on a shared 2-core
+machine (each needs about 18 % of a core), so the 8-beacon fastscan runs on beacon-sim --can."""
 
 from __future__ import annotations
 
@@ -84,3 +86,31 @@ def test_ringdot_commission_over_can(tmp_path, monkeypatch):
         info = json.loads(res.stdout)
         assert info["config"]["beacon_id"] == 57
         assert {"from_eeprom", "key_set"} <= set(info["status_flags"])
+
+
+def test_fastscan_finds_three_avr_beacons_on_one_bus(tmp_path):
+    base = 0x5244000000000000  # LSS serials 0, 1, 2
+    sim = CanSimulator(3, eeprom=tmp_path / "e.bin", kind="beacon-avrsim",
+                       extra=("--serial", f"{base:016x}"))  # fmt: skip
+    found = {}
+    with sim, network(sim.port) as net:
+        lss = _lss(net)
+        # three simavr processes share the CPU: answers take longer than with one
+        lss.RESPONSE_TIMEOUT = 0.5
+        misses = 0
+        while misses < 3:  # an answer later than the timeout spoils one scan: scan again
+            ok, ident = lss.fast_scan()
+            if not ok:
+                misses += 1
+                continue
+            misses = 0
+            node_id = 40 + len(found)
+            lss.configure_node_id(node_id)
+            lss.store_configuration()
+            lss.send_switch_state_global(lss.WAITING_STATE)
+            found[node_id] = ident[3]
+        assert sorted(found.values()) == [(base + k) & 0xFFFFFFFF for k in range(3)]
+        for node_id, serial in found.items():
+            node = net.add_node(node_id, EDS)
+            node.sdo.RESPONSE_TIMEOUT = 1.0
+            assert node.sdo[0x1018][4].raw == serial

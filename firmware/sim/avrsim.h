@@ -96,9 +96,10 @@ void uart_inject_rx(void); /* called between instructions: the next host byte wh
 void uart_service(void);   /* once per slice: pty input, delivered output, host open/close */
 
 /* --- avrsim_can.c: --can, in place of avrsim_uart.c */
-void can_attach(void);  /* SPI and /CS notifications; the pty ("slcan: ..." line) */
-void can_service(void); /* once per slice: host input, pending transmissions */
-void can_finish(void);  /* frame counts on stderr */
+void can_attach(void);    /* SPI and /CS notifications; the pty ("slcan: ..." line) */
+void can_service(void);   /* once per slice: host input, pending transmissions */
+void can_inject_rx(void); /* between instructions: the next host frame when the wire brings it */
+void can_finish(void);    /* frame counts on stderr */
 
 /* --- avrsim_eeprom.c */
 void eeprom_load(void);
@@ -111,7 +112,9 @@ uint32_t hex_load_into_flash(const char *path);
 void flash_file_load(void);  /* after the images are loaded: --flash FILE replaces or stores them */
 void flash_file_store(void); /* changed flash bytes to the file */
 
-/* --- avrsim_bus.c: runs `count` beacons (this program with argv per beacon) on one bus. */
+/* --- avrsim_bus.c: runs `count` beacons (this program with argv per beacon) on one bus:
+ * RS-485 (bus_run) or, with --can, CAN behind one SLCAN adapter (can_bus_run). */
 int bus_run(int argc, char **argv, int count);
+int can_bus_run(int argc, char **argv, int count);
 
 #endif

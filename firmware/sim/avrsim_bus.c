@@ -1,5 +1,5 @@
 /* avrsim_bus.c - `beacon-avrsim --count N`: N beacons on one simulated RS-485 bus, offered to the
- * host as one pty.
+ * host as one pty (with --can: N CAN beacons behind one SLCAN adapter, at the end of this file).
  *
  * Each beacon is a beacon-avrsim of its own (a child process: one simavr core, its own EEPROM,
  * flash, trace and bus log files, FILE{n} or FILE.k per beacon) started with --rs485, so a byte
@@ -29,6 +29,7 @@
 #include "avrsim.h"
 #include "beacon_paths.h"
 #include "pty.h"
+#include "slcan.h"
 
 #define MAX_BEACONS 32
 #define COLLISION_WINDOW_NS 2000000ULL /* 2 ms: a bus turn-around is never that short */
@@ -65,8 +66,9 @@ static int per_beacon_file(const char *name) {
     return 0;
 }
 
-/* argv for beacon k: --count dropped, file options expanded, --serial counted up, --rs485 added. */
-static char **beacon_argv(int argc, char **argv, int k, int count) {
+/* argv for beacon k: --count dropped, file options expanded, --serial counted up, `extra` (if
+ * not NULL) added. */
+static char **beacon_argv(int argc, char **argv, int k, int count, const char *extra) {
     char **out = calloc((size_t)argc + 2, sizeof *out);
     if (!out)
         exit(1);
@@ -116,13 +118,14 @@ static char **beacon_argv(int argc, char **argv, int k, int count) {
         snprintf(o, sz, "--%s=%s", name, v);
         out[n++] = o;
     }
-    out[n++] = "--rs485";
+    if (extra)
+        out[n++] = (char *)extra;
     out[n] = NULL;
     return out;
 }
 
-/* Reads the child's 'pty: NAME' line (its first stdout line). */
-static int read_pty_line(int fd, char *name, size_t n) {
+/* Reads the child's 'PREFIX NAME' line (its first stdout line), e.g. "pty: /dev/pts/3". */
+static int read_pty_line(int fd, const char *prefix, char *name, size_t n) {
     char line[256];
     size_t len = 0;
     uint64_t deadline = wall_ns() + (uint64_t)READY_TIMEOUT_MS * 1000000ULL;
@@ -139,13 +142,16 @@ static int read_pty_line(int fd, char *name, size_t n) {
         len++;
     }
     line[len] = '\0';
-    if (strncmp(line, "pty: ", 5) != 0)
+    size_t pl = strlen(prefix);
+    if (strncmp(line, prefix, pl) != 0)
         return -1;
-    snprintf(name, n, "%s", line + 5);
+    snprintf(name, n, "%s", line + pl);
     return 0;
 }
 
-static void start_beacon(int k, int argc, char **argv) {
+/* Starts beacon k (1-based) as a child with `extra` added to its options and opens its pty, whose
+ * name it announces in a first line starting with `prefix`; fd -1 if that failed. */
+static void start_beacon(int k, int argc, char **argv, const char *prefix, const char *extra) {
     int pipefd[2];
     if (pipe(pipefd) != 0)
         avrsim_die("cannot create a pipe", strerror(errno));
@@ -160,7 +166,7 @@ static void start_beacon(int k, int argc, char **argv) {
         dup2(pipefd[1], STDOUT_FILENO);
         close(pipefd[0]);
         close(pipefd[1]);
-        char **cargv = beacon_argv(argc, argv, k, nbeacons);
+        char **cargv = beacon_argv(argc, argv, k, nbeacons, extra);
         execv("/proc/self/exe", cargv);
         _exit(127);
     }
@@ -168,7 +174,7 @@ static void start_beacon(int k, int argc, char **argv) {
     beacon_proc *b = &beacons[k - 1];
     b->pid = pid;
     char name[256];
-    if (read_pty_line(pipefd[0], name, sizeof name) != 0) {
+    if (read_pty_line(pipefd[0], prefix, name, sizeof name) != 0) {
         fprintf(stderr, "%s: bus: beacon %d did not start\n", PROG, k);
         b->fd = -1;
         close(pipefd[0]);
@@ -234,7 +240,7 @@ int bus_run(int argc, char **argv, int count) {
     signal(SIGTERM, on_signal);
     signal(SIGPIPE, SIG_IGN);
     for (int k = 1; k <= count; k++) {
-        start_beacon(k, argc, argv);
+        start_beacon(k, argc, argv, "pty: ", "--rs485");
         if (beacons[k - 1].fd < 0) {
             stop_beacons(SIGKILL);
             while (wait(NULL) > 0)
@@ -318,5 +324,155 @@ int bus_run(int argc, char **argv, int count) {
                 "collisions\n",
                 PROG, count, from_host, from_beacons, collisions);
     rh_pty_close(&host);
+    return failed ? 1 : 0;
+}
+
+/* ---- `--can --count N`: N CAN beacons behind one SLCAN adapter ----
+ *
+ * Each beacon is a `beacon-avrsim --can` child whose pty speaks SLCAN for its MCP2515 model (it
+ * and its host are a bus of two). This process is the host of every child and the adapter of the
+ * real host: frames a child transmits go to the host and, as frames to send, to every other child
+ * (their controllers receive them); frames the host sends go to every child. Identical frames of
+ * several beacons within MERGE_WINDOW_NS are one frame on a CAN bus (identifier and data equal:
+ * they win arbitration together), e.g. the fastscan answers of several LSS slaves. */
+#define MERGE_WINDOW_NS 3000000ULL
+
+static rh_pty can_host = {.master_fd = -1};
+static rh_slcan can_host_slcan, can_child_slcan[MAX_BEACONS];
+static int can_from; /* child whose output is being parsed */
+static rd_can_frame last_up;
+static uint64_t last_up_ns;
+static unsigned long long can_up, can_down, can_merged;
+
+static void to_children(const rd_can_frame *f, int except) {
+    char text[32];
+    size_t n = rh_slcan_format(f, text);
+    for (int i = 0; i < nbeacons; i++)
+        if (i != except && !beacons[i].exited)
+            put(beacons[i].fd, (const uint8_t *)text, n);
+}
+
+static void host_reply(void *ctx, const char *text, size_t n) {
+    (void)ctx;
+    rh_pty_write(&can_host, text, n);
+}
+
+static void host_frame(void *ctx, const rd_can_frame *f) {
+    (void)ctx;
+    can_down++;
+    to_children(f, -1);
+}
+
+static void host_bitrate(void *ctx, uint32_t rate) {
+    (void)ctx;
+    static const uint32_t codes[] = {10000,  20000,  50000,  100000, 125000,
+                                     250000, 500000, 800000, 1000000};
+    for (int c = 0; c < 9; c++)
+        if (codes[c] == rate) { /* every beacon's adapter follows the host's */
+            char cmd[] = {'C', '\r', 'S', (char)('0' + c), '\r', 'O', '\r'};
+            for (int i = 0; i < nbeacons; i++)
+                if (!beacons[i].exited)
+                    put(beacons[i].fd, (const uint8_t *)cmd, sizeof cmd);
+        }
+}
+
+static void child_reply(void *ctx, const char *text, size_t n) {
+    (void)ctx; /* the answers of a child's adapter to this process's commands */
+    (void)text;
+    (void)n;
+}
+
+static void child_frame(void *ctx, const rd_can_frame *f) {
+    (void)ctx;
+    uint64_t now = wall_ns();
+    if (now - last_up_ns < MERGE_WINDOW_NS && f->id == last_up.id && f->dlc == last_up.dlc &&
+        f->rtr == last_up.rtr && !memcmp(f->data, last_up.data, f->dlc)) {
+        can_merged++;
+        return;
+    }
+    last_up = *f;
+    last_up_ns = now;
+    can_up++;
+    if (can_host_slcan.open) {
+        char text[32];
+        rh_pty_write(&can_host, text, rh_slcan_format(f, text));
+    }
+    to_children(f, can_from);
+}
+
+int can_bus_run(int argc, char **argv, int count) {
+    if (count > MAX_BEACONS)
+        rh_usage_error(PROG, "--count: at most 32 beacons on one simulated bus", NULL);
+    nbeacons = count;
+    signal(SIGINT, on_signal);
+    signal(SIGTERM, on_signal);
+    signal(SIGPIPE, SIG_IGN);
+    for (int k = 1; k <= count; k++) {
+        start_beacon(k, argc, argv, "slcan: ", NULL);
+        if (beacons[k - 1].fd < 0) {
+            stop_beacons(SIGKILL);
+            while (wait(NULL) > 0)
+                ;
+            return 1;
+        }
+        rh_slcan_init(&can_child_slcan[k - 1], RD_BOARD_CAN_BITRATE);
+        can_child_slcan[k - 1].open = 1; /* what a child sends is a frame to pass on */
+        put(beacons[k - 1].fd, (const uint8_t *)"O\r", 2);
+    }
+    if (rh_pty_open(&can_host, PROG, 1) != 0) {
+        stop_beacons(SIGKILL);
+        return 1;
+    }
+    rh_slcan_init(&can_host_slcan, RD_BOARD_CAN_BITRATE);
+    printf("slcan: %s\n", can_host.slave_name);
+    fflush(stdout);
+    rh_slcan_io host_io = {NULL, host_reply, host_frame, host_bitrate};
+    rh_slcan_io child_io = {NULL, child_reply, child_frame, NULL};
+    int running = count, failed = 0;
+    uint8_t buf[4096];
+    while (running > 0) {
+        if (stop_requested) {
+            stop_beacons(SIGTERM);
+            stop_requested = 0;
+        }
+        struct pollfd p[MAX_BEACONS + 1];
+        for (int i = 0; i < count; i++)
+            p[i] = (struct pollfd){.fd = beacons[i].exited ? -1 : beacons[i].fd, .events = POLLIN};
+        p[count] = (struct pollfd){.fd = can_host.master_fd, .events = POLLIN};
+        poll(p, (nfds_t)count + 1, 1);
+        ssize_t n;
+        while ((n = rh_pty_read(&can_host, buf, sizeof buf)) > 0)
+            rh_slcan_input(&can_host_slcan, buf, (size_t)n, &host_io);
+        for (int i = 0; i < count; i++) {
+            if (beacons[i].exited || !(p[i].revents & POLLIN))
+                continue;
+            while ((n = read(beacons[i].fd, buf, sizeof buf)) > 0) {
+                can_from = i;
+                rh_slcan_input(&can_child_slcan[i], buf, (size_t)n, &child_io);
+            }
+        }
+        int status;
+        pid_t pid;
+        while ((pid = waitpid(-1, &status, WNOHANG)) > 0)
+            for (int i = 0; i < count; i++)
+                if (beacons[i].pid == pid) {
+                    beacons[i].exited = 1;
+                    running--;
+                    if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) {
+                        if (!failed)
+                            fprintf(stderr, "%s: bus: beacon %d stopped (status %d)\n", PROG, i + 1,
+                                    WIFEXITED(status) ? WEXITSTATUS(status)
+                                                      : 128 + WTERMSIG(status));
+                        failed = 1;
+                        stop_beacons(SIGTERM);
+                    }
+                }
+    }
+    if (!opt.quiet)
+        fprintf(stderr,
+                "%s: CAN bus: %d beacons, %llu frames from the host, %llu from the beacons "
+                "(%llu merged with an identical one)\n",
+                PROG, count, can_down, can_up, can_merged);
+    rh_pty_close(&can_host);
     return failed ? 1 : 0;
 }

@@ -250,9 +250,23 @@ static void host_reply(void *ctx, const char *text, size_t n) {
     rh_pty_write(&pty, text, n);
 }
 
+static uint64_t next_rx_cycle; /* the wire is busy with the previous frame until then */
+
+/* Host frames reach the controller one frame time apart (with worst-case bit stuffing), as they
+ * would arrive on the wire, so the firmware drains its two buffers between them. */
 static void deliver_host_frames(void) {
-    while (host_head != host_tail && on_bus())
-        receive(&host_q[host_head++ % HOST_QUEUE]);
+    if (host_head == host_tail || !on_bus() || avr->cycle < next_rx_cycle)
+        return;
+    const rd_can_frame *f = &host_q[host_head++ % HOST_QUEUE];
+    uint32_t bits = 34u + 8u * f->dlc;
+    bits += (bits - 1u) / 4u + 13u;
+    next_rx_cycle = avr->cycle + (uint64_t)bits * CLOCK_HZ / slcan.bitrate;
+    receive(f);
+}
+
+void can_inject_rx(void) {
+    if (host_head != host_tail)
+        deliver_host_frames();
 }
 
 static void host_send(void *ctx, const rd_can_frame *f) {

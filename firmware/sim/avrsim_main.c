@@ -66,14 +66,16 @@ static const char USAGE[] = /* printf format: %s is RH_OPTIONS_HELP */
     "                         application flash\n"
     "  --bootloader HEX       load a bootloader (firmware/boot, optiboot) at its address; reset\n"
     "                         vectors to it (BOOTRST)\n"
-    "  --flash FILE           the flash in a file: created from --elf/--bootloader when missing or\n"
+    "  --flash FILE           the flash in a file: created from --elf/--bootloader when missing "
+    "or\n"
     "                         empty, else loaded as the last run left it; self-programmed pages\n"
     "                         are written to it as they change (they survive a kill)\n"
     "  --count N              N beacons on one simulated RS-485 bus behind the one pty (each its\n"
     "                         own process with --rs485; FILE options per beacon: {n} or FILE.k;\n"
     "                         --serial counts up); collisions are reported on stderr\n"
     "  --can                  the CAN board: an MCP2515 model on the SPI, an SLCAN adapter on\n"
-    "                         a pty (first line 'slcan: /dev/pts/N'; --elf: beacon-can.elf)\n"
+    "                         a pty (first line 'slcan: /dev/pts/N'; --elf: beacon-can.elf);\n"
+    "                         with --count N: N CAN beacons behind that adapter\n"
     "  --rs485                model the transceiver: a byte reaches the bus only while DE is on\n"
     "  --reset-on-open        emulate the DTR auto-reset of an Arduino-style board: after the\n"
     "                         host opens the pty, an external reset precedes its first byte\n"
@@ -133,8 +135,6 @@ static void parse_options(int argc, char **argv) {
         else
             rh_usage_error(PROG, "unknown argument", a);
     }
-    if (opt.can && opt.count > 1)
-        rh_usage_error(PROG, "--can runs one beacon (beacon-sim --can runs many)", NULL);
     if (opt.can)
         opt.common.realtime = 1; /* the host's CAN timeouts are wall-clock */
     if (!opt.elf)
@@ -198,7 +198,7 @@ static void pace(const struct timespec *wall0) {
 int main(int argc, char **argv) {
     parse_options(argc, argv);
     if (opt.count > 1)
-        return bus_run(argc, argv, opt.count);
+        return opt.can ? can_bus_run(argc, argv, opt.count) : bus_run(argc, argv, opt.count);
     /* output files first: a bad destination fails before anything runs */
     if (opt.common.trace && rh_trace_open(&trace, PROG, opt.common.trace, CLOCK_HZ) != 0)
         return RH_EXIT_USAGE;
@@ -250,7 +250,9 @@ int main(int argc, char **argv) {
                 crashed = 1;
                 break;
             }
-            if (!opt.can)
+            if (opt.can)
+                can_inject_rx();
+            else
                 uart_inject_rx();
         }
         if (crashed)

@@ -1,6 +1,6 @@
 """The CAN variant on its simulated bus: ``beacon-sim --can`` (beacon-sim-can: the core built for
-the host) or ``beacon-avrsim --can`` (the real beacon-can.elf in simavr with an MCP2515 model, one
-beacon), and a ``canopen`` Network on the SLCAN adapter either offers on a pty.
+the host) or ``beacon-avrsim --can`` (the real beacon-can.elf in simavr with an MCP2515 model; with a count,
+one simavr process per beacon behind one adapter), and a ``canopen`` Network on the SLCAN adapter either offers on a pty.
 
 ``CanSimulator(count, eeprom=..., extra=..., kind="beacon-sim")`` starts at construction and
 returns once the first stdout line ``slcan: /dev/pts/N`` is there (``.port``); ``.stop()`` (SIGTERM, then SIGKILL, reaped),
@@ -40,9 +40,10 @@ class CanSimulator:
         kind: str = "beacon-sim",
     ) -> None:
         if kind == "beacon-avrsim":
-            assert count == 1, "beacon-avrsim --can runs one beacon"
             require_build(AVRSIM, CAN_ELF)
             self.command = [str(AVRSIM), "--can", "--quiet", "--elf", str(CAN_ELF)]
+            if count > 1:
+                self.command += ["--count", str(count)]
         else:
             require_build(BEACON_SIM, BEACON_SIM_CAN)
             self.command = [str(BEACON_SIM), "--can", "--count", str(count)]
