@@ -1,8 +1,10 @@
 /* app.h - the beacon application: commissioning + program + edge generator for both LEDs.
  *
- * The port calls rd_app_init() once, rd_app_rx() for every UART byte, rd_app_poll() from its main
- * loop and rd_app_next_edge() from each channel's compare interrupt. The live configuration comes
- * from the commissioning code (rd_comm: EEPROM load, Modbus, apply/save); the application turns it
+ * The port calls rd_app_init() once, rd_app_rx() for every UART byte (the CAN variant, built with
+ * RD_BUS_CAN: rd_app_can_rx() for every frame), rd_app_poll() from its main loop and
+ * rd_app_next_edge() from each channel's compare interrupt. The live configuration comes from the
+ * commissioning code (rd_comm: EEPROM load, Modbus, apply/save; rd_co, canopen.h, on CAN); the
+ * application turns it
  * into a program (program.h) in one of three program slots and both channels walk that program
  * with their own edge generator (edgegen.h).
  *
@@ -83,13 +85,13 @@ typedef struct rd_app {
 /* Loads the configuration (rd_comm_init), builds its program; program tick 0 = timer tick 0. */
 void rd_app_init(rd_app *app, const rd_port *port);
 
-/* Every received UART byte with its arrival time (µs, wrapping). Call it from the main loop, never
- * from the RX interrupt: it may complete a frame and send the reply (the ISR only queues bytes). */
-void rd_app_rx(rd_app *app, uint8_t byte, uint32_t t_us);
-
 #ifdef RD_BUS_CAN
 /* CAN variant: every received frame, from the main loop (the ISR only queues frames). */
 void rd_app_can_rx(rd_app *app, const rd_can_frame *f);
+#else
+/* Every received UART byte with its arrival time (µs, wrapping). Call it from the main loop, never
+ * from the RX interrupt: it may complete a frame and send the reply (the ISR only queues bytes). */
+void rd_app_rx(rd_app *app, uint8_t byte, uint32_t t_us);
 #endif
 
 /* Main-loop step: commissioning, then any program change waiting for a free slot. */
