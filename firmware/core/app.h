@@ -4,9 +4,8 @@
  * RD_BUS_CAN: rd_app_can_rx() for every frame), rd_app_poll() from its main loop and
  * rd_app_next_edge() from each channel's compare interrupt. The live configuration comes from the
  * commissioning code (rd_comm: EEPROM load, Modbus, apply/save; rd_co, canopen.h, on CAN); the
- * application turns it
- * into a program (program.h) in one of three program slots and both channels walk that program
- * with their own edge generator (edgegen.h).
+ * application turns it into a program (program.h) in one of three program slots and both channels
+ * walk that program with their own edge generator (edgegen.h).
  *
  * Packet-boundary switching. A new program (apply, identify start, identify end) never interrupts
  * a packet: the first channel to reach a packet boundary (the "leader") decides which program the
