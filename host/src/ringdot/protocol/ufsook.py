@@ -17,7 +17,6 @@ from ringdot.protocol.packet import Wave, bits_to_id
 # UFSOOK packets have UPSOOK's symbol sequence (F M, then one symbol per bit); only the waveforms
 # and the number of samples per symbol differ (SPEC §3.4)
 from ringdot.protocol.upsook import (
-    HEADER_SPREAD,
     PeriodicHeaderDecoder,
     encode_symbols,
     packet_length,
@@ -47,9 +46,17 @@ class UfsookDecoder(PeriodicHeaderDecoder):
         confirm: int | None = None,
         margin: float | None = None,
         min_swing: float = 0.0,
+        exposure_s: float | None = None,
+        hf_period_s: float | None = None,
     ) -> None:
         super().__init__(
-            bits, threshold=threshold, confirm=confirm, margin=margin, min_swing=min_swing
+            bits,
+            threshold=threshold,
+            confirm=confirm,
+            margin=margin,
+            min_swing=min_swing,
+            exposure_s=exposure_s,
+            hf_period_s=hf_period_s,
         )
         self.n = 2 * self.m  # samples per packet
         self.size = self.confirm * self.n + 2
@@ -72,14 +79,14 @@ class UfsookDecoder(PeriodicHeaderDecoder):
         buf = self.buf
         lo, hi = min(buf), max(buf)
         r = hi - lo
-        tol = HEADER_SPREAD * r
+        tol = self.spread * r
         # cheap pre-checks of the full test below: header pair like the previous one, unlike the SFD
         if abs(x - buf[-2]) > tol or abs(x - buf[-1 - self.n]) > tol:
             return []
         if abs(x - buf[-3]) < self.margin * r or abs(x - buf[2]) < self.margin * r:
             return []
         vals = list(buf)
-        near = (self.margin - HEADER_SPREAD) * r
+        near = (self.margin - self.spread) * r
         n = self.n
         if any(abs(v - x) < near for k, v in enumerate(vals) if k % n > 1):
             return []
@@ -91,6 +98,7 @@ class UfsookDecoder(PeriodicHeaderDecoder):
             strict=self.threshold is None,
             threshold=self.threshold,
             min_swing=self.min_swing,
+            spread=self.spread,
         )
         if sides is None or sides[1]:
             return []  # one-sided is impossible: the SFD MARK has one sample on each side

@@ -27,8 +27,23 @@ def encode_symbols(beacon_id: int, bits: int) -> str:
 # ----------------------------------------------------------------------------------------------
 # decoder
 
-#: header samples of one window may differ by this fraction of the window's range
+#: header samples of one window may differ by this fraction of the window's range (plus the HF
+# ripple of :func:`header_spread`)
 HEADER_SPREAD = 0.1
+
+
+def header_spread(exposure_s: float | None = None, hf_period_s: float | None = None) -> float:
+    """How far apart (fraction of the range) the header samples of a window may be. The HF header
+    reads half intensity because f_header ≫ 1/S (eq. 3.4), but an exposure that is not a whole
+    number of HF periods integrates a partial period whose share depends on the HF phase: a 50 %
+    square wave of period T integrated over S is within ±T/(4S) of its mean, so two header samples
+    differ by up to T/(2S) of the swing. That bound is added to ``HEADER_SPREAD`` when the
+    exposure and HF period are known, which makes the rule independent of the exposure."""
+    if exposure_s and hf_period_s and exposure_s > 0 and hf_period_s > 0:
+        return HEADER_SPREAD + hf_period_s / (2.0 * exposure_s)
+    return HEADER_SPREAD
+
+
 #: a cluster (the samples on one side of the header level) may spread over this fraction of the
 # range
 CLUSTER_SPREAD = 0.25
@@ -44,6 +59,7 @@ def periodic_sides(
     strict: bool,
     threshold: float | None,
     min_swing: float = 0.0,
+    spread: float = HEADER_SPREAD,
 ) -> tuple[np.ndarray, bool] | None:
     """Three-level check of a window that should hold whole packets (SPEC §6.5.4).
 
@@ -61,7 +77,7 @@ def periodic_sides(
     if r <= min_swing or r <= 0.0:
         return None
     hv = w[head_mask]
-    if float(hv.max() - hv.min()) > HEADER_SPREAD * r:
+    if float(hv.max() - hv.min()) > spread * r:
         return None
     f = float(hv.mean())
     others = w[~head_mask]
@@ -96,7 +112,9 @@ class PeriodicHeaderDecoder:
 
     ``threshold`` None means adaptive classification; ``confirm`` packets must agree (default
     :func:`default_confirm`); ``margin`` is the fraction of the window's range a sample must keep
-    from the decision level; ``min_swing`` the smallest range accepted as a signal.
+    from the decision level; ``min_swing`` the smallest range accepted as a signal;
+    ``exposure_s`` and ``hf_period_s`` (the camera's S, the HF header's period) widen the header
+    agreement by the HF ripple (:func:`header_spread`).
     """
 
     def __init__(
@@ -107,8 +125,11 @@ class PeriodicHeaderDecoder:
         confirm: int | None = None,
         margin: float | None = None,
         min_swing: float = 0.0,
+        exposure_s: float | None = None,
+        hf_period_s: float | None = None,
     ) -> None:
         self.bits = bits
+        self.spread = header_spread(exposure_s, hf_period_s)
         self.m = packet_length(bits)
         self.threshold = threshold
         self.confirm = default_confirm(self.m, bits) if confirm is None else int(confirm)
@@ -136,9 +157,17 @@ class UpsookDecoder(PeriodicHeaderDecoder):
         confirm: int | None = None,
         margin: float | None = None,
         min_swing: float = 0.0,
+        exposure_s: float | None = None,
+        hf_period_s: float | None = None,
     ) -> None:
         super().__init__(
-            bits, threshold=threshold, confirm=confirm, margin=margin, min_swing=min_swing
+            bits,
+            threshold=threshold,
+            confirm=confirm,
+            margin=margin,
+            min_swing=min_swing,
+            exposure_s=exposure_s,
+            hf_period_s=hf_period_s,
         )
         self.size = self.confirm * self.m + 1
         self.head_mask = np.zeros(self.size, dtype=bool)
@@ -161,12 +190,12 @@ class UpsookDecoder(PeriodicHeaderDecoder):
         lo, hi = min(buf), max(buf)
         r = hi - lo
         # cheap pre-checks of the test below: header like the last header, unlike its neighbours
-        if abs(x - buf[-1 - self.m]) > HEADER_SPREAD * r:
+        if abs(x - buf[-1 - self.m]) > self.spread * r:
             return []
         if abs(x - buf[-2]) < self.margin * r or abs(x - buf[1]) < self.margin * r:
             return []
         vals = list(buf)
-        near = (self.margin - HEADER_SPREAD) * r
+        near = (self.margin - self.spread) * r
         m = self.m
         if any(abs(v - x) < near for k, v in enumerate(vals) if k % m):
             return []
@@ -178,6 +207,7 @@ class UpsookDecoder(PeriodicHeaderDecoder):
             strict=self.threshold is None,
             threshold=self.threshold,
             min_swing=self.min_swing,
+            spread=self.spread,
         )
         if sides is None:
             return []

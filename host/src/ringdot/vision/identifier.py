@@ -114,6 +114,11 @@ class CodingGroup:
     """Nominal camera frame rate the beacons' timing is designed for (None: the coding default)."""
     symbol_period_s: float | None = None
     """The beacons' nominal symbol period T_B (None: the coding's design for ``fps``)."""
+    hf_period_s: float | None = None
+    """Period of the beacons' HF header (UPSOOK/UFSOOK, eq. 3.4), None: unknown."""
+    exposure_s: float | None = None
+    """The camera's exposure S (None: unknown); with ``hf_period_s`` it sets how far apart HF
+    header samples may be (:func:`ringdot.protocol.upsook.header_spread`)."""
 
     @property
     def always_visible(self) -> bool:
@@ -344,6 +349,9 @@ class Identifier:
                     opts.setdefault("fps", g.fps)
                 if g.symbol_period_s is not None:
                     opts.setdefault("symbol_period_s", g.symbol_period_s)
+            if g.coding in ("upsook", "ufsook") and g.exposure_s and g.hf_period_s:
+                opts.setdefault("exposure_s", g.exposure_s)
+                opts.setdefault("hf_period_s", g.hf_period_s)
             try:
                 dec = self._factory(
                     g.coding, g.bits, header=g.header, confirm=self.config.decoder_confirm, **opts

@@ -13,6 +13,7 @@ or frame by frame: ``pipe.process(index, t, image, dropped_before=0)``.
 from __future__ import annotations
 
 from collections.abc import Iterable, Iterator
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -49,7 +50,7 @@ def groups_from_site(site: Any) -> list[CodingGroup]:
     d_header = _field(proto, "header", "long")
     d_keys = _field(proto, "led_keys")
     groups: dict[tuple, set[int]] = {}
-    timing: dict[tuple, tuple[float | None, float | None]] = {}
+    timing: dict[tuple, tuple[float | None, float | None, float | None]] = {}
     beacons = _field(site, "beacons", []) or []
     for i, b in enumerate(beacons):
         c = _field(b, "coding")
@@ -80,14 +81,16 @@ def groups_from_site(site: Any) -> list[CodingGroup]:
     ]
 
 
-def _nominal_timing(site: Any, beacon_id: int) -> tuple[float | None, float | None]:
-    """(fps_nominal, symbol period in s) a beacon's program is designed with, when the site can
-    say (a parsed :class:`~ringdot.site.Site`); (None, None) otherwise."""
+def _nominal_timing(site: Any, beacon_id: int) -> tuple[float | None, float | None, float | None]:
+    """(fps_nominal, symbol period, HF header period) in s of a beacon's program, when the site
+    can say (a parsed :class:`~ringdot.site.Site`); Nones otherwise."""
     program_of = getattr(site, "program_of", None)
     if program_of is None:
-        return None, None
+        return None, None, None
     fps = float(site.protocol.fps_nominal)
-    return fps, float(program_of(beacon_id).timing.symbol_period_s)
+    timing = program_of(beacon_id).timing
+    hf = 2.0 * timing.hf_half_period / timing.clock_hz
+    return fps, float(timing.symbol_period_s), hf
 
 
 def dark_frames_bound(groups: Iterable[CodingGroup], base: int = 8) -> int:
@@ -119,6 +122,9 @@ class Pipeline:
         self.site = site
         self.camera = camera
         self.groups = list(groups) if groups is not None else groups_from_site(site)
+        exposure = getattr(camera, "exposure_s", None)
+        if exposure:
+            self.groups = [replace(g, exposure_s=float(exposure)) for g in self.groups]
         self.detector = Detector(detector)
         self.tracker = Tracker(tracker or TrackerConfig(n_invis_max=dark_frames_bound(self.groups)))
         self.identifier = Identifier(self.groups, identifier, decoder_factory)
