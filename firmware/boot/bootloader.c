@@ -12,6 +12,9 @@
  * anywhere leaves no startable image. After LEAVE_PROGMODE the watchdog resets the MCU and the
  * image is checked like at every start.
  *
+ * On the shared bus it answers only what avrdude's `arduino` programmer sends: other bytes (and
+ * bytes with a framing error) get no answer.
+ *
  * Built without the C run-time (boot.mk): main is the first code of the boot section, all state
  * lives in registers and on the stack, the handover block at RAMSTART is left alone.
  */
@@ -123,15 +126,22 @@ static void putch(uint8_t c) {
     UDR0 = c;
 }
 
+/* The next byte without a framing error: Modbus traffic at the bus's slower rate mostly arrives
+ * with one and is dropped here. */
 static uint8_t getch(void) {
     if (de_is_on()) {
         while (!(UCSR0A & _BV(TXC0)))
             ;
         de_off();
     }
-    while (!(UCSR0A & _BV(RXC0)))
-        ;
-    return UDR0;
+    for (;;) {
+        while (!(UCSR0A & _BV(RXC0)))
+            ;
+        uint8_t framing_error = UCSR0A & _BV(FE0); /* valid until UDR0 is read */
+        uint8_t c = UDR0;
+        if (!framing_error)
+            return c;
+    }
 }
 
 static void skip(uint8_t n) {
@@ -317,10 +327,14 @@ static void serve(uint8_t handover_addr) {
             watchdog(_BV(WDE) | WDT_16MS);
             for (;;)
                 ;
-        default: /* GET_SYNC, ENTER_PROGMODE, CHIP_ERASE, ...: just sync */
+        case '0': /* GET_SYNC */
+        case 'P': /* ENTER_PROGMODE */
+        case 'R': /* CHIP_ERASE: pages are erased as they are written */
             if (!in_sync())
                 continue;
             break;
+        default: /* not a command avrdude sends (bus noise): no answer, no bus traffic */
+            continue;
         }
         putch(result);
         __asm__ __volatile__("wdr"); /* a whole command: not idle */
