@@ -19,6 +19,16 @@ import cv2
 _END = object()
 
 
+def read_inline(cap: Any) -> Iterator[tuple[Any, float, float]]:
+    """The same items as :class:`CaptureThread`, read in the caller's thread (a file on one core:
+    a second thread would only add hand-overs)."""
+    while True:
+        ok, img = cap.read()
+        if not ok:
+            return
+        yield img, cap.get(cv2.CAP_PROP_POS_MSEC), cap.get(cv2.CAP_PROP_POS_FRAMES)
+
+
 class CaptureThread:
     """Reads ``cap`` (a ``cv2.VideoCapture``) in a daemon thread; iterate for the frames."""
 

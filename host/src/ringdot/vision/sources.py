@@ -27,7 +27,7 @@ from ringdot.vision.camera_control import (
     requested_settings,
     warn_unapplied,
 )
-from ringdot.vision.capture_thread import CaptureThread
+from ringdot.vision.capture_thread import CaptureThread, read_inline
 
 IMAGE_SUFFIXES = (".png", ".pgm", ".tif", ".tiff", ".bmp", ".jpg", ".jpeg")
 
@@ -162,13 +162,21 @@ class VideoCaptureSource(FrameSource):
         super().__init__()
 
     def _raw(self) -> Iterator[tuple[int, float, np.ndarray]]:
-        reader = CaptureThread(self.cap)  # reading overlaps the processing of the last frame
+        if not self.live:
+            yield from self._frames(read_inline(self.cap))
+            return
+        reader = CaptureThread(self.cap)  # a live source keeps delivering while we process
         try:
             yield from self._frames(reader)
         finally:
             reader.stop()
 
-    def _frames(self, reader: CaptureThread) -> Iterator[tuple[int, float, np.ndarray]]:
+    @property
+    def live(self) -> bool:
+        """A camera or a GStreamer pipeline (read in its own thread), not a file."""
+        return isinstance(self.spec, int) or "!" in str(self.spec)
+
+    def _frames(self, reader: Iterable) -> Iterator[tuple[int, float, np.ndarray]]:
         count, last_ms = 0, None
         for img, ms, pos_f in reader:
             if self.frame_times is not None and count < len(self.frame_times):
