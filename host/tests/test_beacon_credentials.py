@@ -5,7 +5,8 @@ from __future__ import annotations
 
 import pytest
 from ringdot.device import credentials as cr
-from ringdot.device.serial_ops import Answer, _split, frame
+from ringdot.device.modbus_rtu import frame
+from ringdot.device.serial_ops import Answer, _split
 from ringdot.errors import RingdotError
 
 KEY = bytes(range(16))

@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import logging
 import os
-import struct
 import termios
 import time
 from collections.abc import Iterable
@@ -28,6 +27,8 @@ from typing import Any
 import serial
 
 from ringdot import registers as regmap
+from ringdot.device import serial_ops
+from ringdot.device.modbus_rtu import EXCEPTION_NAMES, frame
 from ringdot.device.register_values import (
     Register,
     contiguous_blocks,
@@ -38,15 +39,6 @@ from ringdot.device.register_values import (
 from ringdot.device.transport import BeaconTransport
 from ringdot.errors import DeviceError, DeviceTimeout, RingdotError
 
-#: Modbus exception codes (Modbus application protocol v1.1b3 §7)
-EXCEPTION_NAMES = {
-    1: "illegal function",
-    2: "illegal data address",
-    3: "illegal data value",
-    4: "server device failure",
-    5: "acknowledge",
-    6: "server device busy",
-}
 #: what a beacon exception usually means for the user, by code
 EXCEPTION_HINTS = {
     1: "the beacon does not support this request",
@@ -288,8 +280,6 @@ class BeaconClient(BeaconTransport):
                 f"{self.read_raw('auth_failures')})"
             )
         if status & bits["key_set"]:
-            from ringdot.device import serial_ops
-
             serial_ops.unlock(self, self.address, self.serial(), self.site_key)
         else:
             reg = register("unlock")
@@ -308,8 +298,6 @@ class BeaconClient(BeaconTransport):
 
     def set_beacon_key(self, site_key: bytes) -> None:
         """Give the beacon its key derived from ``site_key`` (FC 65 SET_KEY, SPEC §8.9)."""
-        from ringdot.device import serial_ops
-
         serial_ops.set_key(self, self.address, self.serial(), site_key)
 
     def staged_names(self) -> list[str]:
@@ -463,14 +451,11 @@ class BeaconClient(BeaconTransport):
     def restart_communications(self) -> None:
         """FC 08 / 0x01: leave listen-only mode (a beacon there answers nothing, so no answer is
         expected), then check that it answers again."""
-        from ringdot.device import serial_ops
-
         if self._client is None:
             self.open()
-        body = bytes([self.address, 0x08, 0x00, 0x01, 0x00, 0x00])
         port = self._client.socket
         port.reset_input_buffer()
-        port.write(body + struct.pack("<H", serial_ops.crc16(body)))
+        port.write(frame(self.address, bytes([0x08, 0x00, 0x01, 0x00, 0x00])))
         port.flush()
         time.sleep(max(0.05, self.timeout / 2))
         port.reset_input_buffer()  # the echo of a beacon that was not listen-only

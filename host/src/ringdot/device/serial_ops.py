@@ -15,12 +15,12 @@ line is silent: pymodbus would take the first of several answers for the only on
 
 from __future__ import annotations
 
-import struct
 import time
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 from ringdot.device import credentials
+from ringdot.device.modbus_rtu import EXCEPTION_NAMES, crc_ok, frame
 from ringdot.errors import DeviceError
 
 if TYPE_CHECKING:
@@ -30,20 +30,6 @@ FC = 0x41
 SCAN, UNLOCK, SET_ADDRESS, SET_KEY = 1, 2, 3, 4
 SILENCE_S = 0.03  # the answer is complete after this much silence
 MAX_BITS = 64
-
-
-def crc16(data: bytes) -> int:
-    crc = 0xFFFF
-    for b in data:
-        crc ^= b
-        for _ in range(8):
-            crc = (crc >> 1) ^ 0xA001 if crc & 1 else crc >> 1
-    return crc
-
-
-def frame(address: int, pdu: bytes) -> bytes:
-    body = bytes([address]) + pdu
-    return body + struct.pack("<H", crc16(body))
 
 
 @dataclass(frozen=True)
@@ -69,11 +55,7 @@ class ScanResult:
 def _split(data: bytes, address: int) -> Answer:
     if not data:
         return Answer("none")
-    if (
-        len(data) >= 5
-        and data[0] == address
-        and crc16(data[:-2]) == struct.unpack("<H", data[-2:])[0]
-    ):
+    if len(data) >= 5 and data[0] == address and crc_ok(data):
         pdu = data[1:-2]
         expected = {SCAN: 19, UNLOCK: 10, SET_ADDRESS: 11, SET_KEY: 10}
         if pdu[0] == FC | 0x80 and len(pdu) == 2:
@@ -119,8 +101,6 @@ def _check(client: BeaconClient, answer: Answer, what: str) -> bytes:
     if answer.kind == "many":
         raise DeviceError(f"{client.port}: several beacons answered while {what}")
     if answer.exception is not None:
-        from ringdot.device.modbus_client import EXCEPTION_NAMES
-
         code = answer.exception
         reason = {
             3: "wrong key or value",
