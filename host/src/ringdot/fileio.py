@@ -88,7 +88,8 @@ def check_output(
     try:
         st: os.stat_result | None = os.stat(given)  # follows symlinks
     except (FileNotFoundError, NotADirectoryError):
-        st = None  # new, or a dangling symlink (its target gets created); the folder is checked below
+        # new, or a dangling symlink (its target gets created); the folder is checked below
+        st = None
     except OSError as exc:
         raise fail(exc.strerror or str(exc)) from None
     if st is not None and given.is_symlink() and _is_stdout(st):  # /dev/stdout, /dev/fd/1
