@@ -6,7 +6,7 @@ End to end: beacon-sim traces for all 12 beacons -> rendered 185 deg fisheye fra
 glossy wall's mirror images and a hidden beacon -> decode / track / identify -> bearings -> RBL ->
 pose filter. Checked against the renderer's ground truth: mean 2D error <= 5 cm, every beacon
 identified, no track ever shows a wrong ID; the scenario's outliers really reach RBL (the hidden
-beacon's mirror image carries its ID) and are rejected; the output files follow DESIGN.md.
+beacon's mirror image carries its ID) and are rejected; the output files follow docs/formats.md.
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-/* sim_options.h - the command-line options both simulators share (DESIGN.md: one command shape,
+/* sim_options.h - the command-line options both simulators share (one command shape,
  * so host tests run against either), and the parsing helpers their own options use.
  *
  * Every option takes its value as the next argument or after '=' (--trace FILE, --trace=FILE).

@@ -1,6 +1,6 @@
 /* avrsim_main.c - beacon-avrsim: options, set-up and the run loop (see avrsim.h for the files).
  *
- * Command shape shared with beacon-sim (DESIGN.md, harness/sim_options.h): --uart-pty,
+ * Command shape shared with beacon-sim (harness/sim_options.h): --uart-pty,
  * --trace FILE, --eeprom FILE, --duration S, --realtime; plus --elf FILE, --bootloader HEX and the
  * options listed by --help. README.md in this directory explains the models behind each option.
  */

@@ -1,5 +1,5 @@
 """Starting and stopping the firmware simulators, beacon-sim (the core built natively) and beacon-avrsim
-(simavr running the AVR ELF). Both take one command shape (DESIGN.md): ``--uart-pty`` prints
+(simavr running the AVR ELF). Both take one command shape: ``--uart-pty`` prints
 ``pty: /dev/pts/N`` on stdout, ``--eeprom FILE``, ``--trace FILE``, ``--duration S``, ``--realtime``;
 beacon-sim also ``--count N``, beacon-avrsim ``--elf``, ``--bus-log``, ``--quiet``.
 

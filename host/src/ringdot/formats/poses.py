@@ -1,4 +1,5 @@
-"""Poses JSONL (DESIGN.md): an object per frame (:meth:`~ringdot.position.pose.Pose.to_record`)::
+"""Poses JSONL (docs/formats.md), one object per frame as
+:meth:`~ringdot.position.pose.Pose.to_record` makes it::
 
     {frame, t, x, y, z, heading, method, solution, tilt, covariance, inliers, outliers,
      residual_rms, reason?}

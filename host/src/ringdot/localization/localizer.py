@@ -1,6 +1,6 @@
 """Frames -> poses: the one localisation pipeline of ``ringdot run`` and ``ringdot demo``.
 
-Per frame (DESIGN.md host data flow):
+Per frame (the host data flow of the dissertation's §1.4):
 
 1. ``ringdot.vision.pipeline.Pipeline`` (preprocess, blobs, tracker, identifier) gives tracks,
    some with decoded IDs;
@@ -21,7 +21,7 @@ Per frame (DESIGN.md host data flow):
     loc = Localizer(site, camera)
     for index, t, image in frames:
         res = loc.process(index, t, image)
-        res.record()          # poses JSONL object (DESIGN.md)
+        res.record()          # poses JSONL object (docs/formats.md)
         res.detections        # FrameDetections (detections JSONL)
 
 :func:`ringdot.localization.run.run_video` drives it over a whole frame source.
@@ -132,7 +132,7 @@ class FrameResult:
     """The gravity reading used for this frame (camera frame), when an IMU gave one."""
 
     def record(self) -> dict[str, Any]:
-        """The poses JSONL object of the output pose (DESIGN.md), IDs for inliers/outliers."""
+        """The poses JSONL object of the output pose (docs/formats.md), IDs for inliers/outliers."""
         return self.pose.to_record(self.ids, frame=self.frame, t=self.t)
 
     def raw_record(self) -> dict[str, Any]:
@@ -140,7 +140,7 @@ class FrameResult:
         return self.raw.to_record(self.ids, frame=self.frame, t=self.t)
 
     def bearings_record(self, gravity: np.ndarray | None = None) -> dict[str, Any]:
-        """The bearings JSONL object of this frame (DESIGN.md); ``gravity`` defaults to the
+        """The bearings JSONL object of this frame (docs/formats.md); ``gravity`` defaults to the
         frame's own."""
         gravity = self.gravity if gravity is None else gravity
         obs = []

@@ -1,8 +1,9 @@
 """Naming tracks with beacon IDs: the decoded IDs, then the one back-projection rule.
 
 A track carries a beacon ID when the identifier decoded it. Once a pose exists, every site beacon
-is also projected into the image from the pose predicted for this frame (DESIGN.md identifier,
-"once a pose exists"), and :func:`backproject_names` corrects and completes the decoded names:
+is also projected into the image from the pose predicted for this frame (the back-projection
+identifier of the dissertation's §1.4), and :func:`backproject_names` corrects and completes the
+decoded names:
 
 - a decoded track near its beacon's prediction keeps its ID, always;
 - a decoded track far from its prediction while an undecoded track sits on it (a mirror image that

@@ -87,7 +87,8 @@ class BeaconView:
 
 @dataclass(frozen=True)
 class FrameTruth:
-    """Ground truth of one frame (DESIGN.md ground-truth JSONL plus the projected centres)."""
+    """Ground truth of one frame: the ground-truth JSONL of docs/formats.md plus the projected
+    centres."""
 
     frame: int
     t: float
