@@ -5,6 +5,7 @@ never drives DE, cannot answer on the bus (why firmware/boot exists)."""
 from __future__ import annotations
 
 import subprocess
+import time
 
 import pytest
 from support.builds import OPTIBOOT, require_build
@@ -23,13 +24,21 @@ def test_two_beacons_at_one_address_collide_and_the_bus_says_so(tmp_path):
     sim = Simulator(
         "beacon-avrsim",
         eeprom=tmp_path / "ee{n}.bin",
+        bus_log=tmp_path / "bus{n}.log",
         count=2,
         ready_address=None,  # both answer address 1: their replies collide
     )
+
+    def replied(k: int) -> bool:
+        log = tmp_path / f"bus{k}.log"
+        return log.exists() and any(kind == "tx" for _, kind, _ in read_bus_log(log))
+
     try:
         with sim.open_bus() as bus:
-            replies = [bus.transact(read_req(1, 4, 0, 1), timeout=3.0) for _ in range(5)]
-        assert any(replies)
+            deadline = time.monotonic() + 30
+            while not (replied(1) and replied(2)) and time.monotonic() < deadline:
+                bus.transact(read_req(1, 4, 0, 1), timeout=1.0)  # until both have booted
+            bus.transact(read_req(1, 4, 0, 1), timeout=1.0)  # both running: one more, together
     finally:
         assert sim.stop() == 0
     err = sim.stderr()

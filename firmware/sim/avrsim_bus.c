@@ -5,13 +5,16 @@
  * flash, trace and bus log files, FILE{n} or FILE.k per beacon) started with --rs485, so a byte
  * reaches the bus only while that MCU drives DE (avrsim_uart.c). This process is the bus: what the
  * host writes goes to every beacon's receiver, and what a beacon puts on the bus goes to the host
- * and to every other beacon (their transceivers listen while they do not drive). Two beacons
- * delivering bytes within COLLISION_WINDOW_NS of each other is a collision: counted, named on
- * stderr and in the summary. The bit rate the host sets on the bus pty is set on every beacon's
- * pty too: a beacon whose UART runs at another rate receives nothing of those bytes. The beacons
- * pace themselves to the wall clock (they run on a pty), so wall time is their common time base. A
- * killed bus (a power cut) takes every beacon with it (PR_SET_PDEATHSIG); SIGTERM/SIGINT stop them
- * in order.
+ * and to every other beacon (their transceivers listen while they do not drive). A collision is
+ * two beacons talking in one answer window (between two transmissions of the host: on a
+ * master/slave bus only one may answer a request, and two answering the same request overlap on
+ * a real line), or two delivering bytes within COLLISION_WINDOW_NS of each other: counted, named
+ * on stderr and in the summary. Answer windows, not wall time alone, because a beacon that runs
+ * slower than real time (CPU) answers later in wall time than it would on the wire. The bit rate
+ * the host sets on the bus pty is set on every beacon's pty too: a beacon whose UART runs at
+ * another rate receives nothing of those bytes. The beacons pace themselves to the wall clock (they
+ * run on a pty), so wall time is their common time base. A killed bus (a power cut) takes every
+ * beacon with it (PR_SET_PDEATHSIG); SIGTERM/SIGINT stop them in order.
  */
 #define _GNU_SOURCE
 #include <errno.h>
@@ -258,6 +261,7 @@ int bus_run(int argc, char **argv, int count) {
     unsigned long long from_host = 0, from_beacons = 0;
     unsigned collisions = 0;
     int running = count, failed = 0;
+    int talker = -1; /* the beacon answering since the host last transmitted, -1: none yet */
     uint8_t buf[4096];
     while (running > 0) {
         if (stop_requested) {
@@ -276,6 +280,7 @@ int bus_run(int argc, char **argv, int count) {
         if (attached && (n = rh_pty_read(&host, buf, sizeof buf)) > 0) {
             follow_host_speed(&host);
             from_host += (unsigned long long)n;
+            talker = -1;
             for (int i = 0; i < count; i++)
                 if (!beacons[i].exited)
                     put(beacons[i].fd, buf, (size_t)n);
@@ -286,13 +291,16 @@ int bus_run(int argc, char **argv, int count) {
                 continue;
             uint64_t now = wall_ns();
             for (int j = 0; j < count; j++)
-                if (j != i && beacons[j].last_byte_ns &&
-                    now - beacons[j].last_byte_ns < COLLISION_WINDOW_NS) {
+                if (j != i &&
+                    (j == talker || (beacons[j].last_byte_ns &&
+                                     now - beacons[j].last_byte_ns < COLLISION_WINDOW_NS))) {
                     collisions++;
                     fprintf(stderr, "%s: bus: collision: beacons %d and %d drive the bus\n", PROG,
                             j + 1, i + 1);
                 }
             b->last_byte_ns = now;
+            if (talker < 0)
+                talker = i;
             from_beacons += (unsigned long long)n;
             if (attached)
                 rh_pty_write(&host, buf, (size_t)n);
