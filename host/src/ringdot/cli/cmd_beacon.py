@@ -12,9 +12,16 @@ import argparse
 from typing import Any
 
 from ringdot import registers as regmap
+from ringdot.cli.beacon_output import (
+    emit,
+    parse_assignments,
+    report_settings,
+    value_text,
+    write_settings,
+)
 from ringdot.device.credentials import SITE_KEY_ENV, load_site_key
 from ringdot.device.modbus_client import BeaconClient
-from ringdot.device.register_values import format_value, physical
+from ringdot.device.register_values import format_value
 from ringdot.device.register_values import register as _reg
 from ringdot.errors import DeviceError, RingdotError
 from ringdot.progress import status
@@ -166,16 +173,6 @@ def _client(args: argparse.Namespace, timeout: float | None = None) -> BeaconCli
     ).open()
 
 
-def _emit(args: argparse.Namespace, obj: Any, lines: list[str]) -> None:
-    if args.json:
-        from ringdot.cli.main import print_json
-
-        print_json(obj)
-    else:
-        for line in lines:
-            print(line)
-
-
 def _address_range(args: argparse.Namespace) -> range:
     if not 1 <= args.first <= args.last <= 247:
         raise RingdotError(
@@ -251,7 +248,7 @@ def _cmd_scan(args: argparse.Namespace) -> int:
         lines.append(
             f"{len(dups)} address(es) shared by several beacons: run `ringdot beacon recover`"
         )
-    _emit(
+    emit(
         args,
         {
             "port": port,
@@ -283,20 +280,8 @@ def _cmd_recover(args: argparse.Namespace) -> int:
         if moves
         else "no address is shared by several beacons"
     )
-    _emit(args, {"moves": [m.as_dict() for m in moves]}, lines)
+    emit(args, {"moves": [m.as_dict() for m in moves]}, lines)
     return 0
-
-
-def _value_text(name: str, raw: int) -> str:
-    reg = _reg(name)
-    v = format_value(reg, raw)
-    phys = physical(reg, raw)
-    text = str(v)
-    if reg.unit not in ("-", "") and reg.enum is None:
-        text += f" [{reg.unit}]"
-    if phys is not None and reg.unit not in ("s",):
-        text += f" = {phys:.9g} {'s' if reg.unit.endswith('tick') else 'fps'}"
-    return text
 
 
 def _cmd_info(args: argparse.Namespace) -> int:
@@ -314,14 +299,14 @@ def _cmd_info(args: argparse.Namespace) -> int:
         f" (host expects {regmap.LAYOUT_VERSION})",
         f"  status: {', '.join(status_bits) or '-'}",
         "  config:",
-        *[f"    {n:18s} {_value_text(n, raw[n])}" for n in regmap.HOLDING if n in raw],
+        *[f"    {n:18s} {value_text(n, raw[n])}" for n in regmap.HOLDING if n in raw],
         "  counters and state:",
         *[
             f"    {n:26s} {inputs[n]:016x}" if n == "serial" else f"    {n:26s} {inputs[n]}"
             for n in inputs
         ],
     ]
-    _emit(args, doc, lines)
+    emit(args, doc, lines)
     return 0
 
 
@@ -332,20 +317,8 @@ def _cmd_get(args: argparse.Namespace) -> int:
     with _client(args) as c:
         raw = c.read_many_raw(names)
     doc = {n: format_value(_reg(n), raw[n]) for n in names}
-    _emit(args, doc, [f"{n} = {_value_text(n, raw[n])}" for n in names])
+    emit(args, doc, [f"{n} = {value_text(n, raw[n])}" for n in names])
     return 0
-
-
-def _parse_assignments(items: list[str]) -> list[tuple[str, int]]:
-    from ringdot.device.register_values import parse_value
-
-    out = []
-    for item in items:
-        if "=" not in item:
-            raise RingdotError(f"{item!r}: expected NAME=VALUE")
-        name, value = (s.strip() for s in item.split("=", 1))
-        out.append((name, parse_value(_reg(name), value)))
-    return out
 
 
 def _check_address_free(c: BeaconClient, new: int) -> None:
@@ -365,29 +338,13 @@ def _check_address_free(c: BeaconClient, new: int) -> None:
 
 
 def _cmd_set(args: argparse.Namespace) -> int:
-    pairs = _parse_assignments(args.assignments)  # everything is checked before the first write
+    pairs = parse_assignments(args.assignments)  # everything is checked before the first write
     with _client(args) as c:
         for name, raw in pairs:
             if name == "modbus_address":
                 _check_address_free(c, raw)
-        for name, raw in pairs:
-            c.write_raw(name, raw, verify=True)
-        if args.apply or args.save:
-            c.apply()
-        if args.save:
-            c.save()
-    doc = {
-        "address": args.address,
-        "written": {n: format_value(_reg(n), v) for n, v in pairs},
-        "applied": bool(args.apply or args.save),
-        "saved": bool(args.save),
-    }
-    lines = [f"{n} = {_value_text(n, v)} (verified)" for n, v in pairs]
-    if doc["applied"]:
-        lines.append("applied")
-    if doc["saved"]:
-        lines.append("saved")
-    _emit(args, doc, lines)
+        write_settings(c, pairs, apply=args.apply, save=args.save)
+    report_settings(args, pairs)
     return 0
 
 
@@ -409,9 +366,7 @@ def _simple(args: argparse.Namespace, action: str) -> int:
             if not 1 <= args.seconds <= 60:
                 raise RingdotError(f"--seconds: expected 1..60, got {args.seconds}")
             c.identify(args.seconds)
-    _emit(
-        args, {"address": args.address, "done": action}, [f"beacon {args.address}: {action} done"]
-    )
+    emit(args, {"address": args.address, "done": action}, [f"beacon {args.address}: {action} done"])
     return 0
 
 
@@ -443,7 +398,7 @@ def _cmd_rekey(args: argparse.Namespace) -> int:
     with _client(args) as c:
         serial = c.serial()
         serial_ops.set_key(c, c.address, serial, c.site_key, new)
-    _emit(
+    emit(
         args,
         {"address": args.address, "serial": serial.hex(), "rekeyed": True},
         [f"beacon {args.address} ({serial.hex()}): key of the new site key set (saved)"],
@@ -483,7 +438,7 @@ def _cmd_commission(args: argparse.Namespace) -> int:
         else:
             lines.append(f"  {r.address:3d}  id {r.beacon_id}: FAILED at {r.stage}: {r.error}")
     lines.insert(0, f"commissioned {len(reports) - len(failed)} of {len(reports)} beacon(s)")
-    _emit(args, {"beacons": [r.as_dict() for r in reports], "ok": not failed}, lines)
+    emit(args, {"beacons": [r.as_dict() for r in reports], "ok": not failed}, lines)
     if failed:
         raise DeviceError(
             f"{len(failed)} of {len(reports)} beacon(s) not commissioned (first: address "

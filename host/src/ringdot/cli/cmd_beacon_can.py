@@ -19,6 +19,13 @@ from typing import Any
 
 from ringdot import canopen_objects as co
 from ringdot import registers as regmap
+from ringdot.cli.beacon_output import (
+    emit,
+    parse_assignments,
+    report_settings,
+    value_text,
+    write_settings,
+)
 from ringdot.device.canopen_client import DEFAULT_BITRATE, CanopenBeaconClient
 from ringdot.device.credentials import load_site_key
 from ringdot.device.register_values import format_value
@@ -78,18 +85,6 @@ def _client(args: argparse.Namespace) -> CanopenBeaconClient:
         site_key=load_site_key(args.site_key_file),
         **kw,
     ).open()
-
-
-def _emit(args: argparse.Namespace, obj: Any, lines: list[str]) -> None:
-    from ringdot.cli.cmd_beacon import _emit as emit
-
-    emit(args, obj, lines)
-
-
-def _value_text(name: str, raw: int) -> str:
-    from ringdot.cli.cmd_beacon import _value_text as text
-
-    return text(name, raw)
 
 
 def _readable_names() -> list[str]:
@@ -159,7 +154,7 @@ def _cmd_scan(args: argparse.Namespace) -> int:
         lines.append(
             f"{len(unconfigured)} beacon(s) without a node-ID: `ringdot beacon commission`"
         )
-    _emit(
+    emit(
         args,
         {
             "port": args.can,
@@ -228,7 +223,7 @@ def _cmd_commission(args: argparse.Namespace) -> int:
         "missing": [t.address for t in missing],
         "ok": not failed and not missing,
     }
-    _emit(args, doc, lines)
+    emit(args, doc, lines)
     if failed:
         raise DeviceError(
             f"{len(failed)} of {len(targets)} beacon(s) not commissioned (first: node "
@@ -302,7 +297,7 @@ def _cmd_recover(args: argparse.Namespace) -> int:
         if moves
         else "no node-ID is shared by several beacons"
     )
-    _emit(args, {"moves": moves}, lines)
+    emit(args, {"moves": moves}, lines)
     return 0
 
 
@@ -339,11 +334,11 @@ def _cmd_info(args: argparse.Namespace) -> int:
         f" (host expects {regmap.LAYOUT_VERSION}); heartbeat {identity['heartbeat_ms']} ms",
         f"  status: {', '.join(status_bits) or '-'}",
         "  config:",
-        *[f"    {n:18s} {_value_text(n, raw[n])}" for n in regmap.HOLDING if n in raw],
+        *[f"    {n:18s} {value_text(n, raw[n])}" for n in regmap.HOLDING if n in raw],
         "  counters and state:",
         *[f"    {n:26s} {inputs[n]}" for n in inputs],
     ]
-    _emit(args, doc, lines)
+    emit(args, doc, lines)
     return 0
 
 
@@ -356,14 +351,12 @@ def _cmd_get(args: argparse.Namespace) -> int:
     with _client(args) as c:
         raw = c.read_many_raw(names)
     doc = {n: format_value(_reg(n), raw[n]) for n in names}
-    _emit(args, doc, [f"{n} = {_value_text(n, raw[n])}" for n in names])
+    emit(args, doc, [f"{n} = {value_text(n, raw[n])}" for n in names])
     return 0
 
 
 def _cmd_set(args: argparse.Namespace) -> int:
-    from ringdot.cli.cmd_beacon import _parse_assignments
-
-    pairs = _parse_assignments(args.assignments)
+    pairs = parse_assignments(args.assignments)
     for name, _ in pairs:
         if name not in co.REGISTER_OBJECTS:
             raise RingdotError(
@@ -371,24 +364,8 @@ def _cmd_set(args: argparse.Namespace) -> int:
                 "`ringdot beacon commission`)"
             )
     with _client(args) as c:
-        for name, raw in pairs:
-            c.write_raw(name, raw, verify=True)
-        if args.apply or args.save:
-            c.apply()
-        if args.save:
-            c.save()
-    doc = {
-        "address": args.address,
-        "written": {n: format_value(_reg(n), v) for n, v in pairs},
-        "applied": bool(args.apply or args.save),
-        "saved": bool(args.save),
-    }
-    lines = [f"{n} = {_value_text(n, v)} (verified)" for n, v in pairs]
-    if doc["applied"]:
-        lines.append("applied")
-    if doc["saved"]:
-        lines.append("saved")
-    _emit(args, doc, lines)
+        write_settings(c, pairs, apply=args.apply, save=args.save)
+    report_settings(args, pairs)
     return 0
 
 
@@ -405,7 +382,7 @@ def _simple(action: str) -> Any:
                 c.command("factory_reset_all" if args.all else "factory_reset")
             else:
                 c.command(action)
-        _emit(
+        emit(
             args,
             {"address": args.address, "done": action},
             [f"node {args.address}: {action} done"],
