@@ -4,6 +4,7 @@ never drives DE, cannot answer on the bus (why firmware/boot exists)."""
 
 from __future__ import annotations
 
+import re
 import subprocess
 import time
 
@@ -42,7 +43,7 @@ def test_two_beacons_at_one_address_collide_and_the_bus_says_so(tmp_path):
     finally:
         assert sim.stop() == 0
     err = sim.stderr()
-    assert "collision: beacons 1 and 2 drive the bus" in err
+    assert re.search(r"collision: beacons (1 and 2|2 and 1) drive the bus", err), err
     assert " 0 collisions" not in err and "bus: 2 beacons" in err
 
 
