@@ -11,6 +11,7 @@ Every file contract is UTF-8 text. Readers here refuse, with ``file:line: expect
 
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Iterator
 from typing import Any
@@ -21,6 +22,15 @@ MiB = 1024 * 1024
 BLOCK = 64 * 1024
 # Longest line any line-based contract accepts (a detections frame with thousands of tracks fits).
 MAX_LINE = 16 * MiB
+
+
+def finite_number(text: str) -> float | None:
+    """``text`` as a float, or None when it is not a number or not finite (nan, inf)."""
+    try:
+        val = float(text)
+    except ValueError:
+        return None
+    return val if math.isfinite(val) else None
 
 
 def show(val: Any, width: int = 40) -> str:

@@ -35,7 +35,8 @@ import numpy as np
 
 from ringdot.errors import FormatError
 from ringdot.fileio import write_text
-from ringdot.formats._text import iter_lines, show
+from ringdot.formats._csv import read_table
+from ringdot.formats._text import show
 from ringdot.formats._yaml import line_of
 from ringdot.formats.camera import read_camera_doc
 
@@ -83,56 +84,22 @@ class ImuSamples:
         return np.hstack(parts)
 
 
-def _number(text: str) -> float | None:
-    try:
-        val = float(text)
-    except ValueError:
-        return None
-    return val if math.isfinite(val) else None
+def _nonzero_force(header: tuple[str, ...], vals: list[float]) -> str | None:
+    if header[1] == "ax" and not any(vals[1:4]):
+        return "ax, ay, az: expected a non-zero specific force"
+    return None
 
 
 def read_imu(path: str | os.PathLike) -> ImuSamples:
     """Read an IMU CSV (rules in the module doc)."""
-    src = str(path)
-    header: tuple[str, ...] | None = None
-    rows: list[list[float]] = []
-    for lineno, line in iter_lines(path, MAX_LINE):
-        s = line.strip()
-        if not s or s.startswith("#"):
-            continue
-        cells = [c.strip() for c in s.split(",")]
-        if header is None:
-            header = tuple(cells)
-            if header not in LAYOUTS:
-                raise FormatError(
-                    src,
-                    lineno,
-                    "expected the header t,ax,ay,az or t,ax,ay,az,gx,gy,gz or t,tilt_x,tilt_y, "
-                    f"got {show(s)}",
-                )
-            continue
-        if len(cells) != len(header):
-            raise FormatError(
-                src, lineno, f"expected {len(header)} comma-separated values, got {len(cells)}"
-            )
-        vals = [_number(c) for c in cells]
-        for name, cell, val in zip(header, cells, vals, strict=True):
-            if val is None:
-                raise FormatError(
-                    src, lineno, f"{name}: expected a finite number, got {show(cell)}"
-                )
-        if rows and vals[0] <= rows[-1][0]:  # type: ignore[operator]
-            raise FormatError(
-                src, lineno, f"t: expected more than the previous row's {rows[-1][0]:g}"
-            )
-        if header[1] == "ax" and not any(vals[1:4]):
-            raise FormatError(src, lineno, "ax, ay, az: expected a non-zero specific force")
-        if len(rows) >= MAX_ROWS:
-            raise FormatError(src, lineno, f"expected at most {MAX_ROWS} samples")
-        rows.append(vals)  # type: ignore[arg-type]
-    if header is None or not rows:
-        raise FormatError(src, None, "expected a header line and at least one sample")
-    data = np.array(rows, dtype=float)
+    header, data = read_table(
+        path,
+        LAYOUTS,
+        max_line=MAX_LINE,
+        max_rows=MAX_ROWS,
+        row_check=_nonzero_force,
+        row_name="sample",
+    )
     t = data[:, 0].copy()
     if header == TILT:
         return ImuSamples(t=t, tilt=data[:, 1:3].copy())

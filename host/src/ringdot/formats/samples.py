@@ -19,15 +19,7 @@ import numpy as np
 
 from ringdot.errors import FormatError, RingdotError
 from ringdot.fileio import write_text
-from ringdot.formats._text import iter_lines, show
-
-
-def _number(text: str) -> float | None:
-    try:
-        val = float(text)
-    except ValueError:
-        return None
-    return val if math.isfinite(val) else None
+from ringdot.formats._text import finite_number, iter_lines, show
 
 
 def read_samples(path: str | os.PathLike) -> tuple[np.ndarray, float | None]:
@@ -42,7 +34,7 @@ def read_samples(path: str | os.PathLike) -> tuple[np.ndarray, float | None]:
         if line.startswith("#"):
             for tok in line[1:].split():
                 if tok.startswith("fps="):
-                    fps = _number(tok[4:])
+                    fps = finite_number(tok[4:])
                     if fps is None or not fps > 0:
                         raise FormatError(
                             src, lineno, f"expected fps= a positive number, got {show(tok[4:])}"
