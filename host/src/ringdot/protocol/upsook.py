@@ -102,8 +102,14 @@ def periodic_sides(
             return None
         one_sided = True
     sides = np.zeros(w.size, dtype=np.int8)
-    ref = f if threshold is None else threshold
-    sides[~head_mask] = np.where(others >= ref, 1, -1)
+    sides[~head_mask] = np.where(d > 0, 1, -1)
+    if threshold is not None and np.any((others >= threshold) != (d > 0)):
+        # A fixed Q (eq. 3.6) far from the header level puts samples taken in an outage (on
+        # aligned carrier edges, eq. 3.8–3.12: between the levels) on one side of Q although the
+        # three-level classification puts them on both sides of the header; the outage repeats
+        # packet after packet with the same bit errors, so such windows would confirm a false ID
+        # (mostly the all-ones ID). A bit counts only when both classifications agree.
+        return None
     return sides, one_sided
 
 

@@ -41,7 +41,11 @@ Identification:
   (RUPSOOK: ``decoder.header_start()``). No prefix is used (by default) when the site mixes
   codings.
 - **confirmation**: an ID counts as confirmed after ``confirm_packets`` full packets agreeing with
-  it.
+  it in a row: no packet of another ID (known or not) between them, and each within
+  ``confirm_gap_packets`` packet periods of the one before (:func:`packet_frames`). Votes collected
+  over a track's whole life do not confirm: a noise track (three-level noise, a beacon sampled in
+  an outage) yields a false packet now and then, and two of them name the same known ID sooner or
+  later.
 - **conflicts on one track**: every full packet is a vote; the track's ID is the one with most votes
   (a provisional prefix ID has no vote and yields to the first packet that disagrees). Each change
   is reported as an event.
@@ -69,6 +73,7 @@ from typing import Any, Protocol
 from ringdot.errors import RingdotError
 from ringdot.protocol.decoder import make_decoder
 from ringdot.protocol.registry import get_coding
+from ringdot.protocol.timing import DEFAULT_FPS
 from ringdot.vision.tracker import Track
 
 QUALITY_SAMPLES = 64
@@ -137,6 +142,22 @@ class CodingGroup:
         return (self.coding, self.bits, self.header, self.led_keys)
 
 
+def packet_frames(group: CodingGroup) -> float:
+    """Frames between two packets of one beacon of ``group`` at the nominal rate: each frame
+    advances the sampled point of the packet by T_CAM/T_sym symbols modulo M (RUPSOOK: c, eq.
+    5.3–5.4; UPSOOK/TUPSOOK: 1; UFSOOK: ½), so a packet of M symbols takes M / that frames."""
+    fps = group.fps or DEFAULT_FPS
+    coding = get_coding(group.coding)
+    m = coding.packet_length(group.bits, group.header)
+    period = group.symbol_period_s
+    if period is None:
+        period = coding.design_timing(fps, group.bits, group.header, None, None)[0]
+    advance = (1.0 / (fps * period)) % m
+    if advance < 1e-6 or m - advance < 1e-6:  # a frame-synchronous design: one sample per packet
+        return float(m)
+    return m / min(advance, m - advance)
+
+
 class PrefixDatabase:
     """Known IDs of one coding group indexed by their leading bits (MSB first, as transmitted)."""
 
@@ -167,7 +188,10 @@ class PrefixDatabase:
 @dataclass(frozen=True)
 class IdentifierConfig:
     confirm_packets: int = 2
-    """k: full packets agreeing with an ID before it counts as confirmed."""
+    """k: full packets agreeing with an ID in a row before it counts as confirmed."""
+    confirm_gap_packets: float = 2.5
+    """Largest distance, in packet periods (:func:`packet_frames`), between two packets of one
+    confirmation chain: one packet lost to a bit error or an occlusion may lie between them."""
     use_prefix: bool = True
     """Identify from a unique prefix before the full packet (known-ID database)."""
     prefix_with_mixed_codings: bool = False
@@ -212,6 +236,8 @@ class IdentifierConfig:
     def __post_init__(self) -> None:
         if self.confirm_packets < 1:
             raise RingdotError("identifier confirm_packets: expected >= 1")
+        if not (math.isfinite(self.confirm_gap_packets) and self.confirm_gap_packets >= 1):
+            raise RingdotError("identifier confirm_gap_packets: expected a number >= 1")
         if self.min_prefix_bits is not None and self.min_prefix_bits < 1:
             raise RingdotError("identifier min_prefix_bits: expected >= 1")
         if not (math.isfinite(self.prefix_margin_bits) and self.prefix_margin_bits >= 0):
@@ -285,6 +311,13 @@ class TrackIdentity:
         return swing / self.signal_noise if self.signal_noise > 0 else math.inf
 
     seen_frames: int = 0
+    chain_id: int | None = None
+    """ID of the latest full packet, and how many packets in a row agreed with it
+    (:attr:`chain_len`, the last at frame :attr:`chain_frame`)."""
+    chain_len: int = 0
+    chain_frame: int = -1
+    confirmed_ids: set[int] = field(default_factory=set)
+    """IDs confirmed on this track (a chain of ``confirm_packets``)."""
 
     @property
     def confirmations(self) -> int:
@@ -315,6 +348,7 @@ class Identifier:
         self.config = config or IdentifierConfig()
         self._factory = decoder_factory or make_decoder
         self._prefix = {g.key: PrefixDatabase(g.ids, g.bits) for g in self.groups}
+        self._packet_frames = {g.key: packet_frames(g) for g in self.groups}
         self.prefix_bits: dict[tuple, int] = {
             g.key: (
                 self.config.min_prefix_bits
@@ -430,9 +464,11 @@ class Identifier:
         for det in dets:
             did = _decoded_id(det)
             if did not in self._all_ids:
+                self._chain(frame, st, None, g)
                 self.unknown_ids += 1
                 self.events.append(IdentityEvent(frame, st.track, "unknown_id", did))
                 continue
+            self._chain(frame, st, did, g)
             self._packet(frame, t, st, did)
         if not self._prefix_enabled:
             return
@@ -467,6 +503,16 @@ class Identifier:
             self.first_identified[st.id] = (frame, t)
             self._first_by[st.id] = st.track
 
+    def _chain(self, frame: int, st: TrackIdentity, did: int | None, g: CodingGroup) -> None:
+        """Extend or restart the track's confirmation chain with a packet of ``did`` (None: an
+        unknown ID, which breaks it)."""
+        gap = self.config.confirm_gap_packets * self._packet_frames[g.key]
+        if did is not None and did == st.chain_id and frame - st.chain_frame <= gap:
+            st.chain_len += 1
+        else:
+            st.chain_id, st.chain_len = did, 1
+        st.chain_frame = frame
+
     def _packet(self, frame: int, t: float, st: TrackIdentity, did: int) -> None:
         st.packets += 1
         st.votes[did] += 1
@@ -486,7 +532,12 @@ class Identifier:
                 self.events.append(IdentityEvent(frame, st.track, "conflict", st.id, other=did))
         else:
             st.source = "packet"
-        if st.id == did and st.votes[did] == self.config.confirm_packets:
+        if (
+            st.id == did
+            and st.chain_len >= self.config.confirm_packets
+            and did not in st.confirmed_ids
+        ):
+            st.confirmed_ids.add(did)
             self.events.append(IdentityEvent(frame, st.track, "confirmed", did))
 
     def _resolve_duplicates(self, frame: int) -> None:
@@ -533,7 +584,7 @@ class Identifier:
 
     def confirmed(self, track: int) -> bool:
         st = self.states.get(track)
-        return bool(st and st.id is not None and st.confirmations >= self.config.confirm_packets)
+        return bool(st and st.id is not None and st.id in st.confirmed_ids)
 
     def counts(self) -> dict[str, int]:
         c = Counter(e.kind for e in self.events)
