@@ -19,7 +19,7 @@ import pytest
 from pymodbus.client import ModbusSerialClient
 from ringdot import registers as regmap
 from support.cli import mbpoll_holding, ringdot
-from support.modbus_frames import HR, IR, UNLOCK_KEY, crc16, write_single
+from support.modbus_frames import HR, IR, UNLOCK_KEY, crc16, with_crc, write_single
 from support.raw_bus import RawBus
 from support.simulators import Simulator
 
@@ -28,11 +28,6 @@ CMD = regmap.COMMANDS
 ERR = regmap.ENUMS["error"]
 STATUS = regmap.ENUMS["status"]
 ISSUE_RESET_FRAME = bytes.fromhex("0010010000020452440004")  # + CRC: unlock + factory_reset
-
-
-def with_crc(body: bytes) -> bytes:
-    c = crc16(body)
-    return body + bytes([c & 0xFF, c >> 8])
 
 
 def exception_of(reply: bytes) -> int | None:
