@@ -417,18 +417,6 @@ class BeaconClient(BeaconTransport):
                 "none; refusing to save someone else's values (run `revert` or reboot)"
             )
 
-    def apply(self) -> None:
-        """Make the staged configuration live (takes effect at the next packet boundary)."""
-        self.command("apply")
-
-    def save(self) -> None:
-        """Persist the staged configuration to EEPROM (the beacon re-locks)."""
-        self.command("save")
-
-    def revert(self) -> None:
-        """Live and staged configuration back to the saved one."""
-        self.command("revert")
-
     def reboot(self) -> None:
         """Restart the beacon; it boots into its saved configuration."""
         try:

@@ -79,12 +79,15 @@ class BeaconTransport(ABC):
         """Identification and versions (a DeviceInfo)."""
 
     def apply(self) -> None:
+        """Make the staged configuration live (takes effect at the next packet boundary)."""
         self.command("apply")
 
     def save(self) -> None:
+        """Persist the staged configuration to EEPROM (the beacon re-locks)."""
         self.command("save")
 
     def revert(self) -> None:
+        """Live and staged configuration back to the saved one."""
         self.command("revert")
 
 
