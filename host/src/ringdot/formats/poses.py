@@ -82,29 +82,6 @@ def parse_pose_record(rec: Any, src: str, line: int) -> dict[str, Any]:
         raise fail(f"tilt: expected [tilt_x, tilt_y] or null, got {show(tilt)}")
     cov = rec.get("covariance")
     if cov is not None:
-        axes = cov.get("axes") if isinstance(cov, dict) else None
-        matrix = cov.get("matrix") if isinstance(cov, dict) else None
-        if not (
-            isinstance(axes, list)
-            and all(isinstance(a, str) for a in axes)
-            and isinstance(matrix, list)
-            and len(matrix) == len(axes)
-            and all(
-                isinstance(row, list) and len(row) == len(axes) and all(_is_num(v) for v in row)
-                for row in matrix
-            )
-        ):
-            raise fail(
-                "covariance: expected {axes: [names], matrix: [[numbers]]} (square, one row"
-                f" per axis) or null, got {show(cov)}"
-            )
-    tilt = rec.get("tilt")
-    if tilt is not None and not (
-        isinstance(tilt, list) and len(tilt) == 2 and all(_is_num(v) for v in tilt)
-    ):
-        raise fail(f"tilt: expected [tilt_x, tilt_y] or null, got {show(tilt)}")
-    cov = rec.get("covariance")
-    if cov is not None:
         _check_covariance(cov, fail)
     return rec
 
