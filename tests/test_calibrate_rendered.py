@@ -20,8 +20,7 @@ from ringdot.demo.run import make_renderer
 from ringdot.demo.scenario import warehouse
 from ringdot.formats.camera import write_camera
 from ringdot.formats.site import read_site, write_site
-from ringdot.formats.truth import TruthWriter
-from ringdot.sim.frame_writer import FrameSink
+from ringdot.sim.frame_writer import render_to
 from ringdot.sim.sources import encoder_sources
 
 DURATION = 4.0
@@ -50,13 +49,7 @@ def rendered(tmp_path_factory):
     write_site(sc.site, tmp / "site.yaml")
     write_camera(nominal, tmp / "nominal.yaml")
     write_camera(true, tmp / "true.yaml")
-    sink = FrameSink(tmp / "v.mkv", true.width, true.height, renderer.fps)
-    truth = TruthWriter(tmp / "truth.jsonl")
-    for image, tr in renderer.frames_with_truth():
-        sink.write(image)
-        truth.write(tr.to_json())
-    video = sink.close()
-    truth.close()
+    video = render_to(renderer, tmp / "v.mkv", tmp / "truth.jsonl", progress_bar=False)
     return tmp, video, true
 
 

@@ -16,7 +16,7 @@ from ringdot.demo.scenario import warehouse
 from ringdot.formats.camera import write_camera
 from ringdot.formats.site import write_site
 from ringdot.protocol.rupsook import packet_length
-from ringdot.sim.frame_writer import FrameSink
+from ringdot.sim.frame_writer import render_to
 from ringdot.sim.sources import encoder_sources
 
 CLOCK_ERROR = {57: 2500e-6, 150: -1000e-6}
@@ -34,15 +34,13 @@ def rendered(tmp_path_factory):
         renderer.clock_rate[bid] = 1.0 + err
     write_site(sc.site, tmp / "site.yaml")
     write_camera(sc.camera, tmp / "camera.yaml")
-    sink = FrameSink(tmp / "v.mkv", sc.camera.width, sc.camera.height, renderer.fps)
-    for image, _ in renderer.frames_with_truth():
-        sink.write(image)
+    video = render_to(renderer, tmp / "v.mkv", progress_bar=False)
     m = packet_length(sc.site.protocol.bits, sc.site.protocol.header)
     expected = {}
     for b in sc.site.beacons:
         t_b = sc.site.program_of(b.id).timing.symbol_period_s
         expected[b.id] = 2.0 / (renderer.clock_rate[b.id] / (renderer.fps * t_b) - m)
-    return tmp, sink.close(), expected
+    return tmp, video, expected
 
 
 def test_run_reports_each_beacons_spb_and_warns_outside_the_band(rendered, capsys):
