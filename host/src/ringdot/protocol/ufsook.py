@@ -16,12 +16,7 @@ from ringdot.protocol.packet import Wave, bits_to_id
 
 # UFSOOK packets have UPSOOK's symbol sequence (F M, then one symbol per bit); only the waveforms
 # and the number of samples per symbol differ (SPEC §3.4)
-from ringdot.protocol.upsook import (
-    PeriodicHeaderDecoder,
-    encode_symbols,
-    packet_length,
-    periodic_sides,
-)
+from ringdot.protocol.upsook import PeriodicHeaderDecoder, encode_symbols, packet_length
 
 __all__ = ["CODING", "UfsookDecoder", "encode_symbols", "make_decoder", "packet_length"]
 
@@ -29,13 +24,35 @@ __all__ = ["CODING", "UfsookDecoder", "encode_symbols", "make_decoder", "packet_
 # decoder
 
 
+#: the header level (mean of the header samples) may be off the middle of the data levels by this
+# fraction of their distance: the HF header reads half intensity (§2, eq. 3.4)
+HEADER_CENTRE = 0.25
+
+
+#: a data sample closer to Q0 than this fraction of A_H − A_L is ambiguous (it sits in an unsafe
+# interval, where read noise picks its side, eq. 2.9, 2.25, 2.39) and rejects the window. UPSOOK's
+# three-level check keeps 0.2, which loses up to 1.7 times as many packets; with 0.05 the default
+# two-packet confirmation still passes no wrong ID at read noise up to 0.045 (A_H − A_L)
+# (host/tests/test_protocol_ufsook_framing.py).
+UFSOOK_MARGIN = 0.05
+
+
 class UfsookDecoder(PeriodicHeaderDecoder):
     """Streaming UFSOOK decoder (SPEC §6.5.5): 2 samples per symbol, packet F M d1…dB (2M samples).
 
-    The last ``confirm``·2M + 2 samples must be whole packets: two header samples at the start of
-    every packet and at the end, checked with :func:`ringdot.protocol.upsook.periodic_sides`; the
-    SFD pair must differ (MARK); a data pair that differs is 1 (MARK), an equal pair 0 (SPACE); all
-    packets must agree.
+    Framing (§2): the last ``confirm``·2M + 2 samples must be whole packets, a header pair at the
+    start of every packet and one at the end (the next packet's header is this one's footer); the
+    header samples agree (:func:`ringdot.protocol.upsook.header_spread`) and lie near the middle of
+    the data levels. Symbols (§2.2.1): every other sample is ON when above Q (``threshold``, or
+    Q0 = (A_L + A_H)/2 of the window's data samples, the threshold §2.2.1 finds best, eq.
+    2.12–2.13, 2.25), a pair that differs is a MARK (1), an equal pair a SPACE (0); the SFD pair
+    must be a MARK; all packets must agree. Unlike UPSOOK's three-level check no data sample needs
+    a margin from the header level or a tight cluster: a MARK sampled near its edges reads between
+    the levels, and the pair still decodes whenever its two samples fall on the two sides of Q
+    (the unsafe intervals of eq. 2.9 and 2.25 are all that is lost). With a fixed Q, a sample on
+    the other side of Q0 than of Q (an outage against an off-centre Q) rejects the window, as in
+    UPSOOK. ``margin`` (default ``UFSOOK_MARGIN``): a data sample this close to Q0, relative to
+    A_H − A_L, is ambiguous and rejects the window.
     """
 
     def __init__(
@@ -58,6 +75,8 @@ class UfsookDecoder(PeriodicHeaderDecoder):
             exposure_s=exposure_s,
             hf_period_s=hf_period_s,
         )
+        if margin is None:
+            self.margin = UFSOOK_MARGIN
         self.n = 2 * self.m  # samples per packet
         self.size = self.confirm * self.n + 2
         self.head_mask = np.zeros(self.size, dtype=bool)
@@ -79,36 +98,34 @@ class UfsookDecoder(PeriodicHeaderDecoder):
         buf = self.buf
         lo, hi = min(buf), max(buf)
         r = hi - lo
+        if r <= self.min_swing or r <= 0.0:
+            return []
         tol = self.spread * r
-        # cheap pre-checks of the full test below: header pair like the previous one, unlike the SFD
+        # cheap pre-check: the footer pair alike, and like the previous header pair
         if abs(x - buf[-2]) > tol or abs(x - buf[-1 - self.n]) > tol:
             return []
-        if abs(x - buf[-3]) < self.margin * r or abs(x - buf[2]) < self.margin * r:
+        w = np.asarray(buf, dtype=np.float64)
+        hv = w[self.head_mask]
+        if float(hv.max() - hv.min()) > tol:
             return []
-        vals = list(buf)
-        near = (self.margin - self.spread) * r
-        n = self.n
-        if any(abs(v - x) < near for k, v in enumerate(vals) if k % n > 1):
+        data = w[~self.head_mask]
+        a_l, a_h = float(data.min()), float(data.max())
+        q0 = 0.5 * (a_l + a_h)
+        if abs(float(hv.mean()) - q0) > HEADER_CENTRE * (a_h - a_l):
             return []
-        w = np.asarray(vals, dtype=np.float64)
-        sides = periodic_sides(
-            w,
-            self.head_mask,
-            margin=self.margin,
-            strict=self.threshold is None,
-            threshold=self.threshold,
-            min_swing=self.min_swing,
-            spread=self.spread,
-        )
-        if sides is None or sides[1]:
-            return []  # one-sided is impossible: the SFD MARK has one sample on each side
-        sides = sides[0]
+        on = data > q0
+        if np.any(np.abs(data - q0) < self.margin * (a_h - a_l)):
+            return []
+        if self.threshold is not None:
+            if np.any((data > self.threshold) != on):
+                return []
+        per = self.n - 2  # data samples per packet: the SFD pair and B bit pairs
         bid = None
         for j in range(self.confirm):
-            s = sides[j * self.n + 2 : (j + 1) * self.n].tolist()
+            s = on[j * per : (j + 1) * per]
             if s[0] == s[1]:
                 return []  # the SFD must be a MARK
-            v = bits_to_id([1 if s[k] != s[k + 1] else 0 for k in range(2, len(s), 2)])
+            v = bits_to_id((s[2::2] != s[3::2]).astype(int).tolist())
             if bid is None:
                 bid = v
             elif v != bid:
