@@ -50,6 +50,7 @@ is scaled into it), so the test and CI run the same code path on fewer frames.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -176,8 +177,8 @@ class Scenario:
         }
 
 
-def warehouse_site() -> Site:
-    """The bay's site file content (what a site survey would give)."""
+def _bay_site(beacons: Iterable[tuple[int, Sequence[float]]], source: str) -> Site:
+    """The bay's site file content with these beacon positions (Modbus addresses in order)."""
     return site_from_dict(
         {
             "protocol": {
@@ -189,12 +190,17 @@ def warehouse_site() -> Site:
             },
             "geometry": dict(FIXTURE),
             "beacons": [
-                {"id": bid, "position": list(pos), "address": k + 1}
-                for k, (bid, pos) in enumerate(BEACONS)
+                {"id": bid, "position": [float(v) for v in pos], "address": k + 1}
+                for k, (bid, pos) in enumerate(beacons)
             ],
         },
-        source="<demo warehouse>",
+        source=source,
     )
+
+
+def warehouse_site() -> Site:
+    """The bay's site file content (what a site survey would give)."""
+    return _bay_site(BEACONS, "<demo warehouse>")
 
 
 def agv_path() -> Trajectory:
@@ -264,27 +270,8 @@ def warehouse(short: bool = False, seed: int = 0) -> Scenario:
 def surveyed_site(site: Site, error_m: float, seed: int) -> Site:
     """``site`` with every beacon position off by a uniform +-``error_m`` per axis."""
     rng = np.random.default_rng([seed, 7])
-    doc = {
-        "protocol": {
-            "coding": CODING,
-            "bits": BITS,
-            "header": HEADER,
-            "fps_nominal": FPS,
-            "led_keys": LED_KEYS,
-        },
-        "geometry": dict(FIXTURE),
-        "beacons": [
-            {
-                "id": b.id,
-                "position": [
-                    float(v) for v in np.asarray(b.position) + rng.uniform(-1, 1, 3) * error_m
-                ],
-                "address": k + 1,
-            }
-            for k, b in enumerate(site.beacons)
-        ],
-    }
-    return site_from_dict(doc, source="<demo warehouse, surveyed>")
+    off = [(b.id, np.asarray(b.position) + rng.uniform(-1, 1, 3) * error_m) for b in site.beacons]
+    return _bay_site(off, "<demo warehouse, surveyed>")
 
 
 def field_path() -> Trajectory:
