@@ -76,6 +76,7 @@ void pins_attach(void);                               /* compare and PORTB notif
 void pins_update(uint8_t ch, uint64_t cycle);         /* re-evaluate a pin; edge if it changed */
 void pins_timer_control(int running, uint64_t cycle); /* Timer1 clock switched on or off */
 void pins_force_compare(uint8_t foc_bits, uint64_t cycle); /* FOC1A/FOC1B written */
+void pins_ocr_written(uint8_t ch);    /* OCR1xL written: the 16-bit compare value takes effect */
 void pins_reset(uint64_t cycle);      /* MCU reset: timer stopped, latches cleared */
 void pins_stream(uint64_t cycle);     /* trace every edge that can no longer move */
 void pins_finish(void);               /* trace the rest and the run summary */

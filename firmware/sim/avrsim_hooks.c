@@ -55,11 +55,14 @@ static void hook_tccr1c(avr_t *a, avr_io_addr_t addr, uint8_t v, void *param) {
     pins_force_compare(v, a->cycle);
 }
 
-static void hook_ocr_debug(avr_t *a, avr_io_addr_t addr, uint8_t v, void *param) {
+/* OCR1xL: the 16-bit value takes effect here (the high byte was written before, into TEMP). */
+static void hook_ocr(avr_t *a, avr_io_addr_t addr, uint8_t v, void *param) {
     call_orig(a, addr, v, param);
     uint8_t ch = addr == A_OCR1BL;
-    fprintf(stderr, "ocr ch=%u at +%llu after match\n", ch,
-            (unsigned long long)(a->cycle - pins_last_match(ch)));
+    pins_ocr_written(ch);
+    if (debug_ocr)
+        fprintf(stderr, "ocr ch=%u at +%llu after match\n", ch,
+                (unsigned long long)(a->cycle - pins_last_match(ch)));
 }
 
 static void hook_eecr(avr_t *a, avr_io_addr_t addr, uint8_t v, void *param) {
@@ -162,10 +165,8 @@ void hooks_attach(void) {
     wrap_write(A_TCCR1A, hook_tccr1a, &w_tccr1a);
     wrap_write(A_TCCR1B, hook_tccr1b, &w_tccr1b);
     wrap_write(A_EECR, hook_eecr, &w_eecr);
-    if (debug_ocr) {
-        wrap_write(A_OCR1AL, hook_ocr_debug, &w_ocr1al);
-        wrap_write(A_OCR1BL, hook_ocr_debug, &w_ocr1bl);
-    }
+    wrap_write(A_OCR1AL, hook_ocr, &w_ocr1al);
+    wrap_write(A_OCR1BL, hook_ocr, &w_ocr1bl);
     avr_register_io_write(avr, A_TCCR1C, hook_tccr1c, NULL);
     avr_register_io_write(avr, A_GPIOR2, hook_gpior2, NULL);
     core_reset = avr->reset;

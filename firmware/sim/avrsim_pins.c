@@ -90,8 +90,13 @@ static void drain(uint64_t until) {
 }
 
 void pins_stream(uint64_t cycle) {
+    static uint64_t flushed_at;
     if (program_started && cycle > STREAM_HORIZON)
         drain(cycle - STREAM_HORIZON);
+    if (cycle - flushed_at >= CLOCK_HZ / 10) { /* live readers of FILE.part: 0.1 s behind at most */
+        rh_trace_flush(&trace);
+        flushed_at = cycle;
+    }
 }
 
 void pins_finish(void) {
@@ -135,16 +140,29 @@ void pins_update(uint8_t ch, uint64_t cycle) {
         push_event(cycle, ch, lv);
 }
 
-static uint16_t ocr(const avr_t *a, uint8_t ch) {
-    return ch == 0 ? (uint16_t)(a->data[A_OCR1AL] | a->data[A_OCR1AH] << 8)
-                   : (uint16_t)(a->data[A_OCR1BL] | a->data[A_OCR1BH] << 8);
+/* OCR1x as the compare unit holds it. The firmware writes the high byte first: on the chip it waits
+ * in TEMP until the low byte is written, but simavr 1.6 stores it in the register at once, so
+ * between the two writes the data space shows a torn value (new high, old low byte). simavr's own
+ * compare takes the value at the low-byte write (avrsim_hooks.c calls pins_ocr_written); the
+ * overflow watcher and the match dating must not read the torn bytes either (a watcher running
+ * between the two writes once saw OCR1B = 0x000A between 0xFF0A and 0x009C and made a compare
+ * that never happened). */
+static uint16_t ocr_value[2];
+
+void pins_ocr_written(uint8_t ch) {
+    ocr_value[ch] = ch == 0 ? (uint16_t)(avr->data[A_OCR1AL] | avr->data[A_OCR1AH] << 8)
+                            : (uint16_t)(avr->data[A_OCR1BL] | avr->data[A_OCR1BH] << 8);
+}
+
+static uint16_t ocr(uint8_t ch) {
+    return ocr_value[ch];
 }
 
 /* Cycles since the compare match of channel `ch` that simavr reports now (see the file comment):
  * the match happened when the counter passed OCR1x, i.e. (cycle - start) = OCR1x + 1 mod 2^16. */
 static uint16_t match_phase(uint8_t ch) {
     uint64_t elapsed = avr->cycle - timer_start_cycle;
-    return (uint16_t)((elapsed - ((uint32_t)ocr(avr, ch) + 1u)) & 0xFFFFu);
+    return (uint16_t)((elapsed - ((uint32_t)ocr(ch) + 1u)) & 0xFFFFu);
 }
 
 static void on_compare(struct avr_irq_t *irq, uint32_t value, void *param) {
@@ -175,7 +193,7 @@ static avr_cycle_count_t overflow_watch(avr_t *a, avr_cycle_count_t when, void *
         return 0;
     uint64_t period_start = when - OVF_WATCH_DELAY; /* the counter read 0 at this cycle */
     for (uint8_t ch = 0; ch < 2; ch++) {
-        uint16_t o = ocr(a, ch);
+        uint16_t o = ocr(ch);
         uint64_t match = period_start + o + 1u;
         if (o >= OVF_WATCH_DELAY - 1u || match == last_match[ch])
             continue;
@@ -248,6 +266,7 @@ void pins_force_compare(uint8_t foc_bits, uint64_t cycle) {
 void pins_reset(uint64_t cycle) {
     timer_running = 0;
     latch[0] = latch[1] = 0;
+    ocr_value[0] = ocr_value[1] = 0; /* OCR1A/OCR1B read 0 after any reset */
     /* all pins are inputs now: the gate pull-downs switch the LEDs off */
     pins_update(0, cycle);
     pins_update(1, cycle);
