@@ -38,6 +38,8 @@
 #define RD_ARM_MARGIN 64
 #define RD_ARM_WINDOW 49152L
 #define RD_WAKE_STEP 32768u
+#define RD_SKIP_LEAD 512 /* > the rest of a late pass with interrupts disabled (about 300 cycles)  \
+                          */
 
 /* Channel states: the current edge is waiting for the window, armed in the compare unit, or there
  * is none (the worker has not delivered the next item yet). */
@@ -180,6 +182,39 @@ static inline __attribute__((always_inline)) uint8_t advance(chan *c) {
     return 0;
 }
 
+/* Late inside a run (called and returning with interrupts disabled): the current toggle becomes
+ * the last one due, so that forcing it gives the level the run has now, and then as many toggle
+ * pairs as fall within RD_SKIP_LEAD of a fresh clock are dropped (the level stays right), so the
+ * toggle after it can still be armed once this pass is over. The arithmetic (a division of about
+ * 700 cycles, longer than an HF half period: H may be 400) runs with interrupts enabled: held off,
+ * the other channel's run would go late in turn and the two would keep each other late until their
+ * runs end. That is safe because this channel is not armed (its compare interrupt then leaves
+ * tick, run and alevel alone) and the worker never nests; TCNT1 is read with interrupts disabled
+ * (TEMP). Only the worker gets here: rd_edge_start() evaluates RD_AVR_START_LEAD ticks before the
+ * first edge. */
+static __attribute__((noinline)) void skip_late_toggles(chan *c, uint32_t now) {
+    uint32_t tick = c->tick;
+    uint16_t run = c->run, half = c->half;
+    uint8_t level = c->alevel;
+    sei();
+    uint32_t s = ((uint32_t)(now + RD_ARM_MARGIN - tick) - 1u) / half;
+    if (s > run)
+        s = run;
+    level ^= (uint8_t)(s & 1u);
+    tick += s * half;
+    cli();
+    now = ticks_now();
+    sei();
+    while (s + 2u <= run && (int32_t)(tick + half - now) < RD_SKIP_LEAD) {
+        s += 2u;
+        tick += 2u * half;
+    }
+    cli();
+    c->tick = tick;
+    c->run = (uint16_t)(run - s);
+    c->alevel = level;
+}
+
 /* Applies the arming rule to the current edge of channel `ch` (interrupts disabled). */
 static inline __attribute__((always_inline)) void evaluate(const uint8_t ch) {
     chan *c = &chans[ch];
@@ -187,14 +222,8 @@ static inline __attribute__((always_inline)) void evaluate(const uint8_t ch) {
         uint32_t now = ticks_now(); /* read just before deciding: RD_ARM_MARGIN covers the rest */
         int32_t d = (int32_t)(c->tick - now);
         if (d < RD_ARM_MARGIN) {
-            if (c->run) { /* late inside a run: skip to its last due toggle at once */
-                uint32_t s = ((uint32_t)(now + RD_ARM_MARGIN - c->tick) - 1u) / c->half;
-                if (s > c->run)
-                    s = c->run;
-                c->run = (uint16_t)(c->run - s);
-                c->tick += s * c->half;
-                c->alevel ^= (uint8_t)(s & 1u);
-            }
+            if (c->run) /* late inside a run: skip to its last due toggle at once */
+                skip_late_toggles(c, now);
             force_level(ch, c->alevel);
             rd_avr_late_edges++;
             advance(c);
