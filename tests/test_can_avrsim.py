@@ -15,7 +15,7 @@ import pytest
 from ringdot import canopen_objects as co
 from ringdot import registers
 from support.builds import ROOT
-from support.can_sim import CanSimulator, network
+from support.can_sim import CanSimulator, assign_node_ids, network
 from support.cli import ringdot
 
 EDS = str(ROOT / "protocol/gen/beacon.eds")
@@ -92,23 +92,11 @@ def test_fastscan_finds_three_avr_beacons_on_one_bus(tmp_path):
     base = 0x5244000000000000  # LSS serials 0, 1, 2
     sim = CanSimulator(3, eeprom=tmp_path / "e.bin", kind="beacon-avrsim",
                        extra=("--serial", f"{base:016x}"))  # fmt: skip
-    found = {}
     with sim, network(sim.port) as net:
         lss = _lss(net)
         # three simavr processes share the CPU: answers take longer than with one
         lss.RESPONSE_TIMEOUT = 0.5
-        misses = 0
-        while misses < 3:  # an answer later than the timeout spoils one scan: scan again
-            ok, ident = lss.fast_scan()
-            if not ok:
-                misses += 1
-                continue
-            misses = 0
-            node_id = 40 + len(found)
-            lss.configure_node_id(node_id)
-            lss.store_configuration()
-            lss.send_switch_state_global(lss.WAITING_STATE)
-            found[node_id] = ident[3]
+        found = assign_node_ids(lss, first_id=40)
         assert sorted(found.values()) == [(base + k) & 0xFFFFFFFF for k in range(3)]
         for node_id, serial in found.items():
             node = net.add_node(node_id, EDS)

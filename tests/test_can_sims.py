@@ -18,37 +18,17 @@ from ringdot import canopen_objects as co
 from ringdot import registers
 from ringdot.device import credentials
 from support.builds import ROOT
-from support.can_sim import CanSimulator, lss_fast, network, wait_for
+from support.can_sim import CanSimulator, assign_node_ids, lss_fast, network, wait_for
 
 EDS = str(ROOT / "protocol/gen/beacon.eds")
 SERIAL0 = 0x5244000000000001  # beacon-sim --can's default serial of beacon 1
-
-
-def _assign_all(net: canopen.Network, count: int, first_id: int) -> dict[int, int]:
-    """Fastscan until nobody is left; node-IDs from first_id up; returns {node-ID: LSS serial}."""
-    lss = lss_fast(net)
-    found: dict[int, int] = {}
-    misses = 0
-    while misses < 3:  # an answer later than the timeout spoils one scan: scan again
-        ok, ident = lss.fast_scan()
-        if not ok:
-            misses += 1
-            continue
-        misses = 0
-        assert ident[:3] == [co.VENDOR_ID, co.PRODUCT_CODE, co.REVISION]
-        node_id = first_id + len(found)
-        lss.configure_node_id(node_id)
-        lss.store_configuration()
-        lss.send_switch_state_global(lss.WAITING_STATE)
-        found[node_id] = ident[3]
-    return found
 
 
 def test_fastscan_finds_8_blank_beacons_and_they_boot_with_their_ids(tmp_path):
     with CanSimulator(8, eeprom=tmp_path / "e.bin") as sim:
         with network(sim.port) as net:
             t0 = time.monotonic()
-            found = _assign_all(net, 8, first_id=20)
+            found = assign_node_ids(lss_fast(net), first_id=20)
             scan_s = time.monotonic() - t0
             assert sorted(found.values()) == [(SERIAL0 + k) & 0xFFFFFFFF for k in range(8)]
             assert list(found) == list(range(20, 28))
@@ -80,7 +60,7 @@ def test_fastscan_finds_8_blank_beacons_and_they_boot_with_their_ids(tmp_path):
 
 
 def _one_node(sim: CanSimulator, net: canopen.Network, node_id: int = 5) -> canopen.RemoteNode:
-    assert _assign_all(net, 1, node_id) == {node_id: SERIAL0 & 0xFFFFFFFF}
+    assert assign_node_ids(lss_fast(net), node_id) == {node_id: SERIAL0 & 0xFFFFFFFF}
     return net.add_node(node_id, EDS)
 
 
@@ -251,7 +231,7 @@ def test_malformed_frames_on_the_wire(tmp_path):
 def test_bus_faults_error_frames_drops_and_bus_off(tmp_path):
     eeprom = tmp_path / "e.bin"
     with CanSimulator(2, eeprom=eeprom) as sim, network(sim.port) as net:
-        assert len(_assign_all(net, 2, 30)) == 2
+        assert len(assign_node_ids(lss_fast(net), 30)) == 2
     extra = ("--error-every", "5", "--drop-every", "9", "--bus-off", "2:0:3")
     with CanSimulator(2, eeprom=eeprom, extra=extra) as sim, network(sim.port) as net:
         n30, n31 = net.add_node(30, EDS), net.add_node(31, EDS)

@@ -22,6 +22,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import canopen
+from ringdot import canopen_objects as co
 
 from support.builds import AVRSIM, BEACON_SIM, BUILD, ROOT, require_build
 
@@ -111,6 +112,26 @@ def network(port: str, bitrate: int = 250000) -> Iterator[canopen.Network]:
 def lss_fast(net: canopen.Network) -> canopen.lss.LssMaster:
     net.lss.RESPONSE_TIMEOUT = LSS_TIMEOUT_S
     return net.lss
+
+
+def assign_node_ids(lss: canopen.lss.LssMaster, first_id: int) -> dict[int, int]:
+    """LSS fastscan until nobody is left; each beacon found gets the next node-ID from
+    ``first_id`` up, stored; returns {node-ID: LSS serial}."""
+    found: dict[int, int] = {}
+    misses = 0
+    while misses < 3:  # an answer later than the timeout spoils one scan: scan again
+        ok, ident = lss.fast_scan()
+        if not ok:
+            misses += 1
+            continue
+        misses = 0
+        assert ident[:3] == [co.VENDOR_ID, co.PRODUCT_CODE, co.REVISION]
+        node_id = first_id + len(found)
+        lss.configure_node_id(node_id)
+        lss.store_configuration()
+        lss.send_switch_state_global(lss.WAITING_STATE)
+        found[node_id] = ident[3]
+    return found
 
 
 def wait_for(predicate, timeout: float = 5.0, step: float = 0.02) -> bool:
