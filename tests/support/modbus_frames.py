@@ -1,5 +1,6 @@
 """Modbus RTU request frames built byte by byte, so the tests state the exact wire bytes (SPEC.md §8)
-independently of the firmware and of the host client; the one CRC-16 of the test code.
+independently of the firmware and of the host client (pymodbus). The CRC-16 is the host's one
+(:func:`ringdot.device.modbus_rtu.crc16`, pinned to the catalogued check value by its own test).
 """
 
 from __future__ import annotations
@@ -7,20 +8,11 @@ from __future__ import annotations
 import struct
 
 from ringdot import registers
+from ringdot.device.modbus_rtu import crc16  # over a whole frame it gives 0
 
 UNLOCK_KEY = registers.UNLOCK_KEY
 HR = {name: r.address for name, r in registers.HOLDING.items()}
 IR = {name: r.address for name, r in registers.INPUT.items()}
-
-
-def crc16(data: bytes) -> int:
-    """CRC-16/MODBUS (poly 0xA001 reflected, init 0xFFFF). Over a whole frame it gives 0."""
-    crc = 0xFFFF
-    for b in data:
-        crc ^= b
-        for _ in range(8):
-            crc = (crc >> 1) ^ 0xA001 if crc & 1 else crc >> 1
-    return crc
 
 
 def with_crc(body: bytes) -> bytes:
