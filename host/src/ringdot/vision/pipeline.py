@@ -20,7 +20,7 @@ import numpy as np
 
 from ringdot.errors import RingdotError
 from ringdot.protocol.registry import get_coding
-from ringdot.vision.aperture import aperture_radius, aperture_sum
+from ringdot.vision.aperture import aperture_radius, aperture_sum, faint_centroid
 from ringdot.vision.detections import FrameDetections, TrackRecord
 from ringdot.vision.detector import Detector, DetectorConfig
 from ringdot.vision.identifier import CodingGroup, DecoderFactory, Identifier, IdentifierConfig
@@ -118,6 +118,7 @@ class Pipeline:
         identifier: IdentifierConfig | None = None,
         decoder_factory: DecoderFactory | None = None,
         include_hidden: bool = False,
+        follow_faint: bool = True,
     ) -> None:
         self.site = site
         self.camera = camera
@@ -129,6 +130,10 @@ class Pipeline:
         self.tracker = Tracker(tracker or TrackerConfig(n_invis_max=dark_frames_bound(self.groups)))
         self.identifier = Identifier(self.groups, identifier, decoder_factory)
         self.include_hidden = include_hidden
+        self.follow_faint = follow_faint
+        """Identified tracks are followed below the detection threshold
+        (:func:`ringdot.vision.aperture.faint_centroid` around the tracker's prediction), so a
+        beacon that dims under Q stays tracked, identified and decoded."""
         self.frames = 0
         self.dropped = 0
         self.dropped_events: list[tuple[int, int]] = []
@@ -143,12 +148,19 @@ class Pipeline:
             self.identifier.reset_decoders()
         self.frames += 1
         blobs = self.detector.detect(image)
-        tracks = self.tracker.update(index, t, blobs)
+        raw = image if image.ndim == 2 else image[..., 0]
+        floor, sigma = self.detector.last_floor, self.detector.last_sigma
+
+        def faint(tr, predicted):
+            if self.identifier.id_of(tr.track_id) is None:
+                return None  # only a known beacon is followed: noise has no ID to keep
+            r = aperture_radius(tr.max_area)
+            return faint_centroid(raw, float(predicted[0]), float(predicted[1]), r, floor, sigma)
+
+        tracks = self.tracker.update(index, t, blobs, faint if self.follow_faint else None)
         self.identifier.forget(self.tracker.purged)
         signals = noise = None
         if self.identifier.config.aperture_signal:
-            raw = image if image.ndim == 2 else image[..., 0]
-            floor = self.detector.last_floor
             signals, noise = {}, {}
             for tr in tracks:
                 u, v = (tr.blob.u, tr.blob.v) if tr.blob is not None else tr.position
@@ -171,6 +183,19 @@ class Pipeline:
                         bid,
                         self.identifier.confirmed(tr.track_id),
                         spb=self.identifier.measured_spb(tr.track_id) if bid is not None else None,
+                    )
+                )
+            elif tr.faint:  # measured below the detection threshold (no blob: area 0)
+                u, v = (float(x) for x in tr.position)
+                records.append(
+                    TrackRecord(
+                        tr.track_id,
+                        u,
+                        v,
+                        0,
+                        signals.get(tr.track_id, 0.0) if signals else 0.0,
+                        bid,
+                        self.identifier.confirmed(tr.track_id),
                     )
                 )
             elif self.include_hidden:

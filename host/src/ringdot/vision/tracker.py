@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -90,6 +91,9 @@ class Track:
     """Largest blob area paired with the track so far (px)."""
     blob: Blob | None = None
     """Blob paired with the track in the latest frame (None when unseen)."""
+    faint: bool = False
+    """The latest frame found no blob but measured the track below the detection threshold
+    (:data:`FaintMeasure`)."""
     history: deque[TrackSample] = field(default_factory=deque)
 
     @property
@@ -126,6 +130,12 @@ def merge_blobs(a: Blob, b: Blob) -> Blob:
     )
 
 
+FaintMeasure = Callable[[Track, np.ndarray], "tuple[float, float] | None"]
+"""Sub-threshold measurement of a track that no blob was paired with: given the track and its
+predicted position (u, v), the position the image shows it at, or None when it is not there. A
+measured track counts as seen (it is not purged) and its filter is updated with that position."""
+
+
 class Tracker:
     """Hungarian-assignment tracker with per-track constant-velocity Kalman filters."""
 
@@ -137,9 +147,11 @@ class Tracker:
         self._next_id = 0
         self._last_t: float | None = None
 
-    def update(self, frame: int, t: float, blobs: list[Blob]) -> list[Track]:
+    def update(
+        self, frame: int, t: float, blobs: list[Blob], faint: FaintMeasure | None = None
+    ) -> list[Track]:
         """Advance to frame ``frame`` at time ``t`` (s) with this frame's blobs; returns the live
-        tracks.
+        tracks. ``faint``: measures tracks left without a blob below the detection threshold.
         """
         cfg = self.config
         dt = 0.0 if self._last_t is None else max(0.0, t - self._last_t)
@@ -181,10 +193,17 @@ class Tracker:
             tr.n_invis = 0
             tr.hits += 1
             tr.blob = b
+            tr.faint = False
         for i, tr in enumerate(self.tracks):
             if i not in paired_tracks:
-                tr.n_invis += 1
                 tr.blob = None
+                seen_at = faint(tr, predicted[i]) if faint is not None else None
+                tr.faint = seen_at is not None
+                if seen_at is not None:
+                    tr.kf.update(*seen_at)
+                    tr.n_invis = 0
+                else:
+                    tr.n_invis += 1
 
         self.purged = [tr for tr in self.tracks if tr.n_invis > cfg.n_invis_max]
         live = [tr for tr in self.tracks if tr.n_invis <= cfg.n_invis_max]
