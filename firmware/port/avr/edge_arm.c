@@ -38,8 +38,9 @@
 #define RD_ARM_MARGIN 64
 #define RD_ARM_WINDOW 49152L
 #define RD_WAKE_STEP 32768u
-#define RD_SKIP_LEAD 512 /* > the rest of a late pass with interrupts disabled (about 300 cycles)  \
-                          */
+/* Lead of the toggle armed after a late skip: more than the rest of that pass with interrupts
+ * disabled (about 300 cycles). */
+#define RD_SKIP_LEAD 512
 
 /* Channel states: the current edge is waiting for the window, armed in the compare unit, or there
  * is none (the worker has not delivered the next item yet). */
