@@ -171,7 +171,9 @@ def test_recover_resolves_eight_beacons_forced_to_one_address(tmp_path: Path) ->
 
 
 def test_scan_tries_every_baud_and_parity(sim: Simulator) -> None:
-    res = ringdot("beacon", "--port", sim.port, "--json", "scan", "--last", "2")
+    # an answer timeout for a loaded machine (the scan's own 50 ms is for a real bus): beacon-avrsim
+    # runs behind the wall clock there, and a late answer would count as no beacon at that setting
+    res = ringdot("beacon", "--port", sim.port, "--json", "--timeout", "0.5", "scan", "--last", "2")
     assert res.returncode == 0, res.stderr
     doc = json.loads(res.stdout)
     assert doc["found"] == [1] and doc["duplicates"] == []

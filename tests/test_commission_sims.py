@@ -5,7 +5,6 @@ and the beacon transmitting."""
 from __future__ import annotations
 
 import json
-import time
 
 import pytest
 from ringdot import registers as regmap
@@ -14,7 +13,7 @@ from ringdot.device.modbus_client import BeaconClient
 from ringdot.formats.site import read_site
 from support.cli import mbpoll_holding, ringdot
 from support.simulators import Simulator
-from support.traces import trace_edges_after, trace_header
+from support.traces import trace_edges_after, trace_header, wait_trace_edges
 
 SITE = """\
 protocol: {coding: rupsook, bits: 9, header: long, fps_nominal: 30}
@@ -118,7 +117,7 @@ def test_interrupted_commissioning_keeps_saved_config(kind, how, tmp_path):
 
         sim.restart()  # power comes back: the beacon boots from its EEPROM
         assert _saved_config(sim) == before
-        time.sleep(0.3)
+        wait_trace_edges(trace, 100)  # simulated time, not wall time: avrsim may run slowly
         sim.stop()  # the trace file is complete once the simulator has exited
         # still transmitting its old program: edges all through the run after the restart
         assert trace_edges_after(trace, 0) > 100

@@ -24,7 +24,8 @@ support.modbus_frames: crc16 (the one CRC-16/MODBUS), with_crc, frame, u16, read
 support.raw_bus: RawBus(port, baud, alive) — transact, collect, expect_silence, drain, send,
     wait_answering(addr, timeout) -> requests sent, read_regs, read_hr, read_ir, write_hr
 support.traces: trace_ticks(path) -> (header, ticks, levels) with exact ticks, merge_rows, live_trace,
-    trace_header, trace_edges_after (read a running simulator's FILE.part), read_bus_log, wait_simulated
+    trace_header, trace_edges_after (read a running simulator's FILE.part), wait_trace_edges, read_bus_log,
+    wait_simulated
 support.beacon_config: Beacon (a configuration: set_args, packet, reference_edges), config_words,
     decode_trace (host decoder through the camera model), ideal_start, CLOCK_HZ, FPS, WEIGHTS
 support.cli: ringdot(*args) in-process, ringdot_process(*args), mbpoll_holding(port, address, start, count)

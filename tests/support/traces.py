@@ -88,6 +88,19 @@ def read_bus_log(path: Path) -> list[tuple[int, str, list[str]]]:
     return out
 
 
+def wait_trace_edges(trace: Path, more_than: int, timeout_s: float = 60.0) -> int:
+    """Wait (wall clock, against a deadline) until a running simulator's live trace holds more than
+    ``more_than`` edges, however slowly it runs; returns the count seen."""
+    deadline = time.monotonic() + timeout_s
+    n = 0
+    while time.monotonic() < deadline:
+        n = trace_edges_after(trace, 0) if live_trace(trace).exists() else 0
+        if n > more_than:
+            return n
+        time.sleep(0.1)
+    raise AssertionError(f"{trace} still has only {n} edges after {timeout_s} s")
+
+
 def wait_simulated(bus_log: Path, after_last_reset_s: float, timeout_s: float = 60.0) -> None:
     """Wait (wall clock, against a deadline) until a running simulator's bus log shows
     ``after_last_reset_s`` simulated seconds after its last reset (its once-per-second heartbeat
