@@ -46,6 +46,8 @@ class LssAddress:
 
 
 KNOWN = (co.VENDOR_ID, co.PRODUCT_CODE, co.REVISION)
+FASTSCAN_ATTEMPTS = 3  # scans started over after an unconfirmed part
+PROBES = 2  # "is anyone unconfigured?" asked twice: a late answer must not end the scan early
 
 
 class LssMaster:
@@ -120,9 +122,20 @@ class LssMaster:
 
     def fastscan(self) -> LssAddress | None:
         """The unconfigured beacon with the lowest LSS address, now in configuration state; None
-        when no unconfigured beacon is in waiting state."""
-        if not self._fastscan_step(0, 0x80, 0, 0):
-            return None
+        when no unconfigured beacon is in waiting state. An answer later than ``timeout`` reads as
+        a wrong bit, which the confirmation step of that part catches: the scan then starts over
+        (the first step resets every beacon's scan), up to FASTSCAN_ATTEMPTS times."""
+        for _ in range(FASTSCAN_ATTEMPTS):
+            if not any(self._fastscan_step(0, 0x80, 0, 0) for _ in range(PROBES)):
+                return None
+            found = self._scan_parts()
+            if found is not None:
+                return found
+            time.sleep(self.timeout)  # late answers arrive now, not in the next scan
+        raise DeviceError("LSS fastscan: the answers changed during the scan (a beacon was reset?)")
+
+    def _scan_parts(self) -> LssAddress | None:
+        """The four parts of the LSS address after the reset step; None if one is not confirmed."""
         parts = []
         for sub in range(4):
             nxt = (sub + 1) & 3
@@ -134,9 +147,7 @@ class LssMaster:
                 if not self._fastscan_step(value, bit, sub, sub):
                     value |= 1 << bit
             if not self._fastscan_step(value, 0, sub, nxt):
-                raise DeviceError(
-                    "LSS fastscan: the answers changed during the scan (a beacon was reset?)"
-                )
+                return None
             parts.append(value)
         return LssAddress(*parts)
 
