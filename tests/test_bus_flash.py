@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import serial
 from ringdot import board, registers
 from ringdot.device.app_image import check_image, stamp
 from ringdot.device.bus_flash import probe_bootloader
@@ -245,7 +246,7 @@ def _hand_over(bus: Bus) -> None:
     assert state is not None and state.handover_address == 1 and state.image_status == 0
 
 
-def test_bootloader_refuses_a_corrupted_or_foreign_image_before_the_jump(tmp_path):
+def test_bootloader_refuses_a_corrupted_foreign_or_oversized_image(tmp_path):
     bus = Bus(tmp_path, 1)
     good = read_hex(HEX)
     corrupted = parse_hex(good.to_hex_text(), "corrupted.hex")
@@ -255,19 +256,39 @@ def test_bootloader_refuses_a_corrupted_or_foreign_image_before_the_jump(tmp_pat
     raw_app = parse_hex(good.to_hex_text(), "foreign.hex")
     for a in range(board.TRAILER_ADDR, board.TRAILER_ADDR + board.TRAILER_BYTES):
         del raw_app.memory[a]
+    into_boot = parse_hex(good.to_hex_text(), "into_boot.hex")
+    into_boot.memory[board.BOOT_START + 0x40] = 0x00  # one byte in the boot section
+    (tmp_path / "into_boot.hex").write_text(into_boot.to_hex_text())
     foreign = tmp_path / "foreign.hex"
     foreign.write_text(
         stamp(raw_app, registers.FW_VERSION, variant=board.VARIANT_ID + 7).to_hex_text()
     )
 
-    # the host refuses both before anything is sent
-    for path, words in ((bad_crc, "CRC mismatch"), (foreign, "board variant")):
+    # the host refuses all three before anything is sent
+    for path, words in (
+        (bad_crc, "CRC mismatch"),
+        (foreign, "board variant"),
+        (tmp_path / "into_boot.hex", "boot section"),
+    ):
         r = bus.flash(1, firmware=path)
         assert r.returncode == 2 and words in r.stderr and r.stderr.count("\n") == 1, r.stderr
     assert bus.answering(1) == registers.FW_VERSION
 
-    # written anyway (avrdude alone): the bootloader does not start them and stays answering
+    # written anyway: a page into the boot section is refused (STK_FAILED, its code stays); avrdude
+    # alone writes the others, and the bootloader does not start a corrupted or foreign image but
+    # stays answering
     _hand_over(bus)
+    boot_section = bus.file("flash", 1).read_bytes()[board.BOOT_START :]
+    with serial.Serial(bus.sim.port, board.BOOT_BAUD, timeout=1.0) as s:
+        word = board.BOOT_START // 2
+        for cmd, reply in (
+            (b"U" + bytes([word & 0xFF, word >> 8]) + b" ", b"\x14\x10"),
+            (b"d\x00\x80F" + bytes(128) + b" ", b"\x14\x11"),
+        ):
+            s.write(cmd)
+            assert s.read(2) == reply
+    time.sleep(0.2)
+    assert bus.file("flash", 1).read_bytes()[board.BOOT_START :] == boot_section
     for path, status in ((bad_crc, 4), (foreign, 3)):
         r = _avrdude(bus.sim.port, path)
         assert r.returncode == 0, r.stderr[-1000:]

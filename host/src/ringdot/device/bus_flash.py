@@ -160,12 +160,18 @@ def flash_over_bus(
     with BeaconClient(
         port, baud=baud, parity=parity, address=address, timeout=timeout_s, site_key=site_key
     ) as client:
-        recovered = not client.probe()
-        if not recovered:
-            hand_over(client)
-        client.close()
-        state = probe_bootloader(port)
-        if state is None:
+        # twice: a beacon found in its bootloader's idle window may restart its application
+        # between the two probes; the second round then hands it over normally
+        for _ in range(2):
+            recovered = not client.probe()
+            if not recovered:
+                hand_over(client)
+            client.close()
+            state = probe_bootloader(port)
+            if state is not None:
+                break
+            client.open()
+        else:
             raise DeviceError(
                 f"beacon {address}: "
                 + (
