@@ -12,7 +12,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from ringdot.protocol import default_timing, encode, make_decoder
-from ringdot.protocol.rate_adaptive import RateAdaptiveRupsookDecoder, header_run
+from ringdot.protocol.rate_adaptive import (
+    RateAdaptiveRupsookDecoder,
+    fold_histograms,
+    header_run,
+)
 from ringdot.protocol.rupsook import RupsookDecoder
 from ringdot.protocol.trace import EdgeTrace
 from ringdot.sampling import levels_for_keys, sample
@@ -125,3 +129,17 @@ def test_header_run_needs_exactly_one_hhh() -> None:
     assert header_run("LHHHLHHHL") is None  # two
     assert header_run("LHHHHLHL") is None  # four
     assert header_run("LLLHHHLH") is None  # three L
+
+
+def test_fold_histograms_bin_every_sample_at_its_phase() -> None:
+    """The integer-cast binning equals floor((f·t mod M)·bins) for every rate (reference loop)."""
+    rng = np.random.default_rng(3)
+    t = np.sort(rng.uniform(0, 9, 200))
+    z = rng.random(200)
+    rates = rng.uniform(600, 800, 5)
+    for bins in (4, 8):
+        ones, cnt = fold_histograms(t, z, rates, 23, bins)
+        for r, f in enumerate(rates):
+            b = np.floor(np.mod(f * (t - t[0]), 23) * bins).astype(int)
+            assert np.allclose(ones[r], np.bincount(b, weights=z, minlength=23 * bins))
+            assert np.array_equal(cnt[r], np.bincount(b, minlength=23 * bins))

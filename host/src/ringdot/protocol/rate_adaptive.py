@@ -49,6 +49,9 @@ PHASE_STEP = 0.2
 #: the same for the coarse grid of a full search, and how many coarse minima are refined
 COARSE_STEP = 0.5
 REFINE_CANDIDATES = 4
+#: bins per symbol of the coarse grid: its phase error is up to half a symbol anyway, and the
+# fold's cost grows with the bins (the coarse grid is most of a full search)
+COARSE_BINS = 4
 #: slowest slip (symbols per frame) decoded: a packet then takes M / 0.15 frames to sweep
 SLIP_FLOOR = 0.15
 #: longest stretch of samples folded, and the recent stretch searched at every stride
@@ -93,10 +96,10 @@ def fold_histograms(
 ) -> tuple[np.ndarray, np.ndarray]:
     """(Σz, sample count) per phase bin, (R, M·bins), of the samples folded at each symbol rate."""
     nb = m * bins
-    phase = np.outer(rates, t - t[0])  # (R, N) symbols
-    idx = (np.floor(np.mod(phase, m) * bins).astype(np.int64) % nb) + (
-        np.arange(rates.size, dtype=np.int64)[:, None] * nb
-    )
+    # bin of each sample: floor(phase·bins) mod M·bins equals floor((phase mod M)·bins) (M·bins
+    # is whole); the phase is ≥ 0, so the integer cast is the floor
+    bin_phase = np.outer(rates * bins, t - t[0])  # (R, N) bins
+    idx = bin_phase.astype(np.int64) % nb + (np.arange(rates.size, dtype=np.int64)[:, None] * nb)
     flat = idx.ravel()
     weights = np.broadcast_to(z, idx.shape).ravel()
     ones = np.bincount(flat, weights=weights, minlength=rates.size * nb)
@@ -120,7 +123,8 @@ def fold_costs(
     """Soft disagreement Σ_symbols min(Σz, Σ(1 − z)) of the samples folded at each symbol rate,
     one level per symbol, at the best symbol-boundary offset: (costs (R,), offsets (R,))."""
     ones, cnt = fold_histograms(t, z, rates, m, bins)
-    so, sc = symbol_sums(ones, m, bins), symbol_sums(cnt, m, bins)
+    both = symbol_sums(np.concatenate([ones, cnt]), m, bins)  # one pass for both histograms
+    so, sc = both[: rates.size], both[rates.size :]
     cost = np.minimum(so, sc - so).sum(axis=2)  # (R, bins)
     off = np.argmin(cost, axis=1)
     return cost[np.arange(rates.size), off], off
@@ -380,7 +384,7 @@ class RateAdaptiveRupsookDecoder:
             coarse = np.arange(
                 self.rate0 * (1 - self.tol), self.rate0 * (1 + self.tol), COARSE_STEP / span
             )
-            c_cost = self._costs(t, z, coarse)
+            c_cost = self._costs(t, z, coarse, COARSE_BINS)
             order = np.argsort(c_cost)
             rates = np.concatenate(
                 [coarse[k] + step * np.arange(-3, 4) for k in order[:REFINE_CANDIDATES]]
@@ -407,10 +411,15 @@ class RateAdaptiveRupsookDecoder:
             got["disagreement"] = best / t.size
         return got
 
-    def _costs(self, t: np.ndarray, z: np.ndarray, rates: np.ndarray) -> np.ndarray:
+    def _costs(
+        self, t: np.ndarray, z: np.ndarray, rates: np.ndarray, bins: int = BINS_PER_SYMBOL
+    ) -> np.ndarray:
         chunk = max(1, 200_000 // t.size)
         return np.concatenate(
-            [fold_costs(t, z, rates[i : i + chunk], self.m)[0] for i in range(0, rates.size, chunk)]
+            [
+                fold_costs(t, z, rates[i : i + chunk], self.m, bins)[0]
+                for i in range(0, rates.size, chunk)
+            ]
         )
 
     def _decode(self, t: np.ndarray, z: np.ndarray, rate: float) -> dict | None:
