@@ -429,16 +429,9 @@ class RateAdaptiveRupsookDecoder:
         ones = np.bincount(b, weights=z, minlength=nb)
         cnt = np.bincount(b, minlength=nb).astype(np.float64)
         # symbol boundaries: the offset whose symbols are most homogeneous
-        best = None
-        for o in range(BINS_PER_SYMBOL):
-            sel = (np.arange(nb) - o) % nb // BINS_PER_SYMBOL  # symbol of each bin
-            so = np.bincount(sel, weights=ones, minlength=m)
-            sc = np.bincount(sel, weights=cnt, minlength=m)
-            # the edge bins of each symbol are left out of the homogeneity score
-            score = np.abs(2 * so - sc).sum()
-            if best is None or score > best[0]:
-                best = (score, o, so, sc)
-        _, o, so, sc = best
+        sums = symbol_sums(np.stack([ones, cnt]), m)  # (2, offsets, M)
+        o = int(np.argmax(np.abs(2 * sums[0] - sums[1]).sum(axis=1)))
+        so, sc = sums[0, o], sums[1, o]
         if np.any(sc < 2):
             return None
         sym = "".join("H" if 2 * a > c else "L" for a, c in zip(so, sc, strict=True))
