@@ -102,6 +102,17 @@ def test_a_track_far_from_every_light_with_an_id_is_a_wrong_id_and_hidden_beacon
     assert out["wrong_ids"] == 1 and out["in_view_ids"] == [] and out["identified_ids"] == []
 
 
+def test_a_track_between_two_close_lights_is_right_when_one_of_them_has_its_id():
+    # mirror images of 57 and 347 four pixels apart: the track on 57's image is not a wrong ID
+    views = [(57, 733.0, 890.0, "reflection"), (347, 737.0, 880.0, "reflection")]
+    res, tr = _frame([_rec(20, 734.8, 884.6, 57)], views)
+    out = identification([res], [tr], [57, 347])
+    assert out["wrong_ids"] == 0 and out["reflection_id_frames"] == 1
+    # an ID that neither light has is still wrong
+    res, tr = _frame([_rec(20, 734.8, 884.6, 150)], views)
+    assert identification([res], [tr], [57, 347])["wrong_ids"] == 1
+
+
 def test_ground_truth_files_with_beacon_views_feed_the_identification_check(tmp_path):
     import json
 

@@ -123,6 +123,12 @@ def match_tracks(
             continue
         d = np.hypot(pts[:, 0] - r.u, pts[:, 1] - r.v)
         j = int(np.argmin(d))
+        if r.id is not None:
+            # Two lights closer than the match radius (e.g. neighbouring mirror images) make the
+            # nearest one an arbitrary pick: a light with the track's ID within reach counts.
+            same = [k for k in np.flatnonzero(d <= MATCH_PX) if views[k].id == r.id]
+            if same:
+                j = min(same, key=lambda k: d[k])
         out.append((r, views[j] if d[j] <= MATCH_PX else None))
     return out
 
