@@ -92,6 +92,21 @@ def test_steady_beacon_stays_ok_and_outlier_bins_are_ignored():
     assert early.trend(8) is None
 
 
+def test_the_settling_estimate_of_a_short_clip_is_no_drift():
+    # a running fold settles smoothly from 3.60 to 3.64 in the first seconds of a 10 s clip:
+    # its bins are correlated, so no trend is fitted before min_span_s
+    band = SpbBand(3.3, 4.0)
+    mon = SpbDriftMonitor(band)
+    for k in range(300):
+        s = k / 30.0
+        mon.add(9, s, 3.64 - 0.04 * np.exp(-s / 3.0))
+    tr = mon.trend(9)
+    assert tr.status == "unknown" and tr.warning is None and mon.summary()["warnings"] == []
+    for k in range(300, 1500):  # 50 s of the same steady beacon: a trend, and it is flat
+        mon.add(9, k / 30.0, 3.64)
+    assert mon.trend(9).status == "ok"
+
+
 def test_robust_band_is_eq_5_14():
     timing = default_timing("rupsook", FPS, BITS, HEADER)
     band = robust_spb_band(timing.symbol_period_s)

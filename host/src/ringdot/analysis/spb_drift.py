@@ -18,6 +18,10 @@ beyond 4 median absolute deviations). A beacon is reported
   within ``horizon_s``;
 * ``ok`` otherwise (``unknown`` until ``min_bins`` bins over ``min_span_s`` are in, unless the
   median of two or more bins is already outside).
+
+``min_span_s`` defaults to 30 s, three fold windows: the estimate is a running fold, so its first
+seconds are a smooth settling transient whose bins are correlated and fit a "significant" slope
+(a 10 s clip of steady beacons warned of drifts of 0.1-0.2 SPB/min with a 3 s minimum).
 """
 
 from __future__ import annotations
@@ -111,7 +115,7 @@ class SpbDriftMonitor:
         window_s: float = 3600.0,
         horizon_s: float = 1800.0,
         min_bins: int = 5,
-        min_span_s: float = 3.0,
+        min_span_s: float = 30.0,
     ) -> None:
         self._band = band
         self.bin_s = float(bin_s)
