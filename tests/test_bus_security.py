@@ -163,7 +163,8 @@ def test_recover_resolves_eight_beacons_forced_to_one_address(tmp_path: Path) ->
         moves = json.loads(res.stdout)["moves"]
         assert sorted(m["to"] for m in moves) == list(range(2, 9))
         print(f"\nrecover: 8 beacons at address 1 -> 1..8 in {took:.1f} s")
-        sim.restart()  # the new addresses are saved
+        sim.restart()  # the new addresses are saved (a restarted simulator may get another pty)
+        scan = ("beacon", "--port", sim.port, "--json", *scan[4:])
         doc = json.loads(ringdot(*scan).stdout)
         assert doc["duplicates"] == []
         assert sorted(b["address"] for b in doc["beacons"]) == list(range(1, 9))

@@ -48,6 +48,7 @@ def test_commission_end_to_end(tmp_path, monkeypatch):
         assert text.stdout.splitlines()[0] == "commissioned 3 of 3 beacon(s)"
         assert "already configured" in text.stdout  # a second run changes nothing
         sim.restart()  # power cycle: node-IDs, configuration and keys come from EEPROM
+        can = f"slcan:{sim.port}"  # a restarted simulator may get another pty
         after = _ok("beacon", "--can", can, "scan")
         assert after["found"] == [11, 12, 13] and after["unconfigured"] == []
         assert [b["beacon_id"] for b in after["beacons"]] == [23, 57, 88]
@@ -88,6 +89,7 @@ def test_recover_a_shared_node_id(tmp_path):
         doc = _ok("beacon", "--can", can, "recover", "--free-from", "20")
         assert doc["moves"] == [{"serial": f"{lss3:08x}", "old": 11, "new": 20}]
         sim.restart()
+        can = f"slcan:{sim.port}"  # a restarted simulator may get another pty
         scan = _ok("beacon", "--can", can, "scan")
         assert scan["duplicates"] == [] and scan["found"] == [11, 12, 20]
 
@@ -172,5 +174,6 @@ def test_recover_a_beacon_with_its_own_key_needs_the_site_key(tmp_path, monkeypa
         doc = _ok("beacon", "--can", can, "recover", "--free-from", "30")
         assert doc["moves"] == [{"serial": f"{lss2:08x}", "old": 11, "new": 30}]
         sim.restart()
+        can = f"slcan:{sim.port}"  # a restarted simulator may get another pty
         scan = _ok("beacon", "--can", can, "scan")
         assert scan["duplicates"] == [] and scan["found"] == [11, 30]
