@@ -10,7 +10,7 @@ from typing import Any
 from ringdot.device.register_values import format_value, parse_value, physical
 from ringdot.device.register_values import register as _reg
 from ringdot.device.transport import BeaconTransport
-from ringdot.errors import RingdotError
+from ringdot.errors import DeviceError, RingdotError
 
 
 def emit(args: argparse.Namespace, obj: Any, lines: list[str]) -> None:
@@ -75,3 +75,45 @@ def report_settings(args: argparse.Namespace, pairs: list[tuple[str, int]]) -> N
     if args.save:
         lines.append("saved")
     emit(args, doc, lines)
+
+
+def commission_line(report: Any, label: str) -> str:
+    """One text line of a commissioning report; ``label`` names the beacon ("  3" or "node  3")."""
+    head = f"  {label}  id {report.beacon_id}"
+    if not report.ok:
+        return f"{head}: FAILED at {report.stage}: {report.error}"
+    changed = (
+        ", ".join(f"{k} {a}->{b}" for k, (a, b) in report.changed.items()) or "already configured"
+    )
+    notes = (report.resumed, "key set" if report.key_set else None)
+    extra = "".join(f"; {t}" for t in notes if t is not None)
+    return f"{head}: ok, saved ({changed}{extra})"
+
+
+def read_scan_details(client: BeaconTransport, entry: dict[str, Any]) -> None:
+    """Adds what ``scan`` shows of one beacon (ID, coding, firmware version) to its entry, or the
+    error that reading it gave."""
+    try:
+        raw = client.read_many_raw(["beacon_id", "coding", "fw_version"])
+    except DeviceError as exc:
+        entry["error"] = str(exc)
+        return
+    entry.update(
+        beacon_id=raw["beacon_id"],
+        coding=format_value(_reg("coding"), raw["coding"]),
+        fw_version=f"{raw['fw_version'] >> 8}.{raw['fw_version'] & 0xFF}",
+    )
+
+
+def scan_line(where: str, entry: dict[str, Any], unknown_serial: str) -> str:
+    """One text line of ``scan`` for the beacon(s) found at ``where``."""
+    if entry["duplicate"]:
+        serials = entry["serials"]
+        return f"{where}  DUPLICATE: {len(serials)} beacons ({', '.join(serials)})"
+    if "error" in entry:
+        return f"{where}  {entry['error']}"
+    serial = entry["serials"][0] if entry["serials"] else unknown_serial
+    return (
+        f"{where}  serial {serial}  id {entry['beacon_id']}  {entry['coding']}  "
+        f"fw {entry['fw_version']}"
+    )

@@ -13,9 +13,12 @@ from typing import Any
 
 from ringdot import registers as regmap
 from ringdot.cli.beacon_output import (
+    commission_line,
     emit,
     parse_assignments,
+    read_scan_details,
     report_settings,
+    scan_line,
     value_text,
     write_settings,
 )
@@ -215,15 +218,7 @@ def _cmd_scan(args: argparse.Namespace) -> int:
         entry = seen[(f.address, tuple(f.serials))]
         if not f.duplicate:
             with BeaconClient(port, baud=f.baud, parity=f.parity, address=f.address) as c:
-                try:
-                    raw = c.read_many_raw(["beacon_id", "coding", "fw_version"])
-                    entry.update(
-                        beacon_id=raw["beacon_id"],
-                        coding=format_value(_reg("coding"), raw["coding"]),
-                        fw_version=f"{raw['fw_version'] >> 8}.{raw['fw_version'] & 0xFF}",
-                    )
-                except DeviceError as exc:
-                    entry["error"] = str(exc)
+                read_scan_details(c, entry)
         beacons.append(entry)
     dups = [f for f in findings if f.duplicate]
     n = sum(max(1, len(f.serials)) for f in findings)
@@ -232,18 +227,7 @@ def _cmd_scan(args: argparse.Namespace) -> int:
         where = (
             f"  {b['address']:3d}  {b['baud']} Bd 8{b['parity']}{2 if b['parity'] == 'N' else 1}"
         )
-        if b["duplicate"]:
-            lines.append(
-                f"{where}  DUPLICATE: {len(b['serials'])} beacons ({', '.join(b['serials'])})"
-            )
-        elif "error" in b:
-            lines.append(f"{where}  {b['error']}")
-        else:
-            serial = b["serials"][0] if b["serials"] else "serial unknown (old firmware)"
-            lines.append(
-                f"{where}  serial {serial}  id {b['beacon_id']}  {b['coding']}  "
-                f"fw {b['fw_version']}"
-            )
+        lines.append(scan_line(where, b, "serial unknown (old firmware)"))
     if dups:
         lines.append(
             f"{len(dups)} address(es) shared by several beacons: run `ringdot beacon recover`"
@@ -425,18 +409,7 @@ def _cmd_commission(args: argparse.Namespace) -> int:
         reports = commission(c, targets, site_key=c.site_key)
     failed = [r for r in reports if not r.ok]
     lines = []
-    for r in reports:
-        if r.ok:
-            changed = (
-                ", ".join(f"{k} {a}->{b}" for k, (a, b) in r.changed.items())
-                or "already configured"
-            )
-            extra = "".join(
-                f"; {t}" for t in (r.resumed, "key set" if r.key_set else None) if t is not None
-            )
-            lines.append(f"  {r.address:3d}  id {r.beacon_id}: ok, saved ({changed}{extra})")
-        else:
-            lines.append(f"  {r.address:3d}  id {r.beacon_id}: FAILED at {r.stage}: {r.error}")
+    lines.extend(commission_line(r, f"{r.address:3d}") for r in reports)
     lines.insert(0, f"commissioned {len(reports) - len(failed)} of {len(reports)} beacon(s)")
     emit(args, {"beacons": [r.as_dict() for r in reports], "ok": not failed}, lines)
     if failed:

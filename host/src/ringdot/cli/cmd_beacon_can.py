@@ -20,9 +20,12 @@ from typing import Any
 from ringdot import canopen_objects as co
 from ringdot import registers as regmap
 from ringdot.cli.beacon_output import (
+    commission_line,
     emit,
     parse_assignments,
+    read_scan_details,
     report_settings,
+    scan_line,
     value_text,
     write_settings,
 )
@@ -119,30 +122,12 @@ def _cmd_scan(args: argparse.Namespace) -> int:
             if n["duplicate"]:
                 continue
             c.address = n["node_id"]
-            try:
-                raw = c.read_many_raw(["beacon_id", "coding", "fw_version"])
-                n.update(
-                    beacon_id=raw["beacon_id"],
-                    coding=format_value(_reg("coding"), raw["coding"]),
-                    fw_version=f"{raw['fw_version'] >> 8}.{raw['fw_version'] & 0xFF}",
-                )
-            except DeviceError as exc:
-                n["error"] = str(exc)
+            read_scan_details(c, n)
     total = sum(max(1, len(n["serials"])) for n in nodes) + len(unconfigured)
     lines = [f"{total} beacon(s) on {args.can}"]
     for n in nodes:
         where = f"  node {n['node_id']:3d}"
-        if n["duplicate"]:
-            lines.append(
-                f"{where}  DUPLICATE: {len(n['serials'])} beacons ({', '.join(n['serials'])})"
-            )
-        elif "error" in n:
-            lines.append(f"{where}  {n['error']}")
-        else:
-            lines.append(
-                f"{where}  serial {n['serials'][0] if n['serials'] else '?'}  id {n['beacon_id']}  "
-                f"{n['coding']}  fw {n['fw_version']}"
-            )
+        lines.append(scan_line(where, n, "?"))
     for a in unconfigured:
         lines.append(f"  no node-ID  serial {a.serial:08x} (LSS)")
     dups = [n["node_id"] for n in nodes if n["duplicate"]]
@@ -201,18 +186,7 @@ def _cmd_commission(args: argparse.Namespace) -> int:
             present_nodes(c.network, 0.2)  # the boot-ups: they answer SDO from now on
         reports = commission(c, [t for t in targets if t not in missing], site_key=c.site_key)
     failed = [r for r in reports if not r.ok]
-    for r in reports:
-        if r.ok:
-            changed = (
-                ", ".join(f"{k} {a}->{b}" for k, (a, b) in r.changed.items())
-                or "already configured"
-            )
-            extra = "".join(
-                f"; {t}" for t in (r.resumed, "key set" if r.key_set else None) if t is not None
-            )
-            lines.append(f"  node {r.address:3d}  id {r.beacon_id}: ok, saved ({changed}{extra})")
-        else:
-            lines.append(f"  node {r.address:3d}  id {r.beacon_id}: FAILED at {r.stage}: {r.error}")
+    lines.extend(commission_line(r, f"node {r.address:3d}") for r in reports)
     for t in missing:
         lines.append(f"  node {t.address:3d}  id {t.beacon_id}: no beacon (none heard, none left)")
     done = len(reports) - len(failed)
