@@ -10,6 +10,7 @@ gives the bits of the packet being received (for prefix identification against a
 from __future__ import annotations
 
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -70,3 +71,23 @@ def check_samples(samples) -> np.ndarray:
     if not np.all(np.isfinite(arr)):
         raise RingdotError("samples must be finite numbers")
     return arr
+
+
+def threshold_decoder_factory(cls: type) -> Callable[..., Decoder]:
+    """The registry's decoder factory for a coding decoded against a level threshold (UPSOOK,
+    UFSOOK, Lookup): the front end's ``header``, ``window`` and ``gamma`` (RUPSOOK and TUPSOOK
+    parameters) do not apply; ``threshold`` and the rest go to ``cls``."""
+
+    def make_decoder(
+        bits: int,
+        header: str = "long",
+        *,
+        window: int | None = None,
+        gamma: float | None = None,
+        threshold: float | None = None,
+        **kw,
+    ) -> Decoder:
+        return cls(bits, threshold=threshold, **kw)
+
+    make_decoder.__doc__ = f":class:`{cls.__name__}` (``header``, ``window``, ``gamma`` ignored)."
+    return make_decoder

@@ -11,7 +11,12 @@ import math
 
 from ringdot.errors import RingdotError
 from ringdot.protocol.coding import Coding
-from ringdot.protocol.detection import Decoder, Detection, Window, default_confirm
+from ringdot.protocol.detection import (
+    Detection,
+    Window,
+    default_confirm,
+    threshold_decoder_factory,
+)
 from ringdot.protocol.packet import Wave, bits_to_id, id_bits
 
 HEADER = "1110"
@@ -216,18 +221,8 @@ def design_timing(
     return n / (ALIAS_MULTIPLE * fps), n
 
 
-def make_decoder(
-    bits: int,
-    header: str = "long",
-    *,
-    window: int | None = None,
-    gamma: float | None = None,
-    threshold: float | None = None,
-    **kw,
-) -> Decoder:
-    """:class:`LookupDecoder` (``header`` and ``gamma`` do not apply; ``window`` is the front end's
-    RUPSOOK window: the Lookup window follows from ``samples_per_bit``)."""
-    return LookupDecoder(bits, threshold=threshold, **kw)
+# the Lookup window follows from samples_per_bit, not from the front end's RUPSOOK window
+make_decoder = threshold_decoder_factory(LookupDecoder)
 
 
 CODING = Coding(

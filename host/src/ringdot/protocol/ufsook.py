@@ -11,12 +11,16 @@ from collections import deque
 import numpy as np
 
 from ringdot.protocol.coding import Coding
-from ringdot.protocol.detection import Decoder, Detection
+from ringdot.protocol.detection import Detection, threshold_decoder_factory
 from ringdot.protocol.packet import Wave, bits_to_id
 
 # UFSOOK packets have UPSOOK's symbol sequence (F M, then one symbol per bit); only the waveforms
 # and the number of samples per symbol differ (SPEC §3.4)
-from ringdot.protocol.upsook import PeriodicHeaderDecoder, encode_symbols, packet_length
+from ringdot.protocol.upsook import (
+    PeriodicHeaderDecoder,
+    encode_symbols,
+    packet_length,
+)
 
 __all__ = ["CODING", "UfsookDecoder", "encode_symbols", "make_decoder", "packet_length"]
 
@@ -150,17 +154,7 @@ class UfsookDecoder(PeriodicHeaderDecoder):
 # registry entry
 
 
-def make_decoder(
-    bits: int,
-    header: str = "long",
-    *,
-    window: int | None = None,
-    gamma: float | None = None,
-    threshold: float | None = None,
-    **kw,
-) -> Decoder:
-    """:class:`UfsookDecoder` (``header``, ``window`` and ``gamma`` do not apply)."""
-    return UfsookDecoder(bits, threshold=threshold, **kw)
+make_decoder = threshold_decoder_factory(UfsookDecoder)
 
 
 CODING = Coding(

@@ -12,7 +12,11 @@ import numpy as np
 
 from ringdot.errors import RingdotError
 from ringdot.protocol.coding import Coding
-from ringdot.protocol.detection import Decoder, Detection, default_confirm
+from ringdot.protocol.detection import (
+    Detection,
+    default_confirm,
+    threshold_decoder_factory,
+)
 from ringdot.protocol.packet import Wave, bits_to_id, id_bits
 
 
@@ -254,17 +258,7 @@ class UpsookDecoder(PeriodicHeaderDecoder):
 # registry entry
 
 
-def make_decoder(
-    bits: int,
-    header: str = "long",
-    *,
-    window: int | None = None,
-    gamma: float | None = None,
-    threshold: float | None = None,
-    **kw,
-) -> Decoder:
-    """:class:`UpsookDecoder` (``header``, ``window`` and ``gamma`` do not apply)."""
-    return UpsookDecoder(bits, threshold=threshold, **kw)
+make_decoder = threshold_decoder_factory(UpsookDecoder)
 
 
 CODING = Coding(
