@@ -203,6 +203,47 @@ static void stop_beacons(int sig) {
 }
 
 /* The host's bit rate (its termios on the bus pty) onto every beacon's pty. */
+/* Starts the `count` beacon processes of a bus (each announcing itself with `prefix`); on a
+ * failure the ones already started are killed and reaped and 1 is returned. */
+static int start_all(int argc, char **argv, int count, const char *prefix, const char *extra) {
+    if (count > MAX_BEACONS)
+        rh_usage_error(PROG, "--count: at most 32 beacons on one simulated bus", NULL);
+    nbeacons = count;
+    signal(SIGINT, on_signal);
+    signal(SIGTERM, on_signal);
+    signal(SIGPIPE, SIG_IGN);
+    for (int k = 1; k <= count; k++) {
+        start_beacon(k, argc, argv, prefix, extra);
+        if (beacons[k - 1].fd < 0) {
+            stop_beacons(SIGKILL);
+            while (wait(NULL) > 0)
+                ;
+            return 1;
+        }
+    }
+    return 0;
+}
+
+/* Collects beacons that exited; the first one that failed is reported and stops the others. */
+static void reap_beacons(int *running, int *failed) {
+    int status;
+    pid_t pid;
+    while ((pid = waitpid(-1, &status, WNOHANG)) > 0)
+        for (int i = 0; i < nbeacons; i++)
+            if (beacons[i].pid == pid) {
+                beacons[i].exited = 1;
+                beacons[i].status = status;
+                (*running)--;
+                if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) {
+                    if (!*failed)
+                        fprintf(stderr, "%s: bus: beacon %d stopped (status %d)\n", PROG, i + 1,
+                                WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status));
+                    *failed = 1;
+                    stop_beacons(SIGTERM);
+                }
+            }
+}
+
 static void follow_host_speed(const rh_pty *host) {
     static speed_t last = (speed_t)-1;
     struct termios h, t;
@@ -234,23 +275,10 @@ static void put(int fd, const uint8_t *buf, size_t n) {
 }
 
 int bus_run(int argc, char **argv, int count) {
-    if (count > MAX_BEACONS)
-        rh_usage_error(PROG, "--count: at most 32 beacons on one simulated bus", NULL);
     if (!opt.common.uart_pty)
         rh_usage_error(PROG, "--count needs --uart-pty (the bus is offered as a pty)", NULL);
-    nbeacons = count;
-    signal(SIGINT, on_signal);
-    signal(SIGTERM, on_signal);
-    signal(SIGPIPE, SIG_IGN);
-    for (int k = 1; k <= count; k++) {
-        start_beacon(k, argc, argv, "pty: ", "--rs485");
-        if (beacons[k - 1].fd < 0) {
-            stop_beacons(SIGKILL);
-            while (wait(NULL) > 0)
-                ;
-            return 1;
-        }
-    }
+    if (start_all(argc, argv, count, "pty: ", "--rs485") != 0)
+        return 1;
     rh_pty host = {.master_fd = -1};
     if (rh_pty_open(&host, PROG, 0) != 0) {
         stop_beacons(SIGKILL);
@@ -308,23 +336,7 @@ int bus_run(int argc, char **argv, int count) {
                 if (j != i && !beacons[j].exited)
                     put(beacons[j].fd, buf, (size_t)n);
         }
-        int status;
-        pid_t pid;
-        while ((pid = waitpid(-1, &status, WNOHANG)) > 0)
-            for (int i = 0; i < count; i++)
-                if (beacons[i].pid == pid) {
-                    beacons[i].exited = 1;
-                    beacons[i].status = status;
-                    running--;
-                    if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) {
-                        if (!failed)
-                            fprintf(stderr, "%s: bus: beacon %d stopped (status %d)\n", PROG, i + 1,
-                                    WIFEXITED(status) ? WEXITSTATUS(status)
-                                                      : 128 + WTERMSIG(status));
-                        failed = 1;
-                        stop_beacons(SIGTERM);
-                    }
-                }
+        reap_beacons(&running, &failed);
     }
     if (!opt.quiet)
         fprintf(stderr,
@@ -409,20 +421,9 @@ static void child_frame(void *ctx, const rd_can_frame *f) {
 }
 
 int can_bus_run(int argc, char **argv, int count) {
-    if (count > MAX_BEACONS)
-        rh_usage_error(PROG, "--count: at most 32 beacons on one simulated bus", NULL);
-    nbeacons = count;
-    signal(SIGINT, on_signal);
-    signal(SIGTERM, on_signal);
-    signal(SIGPIPE, SIG_IGN);
+    if (start_all(argc, argv, count, "slcan: ", NULL) != 0)
+        return 1;
     for (int k = 1; k <= count; k++) {
-        start_beacon(k, argc, argv, "slcan: ", NULL);
-        if (beacons[k - 1].fd < 0) {
-            stop_beacons(SIGKILL);
-            while (wait(NULL) > 0)
-                ;
-            return 1;
-        }
         rh_slcan_init(&can_child_slcan[k - 1], RD_BOARD_CAN_BITRATE);
         can_child_slcan[k - 1].open = 1; /* what a child sends is a frame to pass on */
         put(beacons[k - 1].fd, (const uint8_t *)"O\r", 2);
@@ -459,22 +460,7 @@ int can_bus_run(int argc, char **argv, int count) {
                 rh_slcan_input(&can_child_slcan[i], buf, (size_t)n, &child_io);
             }
         }
-        int status;
-        pid_t pid;
-        while ((pid = waitpid(-1, &status, WNOHANG)) > 0)
-            for (int i = 0; i < count; i++)
-                if (beacons[i].pid == pid) {
-                    beacons[i].exited = 1;
-                    running--;
-                    if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) {
-                        if (!failed)
-                            fprintf(stderr, "%s: bus: beacon %d stopped (status %d)\n", PROG, i + 1,
-                                    WIFEXITED(status) ? WEXITSTATUS(status)
-                                                      : 128 + WTERMSIG(status));
-                        failed = 1;
-                        stop_beacons(SIGTERM);
-                    }
-                }
+        reap_beacons(&running, &failed);
     }
     if (!opt.quiet)
         fprintf(stderr,
