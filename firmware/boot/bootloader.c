@@ -27,6 +27,7 @@
 #include "board.h"
 #include "handover.h"
 #include "image_trailer.h"
+#include "rs485_de.h"
 
 /* STK500v1 (Atmel AVR061) */
 #define STK_OK 0x10
@@ -89,30 +90,6 @@ static uint8_t image_status(void) {
     for (uint8_t i = 0; i < sizeof t - 2u; i++)
         crc = _crc16_update(crc, p[i]);
     return crc == t.crc ? RD_BOOT_IMAGE_OK : RD_BOOT_IMAGE_CRC;
-}
-
-static inline void de_on(void) {
-#if RD_PIN_RS485_DE_ACTIVE_HIGH
-    RD_PIN_RS485_DE_PORT |= _BV(RD_PIN_RS485_DE_BIT);
-#else
-    RD_PIN_RS485_DE_PORT &= (uint8_t)~_BV(RD_PIN_RS485_DE_BIT);
-#endif
-}
-
-static inline uint8_t de_is_on(void) {
-#if RD_PIN_RS485_DE_ACTIVE_HIGH
-    return RD_PIN_RS485_DE_PORT & _BV(RD_PIN_RS485_DE_BIT);
-#else
-    return !(RD_PIN_RS485_DE_PORT & _BV(RD_PIN_RS485_DE_BIT));
-#endif
-}
-
-static inline void de_off(void) {
-#if RD_PIN_RS485_DE_ACTIVE_HIGH
-    RD_PIN_RS485_DE_PORT &= (uint8_t)~_BV(RD_PIN_RS485_DE_BIT);
-#else
-    RD_PIN_RS485_DE_PORT |= _BV(RD_PIN_RS485_DE_BIT);
-#endif
 }
 
 /* The first byte of a reply takes the bus (DE on); the next getch releases it once the last stop

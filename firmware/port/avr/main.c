@@ -99,21 +99,7 @@ static volatile uint8_t rx_head, rx_tail;
 static volatile uint8_t tx_busy; /* DE asserted, waiting for transmit complete */
 uint16_t rd_avr_rx_overruns;
 
-static inline void de_on(void) {
-#if RD_PIN_RS485_DE_ACTIVE_HIGH
-    RD_PIN_RS485_DE_PORT |= _BV(RD_PIN_RS485_DE_BIT);
-#else
-    RD_PIN_RS485_DE_PORT &= (uint8_t)~_BV(RD_PIN_RS485_DE_BIT);
-#endif
-}
-
-static inline void de_off(void) {
-#if RD_PIN_RS485_DE_ACTIVE_HIGH
-    RD_PIN_RS485_DE_PORT &= (uint8_t)~_BV(RD_PIN_RS485_DE_BIT);
-#else
-    RD_PIN_RS485_DE_PORT |= _BV(RD_PIN_RS485_DE_BIT);
-#endif
-}
+#include "rs485_de.h"
 
 /* Timestamp and UDR0 with interrupts disabled, then the rest with interrupts enabled (RXC is clear
  * once UDR0 has been read, and the next byte is a character time away): the LED compare interrupts
