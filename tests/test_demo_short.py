@@ -150,3 +150,23 @@ def test_short_demo_meets_the_accuracy_and_identification_targets(short_demo):
         )
         == 12
     )
+
+
+def test_tilt_from_the_beacons_matches_the_rendered_truth_on_the_ideal_path(short_demo):
+    # issue 15: the full-attitude pose's own tilt estimate (no IMU) against the renderer's truth
+    out, _ = short_demo
+    truth = {}
+    for line in (out / "ideal" / "truth.jsonl").read_text().splitlines():
+        rec = json.loads(line)
+        truth[rec["frame"]] = rec.get("tilt") or [0.0, 0.0]
+    errors = []
+    for line in (out / "ideal" / "poses.jsonl").read_text().splitlines():
+        p = json.loads(line)
+        if p["x"] is None or p.get("tilt") is None or p["frame"] not in truth:
+            continue
+        tx, ty = truth[p["frame"]]
+        errors.append(math.degrees(math.hypot(p["tilt"][0] - tx, p["tilt"][1] - ty)))
+    assert len(errors) > 100
+    errors.sort()
+    assert errors[int(0.9 * len(errors))] <= 0.1  # p90
+    assert sum(errors) / len(errors) <= 0.05
