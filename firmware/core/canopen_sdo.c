@@ -87,6 +87,7 @@ static void initiate_download(rd_co *c, const uint8_t *d) {
     s->state = SDO_DOWNLOAD;
     s->toggle = 0;
     s->len = 0;
+    s->pos = 0; /* a download started while an upload was segmenting drops its position too */
     s->want = (uint8_t)size;
     s->last_us = c->now_us;
     confirm(c, 0x60, s->index, s->sub);
