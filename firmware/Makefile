@@ -10,6 +10,8 @@
 FW       := $(abspath $(dir $(lastword $(MAKEFILE_LIST))))
 ROOT     := $(abspath $(FW)/..)
 BUILD    := $(FW)/build
+# fuzz binaries, corpora and smoke logs (used in rule targets, so defined before the fragments)
+FUZZ_BIN := $(BUILD)/fuzz
 CC       ?= cc
 CFLAGS_HOST := -std=c99 -O2 -g -Wall -Wextra -Werror -pedantic -I$(FW)/core -I$(FW)/core/gen
 

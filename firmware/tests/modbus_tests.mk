@@ -11,7 +11,6 @@ MB_TEST_HDRS := $(FW)/tests/modbus_test.h
 MB_SRCS      := $(addprefix $(FW)/core/,crc16.c modbus_rtu.c config_store.c regs.c commission.c \
                   program.c encoder.c siphash.c nv_counter.c credentials.c serial_ops.c) \
                 $(FW)/core/gen/registers.c
-FUZZ_BIN     := $(BUILD)/fuzz
 FUZZ_TARGETS := fuzz_modbus_frame fuzz_config_load
 FUZZ_CC      ?= clang
 FUZZ_FLAGS   := -std=c99 -g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined \
