@@ -2,9 +2,9 @@
 driver) in beacon-avrsim --can, whose MCP2515 model sits on the simulated SPI, against the
 `canopen` library's LSS master and RemoteNode: fastscan finds the blank beacon, the node-ID is
 stored and kept over a power cycle, SDO round trip of every commissioning object, abort codes,
-and `ringdot beacon --can` commissioning end to end; three beacons (three simavr processes) on one
-bus found by fastscan. Eight simavr cores do not keep up with the wall clock on a shared 2-core
-machine (each needs about 18 % of a core), so the 8-beacon fastscan runs on beacon-sim --can."""
+and `ringdot beacon --can` commissioning end to end; and eight beacons (eight simavr processes on
+the lock-step bus of `--can --count N`): fastscan finds all eight with blank node-IDs, they store
+their IDs and boot with them after a power cycle."""
 
 from __future__ import annotations
 
@@ -24,7 +24,7 @@ AVR = {"kind": "beacon-avrsim", "extra": ("--serial", f"{SERIAL:016x}")}
 
 
 def _lss(net: canopen.Network) -> canopen.lss.LssMaster:
-    net.lss.RESPONSE_TIMEOUT = 0.2  # simavr runs at wall-clock pace, polled every 1 ms slice
+    net.lss.RESPONSE_TIMEOUT = 0.2  # simavr paced to the wall clock; margin for a loaded CPU
     return net.lss
 
 
@@ -88,17 +88,28 @@ def test_ringdot_commission_over_can(tmp_path, monkeypatch):
         assert {"from_eeprom", "key_set"} <= set(info["status_flags"])
 
 
-def test_fastscan_finds_three_avr_beacons_on_one_bus(tmp_path):
-    base = 0x5244000000000000  # LSS serials 0, 1, 2
-    sim = CanSimulator(3, eeprom=tmp_path / "e.bin", kind="beacon-avrsim",
+def test_fastscan_finds_8_blank_avr_beacons_and_they_boot_with_their_ids(tmp_path):
+    """Eight simavr cores on the lock-step bus: every beacon runs the same simulated slices, so
+    their identical fastscan answers merge as on a real bus whatever CPU each gets."""
+    base = 0x5244000000000000  # LSS serials 0..7
+    sim = CanSimulator(8, eeprom=tmp_path / "e.bin", kind="beacon-avrsim",
                        extra=("--serial", f"{base:016x}"))  # fmt: skip
-    with sim, network(sim.port) as net:
-        lss = _lss(net)
-        # three simavr processes share the CPU: answers take longer than with one
-        lss.RESPONSE_TIMEOUT = 0.5
-        found = assign_node_ids(lss, first_id=40)
-        assert sorted(found.values()) == [(base + k) & 0xFFFFFFFF for k in range(3)]
-        for node_id, serial in found.items():
-            node = net.add_node(node_id, EDS)
-            node.sdo.RESPONSE_TIMEOUT = 1.0
-            assert node.sdo[0x1018][4].raw == serial
+    serials = [(base + k) & 0xFFFFFFFF for k in range(8)]
+    with sim:
+        with network(sim.port) as net:
+            found = assign_node_ids(_lss(net), first_id=20)
+            assert sorted(found.values()) == serials
+            assert list(found) == list(range(20, 28))
+            for node_id, serial in found.items():
+                node = net.add_node(node_id, EDS)
+                node.sdo.RESPONSE_TIMEOUT = 1.0
+                assert node.sdo[0x1018][4].raw == serial
+        sim.restart()  # power cycle of the whole bus: the node-IDs come from the EEPROM files
+        with network(sim.port) as net:
+            for node_id, serial in found.items():
+                node = net.add_node(node_id, EDS)
+                node.sdo.RESPONSE_TIMEOUT = 1.0
+                assert node.nmt.wait_for_heartbeat(3) == "PRE-OPERATIONAL"
+                assert node.sdo[0x1018][4].raw == serial
+            ok, _ = _lss(net).fast_scan()
+            assert not ok  # nobody is unconfigured any more

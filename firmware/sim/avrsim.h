@@ -14,12 +14,14 @@
 #ifndef RD_AVRSIM_H
 #define RD_AVRSIM_H
 
+#include <signal.h>
 #include <stdint.h>
 #include <stdio.h>
 
 #include "sim_avr.h"
 
 #include "board.h"
+#include "port.h"
 #include "sim_options.h"
 #include "trace_writer.h"
 
@@ -33,6 +35,9 @@ enum {
     A_DDRB = 0x24,
     A_EECR = 0x3F,
     A_GPIOR2 = 0x4B,
+    A_SPCR = 0x4C,
+    A_SPSR = 0x4D,
+    A_SPDR = 0x4E,
     A_MCUSR = 0x54,
     A_TCCR1A = 0x80,
     A_TCCR1B = 0x81,
@@ -47,6 +52,8 @@ enum {
     A_UBRR0H = 0xC5,
 };
 
+#define SLICE_CYCLES 16000u /* 1 ms of simulated time between host-side services */
+
 typedef struct avrsim_options {
     rh_options common; /* --trace --eeprom --duration --realtime --uart-pty */
     const char *elf, *bootloader, *flash_dump, *bus_log, *flash_file;
@@ -56,12 +63,14 @@ typedef struct avrsim_options {
     int reset_on_open, quiet;
     int can;         /* --can: the CAN board's MCP2515 and an SLCAN adapter (avrsim_can.c) */
     int have_serial; /* --serial given */
+    int can_bus_fd;  /* --can-bus-fd N (set by the bus process): lock-step link, -1 without */
     uint64_t serial;
 } avrsim_options;
 
 extern avrsim_options opt;
 extern avr_t *avr;
-extern FILE *bus_log; /* --bus-log, NULL without */
+extern volatile sig_atomic_t stop_requested; /* SIGTERM/SIGINT seen */
+extern FILE *bus_log;                        /* --bus-log, NULL without */
 extern rh_trace trace;
 extern int debug_ocr; /* AVRSIM_DEBUG_OCR=1: compare events and arming latency on stderr */
 
@@ -101,6 +110,28 @@ void can_attach(void);    /* SPI and /CS notifications; the pty ("slcan: ..." li
 void can_service(void);   /* once per slice: host input, pending transmissions */
 void can_inject_rx(void); /* between instructions: the next host frame when the wire brings it */
 void can_finish(void);    /* frame counts on stderr */
+
+/* The lock-step link between a `--can --count N` bus process and its beacons: one message per
+ * SOCK_SEQPACKET datagram. The bus grants simulated time slice by slice; a beacon runs to the
+ * granted cycle and reports it; so every beacon is at the same simulated time whatever each gets
+ * of the CPU, and frames sent in one slice are simultaneous on the bus. */
+typedef struct can_link_msg {
+    uint8_t kind; /* CAN_LINK_* */
+    uint8_t pad[3];
+    uint32_t bitrate; /* CAN_LINK_BITRATE */
+    uint64_t cycle;   /* GRANT: run to; REACHED: now at; SENT: transmitted at */
+    rd_can_frame frame;
+} can_link_msg;
+enum {
+    CAN_LINK_FRAME = 'F',   /* bus -> beacon: a frame on the wire (from the host or a beacon) */
+    CAN_LINK_BITRATE = 'B', /* bus -> beacon: the bus's bit rate */
+    CAN_LINK_GRANT = 'G',   /* bus -> beacon: run until `cycle` */
+    CAN_LINK_SENT = 'S',    /* beacon -> bus: its controller transmitted `frame` */
+    CAN_LINK_REACHED = 'R', /* beacon -> bus: `cycle` reached, every frame before it sent */
+};
+/* Waits for the next grant (frames and bit rate before it are taken in); the granted cycle, or 0
+ * when the bus is gone or *stop is set. */
+uint64_t can_link_grant(volatile sig_atomic_t *stop);
 
 /* --- avrsim_eeprom.c */
 void eeprom_load(void);

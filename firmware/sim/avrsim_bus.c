@@ -24,6 +24,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/prctl.h>
+#include <sys/socket.h>
 #include <sys/wait.h>
 #include <termios.h>
 #include <time.h>
@@ -47,7 +48,6 @@ typedef struct beacon_proc {
 
 static beacon_proc beacons[MAX_BEACONS];
 static int nbeacons;
-static volatile sig_atomic_t stop_requested;
 
 static void on_signal(int sig) {
     (void)sig;
@@ -152,12 +152,20 @@ static int read_pty_line(int fd, const char *prefix, char *name, size_t n) {
     return 0;
 }
 
-/* Starts beacon k (1-based) as a child with `extra` added to its options and opens its pty, whose
- * name it announces in a first line starting with `prefix`; fd -1 if that failed. */
-static void start_beacon(int k, int argc, char **argv, const char *prefix, const char *extra) {
-    int pipefd[2];
-    if (pipe(pipefd) != 0)
+/* Starts beacon k (1-based) as a child with `extra` added to its options. Its first stdout line
+ * starts with `prefix`: the name of its pty, which is opened; or, with `link`, the child gets one
+ * end of a SOCK_SEQPACKET pair (--can-bus-fd) as its lock-step link and says "ready". fd -1 if
+ * that failed. */
+static void start_beacon(int k, int argc, char **argv, const char *prefix, const char *extra,
+                         int link) {
+    int pipefd[2], sv[2] = {-1, -1};
+    if (pipe(pipefd) != 0 || (link && socketpair(AF_UNIX, SOCK_SEQPACKET, 0, sv) != 0))
         avrsim_die("cannot create a pipe", strerror(errno));
+    char link_opt[32];
+    if (link) {
+        snprintf(link_opt, sizeof link_opt, "--can-bus-fd=%d", sv[1]);
+        extra = link_opt;
+    }
     pid_t parent = getpid();
     pid_t pid = fork();
     if (pid < 0)
@@ -169,21 +177,34 @@ static void start_beacon(int k, int argc, char **argv, const char *prefix, const
         dup2(pipefd[1], STDOUT_FILENO);
         close(pipefd[0]);
         close(pipefd[1]);
+        if (link)
+            close(sv[0]);
+        for (int i = 0; i < k - 1; i++) /* the other beacons' links */
+            if (beacons[i].fd >= 0)
+                close(beacons[i].fd);
         char **cargv = beacon_argv(argc, argv, k, nbeacons, extra);
         execv("/proc/self/exe", cargv);
         _exit(127);
     }
     close(pipefd[1]);
+    if (link)
+        close(sv[1]);
     beacon_proc *b = &beacons[k - 1];
     b->pid = pid;
+    b->fd = -1;
     char name[256];
     if (read_pty_line(pipefd[0], prefix, name, sizeof name) != 0) {
         fprintf(stderr, "%s: bus: beacon %d did not start\n", PROG, k);
-        b->fd = -1;
         close(pipefd[0]);
+        if (link)
+            close(sv[0]);
         return;
     }
     close(pipefd[0]);
+    if (link) {
+        b->fd = sv[0];
+        return;
+    }
     b->fd = open(name, O_RDWR | O_NOCTTY | O_NONBLOCK);
     if (b->fd < 0) {
         fprintf(stderr, "%s: bus: cannot open beacon %d's pty %s\n", PROG, k, name);
@@ -205,7 +226,8 @@ static void stop_beacons(int sig) {
 /* The host's bit rate (its termios on the bus pty) onto every beacon's pty. */
 /* Starts the `count` beacon processes of a bus (each announcing itself with `prefix`); on a
  * failure the ones already started are killed and reaped and 1 is returned. */
-static int start_all(int argc, char **argv, int count, const char *prefix, const char *extra) {
+static int start_all(int argc, char **argv, int count, const char *prefix, const char *extra,
+                     int link) {
     if (count > MAX_BEACONS)
         rh_usage_error(PROG, "--count: at most 32 beacons on one simulated bus", NULL);
     nbeacons = count;
@@ -213,7 +235,7 @@ static int start_all(int argc, char **argv, int count, const char *prefix, const
     signal(SIGTERM, on_signal);
     signal(SIGPIPE, SIG_IGN);
     for (int k = 1; k <= count; k++) {
-        start_beacon(k, argc, argv, prefix, extra);
+        start_beacon(k, argc, argv, prefix, extra, link);
         if (beacons[k - 1].fd < 0) {
             stop_beacons(SIGKILL);
             while (wait(NULL) > 0)
@@ -277,7 +299,7 @@ static void put(int fd, const uint8_t *buf, size_t n) {
 int bus_run(int argc, char **argv, int count) {
     if (!opt.common.uart_pty)
         rh_usage_error(PROG, "--count needs --uart-pty (the bus is offered as a pty)", NULL);
-    if (start_all(argc, argv, count, "pty: ", "--rs485") != 0)
+    if (start_all(argc, argv, count, "pty: ", "--rs485", 0) != 0)
         return 1;
     rh_pty host = {.master_fd = -1};
     if (rh_pty_open(&host, PROG, 0) != 0) {
@@ -347,29 +369,51 @@ int bus_run(int argc, char **argv, int count) {
     return failed ? 1 : 0;
 }
 
-/* ---- `--can --count N`: N CAN beacons behind one SLCAN adapter ----
+/* ---- `--can --count N`: N CAN beacons on one lock-step bus behind one SLCAN adapter ----
  *
- * Each beacon is a `beacon-avrsim --can` child whose pty speaks SLCAN for its MCP2515 model (it
- * and its host are a bus of two). This process is the host of every child and the adapter of the
- * real host: frames a child transmits go to the host and, as frames to send, to every other child
- * (their controllers receive them); frames the host sends go to every child. Identical frames of
- * several beacons within MERGE_WINDOW_NS are one frame on a CAN bus (identifier and data equal:
- * they win arbitration together), e.g. the fastscan answers of several LSS slaves. */
-#define MERGE_WINDOW_NS 3000000ULL
+ * Each beacon is a `beacon-avrsim --can --can-bus-fd F` child: its MCP2515 model talks to this
+ * process over a SOCK_SEQPACKET link (can_link_msg, avrsim.h), not a pty. This process is the bus
+ * and its clock: it grants every beacon the same next slice of simulated time (SLICE_CYCLES),
+ * waits until each has run to it, then passes the frames they sent in it to the host and, at the
+ * start of the next slice, to every other beacon, with the host's frames. Every beacon is
+ * therefore at the same simulated time whatever share of the CPU it gets, and what the bus does
+ * never depends on process scheduling: identical frames (identifier and data equal) of several
+ * beacons within MERGE_CYCLES of simulated time are one frame, as the fastscan answers of several
+ * LSS slaves to one request win arbitration together on a CAN bus. The simulated clock is paced
+ * to the wall clock (the host's timeouts are wall-clock); when the machine cannot keep up it falls
+ * behind by at most MAX_LAG_NS and then slips, so host frames still reach the beacons within a
+ * slice of being sent. A frame takes one slice (1 ms) to cross the bus. */
+#define MERGE_CYCLES (2u * SLICE_CYCLES) /* answers to one frame come within this of each other */
+#define MAX_LAG_NS 50000000ULL
+#define RECENT_FRAMES 64
+#define NEXT_FRAMES 256
+
+typedef struct bus_frame {
+    rd_can_frame f;
+    uint64_t cycle;
+    uint32_t senders; /* bit per beacon that sent it (merged copies); 0: the host */
+} bus_frame;
 
 static rh_pty can_host = {.master_fd = -1};
-static rh_slcan can_host_slcan, can_child_slcan[MAX_BEACONS];
-static int can_from; /* child whose output is being parsed */
-static rd_can_frame last_up;
-static uint64_t last_up_ns;
-static unsigned long long can_up, can_down, can_merged;
+static rh_slcan can_host_slcan;
+static bus_frame recent[RECENT_FRAMES]; /* frames on the bus in the last MERGE_CYCLES */
+static unsigned nrecent;
+static bus_frame next_frames[NEXT_FRAMES]; /* to deliver at the next grant */
+static unsigned nnext;
+static int linked[MAX_BEACONS]; /* its link is open */
+static unsigned long long can_up, can_down, can_merged, can_dropped;
 
-static void to_children(const rd_can_frame *f, int except) {
-    char text[32];
-    size_t n = rh_slcan_format(f, text);
-    for (int i = 0; i < nbeacons; i++)
-        if (i != except && !beacons[i].exited)
-            put(beacons[i].fd, (const uint8_t *)text, n);
+static void link_send(int i, const can_link_msg *m) {
+    if (linked[i] && send(beacons[i].fd, m, sizeof *m, MSG_NOSIGNAL) != (ssize_t)sizeof *m)
+        linked[i] = 0;
+}
+
+static void queue_for_beacons(const rd_can_frame *f, uint32_t senders) {
+    if (nnext == NEXT_FRAMES) {
+        can_dropped++;
+        return;
+    }
+    next_frames[nnext++] = (bus_frame){*f, 0, senders};
 }
 
 static void host_reply(void *ctx, const char *text, size_t n) {
@@ -380,93 +424,144 @@ static void host_reply(void *ctx, const char *text, size_t n) {
 static void host_frame(void *ctx, const rd_can_frame *f) {
     (void)ctx;
     can_down++;
-    to_children(f, -1);
+    queue_for_beacons(f, 0);
 }
 
 static void host_bitrate(void *ctx, uint32_t rate) {
-    (void)ctx;
-    static const uint32_t codes[] = {10000,  20000,  50000,  100000, 125000,
-                                     250000, 500000, 800000, 1000000};
-    for (int c = 0; c < 9; c++)
-        if (codes[c] == rate) { /* every beacon's adapter follows the host's */
-            char cmd[] = {'C', '\r', 'S', (char)('0' + c), '\r', 'O', '\r'};
-            for (int i = 0; i < nbeacons; i++)
-                if (!beacons[i].exited)
-                    put(beacons[i].fd, (const uint8_t *)cmd, sizeof cmd);
+    (void)ctx; /* every beacon's bus follows the host adapter's bit rate */
+    can_link_msg m = {.kind = CAN_LINK_BITRATE, .bitrate = rate};
+    for (int i = 0; i < nbeacons; i++)
+        link_send(i, &m);
+}
+
+static int same_frame(const rd_can_frame *a, const rd_can_frame *b) {
+    return a->id == b->id && a->dlc == b->dlc && a->rtr == b->rtr &&
+           !memcmp(a->data, b->data, a->dlc);
+}
+
+/* Beacon i's controller sent f at `cycle`. */
+static void beacon_sent(int i, const rd_can_frame *f, uint64_t cycle) {
+    uint32_t me = 1u << i;
+    for (unsigned k = 0; k < nrecent; k++) {
+        bus_frame *r = &recent[k];
+        uint64_t d = cycle > r->cycle ? cycle - r->cycle : r->cycle - cycle;
+        if (!(r->senders & me) && d < MERGE_CYCLES && same_frame(&r->f, f)) {
+            r->senders |= me;
+            can_merged++;
+            return;
         }
-}
-
-static void child_reply(void *ctx, const char *text, size_t n) {
-    (void)ctx; /* the answers of a child's adapter to this process's commands */
-    (void)text;
-    (void)n;
-}
-
-static void child_frame(void *ctx, const rd_can_frame *f) {
-    (void)ctx;
-    uint64_t now = wall_ns();
-    if (now - last_up_ns < MERGE_WINDOW_NS && f->id == last_up.id && f->dlc == last_up.dlc &&
-        f->rtr == last_up.rtr && !memcmp(f->data, last_up.data, f->dlc)) {
-        can_merged++;
-        return;
     }
-    last_up = *f;
-    last_up_ns = now;
+    if (nrecent == RECENT_FRAMES) {
+        memmove(recent, recent + 1, (RECENT_FRAMES - 1) * sizeof recent[0]);
+        nrecent--;
+    }
+    recent[nrecent++] = (bus_frame){*f, cycle, me};
     can_up++;
     if (can_host_slcan.open) {
         char text[32];
         rh_pty_write(&can_host, text, rh_slcan_format(f, text));
     }
-    to_children(f, can_from);
+    queue_for_beacons(f, me);
+}
+
+static void forget_old_frames(uint64_t now) {
+    unsigned keep = 0;
+    for (unsigned k = 0; k < nrecent; k++)
+        if (recent[k].cycle + MERGE_CYCLES > now)
+            recent[keep++] = recent[k];
+    nrecent = keep;
+}
+
+/* Grants every beacon the slice up to `grant` (after the frames queued for it) and takes in what
+ * they send until each has reached it or left the bus. */
+static void run_slice(uint64_t grant, int count) {
+    int reached[MAX_BEACONS] = {0};
+    for (int i = 0; i < count; i++) {
+        for (unsigned k = 0; k < nnext; k++)
+            if (!(next_frames[k].senders & (1u << i))) {
+                can_link_msg m = {.kind = CAN_LINK_FRAME, .frame = next_frames[k].f};
+                link_send(i, &m);
+            }
+        can_link_msg g = {.kind = CAN_LINK_GRANT, .cycle = grant};
+        link_send(i, &g);
+    }
+    nnext = 0;
+    for (;;) {
+        struct pollfd p[MAX_BEACONS];
+        int waiting = 0;
+        for (int i = 0; i < count; i++) {
+            int wait_for = linked[i] && !reached[i];
+            p[i] = (struct pollfd){.fd = wait_for ? beacons[i].fd : -1, .events = POLLIN};
+            waiting += wait_for;
+        }
+        if (!waiting || stop_requested)
+            return;
+        if (poll(p, (nfds_t)count, 100) <= 0)
+            continue;
+        for (int i = 0; i < count; i++) {
+            if (p[i].fd < 0 || !p[i].revents)
+                continue;
+            can_link_msg m;
+            ssize_t n = recv(beacons[i].fd, &m, sizeof m, MSG_DONTWAIT);
+            if (n == 0 || (n < 0 && errno != EAGAIN && errno != EINTR)) {
+                linked[i] = 0; /* the beacon stopped */
+                continue;
+            }
+            if (n != (ssize_t)sizeof m)
+                continue;
+            if (m.kind == CAN_LINK_SENT)
+                beacon_sent(i, &m.frame, m.cycle);
+            else if (m.kind == CAN_LINK_REACHED && m.cycle >= grant)
+                reached[i] = 1;
+        }
+    }
 }
 
 int can_bus_run(int argc, char **argv, int count) {
-    if (start_all(argc, argv, count, "slcan: ", NULL) != 0)
+    if (start_all(argc, argv, count, "can-bus: ", NULL, 1) != 0)
         return 1;
-    for (int k = 1; k <= count; k++) {
-        rh_slcan_init(&can_child_slcan[k - 1], RD_BOARD_CAN_BITRATE);
-        can_child_slcan[k - 1].open = 1; /* what a child sends is a frame to pass on */
-        put(beacons[k - 1].fd, (const uint8_t *)"O\r", 2);
-    }
+    for (int i = 0; i < count; i++)
+        linked[i] = 1;
     if (rh_pty_open(&can_host, PROG, 1) != 0) {
         stop_beacons(SIGKILL);
         return 1;
     }
     rh_slcan_init(&can_host_slcan, RD_BOARD_CAN_BITRATE);
+    host_bitrate(NULL, RD_BOARD_CAN_BITRATE);
     printf("slcan: %s\n", can_host.slave_name);
     fflush(stdout);
     rh_slcan_io host_io = {NULL, host_reply, host_frame, host_bitrate};
-    rh_slcan_io child_io = {NULL, child_reply, child_frame, NULL};
     int running = count, failed = 0;
     uint8_t buf[4096];
+    uint64_t grant = 0, wall0 = wall_ns(), slipped_ns = 0;
     while (running > 0) {
         if (stop_requested) {
             stop_beacons(SIGTERM);
             stop_requested = 0;
         }
-        struct pollfd p[MAX_BEACONS + 1];
-        for (int i = 0; i < count; i++)
-            p[i] = (struct pollfd){.fd = beacons[i].exited ? -1 : beacons[i].fd, .events = POLLIN};
-        p[count] = (struct pollfd){.fd = can_host.master_fd, .events = POLLIN};
-        poll(p, (nfds_t)count + 1, 1);
         ssize_t n;
-        while ((n = rh_pty_read(&can_host, buf, sizeof buf)) > 0)
+        while (rh_pty_host_attached(&can_host) && (n = rh_pty_read(&can_host, buf, sizeof buf)) > 0)
             rh_slcan_input(&can_host_slcan, buf, (size_t)n, &host_io);
-        for (int i = 0; i < count; i++) {
-            if (beacons[i].exited || !(p[i].revents & POLLIN))
-                continue;
-            while ((n = read(beacons[i].fd, buf, sizeof buf)) > 0) {
-                can_from = i;
-                rh_slcan_input(&can_child_slcan[i], buf, (size_t)n, &child_io);
-            }
+        grant += SLICE_CYCLES;
+        run_slice(grant, count);
+        forget_old_frames(grant);
+        /* pace: never ahead of the wall clock; at most MAX_LAG_NS behind it */
+        uint64_t sim_ns = avrsim_ns(grant), wall = wall_ns() - wall0 - slipped_ns;
+        if (sim_ns > wall + 200000u) {
+            struct timespec d = {0, (long)(sim_ns - wall)};
+            nanosleep(&d, NULL);
+        } else if (wall > sim_ns + MAX_LAG_NS) {
+            slipped_ns += wall - sim_ns - MAX_LAG_NS;
         }
         reap_beacons(&running, &failed);
     }
     if (!opt.quiet)
         fprintf(stderr,
                 "%s: CAN bus: %d beacons, %llu frames from the host, %llu from the beacons "
-                "(%llu merged with an identical one)\n",
-                PROG, count, can_down, can_up, can_merged);
+                "(%llu merged with an identical one), %llu dropped; %.3f s simulated, %.3f s "
+                "slipped\n",
+                PROG, count, can_down, can_up, can_merged, can_dropped,
+                (double)avrsim_ns(grant) / 1e9, (double)slipped_ns / 1e9);
     rh_pty_close(&can_host);
     return failed ? 1 : 0;
 }

@@ -11,13 +11,22 @@
  * bit rate (from CNF1..3 and the board's oscillator); until then nobody acknowledges the host's
  * frames and they wait, as an adapter retransmits them. Filters and masks are not modelled: the
  * firmware receives everything (RXM = 11) and filters in software.
+ *
+ * /INT follows CANINTF & CANINTE; the firmware's main loop sleeps until it falls. With
+ * --can-bus-fd (a beacon of `--can --count N`, started by avrsim_bus.c) the controller is not
+ * behind a pty: frames, the bit rate and the granted simulated time come over the lock-step link
+ * (can_link_msg in avrsim.h), and transmitted frames go back over it.
  */
+#include <errno.h>
+#include <poll.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/socket.h>
 
 #include "avr_ioport.h"
 #include "avr_spi.h"
 #include "sim_irq.h"
+#include "sim_time.h"
 
 #include "avrsim.h"
 #include "pty.h"
@@ -35,6 +44,7 @@ enum {
     R_CNF3 = 0x28,
     R_CNF2 = 0x29,
     R_CNF1 = 0x2A,
+    R_CANINTE = 0x2B,
     R_CANINTF = 0x2C,
     R_EFLG = 0x2D,
     R_TXB0CTRL = 0x30,
@@ -46,6 +56,7 @@ enum {
 enum { S_IDLE, S_CMD, S_ADDR, S_READ, S_WRITE, S_MASK, S_MODIFY, S_STATUS, S_DONE };
 
 static uint8_t reg[128];
+static avr_irq_t *int_pin; /* /INT: low while CANINTF & CANINTE */
 static int state;
 static uint8_t cmd, addr, mask, rx_read; /* rx_read: 1 + buffer of a READ RX BUFFER */
 static int selected;
@@ -53,6 +64,12 @@ static avr_irq_t *spi_in;
 static rh_pty pty = {.master_fd = -1};
 static rh_slcan slcan;
 static unsigned long frames_in, frames_out, frames_lost;
+
+/* /INT follows the enabled interrupt flags (data sheet §7); the firmware sleeps until it falls. */
+static void update_int(void) {
+    if (int_pin)
+        avr_raise_irq(int_pin, (reg[R_CANINTE] & reg[R_CANINTF]) ? 0u : 1u);
+}
 
 static void reset_registers(void) {
     memset(reg, 0, sizeof reg);
@@ -120,8 +137,13 @@ static void transmit(uint8_t n) {
     reg[base] &= (uint8_t)~0x08u;            /* TXREQ done */
     reg[R_CANINTF] |= (uint8_t)(0x04u << n); /* TXnIF */
     if (!(reg[base + 2] & 0x08u)) {          /* standard frames only on this bus */
-        char text[32];
-        rh_pty_write(&pty, text, rh_slcan_format(&f, text));
+        if (opt.can_bus_fd >= 0) {
+            can_link_msg m = {.kind = CAN_LINK_SENT, .cycle = avr->cycle, .frame = f};
+            send(opt.can_bus_fd, &m, sizeof m, MSG_NOSIGNAL);
+        } else {
+            char text[32];
+            rh_pty_write(&pty, text, rh_slcan_format(&f, text));
+        }
         frames_out++;
     }
 }
@@ -200,6 +222,37 @@ static void on_spi_output(struct avr_irq_t *irq, uint32_t value, void *param) {
     avr_raise_irq(spi_in, reply);
 }
 
+/* simavr 1.6 completes every SPI byte 100 us after the SPDR write, whatever the clock (its
+ * source: "should be speed dependent"); at the board's f/2 a byte takes 8 SCK periods = 16 CPU
+ * cycles, so a frame read took 1.7 ms instead of 20 us and a burst of frames overran the two
+ * receive buffers. This second SPDR write hook (simavr chains them, its own runs first) finds the
+ * byte-done timer simavr just set, by its due cycle, and moves it to the real byte time. */
+static avr_cycle_timer_t spi_done_fn;
+static void *spi_done_param;
+static unsigned long spi_untimed; /* writes whose timer was not found (should stay 0) */
+
+static void on_spdr_write(avr_t *a, avr_io_addr_t addr, uint8_t v, void *param) {
+    (void)addr, (void)v, (void)param;
+    if (!spi_done_fn) {
+        avr_cycle_count_t due = a->cycle + avr_usec_to_cycles(a, 100);
+        for (avr_cycle_timer_slot_p t = a->cycle_timers.timer; t; t = t->next)
+            if (t->when == due) {
+                spi_done_fn = t->timer;
+                spi_done_param = t->param;
+            }
+        if (!spi_done_fn) {
+            spi_untimed++;
+            return;
+        }
+    }
+    static const uint8_t divisor[4] = {4, 16, 64, 128};
+    uint32_t div = divisor[a->data[A_SPCR] & 3u];
+    if (a->data[A_SPSR] & 1u) /* SPI2X */
+        div /= 2u;
+    avr_cycle_timer_cancel(a, spi_done_fn, spi_done_param);
+    avr_cycle_timer_register(a, 8u * div, spi_done_fn, spi_done_param);
+}
+
 static void on_cs(struct avr_irq_t *irq, uint32_t value, void *param) {
     (void)irq;
     (void)param;
@@ -213,6 +266,7 @@ static void on_cs(struct avr_irq_t *irq, uint32_t value, void *param) {
             reg[R_CANINTF] &= (uint8_t) ~(rx_read == 1 ? 0x01u : 0x02u);
         state = S_IDLE;
         retry_pending();
+        update_int();
     }
 }
 
@@ -243,6 +297,7 @@ static void receive(const rd_can_frame *f) {
     reg[base + 3] = reg[base + 4] = 0;
     reg[base + 5] = (uint8_t)((f->rtr ? 0x40u : 0u) | f->dlc);
     memcpy(&reg[base + 6], f->data, 8);
+    update_int();
 }
 
 static void host_reply(void *ctx, const char *text, size_t n) {
@@ -252,16 +307,31 @@ static void host_reply(void *ctx, const char *text, size_t n) {
 
 static uint64_t next_rx_cycle; /* the wire is busy with the previous frame until then */
 
+static void deliver_host_frames(void);
+
+/* A cycle timer at the end of the frame on the wire: the sleeping core does not skip past it. */
+static avr_cycle_count_t on_wire_free(avr_t *a, avr_cycle_count_t when, void *param) {
+    (void)a, (void)when, (void)param;
+    deliver_host_frames();
+    return 0;
+}
+
 /* Host frames reach the controller one frame time apart (with worst-case bit stuffing), as they
  * would arrive on the wire, so the firmware drains its two buffers between them. */
 static void deliver_host_frames(void) {
-    if (host_head == host_tail || !on_bus() || avr->cycle < next_rx_cycle)
+    if (host_head == host_tail || !on_bus())
         return;
+    if (avr->cycle < next_rx_cycle) {
+        avr_cycle_timer_register(avr, next_rx_cycle - avr->cycle, on_wire_free, NULL);
+        return;
+    }
     const rd_can_frame *f = &host_q[host_head++ % HOST_QUEUE];
     uint32_t bits = 34u + 8u * f->dlc;
     bits += (bits - 1u) / 4u + 13u;
     next_rx_cycle = avr->cycle + (uint64_t)bits * CLOCK_HZ / slcan.bitrate;
     receive(f);
+    if (host_head != host_tail)
+        avr_cycle_timer_register(avr, next_rx_cycle - avr->cycle, on_wire_free, NULL);
 }
 
 void can_inject_rx(void) {
@@ -286,18 +356,58 @@ void can_attach(void) {
     rh_slcan_init(&slcan, RD_BOARD_CAN_BITRATE);
     /* the ATmega328P's only SPI has no name (simavr's AVR_SPI_DECLARE): 0 */
     spi_in = avr_io_getirq(avr, AVR_IOCTL_SPI_GETIRQ(0), SPI_IRQ_INPUT);
+    avr_register_io_write(avr, A_SPDR, on_spdr_write, NULL);
     avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_SPI_GETIRQ(0), SPI_IRQ_OUTPUT),
                             on_spi_output, NULL);
     avr_irq_register_notify(
         avr_io_getirq(avr, AVR_IOCTL_IOPORT_GETIRQ(RD_PIN_CAN_CS_LETTER), RD_PIN_CAN_CS_BIT), on_cs,
         NULL);
+    int_pin =
+        avr_io_getirq(avr, AVR_IOCTL_IOPORT_GETIRQ(RD_PIN_CAN_INT_LETTER), RD_PIN_CAN_INT_BIT);
+    update_int();
+    if (opt.can_bus_fd >= 0) {
+        printf("can-bus: ready\n"); /* the bus process waits for this line */
+        fflush(stdout);
+        return;
+    }
     if (rh_pty_open(&pty, PROG, 1) != 0)
         exit(1);
     printf("slcan: %s\n", pty.slave_name);
     fflush(stdout);
 }
 
+uint64_t can_link_grant(volatile sig_atomic_t *stop) {
+    for (;;) {
+        if (*stop)
+            return 0;
+        struct pollfd p = {.fd = opt.can_bus_fd, .events = POLLIN};
+        if (poll(&p, 1, 100) <= 0)
+            continue; /* a signal or a quiet bus: look at *stop again */
+        can_link_msg m;
+        ssize_t n = recv(opt.can_bus_fd, &m, sizeof m, 0);
+        if (n == 0 || (n < 0 && errno != EINTR && errno != EAGAIN))
+            return 0; /* the bus process is gone */
+        if (n != (ssize_t)sizeof m)
+            continue;
+        if (m.kind == CAN_LINK_GRANT)
+            return m.cycle;
+        if (m.kind == CAN_LINK_BITRATE) {
+            slcan.bitrate = m.bitrate;
+            slcan.open = m.bitrate != 0;
+        } else if (m.kind == CAN_LINK_FRAME && host_tail - host_head < HOST_QUEUE) {
+            host_q[host_tail++ % HOST_QUEUE] = m.frame;
+        }
+    }
+}
+
 void can_service(void) {
+    if (opt.can_bus_fd >= 0) { /* the slice's frames went out as they were sent */
+        deliver_host_frames();
+        retry_pending();
+        can_link_msg m = {.kind = CAN_LINK_REACHED, .cycle = avr->cycle};
+        send(opt.can_bus_fd, &m, sizeof m, MSG_NOSIGNAL);
+        return;
+    }
     uint8_t buf[512];
     ssize_t n;
     rh_slcan_io io = {NULL, host_reply, host_send, host_bitrate};
@@ -308,7 +418,7 @@ void can_service(void) {
 }
 
 void can_finish(void) {
-    if (!opt.quiet)
+    if (!opt.quiet && opt.can_bus_fd < 0)
         fprintf(stderr,
                 "%s: CAN frames %lu from the host, %lu to it, %lu lost (both buffers full); "
                 "controller %s at %lu bit/s, adapter %s at %lu bit/s\n",

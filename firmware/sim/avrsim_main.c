@@ -17,15 +17,14 @@
 #include "avrsim.h"
 #include "serial_number.h"
 
-#define HANG_KEY 0xDE       /* GPIOR2 value that hangs the main loop of beacon-faults.elf */
-#define SLICE_CYCLES 16000u /* 1 ms of simulated time between host-side services */
+#define HANG_KEY 0xDE /* GPIOR2 value that hangs the main loop of beacon-faults.elf */
 
 avrsim_options opt;
 avr_t *avr;
 FILE *bus_log;
 rh_trace trace;
 int debug_ocr;
-static volatile sig_atomic_t stop_requested;
+volatile sig_atomic_t stop_requested;
 
 void avrsim_die(const char *msg, const char *arg) {
     fprintf(stderr, "%s: %s%s%s\n", PROG, msg, arg ? ": " : "", arg ? arg : "");
@@ -75,7 +74,8 @@ static const char USAGE[] = /* printf format: %s is RH_OPTIONS_HELP */
     "                         --serial counts up); collisions are reported on stderr\n"
     "  --can                  the CAN board: an MCP2515 model on the SPI, an SLCAN adapter on\n"
     "                         a pty (first line 'slcan: /dev/pts/N'; --elf: beacon-can.elf);\n"
-    "                         with --count N: N CAN beacons behind that adapter\n"
+    "                         with --count N: N CAN beacons on one lock-step bus behind that\n"
+    "                         adapter (every beacon runs the same 1 ms slices of simulated time)\n"
     "  --rs485                model the transceiver: a byte reaches the bus only while DE is on\n"
     "  --reset-on-open        emulate the DTR auto-reset of an Arduino-style board: after the\n"
     "                         host opens the pty, an external reset precedes its first byte\n"
@@ -94,6 +94,7 @@ static const char USAGE[] = /* printf format: %s is RH_OPTIONS_HELP */
 
 static void parse_options(int argc, char **argv) {
     opt.hang_at = -1;
+    opt.can_bus_fd = -1;
     rh_options_init(&opt.common);
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i], *v;
@@ -115,6 +116,11 @@ static void parse_options(int argc, char **argv) {
             if (!rh_parse_u64(v, &n) || n < 1 || n > 32)
                 rh_usage_error(PROG, "--count expects 1..32 beacons", v);
             opt.count = (int)n;
+        } else if (rh_option_value(PROG, "can-bus-fd", argc, argv, &i, &v)) {
+            uint64_t n; /* internal: given by the --can --count bus to its beacons */
+            if (!rh_parse_u64(v, &n) || n > 1023)
+                rh_usage_error(PROG, "--can-bus-fd expects a file descriptor", v);
+            opt.can_bus_fd = (int)n;
         } else if (!strcmp(a, "--rs485"))
             opt.rs485 = 1;
         else if (!strcmp(a, "--can"))
@@ -135,8 +141,8 @@ static void parse_options(int argc, char **argv) {
         else
             rh_usage_error(PROG, "unknown argument", a);
     }
-    if (opt.can)
-        opt.common.realtime = 1; /* the host's CAN timeouts are wall-clock */
+    if (opt.can) /* the host's CAN timeouts are wall-clock; on a lock-step bus the bus paces */
+        opt.common.realtime = opt.can_bus_fd < 0;
     if (!opt.elf)
         opt.elf = opt.can ? BEACON_CAN_DEFAULT_ELF : BEACON_DEFAULT_ELF;
 }
@@ -181,6 +187,13 @@ static void load_program(void) {
         avr->reset_pc = base; /* BOOTRST fuse programmed */
         avr->pc = base;
     }
+}
+
+/* A timer at each slice end: a sleeping core (the CAN build idles between interrupts) skips to
+ * its next timer event, and the slice's pty and file service must not wait for a later one. */
+static avr_cycle_count_t on_slice_end(avr_t *a, avr_cycle_count_t when, void *param) {
+    (void)a, (void)when, (void)param;
+    return 0;
 }
 
 /* Sleeps while the simulation is more than 0.2 ms ahead of the wall clock. */
@@ -242,8 +255,18 @@ int main(int argc, char **argv) {
     uint64_t next_second = CLOCK_HZ;
     while (!stop_requested && avr->cycle < limit) {
         uint64_t slice_end = avr->cycle + SLICE_CYCLES;
+        if (opt.can_bus_fd >= 0) { /* a lock-step bus: run to the granted cycle */
+            slice_end = can_link_grant(&stop_requested);
+            if (!slice_end)
+                break;
+            if (slice_end <= avr->cycle) {
+                can_service(); /* already there (the last instruction ran past it) */
+                continue;
+            }
+        }
         if (slice_end > limit)
             slice_end = limit;
+        avr_cycle_timer_register(avr, slice_end - avr->cycle, on_slice_end, NULL);
         while (avr->cycle < slice_end) {
             int st = avr_run(avr);
             if (st == cpu_Done || st == cpu_Crashed) {

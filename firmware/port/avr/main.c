@@ -9,7 +9,8 @@
  * USART0 receives into a ring buffer of (byte, microsecond timestamp) pairs drained by the main
  * loop into rd_app_rx(); frames are sent with RS-485 DE asserted before the first start bit and
  * released by the transmit-complete interrupt after the last stop bit. The CAN variant (RD_BUS_CAN)
- * has an MCP2515 on the SPI instead (mcp2515.h), polled by the main loop into rd_app_can_rx().
+ * has an MCP2515 on the SPI instead (mcp2515.h), read by the main loop into rd_app_can_rx(); its
+ * main loop idles in sleep mode between interrupts, woken by the controller's /INT.
  */
 #include <avr/boot.h>
 #include <avr/eeprom.h>
@@ -89,6 +90,32 @@ rd_avr_item rd_avr_fetch_item(uint8_t ch) {
 #ifdef RD_BUS_CAN
 static void wait_tx_idle(void) {
     rd_mcp_flush();
+}
+
+/* The MCP2515's /INT falls when a frame arrives (it stays low while any waits): INT0 on the falling
+ * edge only wakes the main loop, which reads the frames. */
+ISR(INT0_vect) {}
+
+static void can_wake_enable(void) {
+    EICRA = _BV(ISC01); /* falling edge */
+    EIFR = _BV(INTF0);
+    EIMSK = _BV(INT0);
+}
+
+/* Idle sleep until the next interrupt: a frame (/INT), an LED compare or the Timer1 overflow (every
+ * 4.1 ms, well inside the 30 ms watchdog). The pin is tested with interrupts off and SLEEP follows
+ * SEI, which the AVR always executes before a pending interrupt, so a frame arriving in between
+ * still wakes it. The CPU idles most of the time (less supply current; in simavr a sleeping core
+ * skips to its next timer event, so many beacons simulate in real time on one host core). */
+static void idle_until_interrupt(void) {
+    cli();
+    if (RD_PIN_CAN_INT_PIN & _BV(RD_PIN_CAN_INT_BIT)) {
+        SMCR = _BV(SE); /* idle mode */
+        sei();
+        __asm__ volatile("sleep");
+        SMCR = 0;
+    }
+    sei();
 }
 #else
 
@@ -271,6 +298,9 @@ int main(void) {
     /* Interrupt enables before the timer starts (global interrupts are still off): simavr 1.6
      * queues a compare interrupt only if its enable bit is set at the match. */
     TIMSK1 = _BV(OCIE1A) | _BV(OCIE1B) | _BV(TOIE1);
+#ifdef RD_BUS_CAN
+    can_wake_enable();
+#endif
     rd_edge_start(); /* initial levels, then the timer starts at tick 0 */
     sei();
     wdt_enable(WDTO_30MS);
@@ -296,6 +326,9 @@ int main(void) {
 #endif
         if (++led_div == 0) /* status LED shows the main loop is alive */
             STATUS_LED(PIN) = _BV(STATUS_LED(BIT));
+#ifdef RD_BUS_CAN
+        idle_until_interrupt();
+#endif
 #ifdef RD_FAULT_INJECTION
         /* Test build only: the simulator writes this key to GPIOR2 to hang the main loop. */
         if (GPIOR2 == 0xDEu)
