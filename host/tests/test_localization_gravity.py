@@ -75,7 +75,8 @@ def test_alignment_learned_from_the_beacons_removes_the_constant_error(samples):
     errs = np.array(errs)
     assert errs[:10].mean() > 0.4  # before: the mount error
     assert errs[len(errs) // 2 :].mean() < 0.15
-    assert est.std < math.radians(0.3)
+    # the disagreement with the beacons fell below the configured floor (from 1 deg at the start)
+    assert est.std == est.cfg.std
 
 
 def test_imu_rotation_and_time_offset_are_applied():

@@ -59,10 +59,14 @@ class GravityConfig:
     """A frame further than this from every IMU sample gets no gravity."""
     start_s: float = 0.2
     """Seconds of samples averaged for the first state."""
-    std: float = math.radians(0.15)
+    std: float = math.radians(0.3)
     """Smallest angular std the gravity is trusted with (the weight of the gravity prior in the
     full-attitude refinement); the reported :attr:`GravityEstimator.std` is larger while the IMU
-    disagrees with the beacons."""
+    disagrees with the beacons. 0.3 deg is what the filtered gravity of a MEMS part on a braking,
+    turning vehicle holds (:mod:`ringdot.sim.imu` defaults): on the field demo with an exact lens
+    and survey, 0.15 deg made the IMU run worse than the beacons alone (0.69 cm against 0.34 cm
+    mean), 0.3 deg gives 0.37 cm; with the field's lens and survey errors 1.71 cm against
+    1.77 cm."""
     initial_std: float = math.radians(1.0)
     """The std reported before any beacon pose has confirmed the IMU."""
     alignment_time_constant: float = 1.0
