@@ -144,6 +144,68 @@ def test_cli_writes_the_refined_site_and_locate_improves(drive, capsys, tmp_path
     assert f"  {MOVED}: (" in text and "moved 30" in text and "new" in text
 
 
+def _noisy_survey(error_m: float, seed: int):
+    """The true grid with every beacon off by a uniform +-error_m per axis (tape and laser)."""
+    rng = np.random.default_rng(seed)
+    beacons = [
+        {"id": b["id"], "position": list(np.add(b["position"], rng.uniform(-1, 1, 3) * error_m))}
+        for b in TRUE
+    ]
+    return site_from_dict({"beacons": beacons})
+
+
+def _errors(site, truth) -> np.ndarray:
+    return np.array([np.subtract(site.by_id[b["id"]].position, truth.by_id[b["id"]].position)
+                     for b in TRUE])  # fmt: skip
+
+
+def test_network_adjustment_shrinks_every_beacons_survey_error(drive):
+    """survey_std: all 20 beacons are off by up to 2 cm and none is held fixed; each keeps its
+    survey as a prior. What the drive can see (the beacons relative to each other) is corrected;
+    the datum (the mean error) stays the survey's, within survey_std / sqrt(20)."""
+    d, truth = drive
+    site = _noisy_survey(0.02, seed=5)
+    std = 0.02 / math.sqrt(3)
+    obs = from_detections(d / "det.jsonl")
+    obs = obs.select(np.isin(obs.ids, site.ids))  # the surveyed beacons only
+    res = refine_survey(obs, site, CAMERA, SurveyOptions(survey_std=std))
+    assert res.fixed == [] and {b.id for b in res.beacons} == set(site.ids)
+    assert all(b.reason.startswith("network") for b in res.beacons)
+    before, after = _errors(site, truth), _errors(res.site, truth)
+    rel_before = np.sqrt(np.mean((before - before.mean(0)) ** 2))
+    rel_after = np.sqrt(np.mean((after - after.mean(0)) ** 2))
+    assert rel_after < 0.5 * rel_before, (rel_before, rel_after)
+    assert np.all(np.abs(after.mean(0) - before.mean(0)) < 3 * std / math.sqrt(len(TRUE)))
+    assert np.sqrt(np.mean(after**2)) < np.sqrt(np.mean(before**2))
+    # the reported stds do not claim more than the drive and the prior give
+    for b in res.beacons:
+        assert np.all(b.std > 0) and np.all(b.std < std)
+
+
+def test_network_adjustment_cli_and_bad_std(drive, capsys, tmp_path):
+    d, truth = drive
+    site = tmp_path / "noisy.yaml"
+    write_site(_noisy_survey(0.02, seed=6), site)
+    out = tmp_path / "net.yaml"
+    argv = ["survey", "refine", "--detections", str(d / "det.jsonl"), "--site", str(site),
+            "--camera-model", str(d / "camera.yaml"), "--out", str(out)]  # fmt: skip
+    assert main([*argv, "--survey-std", "0.0115", "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["fixed"] == [] and {b["id"] for b in report["refined"]} >= {1, 2, 3}
+    assert 99 in {b["id"] for b in report["refined"]}  # the new beacon, without a prior
+    new = read_site(out).by_id[99].position
+    assert np.linalg.norm(new - truth.by_id[99].position) <= 0.02
+    for bad in ("0", "-0.01", "nan"):
+        (tmp_path / "s.yaml").unlink(missing_ok=True)
+        try:
+            rc = main([*argv[:-1], str(tmp_path / "s.yaml"), "--survey-std", bad])
+        except SystemExit as e:  # argparse's own check (not a finite number)
+            rc = e.code
+        err = capsys.readouterr().err
+        assert rc == 2 and err.count("\n") == 1 and "--survey-std" in err, err
+        assert not (tmp_path / "s.yaml").exists()
+
+
 @pytest.mark.parametrize(
     "extra, needle",
     [

@@ -13,6 +13,12 @@ beacons from a drive, with the trusted beacons held fixed.
    geometry of the site, the second solve predicts the imaged LED centre (:mod:`.beacon_centre`).
 5. Each beacon's covariance: the (X, Y, Z) block of (J^T J)^-1 (the frames eliminated by their
    Schur complement), scaled by the a-posteriori variance factor.
+
+With ``survey_std`` (a network adjustment) every seen site beacon is estimated and none is held
+fixed: each keeps its surveyed position as a prior of that std per axis, which also fixes the
+datum (where the map is, its heading and scale) to the survey's mean. A survey whose every beacon
+is off by a few centimetres (tape and laser) so becomes one consistent with the drive: with the
+beacons' errors independent the datum error is about survey_std / sqrt(beacons).
 """
 
 from __future__ import annotations
@@ -51,6 +57,7 @@ class SurveyOptions:
     loss_scale: float = 3.0
     outlier_sigma: float = 6.0
     centre_compensation: bool = True
+    survey_std: float | None = None  # metres per axis: estimate every beacon with this prior
 
 
 @dataclass
@@ -208,8 +215,11 @@ def _triangulate(origins: np.ndarray, dirs: np.ndarray) -> tuple[np.ndarray | No
 
 
 class _Problem:
-    def __init__(self, obs, points, estimated_rows, n_beacons, camera, geometries, opts):
+    def __init__(
+        self, obs, points, estimated_rows, n_beacons, camera, geometries, opts, prior=None
+    ):
         self.obs = obs
+        self.prior = prior  # (positions (B, 3), weights (B, 1)): the survey prior, or None
         self.points = points  # (K, 3) site positions (used for fixed beacons)
         self.beacon = estimated_rows  # (K,) index of the estimated beacon, -1 for fixed ones
         self.n_beacons = n_beacons
@@ -235,7 +245,16 @@ class _Problem:
         rot, centre, pts = self.geometry(x)
         uv = project(self.camera, rot, centre, self.obs.frame, pts) + self.offset
         r = (uv - self.obs.uv) / self.opts.pixel_std
-        return np.where(np.isfinite(r), r, 100.0).ravel()
+        r = np.where(np.isfinite(r), r, 100.0).ravel()
+        if self.prior is None:
+            return r
+        _, xyz = self.split(x)
+        surveyed, weight = self.prior
+        return np.concatenate([r, (weight * (xyz - surveyed) / self.opts.survey_std).ravel()])
+
+    def pixel_residuals(self, fun: np.ndarray) -> np.ndarray:
+        """The (K, 2) observation part of a residual vector (without the survey prior)."""
+        return fun[: 2 * len(self.obs)].reshape(-1, 2)
 
     def compensate(self, x):
         rot, centre, pts = self.geometry(x)
@@ -256,7 +275,13 @@ class _Problem:
         c = np.concatenate(cols)
         r2 = np.concatenate([2 * r, 2 * r + 1])
         c2 = np.concatenate([c, c])
-        shape = (2 * k, nf + 3 * self.n_beacons)
+        n_rows = 2 * k
+        if self.prior is not None:  # prior row 3b + a depends on beacon b's coordinate a
+            p = np.arange(3 * self.n_beacons)
+            r2 = np.concatenate([r2, 2 * k + p])
+            c2 = np.concatenate([c2, nf + p])
+            n_rows += len(p)
+        shape = (n_rows, nf + 3 * self.n_beacons)
         return coo_matrix((np.ones(len(r2), dtype=int), (r2, c2)), shape=shape)
 
     def solve(self, x0):
@@ -308,21 +333,33 @@ def refine_survey(
         raise ConfigError(
             f"beacon {unknown_listed[0]} is neither in the site nor seen in the drive"
         )
+    network = opts.survey_std is not None
+    if network and not (math.isfinite(opts.survey_std) and opts.survey_std > 0):
+        raise ConfigError(f"survey std must be a positive number of metres, got {opts.survey_std}")
     reasons: dict[int, str] = {i: "new" for i in seen_counts if i not in known}
     reasons.update({int(i): "listed" for i in opts.refine if i not in reasons})
-    if opts.auto:
+    if network:
+        for i in site.ids:
+            if i in seen_counts:
+                reasons.setdefault(i, f"network: survey prior {100 * opts.survey_std:.1f} cm")
+    elif opts.auto:
         for i, why in suspects(obs, site, camera, opts).items():
             reasons.setdefault(i, why)
     fixed = [i for i in site.ids if i not in reasons and i in seen_counts]
-    if len(fixed) < opts.min_fixed:
+    if network:
+        if len([i for i in seen_counts if i in known]) < opts.min_fixed:
+            raise RingdotError(
+                f"a network adjustment needs {opts.min_fixed} surveyed beacons in the drive"
+            )
+    elif len(fixed) < opts.min_fixed:
         raise RingdotError(
             f"survey refinement keeps at least {opts.min_fixed} beacons fixed; only"
             f" {len(fixed)} seen beacon(s) are left ({', '.join(map(str, fixed)) or 'none'})"
         )
     vehicle = camera.on_vehicle()
-    # 2. per-frame poses from the fixed beacons
+    # 2. per-frame poses from the fixed beacons (network: from every surveyed one)
     fixed_set = set(fixed)
-    poses = frame_poses(obs, site, vehicle, fixed_set)
+    poses = frame_poses(obs, site, vehicle, known if network else fixed_set)
     good = np.all(np.isfinite(poses), axis=1)
     if not good.any():
         raise RingdotError("no frame could be located from the fixed beacons")
@@ -334,6 +371,9 @@ def refine_survey(
         rows = np.flatnonzero((obs.ids == i) & good[obs.frame])
         if len(rows) < opts.min_frames:
             skipped[i] = f"seen in {len(rows)} located frames, {opts.min_frames} needed"
+            continue
+        if network and i in known:  # the survey is the start
+            starts[i] = np.asarray(site.by_id[i].position, dtype=float)
             continue
         rays = vehicle.pixel_to_ray(obs.uv[rows])
         ok = np.all(np.isfinite(rays), axis=1)
@@ -358,13 +398,20 @@ def refine_survey(
     geometries = [
         site.by_id[i].geometry if i in site.by_id else default_geometry for i in used.ids.tolist()
     ]
-    problem = _Problem(used, points, beacon_rows, len(order), vehicle, geometries, opts)
-    fixed_rows = beacon_rows < 0
+    prior = None
+    if network:  # new beacons (not surveyed) get no prior: a weight of zero
+        prior = (
+            np.array([starts[i] for i in order]).reshape(-1, 3),
+            np.array([[1.0 if i in known else 0.0] for i in order]).reshape(-1, 1),
+        )
+    problem = _Problem(used, points, beacon_rows, len(order), vehicle, geometries, opts, prior)
+    # before: the fixed beacons (network: all of them, at their surveyed positions)
+    judged_rows = np.ones(len(used), bool) if network else beacon_rows < 0
     x0 = np.concatenate([poses.ravel(), np.array([starts[i] for i in order]).reshape(-1)])
-    before = problem.residuals(x0).reshape(-1, 2)[fixed_rows] * opts.pixel_std
+    before = problem.pixel_residuals(problem.residuals(x0))[judged_rows] * opts.pixel_std
     fit = problem.solve(x0)
     rejected = int(len(obs) - len(used))
-    r = fit.fun.reshape(-1, 2)
+    r = problem.pixel_residuals(fit.fun)
     bad = np.hypot(r[:, 0], r[:, 1]) > opts.outlier_sigma
     if bad.any():
         per, xyz = problem.split(fit.x)
@@ -372,8 +419,9 @@ def refine_survey(
         used = used.select(~bad)
         kept_geometries = [g for g, b in zip(geometries, bad, strict=True) if not b]
         problem = _Problem(
-            used, points[~bad], beacon_rows[~bad], len(order), vehicle, kept_geometries, opts
-        )
+            used, points[~bad], beacon_rows[~bad], len(order), vehicle, kept_geometries, opts,
+            prior,
+        )  # fmt: skip
         x0 = np.concatenate([per[rows_kept].ravel(), xyz.ravel()])
         rejected += int(bad.sum())
         fit = problem.solve(x0)
@@ -382,7 +430,7 @@ def refine_survey(
         fit = problem.solve(fit.x)
     per, xyz = problem.split(fit.x)
     cov = _beacon_covariances(problem, fit) if order else np.zeros((0, 3, 3))
-    after = fit.fun.reshape(-1, 2) * opts.pixel_std
+    after = problem.pixel_residuals(fit.fun) * opts.pixel_std
     refined = []
     for i in order:
         k = index[i]

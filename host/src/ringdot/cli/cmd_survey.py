@@ -4,6 +4,7 @@ beacons held fixed (auto-registration)."""
 from __future__ import annotations
 
 import argparse
+import math
 from typing import Any
 
 from ringdot.cli.outputs import writes
@@ -32,6 +33,13 @@ def register(reg: Any) -> None:
         help="do not estimate beacons just because RBL keeps rejecting them",
     )
     p.add_argument("--pixel-std", type=float, default=0.3, help="centroid noise (px)")
+    p.add_argument(
+        "--survey-std",
+        type=float,
+        metavar="M",
+        help="network adjustment: estimate every seen beacon, each with its surveyed position as"
+        " a prior of this std per axis (metres; e.g. 0.012 for a +-2 cm survey); none held fixed",
+    )
     p.add_argument("--plot", metavar="PNG", help="map of the moved and new beacons")
     p.add_argument("--json", action="store_true", help="print the report as JSON")
 
@@ -51,7 +59,14 @@ def run(args: argparse.Namespace) -> int:
 
     if not args.pixel_std > 0:
         raise ConfigError("--pixel-std must be positive")
-    opts = SurveyOptions(refine=_ids(args.beacons), auto=not args.no_auto, pixel_std=args.pixel_std)
+    if args.survey_std is not None and not (math.isfinite(args.survey_std) and args.survey_std > 0):
+        raise ConfigError("--survey-std must be a positive number of metres")
+    opts = SurveyOptions(
+        refine=_ids(args.beacons),
+        auto=not args.no_auto,
+        pixel_std=args.pixel_std,
+        survey_std=args.survey_std,
+    )
     site = read_site(args.site)
     camera = load_camera(args.camera_model)
     drive = load_drive(
