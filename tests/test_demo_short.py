@@ -64,6 +64,31 @@ def test_short_field_demo_holds_under_tilt_lens_and_survey_errors(short_demo):
     )
 
 
+def test_short_field_demo_commissions_the_site_from_its_own_drive(short_demo):
+    """Camera calibration and the survey network adjustment on the field drive: the principal
+    point comes back towards the lens, the beacons' relative survey error shrinks, and the same
+    frames located with the refined files are better than with the files as given."""
+    out, both = short_demo
+    field = both["field"]
+    com = field["commissioned"]
+    pp = com["principal_point_error_px"]
+    assert math.hypot(*pp["after"]) < 0.5 * math.hypot(*pp["before"])
+    survey = com["survey_error"]
+    assert survey["after"]["relative_rms_m"] < 0.8 * survey["before"]["relative_rms_m"]
+    assert com["mean_error_m"] < 0.8 * field["mean_error_m"]
+    assert com["with_imu"]["mean_error_m"] < 0.8 * field["with_imu"]["mean_error_m"]
+    assert com["wrong_ids"] == 0 and com["with_imu"]["wrong_ids"] == 0
+    from ringdot.camera import load as load_camera
+    from ringdot.formats.site import read_site
+
+    cam = load_camera(out / "field" / "camera-commissioned.yaml")
+    assert abs(cam.cx - load_camera(out / "field" / "camera.yaml").cx) > 0.5
+    assert (
+        read_site(out / "field" / "site-commissioned.yaml").ids
+        == read_site(out / "field" / "site.yaml").ids
+    )
+
+
 def test_short_demo_meets_the_accuracy_and_identification_targets(short_demo):
     root, both = short_demo
     out = root / "ideal"

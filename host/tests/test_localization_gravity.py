@@ -99,3 +99,34 @@ def test_tilt_columns_are_interpolated():
     up = est.up_at(0.5)
     np.testing.assert_allclose(up, up_from_tilt(0.01, -0.02), atol=1e-12)
     assert est.gravity_at(5.0) is None  # far outside the log: no gravity
+
+
+def test_the_localiser_teaches_the_imu_in_camera_axes_with_a_mount_tilt():
+    """The camera sits 0.5 deg tilted on a level vehicle (camera.yaml mount_tilt) and carries the
+    IMU. The localiser's poses are the vehicle's (level); the IMU must learn its alignment in its
+    own (camera) axes, so the gravity the localiser then uses is the vehicle's down. Learning the
+    vehicle-frame tilt against the camera-frame IMU applied the mount twice (0.5 deg off)."""
+    from dataclasses import replace
+
+    from ringdot.camera import equidistant
+    from ringdot.formats.site import site_from_dict
+    from ringdot.localization.localizer import Localizer
+    from ringdot.position.pose import Pose
+
+    camera = replace(equidistant(640, 512, 185.0), mount_tilt=(math.radians(0.5), 0.0))
+    up_camera = camera.mount_rotation.T @ np.array([0.0, 0.0, 1.0])  # the level vehicle's up
+    t = np.arange(0.0, 6.0, 0.005)
+    samples = ImuSamples(t=t, accel=np.tile(9.80665 * up_camera, (len(t), 1)),
+                         gyro=np.zeros((len(t), 3)))  # fmt: skip
+    est = GravityEstimator(samples, vehicle_poses=True)
+    site = site_from_dict({"beacons": [{"id": 1, "position": [0.0, 0.0, 5.0]}]})
+    loc = Localizer(site, camera, imu=est)
+    cov = np.diag([1e-4, 1e-4, 1e-6, math.radians(0.02) ** 2, math.radians(0.02) ** 2])
+    for k in range(150):
+        tk = 0.5 + k / 30.0
+        est.gravity_at(tk)
+        level = Pose(x=0.0, y=0.0, z=0.4, heading=0.0, tilt=(0.0, 0.0), covariance=cov)
+        loc._teach_imu(tk, level, level)
+    down = loc.camera.to_vehicle(est.gravity_at(5.6))
+    miss = math.degrees(math.acos(min(1.0, float(-down[2] / np.linalg.norm(down)))))
+    assert miss < 0.05, miss

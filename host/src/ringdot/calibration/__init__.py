@@ -7,7 +7,7 @@ from __future__ import annotations
 from typing import Any
 
 from .camera_fit import CalibrationOptions, CameraCalibration, calibrate_camera
-from .observations import DriveObservations, from_detections, from_video
+from .observations import DriveObservations, from_detections, from_results, from_video
 from .survey import RefinedBeacon, SurveyOptions, SurveyResult, refine_survey
 
 
@@ -37,6 +37,7 @@ __all__ = [
     "SurveyResult",
     "calibrate_camera",
     "from_detections",
+    "from_results",
     "from_video",
     "load_drive",
     "refine_survey",

@@ -10,6 +10,7 @@ from __future__ import annotations
 import os
 from collections.abc import Iterable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -113,6 +114,19 @@ def from_video(
         name=video,
         progress=None,
     )
+    return from_results(results, site, min_beacons, include_unknown, what=video)
+
+
+def from_results(
+    results: Iterable[Any],
+    site: Site,
+    min_beacons: int = 3,
+    include_unknown: bool = False,
+    what: str = "the run",
+) -> DriveObservations:
+    """The observations a localiser handed to its positioner, frame by frame
+    (:class:`ringdot.localization.FrameResult`); with ``include_unknown`` also the decoded
+    tracks of IDs the site does not list."""
 
     def rows():
         for r in results:
@@ -125,4 +139,4 @@ def from_video(
                             uv.append((t.u, t.v))
             yield r.frame, r.t, ids, np.array(uv, dtype=float).reshape(-1, 2)
 
-    return _build(rows(), min_beacons, video)
+    return _build(rows(), min_beacons, what)

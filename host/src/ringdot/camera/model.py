@@ -117,6 +117,13 @@ class CameraModel(ABC):
             return vector
         return self.mount_rotation @ np.asarray(vector, dtype=float).reshape(3)
 
+    def from_vehicle(self, vector: np.ndarray) -> np.ndarray:
+        """A direction in the frame of :meth:`on_vehicle` in camera axes (:meth:`to_vehicle`
+        undone)."""
+        if not any(self.mount_tilt):
+            return vector
+        return self.mount_rotation.T @ np.asarray(vector, dtype=float).reshape(3)
+
     def contains(self, uv: np.ndarray) -> np.ndarray:
         """(N,) bool: the pixel lies on the sensor (pixel centres span 0..width-1, 0..height-1)."""
         uv = as_points(uv, 2, "uv")
@@ -182,3 +189,7 @@ class MountedCamera(CameraModel):
     def to_vehicle(self, vector: np.ndarray) -> np.ndarray:
         """A camera-frame direction (e.g. gravity) in the vehicle frame."""
         return self.camera.mount_rotation @ np.asarray(vector, dtype=float).reshape(3)
+
+    def from_vehicle(self, vector: np.ndarray) -> np.ndarray:
+        """A vehicle-frame direction in the camera's axes."""
+        return self.camera.mount_rotation.T @ np.asarray(vector, dtype=float).reshape(3)

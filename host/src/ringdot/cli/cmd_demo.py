@@ -81,6 +81,8 @@ def run(args: argparse.Namespace) -> int:
     files += "camera.yaml trajectory.csv traces/"
     for name in names:
         extra = " poses-imu.jsonl imu.csv" if "with_imu" in summaries[name] else ""
+        if "commissioned" in summaries[name]:
+            extra += " site-commissioned.yaml camera-commissioned.yaml"
         extra += " demo.mkv" if videos[name] else ""
         sys.stdout.write(f"wrote {out}/{name}/: {files}{extra}\n")
     sys.stdout.write(f"wrote {out}/summary.json (both summaries)\n")

@@ -88,7 +88,41 @@ def demo_summary(run: Any) -> dict[str, Any]:
     }
     if run.imu is not None:
         summary["with_imu"] = variant_summary(run.imu, table, truths, sc.site.ids)
+    if run.commissioned is not None:
+        summary["commissioned"] = commissioned_summary(run.commissioned, table, truths, sc)
     return summary
+
+
+def commissioned_summary(
+    com: Any, table: Mapping[int, tuple[float, float, float]], truths: Sequence[FrameTruth], sc: Any
+) -> dict[str, Any]:
+    """Errors after commissioning from the drive (:func:`ringdot.demo.run.commission`), and how
+    far the refined lens and survey are from the rendered truth."""
+    out = variant_summary(com.plain, table, truths, sc.site.ids)
+    if com.imu is not None:
+        out["with_imu"] = variant_summary(com.imu, table, truths, sc.site.ids)
+    true_site, true_cam = sc.render_site, sc.render_camera
+    cam = com.scenario.camera
+    out["principal_point_error_px"] = {
+        "before": [float(sc.camera.cx - true_cam.cx), float(sc.camera.cy - true_cam.cy)],
+        "after": [float(cam.cx - true_cam.cx), float(cam.cy - true_cam.cy)],
+    }
+    survey = {}
+    for name, site in (("before", sc.site), ("after", com.scenario.site)):
+        d = np.array(
+            [
+                np.subtract(site.by_id[i].position, true_site.by_id[i].position)
+                for i in true_site.ids
+            ]
+        )
+        survey[name] = {
+            "rms_m": float(np.sqrt(np.mean(d**2))),
+            "datum_m": [float(v) for v in d.mean(axis=0)],  # the mean error: where the map is
+            "relative_rms_m": float(np.sqrt(np.mean((d - d.mean(axis=0)) ** 2))),
+        }
+    out["survey_error"] = survey
+    out["seconds"] = round(float(com.seconds), 3)
+    return out
 
 
 def _solutions(results: Sequence[FrameResult]) -> dict[str, int]:
@@ -140,6 +174,19 @@ def summary_table(s: Mapping[str, Any]) -> str:
             f"p90 {_cm(imu['p90_error_m'])}, max {_cm(imu['max_error_m'])}; heading "
             f"{imu['heading_error_deg']:.3f} deg; wrong IDs {imu['wrong_ids']}"
         ]
+    com = s.get("commissioned")
+    if com is not None:
+        after = com["survey_error"]["after"]
+        imu_text = ""
+        if com.get("with_imu") is not None:
+            imu_text = f", with the IMU {_cm(com['with_imu']['mean_error_m'])}"
+        imu_lines.append(
+            f"  commissioned from this drive (calibrate camera, survey refine --survey-std): "
+            f"2D error mean {_cm(com['mean_error_m'])}, p90 {_cm(com['p90_error_m'])}{imu_text}; "
+            f"survey {_cm(com['survey_error']['before']['relative_rms_m'])} -> "
+            f"{_cm(after['relative_rms_m'])} rms relative, datum "
+            f"{_cm(float(np.hypot(after['datum_m'][0], after['datum_m'][1])))} (unobservable)"
+        )
     lines = [
         f"ringdot demo: {s['scenario']}, {s['duration_s']:.1f} s, {s['frames']} frames, "
         f"{s['beacons']} beacons",
@@ -325,6 +372,9 @@ def write_report(run: Any, out: Path) -> dict[str, Any]:
             write_imu(run.imu.samples, out / "imu.csv")
     write_site(sc.site, out / "site.yaml")
     write_camera(sc.camera, out / "camera.yaml")
+    if run.commissioned is not None:
+        write_site(run.commissioned.scenario.site, out / "site-commissioned.yaml")
+        write_camera(run.commissioned.scenario.camera, out / "camera-commissioned.yaml")
     write_trajectory(sc.trajectory, out / "trajectory.csv")
     plot_demo_map(
         out / "map.png",
@@ -353,6 +403,8 @@ def write_report(run: Any, out: Path) -> dict[str, Any]:
         "video": str(run.video) if run.video is not None else None,
         "poses_imu": str(out / "poses-imu.jsonl") if run.imu is not None else None,
         "imu": str(out / "imu.csv") if run.imu is not None else None,
+        "site_commissioned": str(out / "site-commissioned.yaml") if run.commissioned else None,
+        "camera_commissioned": str(out / "camera-commissioned.yaml") if run.commissioned else None,
     }
     write_json(out / "summary.json", summary)
     return summary

@@ -12,6 +12,10 @@
    makes on real video. A scenario with an IMU (``field``) is located a second time, from the
    same decoded frames, with the simulated IMU's samples (:mod:`ringdot.sim.imu`, written to
    ``imu.csv``) as ``ringdot run --imu`` would use them.
+4. **Commission** (a scenario with a known survey accuracy): the run's own observations calibrate
+   the camera and adjust the survey (:mod:`ringdot.calibration`, as ``ringdot calibrate camera``
+   and ``ringdot survey refine --survey-std`` do on a recorded drive), and the decoded frames are
+   located again with the refined files, without and with the IMU.
 """
 
 from __future__ import annotations
@@ -20,8 +24,9 @@ import os
 import shutil
 import subprocess
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -194,6 +199,8 @@ class DemoRun:
     video: Path | None = None
     imu: DemoVariant | None = None
     """The same frames localised with the simulated IMU, when the scenario has one."""
+    commissioned: Commissioning | None = None
+    """The same frames with the camera and site refined from the drive (``survey_std`` set)."""
 
 
 @dataclass
@@ -223,6 +230,47 @@ def relocate_with_imu(
     results = [loc.locate_detections(r.detections) for r in decoded]
     method = next((r.pose.method for r in results if r.pose.method), "rbl")
     return DemoVariant("imu", results, method, time.perf_counter() - t0, samples)
+
+
+@dataclass
+class Commissioning:
+    """The site commissioned from the run's own drive, and the frames located with it."""
+
+    scenario: Scenario  # with the refined camera and site
+    calibration: Any  # ringdot.calibration.CameraCalibration
+    survey: Any  # ringdot.calibration.SurveyResult
+    plain: DemoVariant
+    imu: DemoVariant | None
+    seconds: float
+
+
+def commission(
+    scenario: Scenario, config: LocalizerConfig | None, decoded: list[FrameResult]
+) -> Commissioning:
+    """Camera calibration and a survey network adjustment from the observations of ``decoded``,
+    then the decoded frames located again with the refined camera and site (and the IMU)."""
+    from ringdot.calibration import (
+        SurveyOptions,
+        calibrate_camera,
+        from_results,
+        refine_survey,
+    )
+
+    assert scenario.survey_std is not None
+    t0 = time.perf_counter()
+    obs = from_results(decoded, scenario.site, what=f"demo scenario {scenario.name}")
+    cal = calibrate_camera(obs, scenario.site, scenario.camera)
+    survey = refine_survey(
+        obs, scenario.site, cal.camera, SurveyOptions(survey_std=scenario.survey_std)
+    )
+    refined = replace(scenario, site=survey.site, camera=cal.camera)
+    loc = Localizer(refined.site, refined.camera, config)
+    t1 = time.perf_counter()
+    results = [loc.locate_detections(r.detections) for r in decoded]
+    method = next((r.pose.method for r in results if r.pose.method), "rbl")
+    plain = DemoVariant("commissioned", results, method, time.perf_counter() - t1)
+    imu = relocate_with_imu(refined, config, decoded) if refined.imu is not None else None
+    return Commissioning(refined, cal, survey, plain, imu, time.perf_counter() - t0)
 
 
 def snapshot_time(scenario: Scenario) -> float:
@@ -276,6 +324,10 @@ def run_demo(
     if scenario.imu is not None:
         imu_run = relocate_with_imu(scenario, config, list(results))
         seconds["localize_imu"] = imu_run.seconds
+    commissioned = None
+    if scenario.survey_std is not None:
+        commissioned = commission(scenario, config, list(results))
+        seconds["commission"] = commissioned.seconds
     snapshot = None
     if frames.snapshot is not None:
         image, k = frames.snapshot
@@ -289,4 +341,5 @@ def run_demo(
         snapshot=snapshot,
         video=written,
         imu=imu_run,
+        commissioned=commissioned,
     )

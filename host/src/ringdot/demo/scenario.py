@@ -44,7 +44,10 @@ is scaled into it), so the test and CI run the same code path on fewer frames.
 - besides the glossy wall, the rack faces along the middle aisle (sheet metal) mirror the beacons
   where the line of sight meets them;
 - a simulated IMU on the camera (200 Hz, noise, bias, 5 ms lag; :mod:`ringdot.sim.imu`) for the
-  run with an IMU.
+  run with an IMU;
+- the survey's accuracy is known (``survey_std``), so the demo also commissions the site from the
+  drive: ``ringdot calibrate camera`` and ``ringdot survey refine --survey-std``, then the same
+  frames again with the refined camera and site.
 """
 
 from __future__ import annotations
@@ -146,6 +149,9 @@ class Scenario:
     """The lens as it really is (rendered); None: as calibrated in ``camera``."""
     imu: ImuNoise | None = None
     """The simulated IMU of the run with an IMU; None: the scenario has no IMU."""
+    survey_std: float | None = None
+    """Std per axis (m) of the survey the site came from; set: the demo also commissions the
+    site from the run's own drive (camera calibration, survey network adjustment)."""
 
     @property
     def render_site(self) -> Site:
@@ -332,6 +338,7 @@ def field_warehouse(short: bool = False, seed: int = 0) -> Scenario:
             "max_speed_m_s": max(FIELD_SPEEDS),
         },
         imu=ImuNoise(seed=int(seed)),
+        survey_std=FIELD_SURVEY_ERROR_M / math.sqrt(3.0),  # uniform +-e: std e / sqrt(3)
     )
 
 

@@ -316,7 +316,9 @@ class Localizer:
                 k = axes.index("tilt_x")
                 block = np.asarray(raw.covariance)[k : k + 2, k : k + 2]
                 std = math.sqrt(max(float(np.max(np.linalg.eigvalsh(block))), 0.0))
-                self.imu.calibrate(t, up_from_tilt(*raw.tilt), std)
+                # the pose's tilt is the vehicle's (rays in the vehicle frame); the IMU is on
+                # the camera and learns in camera axes
+                self.imu.calibrate(t, self.camera.from_vehicle(up_from_tilt(*raw.tilt)), std)
         if pose.valid:
             self.imu.observe(t, pose.x, pose.y, pose.heading)
 
