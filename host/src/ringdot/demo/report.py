@@ -121,6 +121,7 @@ def commissioned_summary(
             "relative_rms_m": float(np.sqrt(np.mean((d - d.mean(axis=0)) ** 2))),
         }
     out["survey_error"] = survey
+    out["rounds"] = int(com.rounds)
     out["seconds"] = round(float(com.seconds), 3)
     return out
 
@@ -181,7 +182,8 @@ def summary_table(s: Mapping[str, Any]) -> str:
         if com.get("with_imu") is not None:
             imu_text = f", with the IMU {_cm(com['with_imu']['mean_error_m'])}"
         imu_lines.append(
-            f"  commissioned from this drive (calibrate camera, survey refine --survey-std): "
+            f"  commissioned from this drive (calibrate camera, survey refine --survey-std; "
+            f"{com['rounds']} rounds): "
             f"2D error mean {_cm(com['mean_error_m'])}, p90 {_cm(com['p90_error_m'])}{imu_text}; "
             f"survey {_cm(com['survey_error']['before']['relative_rms_m'])} -> "
             f"{_cm(after['relative_rms_m'])} rms relative, datum "

@@ -53,6 +53,8 @@ from ringdot.vision.sources import Frame
 REPO_ROOT = Path(__file__).resolve().parents[4]
 BEACON_SIM_ENV = "RINGDOT_BEACON_SIM"
 TRACE_MARGIN_S = 1.0  # traces run this much longer than the video (clock phases, ppm errors)
+COMMISSION_MAX_ROUNDS = 4
+COMMISSION_CONVERGED_M = 0.002  # no beacon moved more than this in the last round
 
 
 def beacon_sim_path(build: bool = True) -> Path:
@@ -242,6 +244,7 @@ class Commissioning:
     plain: DemoVariant
     imu: DemoVariant | None
     seconds: float
+    rounds: int  # camera calibration / survey adjustment rounds until no beacon moved
 
 
 def commission(
@@ -259,18 +262,33 @@ def commission(
     assert scenario.survey_std is not None
     t0 = time.perf_counter()
     obs = from_results(decoded, scenario.site, what=f"demo scenario {scenario.name}")
-    cal = calibrate_camera(obs, scenario.site, scenario.camera)
-    survey = refine_survey(
-        obs, scenario.site, cal.camera, SurveyOptions(survey_std=scenario.survey_std)
-    )
-    refined = replace(scenario, site=survey.site, camera=cal.camera)
+    survey_options = SurveyOptions(survey_std=scenario.survey_std)
+    # The lens and the beacons pull on each other: calibrate against the latest site, adjust the
+    # survey (always with the original survey as its prior) with the latest camera, until no
+    # beacon moves any more.
+    site, rounds, cal, survey = scenario.site, 0, None, None
+    while rounds < COMMISSION_MAX_ROUNDS:
+        rounds += 1
+        cal = calibrate_camera(obs, site, scenario.camera)
+        survey = refine_survey(obs, scenario.site, cal.camera, survey_options)
+        moved = max(
+            float(
+                np.linalg.norm(np.subtract(survey.site.by_id[i].position, site.by_id[i].position))
+            )
+            for i in scenario.site.ids
+        )
+        site = survey.site
+        if moved < COMMISSION_CONVERGED_M:
+            break
+    assert cal is not None and survey is not None
+    refined = replace(scenario, site=site, camera=cal.camera)
     loc = Localizer(refined.site, refined.camera, config)
     t1 = time.perf_counter()
     results = [loc.locate_detections(r.detections) for r in decoded]
     method = next((r.pose.method for r in results if r.pose.method), "rbl")
     plain = DemoVariant("commissioned", results, method, time.perf_counter() - t1)
     imu = relocate_with_imu(refined, config, decoded) if refined.imu is not None else None
-    return Commissioning(refined, cal, survey, plain, imu, time.perf_counter() - t0)
+    return Commissioning(refined, cal, survey, plain, imu, time.perf_counter() - t0, rounds)
 
 
 def snapshot_time(scenario: Scenario) -> float:
