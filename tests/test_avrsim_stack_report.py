@@ -2,20 +2,19 @@
 
 Small AVR programs with known frames: the deepest path must be found through direct calls, tail
 jumps, function pointers and interrupt handlers; recursion must be reported as unbounded; the flash
-limit must fail the build.
+limit must fail the build; ``--tables`` (data objects known to hold no function pointers, such as
+the CAN build's object dictionary) take their words out of the indirect-call targets.
 """
 
 from __future__ import annotations
 
 import re
 import subprocess
-import sys
 from pathlib import Path
 
 from ringdot import board
-from support.builds import ELF, ROOT, require_build
-
-TOOL = ROOT / "firmware" / "tools" / "stack_depth.py"
+from support.builds import ELF, require_build
+from support.stack_tool import build_program, stack_report
 
 PROGRAM = r"""
 #include <avr/interrupt.h>
@@ -49,39 +48,6 @@ int main(void) { sink = down(sink); for (;;) {} }
 """
 
 
-def _build(tmp: Path, source: str) -> Path:
-    c = tmp / "prog.c"
-    c.write_text(source)
-    elf = tmp / "prog.elf"
-    subprocess.run(
-        ["avr-gcc", "-mmcu=atmega328p", "-Os", "-fstack-usage", "-o", str(elf), str(c)],
-        check=True,
-        cwd=tmp,
-        capture_output=True,
-    )
-    return elf
-
-
-def _report(
-    elf: Path, su_dir: Path, limit: int = board.APP_FLASH_LIMIT
-) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [
-            sys.executable,
-            str(TOOL),
-            "--elf",
-            str(elf),
-            "--su-dir",
-            str(su_dir),
-            "--flash-limit",
-            str(limit),
-        ],
-        capture_output=True,
-        text=True,
-        check=False,
-    )
-
-
 def _frames(su_dir: Path) -> dict[str, int]:
     out = {}
     for line in next(su_dir.glob("*.su")).read_text().splitlines():
@@ -91,8 +57,8 @@ def _frames(su_dir: Path) -> dict[str, int]:
 
 
 def test_deepest_path_through_calls_pointers_and_isr(tmp_path):
-    elf = _build(tmp_path, PROGRAM)
-    r = _report(elf, tmp_path)
+    elf = build_program(tmp_path, PROGRAM)
+    r = stack_report(elf, tmp_path)
     assert r.returncode == 0, r.stderr
     f = _frames(tmp_path)
     m = re.search(
@@ -110,8 +76,8 @@ def test_deepest_path_through_calls_pointers_and_isr(tmp_path):
 
 
 def test_handlers_that_enable_interrupts_are_stacked(tmp_path):
-    elf = _build(tmp_path, NESTING)
-    r = _report(elf, tmp_path)
+    elf = build_program(tmp_path, NESTING)
+    r = stack_report(elf, tmp_path)
     assert r.returncode == 0, r.stderr
     f = _frames(tmp_path)
     m = re.search(r"stack worst case (\d+) bytes \(main (\d+): [^;]+; \+ ISR (\S+) (\d+)", r.stdout)
@@ -126,17 +92,17 @@ def test_handlers_that_enable_interrupts_are_stacked(tmp_path):
 
 
 def test_recursion_is_unbounded_and_flash_limit_fails(tmp_path):
-    elf = _build(tmp_path, RECURSIVE)
-    r = _report(elf, tmp_path)
+    elf = build_program(tmp_path, RECURSIVE)
+    r = stack_report(elf, tmp_path)
     assert r.returncode == 1 and "unbounded" in r.stderr and "down" in r.stderr
     require_build(ELF)
-    r = _report(ELF, ELF.parent / "app", limit=4096)
+    r = stack_report(ELF, ELF.parent / "app", limit=4096)
     assert r.returncode == 1 and "exceeds 4096" in r.stderr
 
 
 def test_the_beacon_fits_and_reports(tmp_path):
     require_build(ELF)
-    r = _report(ELF, ELF.parent / "app")
+    r = stack_report(ELF, ELF.parent / "app")
     assert r.returncode == 0, r.stderr
     flash = int(re.search(rf"flash (\d+) / {board.APP_FLASH_LIMIT}", r.stdout).group(1))
     size = subprocess.run(["avr-size", "-A", str(ELF)], capture_output=True, text=True, check=True)
@@ -153,3 +119,22 @@ def test_the_beacon_fits_and_reports(tmp_path):
     assert set(m.group(1).split("+")) == {"__vector_14", "__vector_18", "__vector_11"} or set(
         m.group(1).split("+")
     ) == {"__vector_14", "__vector_18", "__vector_12"}
+
+
+POINTER = r"""
+#include <stdint.h>
+volatile uint8_t sink;
+__attribute__((noinline)) void leaf(void) { volatile uint8_t b[40]; b[0] = 1; sink = b[0]; }
+__attribute__((noinline)) void via_pointer(void) { volatile uint8_t b[150]; b[0] = 3; sink = b[0]; }
+void (*volatile hook)(void) = via_pointer;
+int main(void) { leaf(); hook(); for (;;) {} }
+"""
+
+
+def test_tables_are_no_pointer_targets(tmp_path):
+    elf = build_program(tmp_path, POINTER)
+    with_pointer = stack_report(elf, tmp_path)
+    assert "main > via_pointer" in with_pointer.stdout
+    as_table = stack_report(elf, tmp_path, "--tables", "hook")
+    assert "main > leaf" in as_table.stdout
+    assert "indirect call with no known targets" in as_table.stdout
