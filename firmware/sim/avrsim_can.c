@@ -29,28 +29,9 @@
 #include "sim_time.h"
 
 #include "avrsim.h"
+#include "mcp2515_regs.h"
 #include "pty.h"
 #include "slcan.h"
-
-enum {
-    I_RESET = 0xC0,
-    I_READ = 0x03,
-    I_WRITE = 0x02,
-    I_BIT_MODIFY = 0x05,
-    I_READ_STATUS = 0xA0,
-    I_RX_STATUS = 0xB0,
-    R_CANSTAT = 0x0E,
-    R_CANCTRL = 0x0F,
-    R_CNF3 = 0x28,
-    R_CNF2 = 0x29,
-    R_CNF1 = 0x2A,
-    R_CANINTE = 0x2B,
-    R_CANINTF = 0x2C,
-    R_EFLG = 0x2D,
-    R_TXB0CTRL = 0x30,
-    R_RXB0CTRL = 0x60,
-    R_RXB1CTRL = 0x70,
-};
 
 /* SPI transaction states */
 enum { S_IDLE, S_CMD, S_ADDR, S_READ, S_WRITE, S_MASK, S_MODIFY, S_STATUS, S_DONE };
@@ -168,16 +149,16 @@ static uint8_t spi_byte(uint8_t b) {
             state = S_ADDR;
         } else if (b == I_READ_STATUS || b == I_RX_STATUS) {
             state = S_STATUS;
-        } else if ((b & 0xF9u) == 0x90u) { /* READ RX BUFFER n: 0x90 | n << 1 */
+        } else if ((b & 0xF9u) == I_READ_RX0) { /* READ RX BUFFER n: 0x90 | n << 1 */
             uint8_t n = (uint8_t)((b >> 1) & 3u);
             addr = (uint8_t)((n & 2u ? R_RXB1CTRL : R_RXB0CTRL) + (n & 1u ? 6u : 1u));
             rx_read = (uint8_t)(1u + (n >> 1));
             state = S_READ;
-        } else if ((b & 0xF8u) == 0x40u) { /* LOAD TX BUFFER abc */
+        } else if ((b & 0xF8u) == I_LOAD_TX0) { /* LOAD TX BUFFER abc */
             uint8_t n = (uint8_t)((b >> 1) & 3u);
             addr = (uint8_t)(R_TXB0CTRL + 16u * n + ((b & 1u) ? 6u : 1u));
             state = S_WRITE;
-        } else if ((b & 0xF8u) == 0x80u) { /* RTS */
+        } else if ((b & 0xF8u) == I_RTS) { /* RTS */
             for (uint8_t n = 0; n < 3; n++)
                 if (b & (1u << n)) {
                     reg[R_TXB0CTRL + 16u * n] |= 0x08u;
@@ -229,7 +210,6 @@ static void on_spi_output(struct avr_irq_t *irq, uint32_t value, void *param) {
  * byte-done timer simavr just set, by its due cycle, and moves it to the real byte time. */
 static avr_cycle_timer_t spi_done_fn;
 static void *spi_done_param;
-static unsigned long spi_untimed; /* writes whose timer was not found (should stay 0) */
 
 static void on_spdr_write(avr_t *a, avr_io_addr_t addr, uint8_t v, void *param) {
     (void)addr, (void)v, (void)param;
@@ -240,8 +220,11 @@ static void on_spdr_write(avr_t *a, avr_io_addr_t addr, uint8_t v, void *param) 
                 spi_done_fn = t->timer;
                 spi_done_param = t->param;
             }
-        if (!spi_done_fn) {
-            spi_untimed++;
+        if (!spi_done_fn) { /* another simavr: its own SPI timing stays */
+            static int warned;
+            if (!warned++)
+                fprintf(stderr, "%s: simavr's SPI byte timer not found; SPI at simavr's pace\n",
+                        PROG);
             return;
         }
     }

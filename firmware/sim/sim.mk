@@ -13,7 +13,8 @@ SIM_LIBS   := $(shell pkg-config --libs simavr) -lelf
 
 all: $(SIM_OUT)/beacon-avrsim
 
-$(SIM_OUT)/beacon-avrsim: $(SIM_SRCS) $(wildcard $(SIM_DIR)/*.h) $(HARNESS_HDRS) $(FW)/port/gen/board.h
+$(SIM_OUT)/beacon-avrsim: $(SIM_SRCS) $(wildcard $(SIM_DIR)/*.h) $(HARNESS_HDRS) $(FW)/port/gen/board.h \
+                          $(FW)/port/avr/mcp2515_regs.h
 	@mkdir -p $(dir $@)
 	$(CC) $(SIM_CFLAGS) -o $@ $(SIM_SRCS) $(SIM_LIBS)
 

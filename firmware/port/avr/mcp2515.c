@@ -5,29 +5,8 @@
 #include <avr/wdt.h>
 
 #include "board.h"
+#include "mcp2515_regs.h"
 
-/* SPI instructions and registers (MCP2515 data sheet §12, register map table 11-1) */
-enum {
-    I_RESET = 0xC0,
-    I_READ = 0x03,
-    I_WRITE = 0x02,
-    I_BIT_MODIFY = 0x05,
-    I_READ_STATUS = 0xA0,
-    I_READ_RX0 = 0x90, /* from RXB0SIDH; RXB1: 0x94 */
-    I_LOAD_TX0 = 0x40, /* from TXB0SIDH; TXB1: 0x42, TXB2: 0x44 */
-    I_RTS = 0x80,      /* | 1 << buffer */
-    R_CANSTAT = 0x0E,
-    R_CANCTRL = 0x0F,
-    R_CNF3 = 0x28,
-    R_CNF2 = 0x29,
-    R_CNF1 = 0x2A,
-    R_CANINTE = 0x2B,
-    R_CANINTF = 0x2C,
-    R_RXB0CTRL = 0x60,
-    R_RXB1CTRL = 0x70,
-    MODE_CONFIG = 0x80,
-    MODE_NORMAL = 0x00
-};
 #define TX_WAIT_LOOPS 20000u /* about 10 ms of polling: > 30 frame times at 125 kbit/s */
 
 static inline void cs_low(void) {

@@ -2,7 +2,8 @@
  * (board.yaml `can`: oscillator, default bit rate, pins /CS and /INT).
  *
  * Standard frames only. Receive: both buffers take every standard frame (the node filters by
- * COB-ID in software, canopen.c); the main loop polls with READ STATUS and drains them. Transmit:
+ * COB-ID in software, canopen.c); /INT (PD2) wakes the sleeping main loop, which drains them
+ * with READ STATUS and READ RX BUFFER. Transmit:
  * the three transmit buffers, in order; when all are pending the caller waits a bounded time
  * (frames not acknowledged for that long are dropped: the node may be alone or bus-off).
  * Bit timing (MCP2515 data sheet §5): 16 time quanta per bit where the oscillator allows it
