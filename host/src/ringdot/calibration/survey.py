@@ -219,7 +219,7 @@ class _Problem:
         self, obs, points, estimated_rows, n_beacons, camera, geometries, opts, prior=None
     ):
         self.obs = obs
-        self.prior = prior  # (positions (B, 3), weights (B, 1)): the survey prior, or None
+        self.prior = prior  # (beacon indices (P,), surveyed positions (P, 3)), or None
         self.points = points  # (K, 3) site positions (used for fixed beacons)
         self.beacon = estimated_rows  # (K,) index of the estimated beacon, -1 for fixed ones
         self.n_beacons = n_beacons
@@ -249,8 +249,8 @@ class _Problem:
         if self.prior is None:
             return r
         _, xyz = self.split(x)
-        surveyed, weight = self.prior
-        return np.concatenate([r, (weight * (xyz - surveyed) / self.opts.survey_std).ravel()])
+        index, surveyed = self.prior
+        return np.concatenate([r, ((xyz[index] - surveyed) / self.opts.survey_std).ravel()])
 
     def pixel_residuals(self, fun: np.ndarray) -> np.ndarray:
         """The (K, 2) observation part of a residual vector (without the survey prior)."""
@@ -276,11 +276,11 @@ class _Problem:
         r2 = np.concatenate([2 * r, 2 * r + 1])
         c2 = np.concatenate([c, c])
         n_rows = 2 * k
-        if self.prior is not None:  # prior row 3b + a depends on beacon b's coordinate a
-            p = np.arange(3 * self.n_beacons)
-            r2 = np.concatenate([r2, 2 * k + p])
-            c2 = np.concatenate([c2, nf + p])
-            n_rows += len(p)
+        if self.prior is not None:  # prior row 3p + a: coordinate a of surveyed beacon p
+            cols_p = (nf + 3 * self.prior[0][:, None] + np.arange(3)).ravel()
+            r2 = np.concatenate([r2, 2 * k + np.arange(len(cols_p))])
+            c2 = np.concatenate([c2, cols_p])
+            n_rows += len(cols_p)
         shape = (n_rows, nf + 3 * self.n_beacons)
         return coo_matrix((np.ones(len(r2), dtype=int), (r2, c2)), shape=shape)
 
@@ -399,11 +399,10 @@ def refine_survey(
         site.by_id[i].geometry if i in site.by_id else default_geometry for i in used.ids.tolist()
     ]
     prior = None
-    if network:  # new beacons (not surveyed) get no prior: a weight of zero
-        prior = (
-            np.array([starts[i] for i in order]).reshape(-1, 3),
-            np.array([[1.0 if i in known else 0.0] for i in order]).reshape(-1, 1),
-        )
+    if network:  # beacons the site does not list (new ones) have no survey to hold them
+        surveyed = [k for k, i in enumerate(order) if i in known]
+        positions = np.array([starts[order[k]] for k in surveyed]).reshape(-1, 3)
+        prior = (np.array(surveyed, dtype=int), positions)
     problem = _Problem(used, points, beacon_rows, len(order), vehicle, geometries, opts, prior)
     # before: the fixed beacons (network: all of them, at their surveyed positions)
     judged_rows = np.ones(len(used), bool) if network else beacon_rows < 0
