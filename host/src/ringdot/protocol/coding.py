@@ -43,7 +43,9 @@ class Coding:
     ``default_led_keys`` when a site does not say; ``always_visible`` the beacon is never dark, so a
     frame without its blob is an occlusion; ``signal`` the per-frame scalar its decoder reads
     (``intensity`` or blob ``area``); ``dark_frames(bits)`` the longest run of frames in which a
-    single-LED beacon of this coding can be dark (0: never dark enough to matter).
+    single-LED beacon of this coding can be dark (0: never dark enough to matter); ``hf_header``
+    the packet starts with an HF header, whose samples' spread the decoder bounds when it is given
+    the camera's ``exposure_s`` and the header's ``hf_period_s``.
     """
 
     name: str
@@ -59,6 +61,7 @@ class Coding:
     always_visible: bool = False
     signal: str = "intensity"
     dark_frames: Callable[[int], int] = _never_dark
+    hf_header: bool = False
 
     def __post_init__(self) -> None:
         for keys in (self.fixed_led_keys, self.default_led_keys):

@@ -170,6 +170,7 @@ CODING = Coding(
     # P = 2 T_CAM: two camera samples per symbol
     design_timing=lambda fps, bits, header, spb, n: (2.0 / fps, 4 if n is None else n),
     decoder=make_decoder,
+    hf_header=True,
     # two frames per bit: up to 2B dark frames
     dark_frames=lambda bits: 2 * bits + 3,
 )

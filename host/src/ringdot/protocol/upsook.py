@@ -270,6 +270,7 @@ CODING = Coding(
     # P = T_CAM (eq. 3.2)
     design_timing=lambda fps, bits, header, spb, n: (1.0 / fps, 4 if n is None else n),
     decoder=make_decoder,
+    hf_header=True,
     # a SPACE sampled in its off phase repeats for a run of 0 bits: up to B dark frames
     dark_frames=lambda bits: bits + 3,
 )

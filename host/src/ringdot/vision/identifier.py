@@ -383,7 +383,7 @@ class Identifier:
                     opts.setdefault("fps", g.fps)
                 if g.symbol_period_s is not None:
                     opts.setdefault("symbol_period_s", g.symbol_period_s)
-            if g.coding in ("upsook", "ufsook") and g.exposure_s and g.hf_period_s:
+            if get_coding(g.coding).hf_header and g.exposure_s and g.hf_period_s:
                 opts.setdefault("exposure_s", g.exposure_s)
                 opts.setdefault("hf_period_s", g.hf_period_s)
             try:
