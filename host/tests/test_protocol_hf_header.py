@@ -65,3 +65,24 @@ def test_noise_gives_no_id_with_the_wider_header_rule() -> None:
     for x in (rng.normal(100, 20, 20000), rng.integers(0, 3, 20000) * 90.0):
         dec = make_decoder("upsook", BITS, exposure_s=100e-6, hf_period_s=50e-6)
         assert [d for v in x.tolist() for d in dec.push(v)] == []
+
+
+def test_the_identifier_gives_hf_codings_the_exposure_and_hf_period() -> None:
+    """Codings with an HF header (the ``hf_header`` trait) get the camera's exposure and the
+    header's HF period for their header rule; other codings do not."""
+    from ringdot.vision.identifier import CodingGroup, Identifier
+
+    seen: dict[str, dict] = {}
+
+    def factory(coding, bits, **kw):
+        seen[coding] = kw
+        return make_decoder(coding, bits, **kw)
+
+    groups = [
+        CodingGroup(name, 9, ids=frozenset({5}), exposure_s=1e-4, hf_period_s=5e-5)
+        for name in ("upsook", "ufsook", "rupsook")
+    ]
+    Identifier(groups, decoder_factory=factory)._new_state(1)
+    for name in ("upsook", "ufsook"):
+        assert seen[name]["exposure_s"] == 1e-4 and seen[name]["hf_period_s"] == 5e-5
+    assert "exposure_s" not in seen["rupsook"] and "hf_period_s" not in seen["rupsook"]
