@@ -104,3 +104,16 @@ def test_without_following_the_track_is_lost_in_the_stretch() -> None:
     assert sum(r is None for r in recs[DIM]) > 0.9 * (DIM.stop - DIM.start)
     before, after = recs[DIM.start - 1], recs[DIM.stop + 5]
     assert before is not None and after is not None and after.track != before.track
+
+
+def test_aperture_is_clipped_to_the_frame_on_every_side():
+    """A track predicted partly or wholly off the frame: only the pixels on it count, and an
+    aperture entirely outside (left/above as well as right/below) sums to nothing."""
+    from ringdot.vision.aperture import aperture_sum, faint_centroid
+
+    raw = np.full((10, 12), 5.0)
+    raw[0, 0] = 50.0
+    assert aperture_sum(raw, 0.0, 0.0, 3, 5.0) == 45.0  # a 4 x 4 corner of the 7 x 7 aperture
+    for u, v in ((-20.0, -20.0), (-20.0, 5.0), (5.0, -20.0), (40.0, 5.0), (5.0, 40.0)):
+        assert aperture_sum(raw, u, v, 3, 5.0) == 0.0
+        assert faint_centroid(raw, u, v, 3, 5.0, 1.0) is None

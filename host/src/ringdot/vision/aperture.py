@@ -33,16 +33,21 @@ def aperture_radius(max_area: float) -> int:
     return max(MIN_RADIUS, int(math.ceil(math.sqrt(max(max_area, 0.0) / math.pi))) + 2)
 
 
+def _window(raw: np.ndarray, u: float, v: float, radius: int) -> tuple[np.ndarray, int, int]:
+    """The (2·radius + 1)² pixels around (u, v), clipped to the frame, and its corner (x0, y0)."""
+    h, w = raw.shape
+    cu, cv = int(round(u)), int(round(v))
+    x0, y0 = max(0, cu - radius), max(0, cv - radius)
+    x1, y1 = max(x0, min(w, cu + radius + 1)), max(y0, min(h, cv + radius + 1))  # empty off-frame
+    return raw[y0:y1, x0:x1], x0, y0
+
+
 def aperture_sum(raw: np.ndarray, u: float, v: float, radius: int, floor: float) -> float:
     """Σ (raw − floor) over the (2·radius + 1)² pixels around (u, v), clipped to the frame; pixels
     outside the frame count as the floor (0)."""
-    h, w = raw.shape
-    cu, cv = int(round(u)), int(round(v))
-    x0, x1 = max(0, cu - radius), min(w, cu + radius + 1)
-    y0, y1 = max(0, cv - radius), min(h, cv + radius + 1)
-    if x0 >= x1 or y0 >= y1:
+    patch, _, _ = _window(raw, u, v, radius)
+    if patch.size == 0:
         return 0.0
-    patch = raw[y0:y1, x0:x1]
     return float(patch.sum(dtype=np.float64)) - floor * patch.size
 
 
@@ -64,11 +69,8 @@ def faint_centroid(
     total = aperture_sum(raw, u, v, radius, floor)
     if total < FAINT_SNR * sigma * (2 * radius + 1):
         return None
-    h, w = raw.shape
-    cu, cv = int(round(u)), int(round(v))
-    x0, y0 = max(0, cu - radius), max(0, cv - radius)
-    patch = raw[y0 : min(h, cv + radius + 1), x0 : min(w, cu + radius + 1)].astype(np.float64)
-    weight = np.clip(patch - floor - FAINT_PIXEL_SIGMAS * sigma, 0.0, None)
+    patch, x0, y0 = _window(raw, u, v, radius)
+    weight = np.clip(patch.astype(np.float64) - floor - FAINT_PIXEL_SIGMAS * sigma, 0.0, None)
     mass = float(weight.sum())
     if mass <= 0.0:
         return float(u), float(v)
